@@ -1,0 +1,90 @@
+"""The ``ecgrasp`` Typer application: subcommands are registered here, imported lazily.
+
+Heavy libraries (torch, open3d, rerun) are imported inside the commands that need them, so that
+``ecgrasp --help`` stays instant.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from cli import state
+
+app = typer.Typer(
+    name="ecgrasp",
+    help=(
+        "Plan how a robot arm gets at a target object hemmed in by others, from a recorded "
+        "RGB-D log (ROS 2 MCAP or ROS 1 bag).\n\n"
+        "Example: ecgrasp info ../shared/realdata/ros/uois_rgbd_ros2"
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+
+@app.callback()
+def _root(
+    debug: bool = typer.Option(
+        False, "--debug", help="Show the full traceback of an error instead of one line."
+    ),
+) -> None:
+    state.DEBUG = debug
+
+
+# Each module cli/commands_<name>.py defines ``register(app)``; the order here is the order
+# of the subcommands in ``ecgrasp --help``.
+_COMMAND_MODULES: list[str] = []
+
+
+def _register() -> None:
+    import importlib
+
+    for name in _COMMAND_MODULES:
+        importlib.import_module(f"cli.{name}").register(app)
+
+
+_register()
+
+
+def main() -> None:
+    """Console-script entry point: run the app, turn ecgrasp errors into one line and exit 1."""
+    from ecgrasp.errors import EcgraspError
+
+    try:
+        app(standalone_mode=False)
+    except typer.Exit as e:
+        sys.exit(e.exit_code)
+    except typer.Abort:
+        sys.stderr.write("aborted\n")
+        sys.exit(130)
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        sys.exit(130)
+    except EcgraspError as e:
+        if state.DEBUG:
+            raise
+        sys.stderr.write(f"error: {e}\n")
+        sys.exit(1)
+    except Exception as e:  # click usage errors
+        import click
+
+        if isinstance(e, click.exceptions.ClickException):
+            e.show()
+            sys.exit(e.exit_code)
+        if isinstance(e, click.exceptions.Exit):
+            sys.exit(e.exit_code)
+        if state.DEBUG:
+            raise
+        sys.stderr.write(
+            f"error: unexpected {type(e).__name__}: {e} (run with --debug for the traceback "
+            "and please report it)\n"
+        )
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()

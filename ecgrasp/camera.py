@@ -1,0 +1,146 @@
+"""Camera model and the RGB-D frame record that flows from the log readers to the stages."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics of a (registered) RGB-D camera.
+
+    Attributes
+    ----------
+    width, height : int
+        Image size in pixels.
+    fx, fy, cx, cy : float
+        Focal lengths and principal point in pixels (ROS ``CameraInfo.k``).
+    distortion_model : str
+        ROS distortion model name (``plumb_bob``, ...); informative only: ecgrasp expects
+        rectified images.
+    distortion : tuple of float
+        Distortion coefficients (ROS ``CameraInfo.d``).
+    """
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    distortion_model: str = ""
+    distortion: tuple[float, ...] = ()
+
+    @property
+    def K(self) -> np.ndarray:
+        """(3, 3) float64 camera matrix."""
+        return np.array(
+            [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]], dtype=np.float64
+        )
+
+    def scaled(self, width: int, height: int) -> CameraIntrinsics:
+        """The same camera at another resolution (pixel-centre convention, ROS style)."""
+        sx = width / self.width
+        sy = height / self.height
+        return CameraIntrinsics(
+            width=width,
+            height=height,
+            fx=self.fx * sx,
+            fy=self.fy * sy,
+            cx=(self.cx + 0.5) * sx - 0.5,
+            cy=(self.cy + 0.5) * sy - 0.5,
+            distortion_model=self.distortion_model,
+            distortion=self.distortion,
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "width": self.width,
+            "height": self.height,
+            "fx": self.fx,
+            "fy": self.fy,
+            "cx": self.cx,
+            "cy": self.cy,
+            "distortion_model": self.distortion_model,
+            "distortion": list(self.distortion),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> CameraIntrinsics:
+        return cls(
+            width=int(d["width"]),
+            height=int(d["height"]),
+            fx=float(d["fx"]),
+            fy=float(d["fy"]),
+            cx=float(d["cx"]),
+            cy=float(d["cy"]),
+            distortion_model=str(d.get("distortion_model", "")),
+            distortion=tuple(float(x) for x in d.get("distortion", ())),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class RGBDFrame:
+    """One registered colour + depth frame from a log.
+
+    Attributes
+    ----------
+    index : int
+        0-based index of the frame in the log (after colour/depth pairing).
+    log_time_ns : int
+        Timestamp of the depth image (header stamp, else log time), integer nanoseconds.
+    color_rgb : ndarray, (H, W, 3) uint8
+        Colour image in RGB order, registered to the depth image (same pixel grid).
+    depth_m : ndarray, (H, W) float32
+        Depth along the optical axis in metres; NaN where the camera has no reading.
+    intrinsics : CameraIntrinsics
+        Of the depth (= registered colour) image.
+    camera_frame_id : str
+        The optical frame the images are in (``header.frame_id``).
+    T_base_from_camera : ndarray, (4, 4) float64, or None
+        Robot base from camera optical frame, metres; ``None`` when the log has no extrinsics.
+    """
+
+    index: int
+    log_time_ns: int
+    color_rgb: np.ndarray
+    depth_m: np.ndarray
+    intrinsics: CameraIntrinsics
+    camera_frame_id: str = ""
+    T_base_from_camera: np.ndarray | None = None
+    extras: dict = field(default_factory=dict)
+
+
+def back_project(depth_m: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+    """Organized back-projection of a depth image into the camera frame.
+
+    Parameters
+    ----------
+    depth_m : ndarray, (H, W) float
+        Depth along the optical axis in metres; NaN or 0 = no reading.
+    intrinsics : CameraIntrinsics
+        Of that depth image.
+
+    Returns
+    -------
+    ndarray, (H, W, 3) float32
+        Points in the camera optical frame (x right, y down, z forward), metres; NaN where the
+        depth has no reading. ``x = (u - cx) z / fx``, ``y = (v - cy) z / fy``.
+    """
+    h, w = depth_m.shape
+    if (w, h) != (intrinsics.width, intrinsics.height):
+        raise ValueError(
+            f"depth image is {w}x{h} but the intrinsics are for "
+            f"{intrinsics.width}x{intrinsics.height}"
+        )
+    z = np.asarray(depth_m, dtype=np.float32)
+    z = np.where(z > 0, z, np.nan).astype(np.float32)
+    u = (np.arange(w, dtype=np.float32) - np.float32(intrinsics.cx)) / np.float32(intrinsics.fx)
+    v = (np.arange(h, dtype=np.float32) - np.float32(intrinsics.cy)) / np.float32(intrinsics.fy)
+    out = np.empty((h, w, 3), dtype=np.float32)
+    out[..., 0] = u[None, :] * z
+    out[..., 1] = v[:, None] * z
+    out[..., 2] = z
+    return out

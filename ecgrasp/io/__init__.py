@@ -1,0 +1,1 @@
+"""I/O layer: recorded RGB-D logs in, stage artifacts in and out. Algorithms never import it."""
