@@ -1,0 +1,38 @@
+"""Back-projection and intrinsics scaling against the pinhole forward model."""
+
+import numpy as np
+import pytest
+
+from ecgrasp.camera import CameraIntrinsics, back_project
+
+
+def test_back_projection_inverts_projection():
+    K = CameraIntrinsics(width=64, height=48, fx=50.0, fy=52.0, cx=31.2, cy=24.7)
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.5, 2.0, size=(48, 64)).astype(np.float32)
+    depth[3, 5] = 0.0
+    depth[7, 9] = np.nan
+    pts = back_project(depth, K)
+    assert pts.shape == (48, 64, 3)
+    assert pts.dtype == np.float32
+    assert np.isnan(pts[3, 5]).all() and np.isnan(pts[7, 9]).all()
+    ok = np.isfinite(pts[..., 2])
+    u = pts[..., 0] / pts[..., 2] * K.fx + K.cx
+    v = pts[..., 1] / pts[..., 2] * K.fy + K.cy
+    uu, vv = np.meshgrid(np.arange(64), np.arange(48))
+    np.testing.assert_allclose(u[ok], uu[ok], atol=1e-3)
+    np.testing.assert_allclose(v[ok], vv[ok], atol=1e-3)
+
+
+def test_back_projection_rejects_mismatched_size():
+    K = CameraIntrinsics(width=64, height=48, fx=50.0, fy=50.0, cx=32, cy=24)
+    with pytest.raises(ValueError, match="depth image is 10x20 but the intrinsics are for 64x48"):
+        back_project(np.ones((20, 10)), K)
+
+
+def test_scaled_intrinsics_keep_pixel_centres():
+    K = CameraIntrinsics(width=1920, height=1080, fx=1081.4, fy=1081.4, cx=959.5, cy=539.5)
+    q = K.scaled(960, 540)
+    assert q.fx == pytest.approx(540.7)
+    assert q.cx == pytest.approx(479.5) and q.cy == pytest.approx(269.5)
+    assert CameraIntrinsics.from_dict(q.to_dict()) == q
