@@ -51,32 +51,21 @@ _register()
 
 
 def main() -> None:
-    """Console-script entry point: run the app, turn ecgrasp errors into one line and exit 1."""
+    """Console-script entry point: run the app, turn ecgrasp errors into one line and exit 1.
+
+    Usage errors are Click's own (exit 2, with the usage line); anything that is not an
+    :class:`~ecgrasp.errors.EcgraspError` is a bug and says so, traceback only under --debug.
+    """
     from ecgrasp.errors import EcgraspError
 
     try:
-        app(standalone_mode=False)
-    except typer.Exit as e:
-        sys.exit(e.exit_code)
-    except typer.Abort:
-        sys.stderr.write("aborted\n")
-        sys.exit(130)
-    except KeyboardInterrupt:
-        sys.stderr.write("interrupted\n")
-        sys.exit(130)
+        app()  # standalone mode: Click prints usage errors and exits 2 by itself
     except EcgraspError as e:
         if state.DEBUG:
             raise
         sys.stderr.write(f"error: {e}\n")
         sys.exit(1)
-    except Exception as e:  # click usage errors
-        import click
-
-        if isinstance(e, click.exceptions.ClickException):
-            e.show()
-            sys.exit(e.exit_code)
-        if isinstance(e, click.exceptions.Exit):
-            sys.exit(e.exit_code)
+    except Exception as e:
         if state.DEBUG:
             raise
         sys.stderr.write(

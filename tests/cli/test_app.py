@@ -1,0 +1,44 @@
+"""The command-line shell: help, exit codes, and that heavy libraries stay unimported."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
+
+
+def test_help_imports_no_heavy_library():
+    code = (
+        "import sys\n"
+        "from typer.testing import CliRunner\n"
+        "from cli.app import app\n"
+        "r = CliRunner().invoke(app, ['--help'])\n"
+        "assert r.exit_code == 0, r.output\n"
+        "heavy = sorted(m for m in ('torch', 'open3d', 'rerun', 'cv2', 'mcap_ros2', 'rosbags')"
+        " if m in sys.modules)\n"
+        "print(','.join(heavy))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+
+
+def test_every_subcommand_help_has_an_example():
+    from typer.main import get_command
+
+    from cli.app import app
+
+    group = get_command(app)
+    names = list(group.commands)
+    for name in names:
+        r = subprocess.run([ECGRASP, name, "--help"], capture_output=True, text=True)
+        assert r.returncode == 0, (name, r.stderr)
+        assert "Example" in r.stdout or "example" in r.stdout, name
+
+
+def test_unknown_command_is_a_usage_error():
+    r = subprocess.run([ECGRASP, "no-such-command"], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "No such command" in r.stderr
+    assert "Traceback" not in r.stderr
