@@ -1,0 +1,103 @@
+"""``ecgrasp info LOG``: describe the RGB-D streams of a recorded log."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from cli.output import emit_json, say, warn
+
+
+def _human(d: dict) -> list[str]:
+    c, dp, ci = d["color"], d["depth"], d["camera_info"]
+    k = d["intrinsics"]
+    span = d["time_span"]
+    lines = [
+        f"{d['path']}  ({d['format']}, {d['size_bytes'] / 1e6:.1f} MB)",
+        f"  frames      {d['frame_count']} x {d['width']}x{d['height']}  "
+        f"(streams chosen by: {d['selected_by']})",
+        f"  colour      {c['topic']}  {c['type'].rsplit('/', 1)[-1]} {c['encoding']}  "
+        f"{c['width']}x{c['height']}  x{c['count']}"
+        + ("  (resized to the depth size)" if d["color_resized"] else ""),
+        f"  depth       {dp['topic']}  {dp['type'].rsplit('/', 1)[-1]} {dp['encoding']}  "
+        f"{dp['width']}x{dp['height']}  x{dp['count']}  frame {dp['frame_id'] or '-'}",
+        f"  camera_info {ci['topic']}  x{ci['count']}" if ci else "  camera_info none",
+        f"  intrinsics  fx {k['fx']:.3f}  fy {k['fy']:.3f}  cx {k['cx']:.3f}  cy {k['cy']:.3f}"
+        f"  ({d['intrinsics_source']})",
+        f"  time span   {span['duration_s']:.3f} s  (start {span['start_ns']} ns)",
+    ]
+    e = d["extrinsics"]
+    if e:
+        t = [row[3] for row in e["T_base_from_camera"][:3]]
+        lines.append(
+            f"  extrinsics  {e['source']}: {e['base_frame']} <- {e['camera_frame'] or 'camera'}"
+            f"  t = ({t[0]:.3f}, {t[1]:.3f}, {t[2]:.3f}) m"
+        )
+    else:
+        lines.append("  extrinsics  none (the table frame will come from the plane)")
+    return lines
+
+
+def info(
+    log: Annotated[
+        Path,
+        typer.Argument(help="ROS 2 .mcap file, rosbag2 directory (metadata.yaml) or ROS 1 .bag."),
+    ],
+    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    color_topic: Annotated[
+        str | None, typer.Option("--color-topic", help="Colour image topic.")
+    ] = None,
+    depth_topic: Annotated[
+        str | None, typer.Option("--depth-topic", help="Registered depth image topic.")
+    ] = None,
+    info_topic: Annotated[
+        str | None, typer.Option("--info-topic", help="CameraInfo topic of the depth.")
+    ] = None,
+    extrinsics: Annotated[
+        Path | None,
+        typer.Option("--extrinsics", help="YAML/JSON file with a 4x4 T_base_from_camera (metres)."),
+    ] = None,
+    intrinsics: Annotated[
+        str | None,
+        typer.Option(
+            "--intrinsics",
+            help="fx,fy,cx,cy[,width,height] in pixels, or a YAML/JSON file; overrides "
+            "camera_info.",
+        ),
+    ] = None,
+    pair_tolerance_ms: Annotated[
+        float,
+        typer.Option("--pair-tolerance-ms", min=0.0, help="Largest colour-depth stamp gap paired."),
+    ] = 20.0,
+) -> None:
+    """Describe a recorded RGB-D log: streams, frames, intrinsics, time span, extrinsics.
+
+    Example: ecgrasp info ../shared/realdata/ros/uois_rgbd_ros2 --json
+    """
+    from ecgrasp.io.extrinsics import parse_intrinsics
+    from ecgrasp.io.log_reader import open_log
+
+    K = parse_intrinsics(intrinsics) if intrinsics else None
+    with open_log(
+        log,
+        color_topic=color_topic,
+        depth_topic=depth_topic,
+        info_topic=info_topic,
+        extrinsics_path=extrinsics,
+        intrinsics=K,
+        pair_tolerance_ms=pair_tolerance_ms,
+    ) as rgbd:
+        d = rgbd.describe().to_dict()
+    if json_out:
+        emit_json(d)
+        return
+    for line in _human(d):
+        say(line)
+    for w in d["warnings"]:
+        warn(w)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("info")(info)

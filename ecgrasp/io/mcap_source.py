@@ -1,0 +1,266 @@
+"""ROS 2 MCAP logs (a bare ``.mcap`` file or a rosbag2 directory) as a message stream.
+
+An indexed file is read with mcap's seeking reader (chunk by chunk, in log-time order, never
+the whole file at once). A file whose footer or summary is missing or unreadable — a recording
+that was cut off — is read with the streaming record reader from the start, in file order,
+until the first damaged record; :attr:`McapSource.damage` then says where and why reading
+stopped, and the caller reports it as a warning. CDR payloads are decoded with
+``mcap_ros2.decoder.DecoderFactory``, one factory per file (schema ids restart in every file).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Collection, Iterator
+from pathlib import Path
+from typing import IO, Any
+
+from ecgrasp.errors import LogReadError
+from ecgrasp.io.message_source import RawMessage, normalise_msgtype
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def rosbag2_files(directory: Path) -> list[Path]:
+    """The MCAP files of a rosbag2 directory, from its ``metadata.yaml``."""
+    meta_path = directory / "metadata.yaml"
+    if not meta_path.is_file():
+        raise LogReadError(
+            f"{directory} is a directory without metadata.yaml, so it is not a rosbag2 "
+            "recording; pass the .mcap file itself or the bag directory"
+        )
+    import yaml
+
+    try:
+        meta = yaml.safe_load(meta_path.read_text())
+        info = meta["rosbag2_bagfile_information"]
+    except Exception as err:
+        raise LogReadError(
+            f"{meta_path} is not a rosbag2 metadata file ({type(err).__name__})"
+        ) from err
+    storage = str(info.get("storage_identifier", ""))
+    if storage != "mcap":
+        raise LogReadError(
+            f"{directory} uses rosbag2 storage {storage!r}; ecgrasp reads MCAP storage "
+            f"(convert it with: ros2 bag convert -i {directory} -o out.yaml, storage_id: mcap)"
+        )
+    if str(info.get("compression_mode", "") or "").upper() not in ("", "NONE"):
+        raise LogReadError(
+            f"{directory} is compressed by rosbag2 ({info.get('compression_mode')}/"
+            f"{info.get('compression_format')}); decompress it first "
+            "(ros2 bag decompress), MCAP chunk compression is read directly"
+        )
+    rel = info.get("relative_file_paths") or [
+        f["path"] for f in info.get("files", []) if "path" in f
+    ]
+    files = [directory / str(r) for r in rel]
+    if not files:
+        raise LogReadError(f"{meta_path} lists no data files")
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        raise LogReadError(f"{directory}: metadata.yaml lists missing files: {', '.join(missing)}")
+    return files
+
+
+class _File:
+    """One open MCAP file: its reader mode, decoder factory, and decoders by schema id."""
+
+    def __init__(self, path: Path) -> None:
+        from mcap.exceptions import McapError
+        from mcap.reader import SeekingReader
+        from mcap_ros2.decoder import DecoderFactory
+
+        self.path = path
+        self.size = path.stat().st_size
+        if self.size == 0:
+            raise LogReadError(f"{path} is empty (0 bytes)")
+        self.stream: IO[bytes] = path.open("rb")
+        head = self.stream.read(len(MCAP_MAGIC))
+        if head != MCAP_MAGIC:
+            self.stream.close()
+            raise LogReadError(
+                f"{path} is not an MCAP file (it does not start with the MCAP magic bytes); "
+                "is it corrupt, or a different format?"
+            )
+        self.stream.seek(0)
+        self.factory = DecoderFactory()
+        self.decoders: dict[int, Any] = {}
+        self.summary = None
+        self.footer_problem: str | None = None
+        # A damaged record claiming gigabytes must not make the reader allocate them.
+        self.record_limit = self.size + 1024
+        try:
+            self.reader = SeekingReader(
+                self.stream, validate_crcs=True, record_size_limit=self.record_limit
+            )
+            self.summary = self.reader.get_summary()
+            if self.summary is not None and not self.summary.chunk_indexes:
+                self.summary = None  # unchunked or unindexed: stream it
+        except (McapError, OSError, ValueError, EOFError, StopIteration) as err:
+            self.footer_problem = _describe(err)
+            self.summary = None
+
+    def close(self) -> None:
+        self.stream.close()
+
+
+def _describe(err: BaseException) -> str:
+    text = str(err).splitlines()[0] if str(err) else ""
+    return f"{type(err).__name__}: {text}" if text else type(err).__name__
+
+
+class McapSource:
+    """Message stream of one ``.mcap`` file or of the files of a rosbag2 directory."""
+
+    def __init__(self, path: str | Path) -> None:
+        p = Path(path)
+        if p.is_dir():
+            self.kind = "rosbag2"
+            paths = rosbag2_files(p)
+        else:
+            self.kind = "mcap"
+            paths = [p]
+        self.path = p
+        self._files: list[_File] = []
+        try:
+            for f in paths:
+                self._files.append(_File(f))
+        except BaseException:
+            self.close()
+            raise
+        self.damage: str | None = None
+        self.metadata: dict[str, dict[str, str]] = {}
+        self._stream_metadata: dict[str, dict[str, str]] = {}
+        for f in self._files:
+            if f.summary is not None:
+                try:
+                    for m in f.reader.iter_metadata():
+                        self.metadata[m.name] = dict(m.metadata)
+                except Exception as err:  # damaged metadata index: not fatal
+                    self.damage = f"metadata unreadable ({_describe(err)})"
+
+    @property
+    def indexed(self) -> bool:
+        """True when every file has an intact summary (seeking reader)."""
+        return all(f.summary is not None for f in self._files)
+
+    @property
+    def footer_problems(self) -> list[str]:
+        return [f"{f.path.name}: {f.footer_problem}" for f in self._files if f.footer_problem]
+
+    def close(self) -> None:
+        for f in self._files:
+            f.close()
+
+    def messages(self, topics: Collection[str] | None = None) -> Iterator[RawMessage]:
+        """Stream messages in log-time order (file order for unindexed files).
+
+        Stops at the first damaged record, setting :attr:`damage`; metadata records met while
+        streaming an unindexed file are added to :attr:`metadata`.
+        """
+        self.damage = None
+        wanted = set(topics) if topics is not None else None
+        for k, f in enumerate(self._files):
+            it = self._seeking(f, k, wanted) if f.summary is not None else self._streaming(f, k)
+            try:
+                for msg in it:
+                    if wanted is None or msg.topic in wanted:
+                        yield msg
+            except Exception as err:
+                self.damage = f"{f.path.name}: {_describe(err)}"
+                return
+            if f.summary is None and f.footer_problem and self.damage is None:
+                self.damage = f"{f.path.name}: no intact footer/summary ({f.footer_problem})"
+
+    def _seeking(self, f: _File, k: int, wanted: set[str] | None) -> Iterator[RawMessage]:
+        channels = f.summary.channels
+        schemas = f.summary.schemas
+        names = {
+            cid: _type_name(schemas.get(ch.schema_id), ch.message_encoding)
+            for cid, ch in channels.items()
+        }
+        for schema, channel, message in f.reader.iter_messages(
+            topics=list(wanted) if wanted is not None else None, log_time_order=True
+        ):
+            yield RawMessage(
+                channel.topic,
+                names[channel.id],
+                int(message.log_time),
+                message.data,
+                (k, schema, channel),
+            )
+
+    def _streaming(self, f: _File, k: int) -> Iterator[RawMessage]:
+        from mcap.records import Channel, DataEnd, Footer, Message, Metadata, Schema
+        from mcap.stream_reader import StreamReader
+
+        f.stream.seek(0)
+        schemas: dict[int, Any] = {}
+        channels: dict[int, Any] = {}
+        reader = StreamReader(f.stream, validate_crcs=True, record_size_limit=f.record_limit)
+        for record in reader.records:
+            if isinstance(record, Schema):
+                schemas[record.id] = record
+            elif isinstance(record, Channel):
+                channels[record.id] = record
+            elif isinstance(record, Message):
+                channel = channels.get(record.channel_id)
+                if channel is None:
+                    raise LogReadError(f"message on unknown channel {record.channel_id}")
+                schema = schemas.get(channel.schema_id)
+                yield RawMessage(
+                    channel.topic,
+                    _type_name(schema, channel.message_encoding),
+                    int(record.log_time),
+                    record.data,
+                    (k, schema, channel),
+                )
+            elif isinstance(record, Metadata):
+                self.metadata[record.name] = dict(record.metadata)
+            elif isinstance(record, (DataEnd, Footer)):
+                return
+
+    def decode(self, message: RawMessage) -> Any:
+        k, schema, channel = message.handle
+        f = self._files[k]
+        if schema is None or channel.message_encoding != "cdr":
+            raise LogReadError(
+                f"{message.topic} is not CDR-encoded ROS 2 data ({channel.message_encoding})"
+            )
+        dec = f.decoders.get(schema.id)
+        if dec is None:
+            dec = f.factory.decoder_for(channel.message_encoding, schema)
+            if dec is None:
+                raise LogReadError(f"no decoder for {schema.name} on {message.topic}")
+            f.decoders[schema.id] = dec
+        try:
+            return dec(message.data)
+        except Exception as err:
+            raise LogReadError(
+                f"message on {message.topic} at {message.log_time_ns} ns cannot be decoded as "
+                f"{schema.name} ({_describe(err)}); the log is corrupt"
+            ) from err
+
+
+def _type_name(schema: Any, message_encoding: str) -> str:
+    if schema is None:
+        return ""
+    if message_encoding != "cdr":
+        return f"{schema.name} ({message_encoding})"
+    return normalise_msgtype(schema.name)
+
+
+def is_mcap_file(path: Path) -> bool:
+    """True when the file starts with the MCAP magic bytes."""
+    try:
+        with path.open("rb") as fh:
+            return fh.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+    except OSError:
+        return False
+
+
+def file_size(path: Path) -> int:
+    """Size in bytes of a file, or of all files under a directory."""
+    if path.is_dir():
+        return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+    return os.path.getsize(path)
