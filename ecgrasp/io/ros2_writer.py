@@ -42,9 +42,13 @@ class Ros2McapWriter:
         Where to write.
     compression : {"zstd", "lz4", "none"}
         Chunk compression.
+    chunk_size : int
+        Bytes of messages per chunk (small chunks let tests cut a file between frames).
     """
 
-    def __init__(self, output: str | IO[Any], *, compression: str = "zstd") -> None:
+    def __init__(
+        self, output: str | IO[Any], *, compression: str = "zstd", chunk_size: int = 1024 * 1024
+    ) -> None:
         from mcap.writer import CompressionType
         from mcap_ros2.writer import Writer
 
@@ -53,7 +57,7 @@ class Ros2McapWriter:
             "lz4": CompressionType.LZ4,
             "none": CompressionType.NONE,
         }[compression]
-        self._writer = Writer(output, compression=comp)
+        self._writer = Writer(output, compression=comp, chunk_size=chunk_size)
         self._schemas: dict[str, Any] = {}
         self._seq: dict[str, int] = {}
         self._json_channels: dict[str, int] = {}
