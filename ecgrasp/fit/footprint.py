@@ -1,0 +1,149 @@
+"""An object's footprint (BRIEF.md stage 3): major axis, 3-D box, envelope rectangle Rs and its
+circumscribed ellipse El, all in the table frame (z = height above the table).
+
+- PCA of the points' (x, y) gives the principal (major) axis in the table plane.
+- The minimal 3-D box along those axes with a vertical axis spans the points' extents along the
+  major axis u, the minor axis v and from the table (z = 0) up to the top; projected vertically,
+  its vertices give the rectangle Rs itself, oriented along the major axis (the paper's).
+- ``method="min-area"`` instead takes the minimum-area rectangle of the projected points' convex
+  hull (``cv2.minAreaRect``): PCA is not minimal for every shape (an L, a mug with its handle).
+- El, the minimum-area ellipse through Rs's corners sharing its axes, has semi-axes
+  a = √2·l, b = √2·w for half-sides l ≥ w (area π/2 times the rectangle's).
+
+Yaw convention: the major axis direction in (−π/2, π/2]. Near-square footprints (the two sides
+within ``square_tol``) have no meaningful major axis: the rectangle axis nearest the table X
+axis is taken (yaw in (−π/4, π/4]) and both sides are reported as the longer one, so that the
+choice is the same in every frame and the footprint never shrinks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+SQRT2 = float(np.sqrt(2.0))
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """One object's fitted footprint and box, table frame, metres and radians.
+
+    Attributes
+    ----------
+    center_m : ndarray, (3,) float64
+        Centre of the 3-D box: footprint centre x, y and z = height / 2.
+    yaw_rad : float
+        Direction of the major axis, in (−π/2, π/2].
+    size_m : ndarray, (3,) float64
+        Length (along the major axis) ≥ width, height.
+    corners_m : ndarray, (4, 2) float64
+        Rs's corners, counter-clockwise.
+    ellipse_semi_axes_m : ndarray, (2,) float64
+        a ≥ b of El (centre = ``center_m[:2]``, yaw = ``yaw_rad``).
+    """
+
+    center_m: np.ndarray
+    yaw_rad: float
+    size_m: np.ndarray
+    corners_m: np.ndarray
+    ellipse_semi_axes_m: np.ndarray
+
+
+def canonical_yaw(yaw_rad: float) -> float:
+    """An axis direction folded into (−π/2, π/2] (an axis has no sign)."""
+    y = float(np.mod(yaw_rad + np.pi / 2, np.pi) - np.pi / 2)  # [−π/2, π/2)
+    if y <= -np.pi / 2 + 1e-12:
+        y = np.pi / 2
+    return y
+
+
+def pca_yaw(xy_m: np.ndarray) -> float:
+    """Direction of the principal axis of (N, 2) points, in (−π/2, π/2]."""
+    q = xy_m - xy_m.mean(axis=0)
+    cxx = float(q[:, 0] @ q[:, 0])
+    cyy = float(q[:, 1] @ q[:, 1])
+    cxy = float(q[:, 0] @ q[:, 1])
+    # closed form of the 2x2 eigenvector of the largest eigenvalue
+    return canonical_yaw(0.5 * np.arctan2(2.0 * cxy, cxx - cyy))
+
+
+def min_area_yaw(xy_m: np.ndarray) -> float:
+    """Direction of one side of the minimum-area rectangle of (N, 2) points."""
+    import cv2
+
+    pts = np.ascontiguousarray((xy_m - xy_m.mean(axis=0)) * 1000.0, dtype=np.float32)
+    hull = cv2.convexHull(pts)
+    (_, _), (_, _), angle_deg = cv2.minAreaRect(hull)
+    return canonical_yaw(np.radians(angle_deg))
+
+
+def rectangle_corners(center_xy: np.ndarray, yaw_rad: float, length: float, width: float):
+    """(4, 2) corners of a rectangle, counter-clockwise, starting at (+l/2, −w/2) in its frame."""
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    R = np.array([[c, -s], [s, c]])
+    local = np.array([[1, -1], [1, 1], [-1, 1], [-1, -1]], dtype=np.float64)
+    local *= np.array([length / 2, width / 2])
+    return center_xy[None, :] + local @ R.T
+
+
+def fit_footprint(
+    points_table_m: np.ndarray,
+    *,
+    method: str = "pca",
+    trim: float = 0.005,
+    square_tol: float = 0.05,
+) -> Footprint:
+    """Fit Rs, El and the box of one object's points.
+
+    Parameters
+    ----------
+    points_table_m : ndarray, (N, 3) float, N ≥ 3
+        The object's points in the table frame (z = height above the table), metres.
+    method : {"pca", "min-area"}
+        How Rs is oriented: the points' principal axis, or the minimum-area rectangle.
+    trim : float
+        Share of points ignored at each end of every extent (flying pixels on the rims).
+    square_tol : float
+        Sides within this relative difference make a near-square footprint (see module doc).
+
+    Returns
+    -------
+    Footprint
+    """
+    pts = np.asarray(points_table_m, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 3:
+        raise ValueError(f"need (N>=3, 3) points, got shape {pts.shape}")
+    if method not in ("pca", "min-area"):
+        raise ValueError(f"method must be 'pca' or 'min-area', got {method!r}")
+    xy = pts[:, :2]
+    yaw = pca_yaw(xy) if method == "pca" else min_area_yaw(xy)
+    c, s = np.cos(yaw), np.sin(yaw)
+    u = xy @ np.array([c, s])
+    v = xy @ np.array([-s, c])
+    if trim > 0 and len(pts) >= 20:
+        u0, u1 = np.quantile(u, [trim, 1 - trim])
+        v0, v1 = np.quantile(v, [trim, 1 - trim])
+        top = float(np.quantile(pts[:, 2], 1 - trim))
+    else:
+        u0, u1, v0, v1 = u.min(), u.max(), v.min(), v.max()
+        top = float(pts[:, 2].max())
+    length, width = float(u1 - u0), float(v1 - v0)
+    cu, cv = (u0 + u1) / 2, (v0 + v1) / 2
+    center_xy = np.array([cu * c - cv * s, cu * s + cv * c])
+    if width > length:
+        length, width = width, length
+        yaw = canonical_yaw(yaw + np.pi / 2)
+    if length - width <= square_tol * length:
+        # near-square: the side nearest the table X axis, both sides the longer
+        if abs(yaw) > np.pi / 4:
+            yaw = canonical_yaw(yaw + np.pi / 2)
+        width = length
+    height = max(top, 0.0)
+    return Footprint(
+        center_m=np.array([center_xy[0], center_xy[1], height / 2]),
+        yaw_rad=float(yaw),
+        size_m=np.array([length, width, height]),
+        corners_m=rectangle_corners(center_xy, yaw, length, width),
+        ellipse_semi_axes_m=np.array([SQRT2 * length / 2, SQRT2 * width / 2]),
+    )

@@ -1,0 +1,146 @@
+"""The straight-pass (pass-through) filter: points above the table, inside the workspace."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def table_extent(
+    points_table: np.ndarray, table_mask: np.ndarray, *, trim: float = 0.005
+) -> np.ndarray:
+    """The table's extent in the table frame: trimmed XY bounds of its inlier points.
+
+    Parameters
+    ----------
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    table_mask : ndarray, (H, W) bool
+        Pixels on the table plane.
+    trim : float
+        Share of points ignored at each end (stray inliers far away on the plane).
+
+    Returns
+    -------
+    ndarray, (4,) float64
+        ``[xmin, ymin, xmax, ymax]`` in metres; NaN when the mask is empty.
+    """
+    xy = points_table[table_mask][:, :2].astype(np.float64)
+    if len(xy) == 0:
+        return np.full(4, np.nan)
+    lo = np.quantile(xy, trim, axis=0)
+    hi = np.quantile(xy, 1.0 - trim, axis=0)
+    return np.array([lo[0], lo[1], hi[0], hi[1]])
+
+
+def table_hull(
+    points_table: np.ndarray, table_mask: np.ndarray, *, stride: int = 4, open_px: int = 5
+) -> np.ndarray:
+    """The table's extent as the convex hull of its inlier points, in the table frame.
+
+    The inlier mask is first opened (``open_px`` square) so that thin strips and stray pixels
+    that happen to lie on the plane (a far floor line, a shelf edge) do not widen it.
+
+    Parameters
+    ----------
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    table_mask : ndarray, (H, W) bool
+        Pixels on the table plane.
+    stride : int
+        Every ``stride``-th pixel in each direction feeds the hull.
+
+    Returns
+    -------
+    ndarray, (K, 2) float64
+        Hull vertices (x, y) in metres, counter-clockwise; (0, 2) when the mask is empty.
+    """
+    import cv2
+
+    m = table_mask.astype(np.uint8)
+    if open_px > 1:
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((open_px, open_px), np.uint8))
+    sub = m[::stride, ::stride].astype(bool)
+    xy = points_table[::stride, ::stride, :2][sub].astype(np.float32)
+    if len(xy) < 3:
+        return np.zeros((0, 2))
+    hull = cv2.convexHull(xy, clockwise=False).reshape(-1, 2).astype(np.float64)
+    # cv2's orientation flag is for a y-down image; make it counter-clockwise in x-right/y-up
+    area2 = np.sum(hull[:, 0] * np.roll(hull[:, 1], -1) - np.roll(hull[:, 0], -1) * hull[:, 1])
+    return hull if area2 >= 0 else hull[::-1].copy()
+
+
+def inside_polygon(xy_m: np.ndarray, polygon_m: np.ndarray, *, cell_m: float = 0.004) -> np.ndarray:
+    """Which points lie inside a polygon, by rasterising it on a ``cell_m`` grid.
+
+    Parameters
+    ----------
+    xy_m : ndarray, (..., 2) float
+        Points, metres (NaN = outside).
+    polygon_m : ndarray, (K, 2) float
+        Polygon vertices in the same frame.
+
+    Returns
+    -------
+    ndarray, (...) bool
+    """
+    import cv2
+
+    xy = np.asarray(xy_m)
+    if len(polygon_m) < 3:
+        return np.zeros(xy.shape[:-1], dtype=bool)
+    lo = polygon_m.min(axis=0)
+    hi = polygon_m.max(axis=0)
+    nx, ny = (np.ceil((hi - lo) / cell_m).astype(int) + 2).tolist()
+    grid = np.zeros((ny, nx), dtype=np.uint8)
+    verts = np.round((polygon_m - lo) / cell_m).astype(np.int32)
+    cv2.fillPoly(grid, [verts.reshape(-1, 1, 2)], 1)
+    with np.errstate(invalid="ignore"):
+        ij = np.floor((xy - lo) / cell_m + 0.5)
+        ok = np.isfinite(ij).all(axis=-1)
+        ok &= (ij[..., 0] >= 0) & (ij[..., 0] < nx) & (ij[..., 1] >= 0) & (ij[..., 1] < ny)
+    out = np.zeros(xy.shape[:-1], dtype=bool)
+    ii = ij[ok].astype(np.int64)
+    out[ok] = grid[ii[:, 1], ii[:, 0]].astype(bool)
+    return out
+
+
+def passthrough_mask(
+    points_table: np.ndarray,
+    *,
+    height_min_m: float,
+    height_max_m: float,
+    workspace_m: np.ndarray | None = None,
+    xy_m: np.ndarray | None = None,
+    polygon_m: np.ndarray | None = None,
+) -> np.ndarray:
+    """Pixels whose point lies ``height_min_m ≤ z ≤ height_max_m`` above the table, in the
+    workspace.
+
+    Parameters
+    ----------
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame (z = height above the table), metres; NaN = none.
+    workspace_m : array-like, (4,), optional
+        ``[xmin, ymin, xmax, ymax]``, metres, tested against ``xy_m``.
+    xy_m : ndarray, (H, W, 2), optional
+        The coordinates tested against the workspace (e.g. base-frame x, y); default the
+        table-frame x, y.
+    polygon_m : ndarray, (K, 2), optional
+        A table-frame polygon (the table's hull) the points must also lie in.
+
+    Returns
+    -------
+    ndarray, (H, W) bool
+    """
+    z = points_table[..., 2]
+    with np.errstate(invalid="ignore"):
+        keep = (z >= height_min_m) & (z <= height_max_m)
+        if workspace_m is not None:
+            xmin, ymin, xmax, ymax = (float(v) for v in workspace_m)
+            xy = points_table[..., :2] if xy_m is None else xy_m
+            x, y = xy[..., 0], xy[..., 1]
+            keep &= (x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax)
+    if polygon_m is not None:
+        sel = np.nonzero(keep)
+        keep[sel] = inside_polygon(points_table[sel][:, :2], polygon_m)
+    return keep

@@ -1,0 +1,215 @@
+"""The table plane: seeded, vectorised RANSAC on a subsample, least-squares refinement.
+
+The table is the dominant *supporting* plane: among the large planes of the scene that are
+parallel to the largest one (table, floor beyond it, box tops), the one closest to the camera
+that still has a sizeable share of the points; planes that are not parallel to it (walls, box
+sides) are never chosen. With extrinsics, a plane must also face the base +Z axis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PlaneFit:
+    """A fitted plane ``n·p + d = 0`` in the camera frame.
+
+    Attributes
+    ----------
+    status : str
+        ``"ok"`` or ``"failed"``.
+    reason : str or None
+        Why the fit failed (``None`` when ok).
+    plane : ndarray, (4,) float64
+        ``[nx, ny, nz, d]``, unit normal pointing towards the camera (``d > 0``); NaN if failed.
+    inlier_count : int
+        Points within the threshold of the refined plane.
+    rms_m : float
+        RMS distance of those inliers to the plane, metres.
+    """
+
+    status: str
+    reason: str | None
+    plane: np.ndarray
+    inlier_count: int = 0
+    rms_m: float = float("nan")
+
+
+def _failed(reason: str) -> PlaneFit:
+    return PlaneFit("failed", reason, np.full(4, np.nan))
+
+
+def refine_plane(points: np.ndarray) -> np.ndarray:
+    """Least-squares plane through ``points`` ((N, 3), N ≥ 3): smallest principal axis.
+
+    Returns ``[nx, ny, nz, d]`` (float64) with the normal towards the origin (the camera).
+    """
+    p = np.asarray(points, dtype=np.float64)
+    c = p.mean(axis=0)
+    q = p - c
+    cov = q.T @ q
+    _, vecs = np.linalg.eigh(cov)
+    n = vecs[:, 0]
+    d = -float(n @ c)
+    if d < 0:  # orient towards the camera: the camera (origin) has n·0 + d > 0
+        n, d = -n, -d
+    return np.array([n[0], n[1], n[2], d])
+
+
+def _ransac(
+    pts: np.ndarray, *, threshold_m: float, n_hypotheses: int, rng: np.random.Generator
+) -> np.ndarray | None:
+    """Best plane of ``n_hypotheses`` random triplets, all scored at once on ``pts``."""
+    n = len(pts)
+    if n < 3:
+        return None
+    idx = rng.integers(0, n, size=(n_hypotheses, 3))
+    a, b, c = pts[idx[:, 0]], pts[idx[:, 1]], pts[idx[:, 2]]
+    normals = np.cross(b - a, c - a)
+    norm = np.linalg.norm(normals, axis=1)
+    good = norm > 1e-9
+    if not good.any():
+        return None
+    normals = normals[good] / norm[good, None]
+    ds = -np.einsum("ij,ij->i", normals, a[good])
+    # (K, N) distances: one matrix product scores every hypothesis on every sample point.
+    dist = np.abs(pts @ normals.T + ds[None, :])
+    scores = (dist < threshold_m).sum(axis=0)
+    k = int(np.argmax(scores))
+    return np.array([*normals[k], ds[k]])
+
+
+def plane_distance(points: np.ndarray, plane: np.ndarray) -> np.ndarray:
+    """Signed distances ``n·p + d`` of (..., 3) points, computed column by column.
+
+    (A column-wise sum is ~10x faster than ``points @ n`` on an (N, 3) float32 array, and
+    fast on planar (component-major) storage viewed as (..., 3).)
+    """
+    n = np.asarray(plane[:3], dtype=np.float32)
+    out = points[..., 0] * n[0]
+    out += points[..., 1] * n[1]
+    out += points[..., 2] * n[2]
+    out += np.float32(plane[3])
+    return out
+
+
+def _orient(plane: np.ndarray) -> np.ndarray:
+    return -plane if plane[3] < 0 else plane
+
+
+def fit_table_plane(
+    points_cam: np.ndarray,
+    *,
+    threshold_m: float = 0.01,
+    n_hypotheses: int = 256,
+    sample_size: int = 2000,
+    max_planes: int = 3,
+    min_share: float = 0.08,
+    parallel_deg: float = 15.0,
+    support_ratio: float = 0.25,
+    up_base_cam: np.ndarray | None = None,
+    max_tilt_deg: float = 45.0,
+    refine_size: int = 20000,
+    rng: np.random.Generator | int | None = None,
+) -> PlaneFit:
+    """Find the table plane in a cloud.
+
+    Parameters
+    ----------
+    points_cam : ndarray, (N, 3) float
+        Finite points in the camera frame, metres (a component-major array viewed as (N, 3),
+        e.g. ``planar.T`` for a (3, N) array, is fastest).
+    threshold_m : float
+        RANSAC inlier distance.
+    n_hypotheses, sample_size : int
+        RANSAC triplets, scored on a random subsample of ``sample_size`` points.
+    max_planes : int
+        Planes extracted in sequence (each removes its inliers) as table candidates.
+    min_share : float
+        A candidate must hold at least this share of the points.
+    parallel_deg : float
+        Candidates within this angle of the largest plane's normal count as parallel to it.
+    support_ratio : float
+        A parallel candidate closer to the camera than the largest plane replaces it (table
+        above the floor) if it has at least this share of the largest plane's inliers; box tops
+        are smaller than that.
+    up_base_cam : ndarray, (3,), optional
+        The base +Z axis in the camera frame (with extrinsics): candidates tilted more than
+        ``max_tilt_deg`` from it (walls) are ignored.
+    refine_size : int
+        The least-squares refinement uses at most this many random inliers.
+    rng : Generator, int or None
+        Seeds the RANSAC sampling.
+
+    Returns
+    -------
+    PlaneFit
+        ``status="failed"`` with a reason when no plane holds enough points.
+    """
+    rng = np.random.default_rng(rng)
+    pts = np.asarray(points_cam, dtype=np.float32)
+    if pts.ndim != 2 or pts.shape[-1] != 3:
+        raise ValueError(f"points_cam must have shape (N, 3), got {pts.shape}")
+    n_all = len(pts)
+    if n_all < 100:
+        return _failed(f"only {n_all} valid depth points (need at least 100)")
+    sub = pts[rng.integers(0, n_all, size=min(sample_size, n_all))]
+    remaining = sub
+    candidates: list[np.ndarray] = []
+    for _ in range(max_planes):
+        if len(remaining) < 0.5 * min_share * len(sub) or len(remaining) < 10:
+            break
+        plane = _ransac(remaining, threshold_m=threshold_m, n_hypotheses=n_hypotheses, rng=rng)
+        if plane is None:
+            break
+        dist = np.abs(plane_distance(remaining, plane))
+        inl = dist < threshold_m
+        if inl.sum() < 3:
+            break
+        # refine on the subsample's inliers, then count on the subsample
+        plane = refine_plane(remaining[inl])
+        dist = np.abs(plane_distance(remaining, plane))
+        inl = dist < threshold_m
+        candidates.append(np.append(plane, inl.sum()))
+        remaining = remaining[~inl]
+    if up_base_cam is not None:
+        up = np.asarray(up_base_cam, dtype=np.float64)
+        up = up / np.linalg.norm(up)
+        cos_max = np.cos(np.radians(max_tilt_deg))
+        candidates = [c for c in candidates if abs(float(c[:3] @ up)) >= cos_max]
+    candidates = [c for c in candidates if c[4] >= min_share * len(sub)]
+    if not candidates:
+        return _failed(
+            "no plane holds enough depth points"
+            + (" and faces the base +Z axis" if up_base_cam is not None else "")
+        )
+    best = max(candidates, key=lambda c: c[4])
+    cos_par = np.cos(np.radians(parallel_deg))
+    chosen = best
+    for c in candidates:
+        parallel = abs(float(c[:3] @ best[:3])) >= cos_par
+        # d is the camera's distance from the plane: a smaller d is a plane closer to the
+        # camera (a table above the floor); 3 cm apart at least, so that a warped or noisy
+        # table's second band is never taken for another plane.
+        if parallel and c[4] >= support_ratio * best[4] and c[3] < chosen[3] - 0.03:
+            chosen = c
+    plane = chosen[:4]
+    # Final least-squares refinement on every inlier of the full cloud (two passes: the second
+    # with the tighter band of the refined plane).
+    # At most ``refine_size`` random inliers: a least-squares plane through 20 000 points is as
+    # good as through 300 000, for a fraction of the cost.
+    for thr in (threshold_m, 0.6 * threshold_m):
+        dist = np.abs(plane_distance(pts, plane))
+        inl = np.flatnonzero(dist < thr)
+        if len(inl) < 3:
+            return _failed("the plane's inliers vanished during refinement")
+        if len(inl) > refine_size:
+            inl = inl[rng.integers(0, len(inl), size=refine_size)]
+        plane = _orient(refine_plane(pts[inl]))
+    dist = plane_distance(pts, plane)
+    inl = np.abs(dist) < threshold_m
+    rms = float(np.sqrt(np.mean(dist[inl].astype(np.float64) ** 2)))
+    return PlaneFit("ok", None, plane, inlier_count=int(inl.sum()), rms_m=rms)

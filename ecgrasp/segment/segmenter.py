@@ -1,0 +1,369 @@
+"""One frame's segmentation (BRIEF.md stage 2): table plane, table frame, pass-through filter,
+detected objects from their boxes, untrained objects by clustering what is left.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ecgrasp.camera import CameraIntrinsics
+from ecgrasp.segment.cluster import grid_components, relabel_by_size
+from ecgrasp.segment.detected import assign_detections
+from ecgrasp.segment.passthrough import passthrough_mask, table_hull
+from ecgrasp.segment.plane import fit_table_plane
+from ecgrasp.segment.table_frame import table_frame
+
+
+@dataclass(frozen=True)
+class SegmentParams:
+    """Options of :func:`segment_frame` (metres, points).
+
+    ``workspace_m`` is ``[xmin, ymin, xmax, ymax]`` in the base frame when the frame has
+    extrinsics, else in the table frame; ``None`` = the table's extent.
+    """
+
+    height_min_m: float = 0.005
+    height_max_m: float = 0.40
+    workspace_m: tuple[float, float, float, float] | None = None
+    cluster_tolerance_m: float = 0.008
+    min_cluster_points: int = 40
+    max_cluster_points: int | None = None
+    plane_threshold_m: float = 0.01
+    ransac_hypotheses: int = 256
+    # the height threshold is raised to noise_sigmas x the plane's RMS residual on noisy
+    # tables, so that the table's own noise does not stick to the objects' feet
+    noise_sigmas: float = 2.5
+    # a clustered object must have >= 10 % of its points this high (noise blobs on the table
+    # are a few millimetres high; a pen lying flat is ~12 mm)
+    min_object_height_m: float = 0.01
+
+
+@dataclass
+class SegmentResult:
+    """What :func:`segment_frame` found in one frame.
+
+    Attributes
+    ----------
+    status, reason : str, str or None
+        ``"ok"``, or ``"failed"`` with why (no valid depth, no plane).
+    plane_camera : ndarray, (4,) float64
+        ``[nx, ny, nz, d]``, camera frame, unit normal towards the camera.
+    T_table_from_camera : ndarray, (4, 4) float64
+    T_base_from_table : ndarray, (4, 4) float64 or None
+    workspace_table_m : ndarray, (4,) float64
+        The workspace rectangle in the table frame (its bounding box when given in the base
+        frame).
+    labels : ndarray, (H, W) int32
+        Instance label image: 0 = table/background, k = object id.
+    ids, sources, object_labels, scores, point_counts : ndarrays, (N,)
+        Per-object records: int32 id (1..N), "detected"/"clustered", class label or
+        "unknown", float32 score (NaN for clustered), int32 pixel count.
+    detection_index : ndarray, (N,) int32
+        Row of the detection each object came from (-1 for clustered objects).
+    points_table_m : ndarray, (M, 3) float32
+        Every object's points in the table frame, concatenated in id order.
+    point_object_id : ndarray, (M,) int32
+        The object id of each point.
+    plane_inliers : int
+    plane_rms_m : float
+    table_hull_table_m : ndarray, (K, 2) float64
+        The table's convex hull (the default workspace), counter-clockwise; (0, 2) when a
+        workspace was given.
+    height_min_m : float
+        The height threshold used (``height_min_m``, raised on noisy tables).
+    timings_ms : dict of str to float
+    """
+
+    status: str
+    reason: str | None
+    plane_camera: np.ndarray
+    T_table_from_camera: np.ndarray
+    T_base_from_table: np.ndarray | None
+    workspace_table_m: np.ndarray
+    labels: np.ndarray
+    ids: np.ndarray
+    sources: np.ndarray
+    object_labels: np.ndarray
+    scores: np.ndarray
+    point_counts: np.ndarray
+    detection_index: np.ndarray
+    points_table_m: np.ndarray
+    point_object_id: np.ndarray
+    plane_inliers: int = 0
+    plane_rms_m: float = float("nan")
+    table_hull_table_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    height_min_m: float = float("nan")
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+    def points_of(self, object_id: int) -> np.ndarray:
+        """(K, 3) float32 table-frame points of one object."""
+        return self.points_table_m[self.point_object_id == object_id]
+
+
+def _empty_result(
+    shape: tuple[int, int],
+    status: str,
+    reason: str | None,
+    timings: dict[str, float],
+    *,
+    plane: np.ndarray | None = None,
+) -> SegmentResult:
+    return SegmentResult(
+        status=status,
+        reason=reason,
+        plane_camera=np.full(4, np.nan) if plane is None else plane,
+        T_table_from_camera=np.full((4, 4), np.nan),
+        T_base_from_table=None,
+        workspace_table_m=np.full(4, np.nan),
+        labels=np.zeros(shape, dtype=np.int32),
+        ids=np.zeros(0, np.int32),
+        sources=np.zeros(0, dtype="<U9"),
+        object_labels=np.zeros(0, dtype="<U1"),
+        scores=np.zeros(0, np.float32),
+        point_counts=np.zeros(0, np.int32),
+        detection_index=np.zeros(0, np.int32),
+        points_table_m=np.zeros((0, 3), np.float32),
+        point_object_id=np.zeros(0, np.int32),
+        timings_ms=timings,
+    )
+
+
+def _back_project_planar(depth_m: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+    """:func:`ecgrasp.camera.back_project` with component-major storage: a (3, H, W) array
+    viewed as (H, W, 3), so that every ``[..., k]`` is contiguous (3-10x faster arithmetic)."""
+    h, w = depth_m.shape
+    if (w, h) != (intrinsics.width, intrinsics.height):
+        raise ValueError(
+            f"depth image is {w}x{h} but the intrinsics are for "
+            f"{intrinsics.width}x{intrinsics.height}"
+        )
+    out = np.empty((3, h, w), dtype=np.float32)
+    z = np.asarray(depth_m, dtype=np.float32)
+    with np.errstate(invalid="ignore"):
+        np.copyto(out[2], np.where(z > 0, z, np.float32(np.nan)))
+    u = (np.arange(w, dtype=np.float32) - np.float32(intrinsics.cx)) / np.float32(intrinsics.fx)
+    v = (np.arange(h, dtype=np.float32) - np.float32(intrinsics.cy)) / np.float32(intrinsics.fy)
+    np.multiply(out[2], u[None, :], out=out[0])
+    np.multiply(out[2], v[:, None], out=out[1])
+    return out.transpose(1, 2, 0)
+
+
+def _transform_planar(T: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """``T`` applied to an (H, W, 3) cloud, returned in component-major storage."""
+    R = np.asarray(T, dtype=np.float32)[:3, :3]
+    t = np.asarray(T, dtype=np.float32)[:3, 3]
+    x, y, z = pts[..., 0], pts[..., 1], pts[..., 2]
+    out = np.empty((3, *x.shape), dtype=np.float32)
+    for k in range(3):
+        np.multiply(x, R[k, 0], out=out[k])
+        out[k] += y * R[k, 1]
+        out[k] += z * R[k, 2]
+        out[k] += t[k]
+    return out.transpose(1, 2, 0)
+
+
+def _ms(t0: float) -> float:
+    return round((time.perf_counter() - t0) * 1000.0, 3)
+
+
+def segment_frame(
+    depth_m: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    *,
+    T_base_from_camera: np.ndarray | None = None,
+    boxes_xyxy_px: np.ndarray | None = None,
+    box_labels: np.ndarray | None = None,
+    box_scores: np.ndarray | None = None,
+    params: SegmentParams | None = None,
+    rng: np.random.Generator | int | None = None,
+) -> SegmentResult:
+    """Segment one depth frame into the table and the objects standing on it.
+
+    Parameters
+    ----------
+    depth_m : ndarray, (H, W) float
+        Depth in metres, NaN or 0 = no reading.
+    intrinsics : CameraIntrinsics
+        Of the depth image.
+    T_base_from_camera : ndarray, (4, 4), optional
+        Extrinsics (base from camera optical frame).
+    boxes_xyxy_px : ndarray, (N, 4) float, optional
+        Detection boxes in this image's pixels; with ``box_labels`` (N,) str and
+        ``box_scores`` (N,) float.
+    params : SegmentParams, optional
+    rng : Generator, int or None
+        Seeds the RANSAC.
+
+    Returns
+    -------
+    SegmentResult
+        ``status="failed"`` (no valid depth, no plane) is a value, not an exception.
+    """
+    p = params or SegmentParams()
+    rng = np.random.default_rng(rng)
+    timings: dict[str, float] = {}
+    t_all = time.perf_counter()
+    t0 = time.perf_counter()
+    pts_cam = _back_project_planar(depth_m, intrinsics)
+    valid = np.isfinite(pts_cam[..., 2])
+    timings["back_project"] = _ms(t0)
+    shape = valid.shape
+    valid_idx = np.flatnonzero(valid.ravel())
+    n_valid = len(valid_idx)
+    if n_valid < 100:
+        timings["total"] = _ms(t_all)
+        return _empty_result(
+            shape, "failed", f"only {n_valid} pixels have a depth reading", timings
+        )
+
+    t0 = time.perf_counter()
+    up = None
+    if T_base_from_camera is not None:
+        up = np.asarray(T_base_from_camera, dtype=np.float64)[:3, :3].T @ np.array([0, 0, 1.0])
+    flat_cam = pts_cam.reshape(-1, 3)
+    # the plane fit sees at most 60 000 valid points (a random stride-free subsample); its
+    # final refinement then uses their inliers
+    if n_valid > 60000:
+        valid_idx = valid_idx[rng.integers(0, n_valid, size=60000)]
+    fit = fit_table_plane(
+        flat_cam[valid_idx],
+        threshold_m=p.plane_threshold_m,
+        n_hypotheses=p.ransac_hypotheses,
+        up_base_cam=up,
+        rng=rng,
+    )
+    timings["plane"] = _ms(t0)
+    if fit.status != "ok":
+        timings["total"] = _ms(t_all)
+        return _empty_result(shape, "failed", f"no table plane: {fit.reason}", timings)
+
+    t0 = time.perf_counter()
+    T_tc, T_bt = table_frame(fit.plane, T_base_from_camera=T_base_from_camera)
+    pts_table = _transform_planar(T_tc, pts_cam)
+    on_table = valid & (np.abs(pts_table[..., 2]) < p.plane_threshold_m)
+    xy_ws = None
+    hull = np.zeros((0, 2))
+    if p.workspace_m is None:
+        hull = table_hull(pts_table, on_table)
+        if len(hull) < 3:
+            timings["total"] = _ms(t_all)
+            return _empty_result(
+                shape, "failed", "the table plane has no extent", timings, plane=fit.plane
+            )
+        workspace_table = np.array([*hull.min(axis=0), *hull.max(axis=0)])
+        ws_test = workspace_table
+    elif T_bt is not None:
+        ws_test = np.asarray(p.workspace_m, dtype=np.float64)
+        # the base-frame rectangle is tested on base x, y; recorded as its bounding box in
+        # the table frame
+        T_tb = np.linalg.inv(T_bt)
+        x0, y0, x1, y1 = ws_test
+        corners = np.array([[x0, y0, 0, 1], [x1, y0, 0, 1], [x1, y1, 0, 1], [x0, y1, 0, 1]])
+        ct = (corners @ T_tb.T)[:, :2]
+        workspace_table = np.array([*ct.min(axis=0), *ct.max(axis=0)])
+        xy_ws = _transform_planar(np.asarray(T_base_from_camera), pts_cam)[..., :2]
+    else:
+        ws_test = np.asarray(p.workspace_m, dtype=np.float64)
+        workspace_table = ws_test
+    height_min = max(p.height_min_m, p.noise_sigmas * fit.rms_m)
+    keep = valid & passthrough_mask(
+        pts_table,
+        height_min_m=height_min,
+        height_max_m=p.height_max_m,
+        workspace_m=ws_test,
+        xy_m=xy_ws,
+        polygon_m=hull if len(hull) >= 3 else None,
+    )
+    timings["passthrough"] = _ms(t0)
+
+    t0 = time.perf_counter()
+    comps, _ = grid_components(pts_table, keep, tolerance_m=p.cluster_tolerance_m)
+    timings["components"] = _ms(t0)
+    t0 = time.perf_counter()
+    labels = np.zeros(shape, dtype=np.int32)
+    ids: list[int] = []
+    sources: list[str] = []
+    names: list[str] = []
+    scores: list[float] = []
+    det_index: list[int] = []
+    next_id = 1
+    if boxes_xyxy_px is not None and len(boxes_xyxy_px):
+        boxes = np.asarray(boxes_xyxy_px, dtype=np.float64).reshape(-1, 4)
+        sc = (
+            np.full(len(boxes), np.nan)
+            if box_scores is None
+            else np.asarray(box_scores, dtype=np.float64)
+        )
+        order = np.argsort(-np.nan_to_num(sc, nan=-np.inf), kind="stable")
+        masks, comps = assign_detections(comps, boxes[order], min_points=p.min_cluster_points)
+        for rank, mask in enumerate(masks):
+            if mask is None:
+                continue
+            row = int(order[rank])
+            labels[mask] = next_id
+            ids.append(next_id)
+            sources.append("detected")
+            names.append(str(box_labels[row]) if box_labels is not None else "unknown")
+            scores.append(float(sc[row]))
+            det_index.append(row)
+            next_id += 1
+    timings["detected"] = _ms(t0)
+
+    t0 = time.perf_counter()
+    rest, _ = relabel_by_size(
+        comps, min_points=p.min_cluster_points, max_points=p.max_cluster_points
+    )
+    n_rest = int(rest.max()) if rest.size else 0
+    if n_rest and p.min_object_height_m > 0:
+        tall = np.bincount(rest[pts_table[..., 2] >= p.min_object_height_m], minlength=n_rest + 1)
+        allpix = np.bincount(rest.ravel(), minlength=n_rest + 1)
+        flat_ok = tall[1:] >= 0.1 * allpix[1:]
+        lut = np.zeros(n_rest + 1, dtype=np.int32)
+        lut[1:][flat_ok] = np.arange(1, int(flat_ok.sum()) + 1, dtype=np.int32)
+        rest = lut[rest]
+        n_rest = int(flat_ok.sum())
+    sel = rest > 0
+    labels[sel] = rest[sel] + (next_id - 1)
+    for k in range(n_rest):
+        ids.append(next_id + k)
+        sources.append("clustered")
+        names.append("unknown")
+        scores.append(float("nan"))
+        det_index.append(-1)
+    timings["cluster"] = _ms(t0)
+
+    t0 = time.perf_counter()
+    flat_labels = labels.ravel()
+    obj_pix = np.flatnonzero(flat_labels)
+    order_pix = obj_pix[np.argsort(flat_labels[obj_pix], kind="stable")]
+    point_object_id = flat_labels[order_pix].astype(np.int32)
+    planar = pts_table.transpose(2, 0, 1).reshape(3, -1)
+    points_obj = np.ascontiguousarray(planar[:, order_pix].T, dtype=np.float32)
+    counts = np.bincount(flat_labels, minlength=next_id + n_rest)[1:].astype(np.int32)
+    timings["collect"] = _ms(t0)
+    timings["total"] = _ms(t_all)
+    return SegmentResult(
+        status="ok",
+        reason=None,
+        plane_camera=fit.plane,
+        T_table_from_camera=T_tc,
+        T_base_from_table=T_bt,
+        workspace_table_m=np.asarray(workspace_table, dtype=np.float64),
+        labels=labels,
+        ids=np.asarray(ids, dtype=np.int32),
+        sources=np.asarray(sources, dtype=str) if sources else np.zeros(0, dtype="<U9"),
+        object_labels=np.asarray(names, dtype=str) if names else np.zeros(0, dtype="<U1"),
+        scores=np.asarray(scores, dtype=np.float32),
+        point_counts=counts[: len(ids)],
+        detection_index=np.asarray(det_index, dtype=np.int32),
+        points_table_m=points_obj,
+        point_object_id=point_object_id,
+        plane_inliers=fit.inlier_count,
+        plane_rms_m=fit.rms_m,
+        table_hull_table_m=hull,
+        height_min_m=float(height_min),
+        timings_ms=timings,
+    )

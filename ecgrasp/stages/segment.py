@@ -1,0 +1,298 @@
+"""Stage ``segment``: a log (+ optional detections artifact) → a segment artifact.
+
+Per frame the artifact holds (see ``docs/perception.md``):
+
+- meta: ``status`` ("ok"/"failed"), ``reason``, ``plane_camera`` [nx, ny, nz, d],
+  ``T_table_from_camera``, ``T_base_from_table`` (or None), ``workspace_table_m``,
+  ``table_hull_table_m``, ``plane_inliers``, ``plane_rms_m``, ``height_min_m``,
+  ``intrinsics``, ``camera_frame_id``, ``source_log``, ``detections``, ``timings_ms``;
+- table ``objects``: ``id`` int32, ``label`` str, ``score`` float32, ``source`` str,
+  ``point_count`` int32, ``detection_index`` int32 (-1 = clustered);
+- arrays ``labels`` (H, W) int32, ``points_table_m`` (M, 3) float32 (every object's points in
+  the table frame, in id order) and ``point_object_id`` (M,) int32.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ecgrasp.errors import ArtifactError, ConfigError
+from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_artifact
+from ecgrasp.io.atomic import check_output_path
+from ecgrasp.segment.segmenter import SegmentParams, SegmentResult, segment_frame
+
+STAGE = "segment"
+
+
+def parse_frame_spec(spec: str | None) -> list[int] | None:
+    """``"0,2,5-7"`` → ``[0, 2, 5, 6, 7]``; ``None``/empty → ``None`` (every frame).
+
+    Raises :class:`ConfigError` for anything else.
+    """
+    if spec is None or not spec.strip():
+        return None
+    out: set[int] = set()
+    for part in spec.split(","):
+        part = part.strip()
+        try:
+            if "-" in part:
+                a, b = (int(x) for x in part.split("-", 1))
+                if a < 0 or b < a:
+                    raise ValueError
+                out.update(range(a, b + 1))
+            else:
+                k = int(part)
+                if k < 0:
+                    raise ValueError
+                out.add(k)
+        except ValueError:
+            raise ConfigError(
+                f"--frames {spec!r}: expected frame indices and ranges like 0,2,5-7 "
+                f"(0-based), got {part!r}"
+            ) from None
+    return sorted(out)
+
+
+def _list(a: np.ndarray | None) -> list | None:
+    return None if a is None else np.asarray(a, dtype=np.float64).tolist()
+
+
+def _finite_or_none(a: np.ndarray | None) -> list | None:
+    if a is None:
+        return None
+    a = np.asarray(a, dtype=np.float64)
+    return a.tolist() if np.isfinite(a).all() else None
+
+
+def result_to_frame(
+    res: SegmentResult,
+    *,
+    index: int,
+    log_time_ns: int,
+    intrinsics: dict[str, Any],
+    camera_frame_id: str,
+    source_log: str,
+    n_detections: int | None,
+) -> ArtifactFrame:
+    """The artifact record of one :class:`SegmentResult`."""
+    meta = {
+        "status": res.status,
+        "reason": res.reason,
+        "plane_camera": _finite_or_none(res.plane_camera),
+        "T_table_from_camera": _finite_or_none(res.T_table_from_camera),
+        "T_base_from_table": _finite_or_none(res.T_base_from_table),
+        "workspace_table_m": _finite_or_none(res.workspace_table_m),
+        "table_hull_table_m": _list(res.table_hull_table_m),
+        "plane_inliers": int(res.plane_inliers),
+        "plane_rms_m": float(res.plane_rms_m) if np.isfinite(res.plane_rms_m) else None,
+        "height_min_m": float(res.height_min_m) if np.isfinite(res.height_min_m) else None,
+        "image_width": int(res.labels.shape[1]),
+        "image_height": int(res.labels.shape[0]),
+        "intrinsics": intrinsics,
+        "camera_frame_id": camera_frame_id,
+        "source_log": source_log,
+        "detections": n_detections,
+        "timings_ms": dict(res.timings_ms),
+    }
+    table = {
+        "id": res.ids.astype(np.int32),
+        "label": res.object_labels.astype(str),
+        "score": res.scores.astype(np.float32),
+        "source": res.sources.astype(str),
+        "point_count": res.point_counts.astype(np.int32),
+        "detection_index": res.detection_index.astype(np.int32),
+    }
+    arrays = {
+        "labels": res.labels.astype(np.int32),
+        "points_table_m": res.points_table_m.astype(np.float32),
+        "point_object_id": res.point_object_id.astype(np.int32),
+    }
+    return ArtifactFrame(
+        index=index, log_time_ns=log_time_ns, meta=meta, tables={"objects": table}, arrays=arrays
+    )
+
+
+def _detections_by_frame(path: str | os.PathLike) -> dict[int, ArtifactFrame]:
+    art = read_artifact(path, expect_stage="detect")
+    return {fr.index: fr for fr in art.frames}
+
+
+def _boxes_for(det: ArtifactFrame, width: int, height: int):
+    tab = det.tables.get("detections", {})
+    boxes = np.asarray(tab.get("box_xyxy_px", np.zeros((0, 4))), dtype=np.float64).reshape(-1, 4)
+    labels = np.asarray(tab.get("label", np.zeros(0, dtype=str))).astype(str)
+    scores = np.asarray(tab.get("score", np.full(len(boxes), np.nan)), dtype=np.float64)
+    if not (len(labels) == len(scores) == len(boxes)):
+        raise ArtifactError(
+            f"detections of frame {det.index} have {len(boxes)} boxes, {len(labels)} labels "
+            f"and {len(scores)} scores; re-run ecgrasp detect"
+        )
+    iw = int(det.meta.get("image_width") or width)
+    ih = int(det.meta.get("image_height") or height)
+    if (iw, ih) != (width, height) and len(boxes):
+        # the detector saw the colour image at another size: scale its boxes to the depth grid
+        boxes = boxes * np.array([width / iw, height / ih, width / iw, height / ih])
+    return boxes, labels, scores
+
+
+def _input_size(p: Path) -> int:
+    if p.is_dir():
+        return sum(f.stat().st_size for f in p.rglob("*") if f.is_file())
+    return p.stat().st_size if p.exists() else 0
+
+
+def run_segment(
+    log_path: str | os.PathLike,
+    output: str | os.PathLike,
+    *,
+    detections_path: str | os.PathLike | None = None,
+    frames: Sequence[int] | None = None,
+    params: SegmentParams | None = None,
+    seed: int = 0,
+    overwrite: bool = False,
+    color_topic: str | None = None,
+    depth_topic: str | None = None,
+    info_topic: str | None = None,
+    extrinsics_path: str | os.PathLike | None = None,
+    intrinsics=None,
+) -> dict[str, Any]:
+    """Segment the frames of a log and write the segment artifact.
+
+    Parameters
+    ----------
+    log_path : path-like
+        A log :func:`ecgrasp.io.log_reader.open_log` reads.
+    output : path-like
+        ``.mcap`` or ``.npz`` artifact to write (atomically).
+    detections_path : path-like, optional
+        A ``detect`` artifact; its frames are matched by frame index.
+    frames : sequence of int, optional
+        0-based frame indices to process (default: all).
+    params : SegmentParams, optional
+    seed : int
+        RANSAC seed; frame k uses ``seed + k`` so that any subset gives the same result.
+
+    Returns
+    -------
+    dict
+        Summary: output path, frame count, per frame index/status/reason/object counts and
+        ``timings_ms``.
+
+    Raises
+    ------
+    LogReadError, ArtifactError, ConfigError
+        Bad input (before any output is written).
+    """
+    from ecgrasp.io.log_reader import open_log
+
+    params = params or SegmentParams()
+    out_path = check_output_path(output, overwrite=overwrite)
+    dets = _detections_by_frame(detections_path) if detections_path is not None else None
+    log_p = Path(log_path)
+    records: list[ArtifactFrame] = []
+    summary_frames: list[dict[str, Any]] = []
+    with open_log(
+        log_p,
+        color_topic=color_topic,
+        depth_topic=depth_topic,
+        info_topic=info_topic,
+        extrinsics_path=extrinsics_path,
+        intrinsics=intrinsics,
+    ) as log:
+        info = log.describe()
+        wanted = None if frames is None else set(frames)
+        if wanted is not None:
+            beyond = sorted(k for k in wanted if k >= info.frame_count)
+            if beyond:
+                raise ConfigError(
+                    f"--frames asks for frame {beyond[0]} but {log_p} has {info.frame_count} "
+                    f"frames (0-{info.frame_count - 1})"
+                )
+        for fr in log.frames():
+            if wanted is not None and fr.index not in wanted:
+                continue
+            h, w = fr.depth_m.shape
+            boxes = labels = scores = None
+            n_det = None
+            if dets is not None:
+                det = dets.get(fr.index)
+                if det is not None:
+                    boxes, labels, scores = _boxes_for(det, w, h)
+                    n_det = len(boxes)
+            t0 = time.perf_counter()
+            res = segment_frame(
+                fr.depth_m,
+                fr.intrinsics,
+                T_base_from_camera=fr.T_base_from_camera,
+                boxes_xyxy_px=boxes,
+                box_labels=labels,
+                box_scores=scores,
+                params=params,
+                rng=seed + fr.index,
+            )
+            res.timings_ms["stage_total"] = round((time.perf_counter() - t0) * 1000, 3)
+            records.append(
+                result_to_frame(
+                    res,
+                    index=fr.index,
+                    log_time_ns=fr.log_time_ns,
+                    intrinsics=fr.intrinsics.to_dict(),
+                    camera_frame_id=fr.camera_frame_id,
+                    source_log=str(log_p),
+                    n_detections=n_det,
+                )
+            )
+            summary_frames.append(
+                {
+                    "index": fr.index,
+                    "log_time_ns": fr.log_time_ns,
+                    "status": res.status,
+                    "reason": res.reason,
+                    "objects": len(res.ids),
+                    "detected": int(np.sum(res.sources == "detected")),
+                    "clustered": int(np.sum(res.sources == "clustered")),
+                    "timings_ms": dict(res.timings_ms),
+                }
+            )
+        warnings = list(log.warnings)
+    if not records:
+        raise ConfigError(f"{log_p}: no frames to segment (the log has {info.frame_count})")
+    provenance = {
+        "tool": "ecgrasp",
+        "version": _version(),
+        "stage": STAGE,
+        "parameters": {
+            **{k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(params).items()},
+            "seed": seed,
+            "frames": None if frames is None else list(frames),
+            "detections": None if detections_path is None else str(detections_path),
+        },
+        "input": {"path": str(log_p), "size_bytes": _input_size(log_p)},
+        "source_frames": [r.log_time_ns for r in records],
+    }
+    write_artifact(
+        out_path,
+        Artifact(stage=STAGE, provenance=provenance, frames=records),
+        overwrite=overwrite,
+    )
+    return {
+        "output": str(out_path),
+        "stage": STAGE,
+        "frames": len(records),
+        "failed": sum(1 for f in summary_frames if f["status"] != "ok"),
+        "per_frame": summary_frames,
+        "warnings": warnings,
+    }
+
+
+def _version() -> str:
+    from ecgrasp import __version__
+
+    return __version__
