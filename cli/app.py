@@ -37,7 +37,7 @@ def _root(
 
 # Each module cli/commands_<name>.py defines ``register(app)``; the order here is the order
 # of the subcommands in ``ecgrasp --help``.
-_COMMAND_MODULES: list[str] = ["commands_info", "commands_segment", "commands_fit"]
+_COMMAND_MODULES: list[str] = ["commands_info", "commands_segment", "commands_fit", "commands_view"]
 
 
 def _register() -> None:

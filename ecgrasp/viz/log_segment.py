@@ -1,0 +1,178 @@
+"""Segmentation: the table plane, every object's points coloured by its id, the label image.
+
+Object ids are class ids of an ``AnnotationContext`` logged on ``world`` for each frame
+(id → "label #id" and a colour), so the points, the ``SegmentationImage`` and the boxes of the
+fit stage share colours and names.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ecgrasp.camera import CameraIntrinsics, back_project
+from ecgrasp.transforms import apply_transform
+from ecgrasp.viz import entities as ent
+from ecgrasp.viz.colors import id_color
+
+if TYPE_CHECKING:
+    import rerun as rr
+
+# More points than this per frame are subsampled (evenly, deterministically) for display.
+MAX_POINTS = 300_000
+TABLE_COLOR = (150, 150, 150)
+WORKSPACE_COLOR = (255, 255, 255)
+
+
+def object_class_name(object_id: int, label: str) -> str:
+    """The name an object shows in the viewer, e.g. ``"cup #2"``."""
+    return f"{label} #{int(object_id)}"
+
+
+def log_object_classes(
+    rec: rr.RecordingStream, *, ids: Sequence[int] | np.ndarray, labels: Sequence[str] | np.ndarray
+) -> None:
+    """Log (at the current time) the annotation context naming and colouring object ids.
+
+    Parameters
+    ----------
+    ids : (N,) int
+        Object ids (≥ 1, the values of the instance label image).
+    labels : (N,) str
+        Their class labels (``"unknown"`` for clustered objects).
+    """
+    import rerun as rr
+
+    ids = np.asarray(ids, dtype=np.int64).reshape(-1)
+    labels = np.asarray(labels).astype(str).reshape(-1)
+    infos = [rr.AnnotationInfo(id=0, label="table / background", color=(0, 0, 0))]
+    cols = id_color(ids) if len(ids) else np.zeros((0, 3), np.uint8)
+    for i, lab, c in zip(ids.tolist(), labels.tolist(), cols, strict=True):
+        infos.append(
+            rr.AnnotationInfo(
+                id=int(i), label=object_class_name(i, lab), color=tuple(int(v) for v in c)
+            )
+        )
+    rec.log(ent.WORLD, rr.AnnotationContext(infos))
+
+
+def log_table(
+    rec: rr.RecordingStream,
+    *,
+    workspace_table_m: Sequence[float] | None,
+    margin_m: float = 0.05,
+) -> None:
+    """Log the table plane (z = 0 of the table frame) and the workspace rectangle.
+
+    Parameters
+    ----------
+    workspace_table_m : (4,) float, optional
+        ``[xmin, ymin, xmax, ymax]`` of the workspace in the table frame, metres. ``None`` logs
+        nothing.
+    margin_m : float
+        How far the drawn plane extends beyond the workspace.
+    """
+    import rerun as rr
+
+    if workspace_table_m is None:
+        return
+    x0, y0, x1, y1 = (float(v) for v in workspace_table_m)
+    if not all(np.isfinite([x0, y0, x1, y1])):
+        return
+    m = float(margin_m)
+    # Slightly below z = 0 so the points and outlines drawn on the table stay visible.
+    z = -0.002
+    quad = np.array(
+        [[x0 - m, y0 - m, z], [x1 + m, y0 - m, z], [x1 + m, y1 + m, z], [x0 - m, y1 + m, z]]
+    )
+    rec.log(
+        ent.TABLE_PLANE,
+        rr.Mesh3D(
+            vertex_positions=quad,
+            triangle_indices=[[0, 1, 2], [0, 2, 3]],
+            vertex_normals=np.tile([0.0, 0.0, 1.0], (4, 1)),
+            albedo_factor=(*TABLE_COLOR, 255),
+        ),
+    )
+    outline = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0], [x0, y0, 0.0]])
+    rec.log(
+        ent.WORKSPACE,
+        rr.LineStrips3D([outline], colors=[WORKSPACE_COLOR], labels=["workspace"], radii=0.001),
+    )
+
+
+def log_instance_labels(rec: rr.RecordingStream, labels_image: np.ndarray) -> None:
+    """Log the instance label image, (H, W) int (0 = table/background, k = object id)."""
+    import rerun as rr
+
+    lab = np.asarray(labels_image)
+    if lab.ndim != 2:
+        raise ValueError(f"labels image must be (H, W), got shape {lab.shape}")
+    rec.log(ent.SEGMENTATION, rr.SegmentationImage(lab.astype(np.uint16), opacity=0.5))
+
+
+def object_points_from_labels(
+    labels_image: np.ndarray,
+    depth_m: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    T_world_from_camera: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every labelled pixel with depth, back-projected into the world.
+
+    Parameters
+    ----------
+    labels_image : ndarray, (H, W) int
+        Instance labels (0 = background).
+    depth_m : ndarray, (H, W) float
+        Depth, metres, NaN/0 = none.
+    intrinsics : CameraIntrinsics
+    T_world_from_camera : ndarray, (4, 4)
+
+    Returns
+    -------
+    points_world_m : ndarray, (M, 3) float32
+    object_ids : ndarray, (M,) int32
+    """
+    pts = back_project(depth_m, intrinsics)
+    lab = np.asarray(labels_image)
+    sel = (lab > 0) & np.isfinite(pts[..., 2])
+    pts_world = apply_transform(
+        np.asarray(T_world_from_camera, np.float64), pts[sel].astype(np.float64)
+    )
+    return pts_world.astype(np.float32), lab[sel].astype(np.int32)
+
+
+def log_object_points(
+    rec: rr.RecordingStream,
+    points_m: np.ndarray,
+    object_ids: np.ndarray,
+    *,
+    radius_m: float = 0.002,
+) -> int:
+    """Log object points coloured by object id (class ids of the ``world`` context).
+
+    Parameters
+    ----------
+    points_m : ndarray, (M, 3) float
+        World-frame points, metres.
+    object_ids : ndarray, (M,) int
+        The object each point belongs to.
+
+    Returns
+    -------
+    int
+        The number of points logged (at most :data:`MAX_POINTS`).
+    """
+    import rerun as rr
+
+    pts = np.asarray(points_m, dtype=np.float32).reshape(-1, 3)
+    ids = np.asarray(object_ids).astype(np.uint16).reshape(-1)
+    if len(ids) != len(pts):
+        raise ValueError(f"{len(pts)} points but {len(ids)} object ids")
+    if len(pts) > MAX_POINTS:
+        keep = np.linspace(0, len(pts) - 1, MAX_POINTS).astype(np.int64)
+        pts, ids = pts[keep], ids[keep]
+    rec.log(ent.OBJECT_POINTS, rr.Points3D(pts, class_ids=ids, radii=radius_m))
+    return len(pts)
