@@ -1,0 +1,302 @@
+"""The object detector: weights + backend + pre/post-processing, image in, detections out.
+
+Pre-processing is the model's training one (TF-OD ``fixed_shape_resizer``): the whole image (or
+crop) resized to 300x300 without keeping the aspect ratio, bilinear (``cv2.INTER_LINEAR`` on the
+uint8 image, as the reference), RGB scaled to [-1, 1]. Backends:
+
+- ``torch``: :class:`~ecgrasp.detect.mobilenet_ssdlite.DecodedSSD` on the CPU;
+- ``opencv``: the same network exported to ONNX (:func:`ecgrasp.detect.onnx_export.export_onnx`)
+  run by ``cv2.dnn``.
+
+Both produce per-anchor boxes and scores; :func:`~ecgrasp.detect.postprocess.select_detections`
+turns them into detections.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ecgrasp.errors import DetectorError
+
+INPUT_SIZE = 300
+BACKENDS = ("torch", "opencv")
+
+
+@dataclass(frozen=True)
+class Detections:
+    """Detections in one image.
+
+    Attributes
+    ----------
+    boxes_xyxy_px : ndarray, (N, 4) float32
+        ``(x0, y0, x1, y1)`` in pixels of the colour image (x right, y down).
+    labels : ndarray, (N,) str
+        Class names (COCO names for the shipped weights, e.g. ``"cup"``).
+    coco_ids : ndarray, (N,) int32
+        COCO category ids (-1 for a fine-tuned class that is not in COCO).
+    scores : ndarray, (N,) float32
+        Sigmoid scores in [0, 1], decreasing.
+    """
+
+    boxes_xyxy_px: np.ndarray
+    labels: np.ndarray
+    coco_ids: np.ndarray
+    scores: np.ndarray
+
+    @classmethod
+    def empty(cls) -> Detections:
+        return cls(
+            np.zeros((0, 4), np.float32),
+            np.zeros(0, dtype="<U1"),
+            np.zeros(0, np.int32),
+            np.zeros(0, np.float32),
+        )
+
+    def __len__(self) -> int:
+        return int(self.scores.shape[0])
+
+    def to_table(self) -> dict[str, np.ndarray]:
+        """The ``detections`` table of the detect artifact (contract item 3)."""
+        return {
+            "box_xyxy_px": self.boxes_xyxy_px.astype(np.float32).reshape(-1, 4),
+            "label": self.labels.astype(str),
+            "coco_id": self.coco_ids.astype(np.int32),
+            "score": self.scores.astype(np.float32),
+        }
+
+
+def preprocess(images_rgb: Sequence[np.ndarray]) -> np.ndarray:
+    """Network input of a batch of RGB images.
+
+    Parameters
+    ----------
+    images_rgb : sequence of ndarray, (H, W, 3) uint8
+        RGB images of any size.
+
+    Returns
+    -------
+    ndarray, (B, 3, 300, 300) float32
+        Each image resized to 300x300 (bilinear, uint8 like the reference) and mapped to
+        ``x / 127.5 - 1``.
+    """
+    import cv2
+
+    out = np.empty((len(images_rgb), 3, INPUT_SIZE, INPUT_SIZE), np.float32)
+    for i, im in enumerate(images_rgb):
+        im = np.asarray(im)
+        if im.ndim != 3 or im.shape[2] != 3:
+            raise DetectorError(f"image {i} has shape {im.shape}; expected (H, W, 3) RGB")
+        if im.dtype != np.uint8:
+            raise DetectorError(f"image {i} has dtype {im.dtype}; expected uint8 RGB")
+        r = cv2.resize(im, (INPUT_SIZE, INPUT_SIZE), interpolation=cv2.INTER_LINEAR)
+        out[i] = (r.astype(np.float32) / np.float32(127.5) - np.float32(1.0)).transpose(2, 0, 1)
+    return out
+
+
+class Detector:
+    """A loaded SSDLite-MobileNetV2 detector; build it with :func:`load_detector`.
+
+    Attributes
+    ----------
+    class_names : list of str
+        Index k → name of class k (0 = background).
+    coco_ids : list of int
+        Index k → COCO id (-1 if not a COCO class).
+    backend : str
+        ``"torch"`` or ``"opencv"``.
+    weights_path : Path
+    weights_sha256 : str
+    """
+
+    def __init__(self, *, checkpoint: Any, backend: str, onnx_path: Path | None = None) -> None:
+        import torch
+
+        from ecgrasp.detect.anchors import ssd_anchors
+        from ecgrasp.detect.mobilenet_ssdlite import DecodedSSD, SSDLiteMobileNetV2
+
+        self.class_names = list(checkpoint.class_names)
+        self.coco_ids = list(checkpoint.coco_ids)
+        self.backend = backend
+        self.weights_path = checkpoint.path
+        self.weights_sha256 = checkpoint.sha256
+        net = SSDLiteMobileNetV2(num_classes=checkpoint.num_classes)
+        try:
+            net.load_state_dict(checkpoint.state_dict)
+        except RuntimeError as err:
+            raise DetectorError(
+                f"weights {checkpoint.path} do not fit SSDLiteMobileNetV2: {str(err)[:200]}"
+            ) from err
+        net.eval()
+        self.model = DecodedSSD(net, torch.from_numpy(ssd_anchors())).eval()
+        self._cv_net = None
+        if backend == "opencv":
+            from ecgrasp.detect.onnx_export import load_opencv_net, onnx_bytes
+
+            data = Path(onnx_path).read_bytes() if onnx_path else onnx_bytes(self.model)
+            self._cv_net = load_opencv_net(data)
+        elif backend != "torch":
+            raise DetectorError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+
+    def class_ids_of(self, names: Sequence[str]) -> np.ndarray:
+        """Class indices of ``names``; DetectorError naming an unknown one and the choices."""
+        index = {n: i for i, n in enumerate(self.class_names) if i > 0 and n != "???"}
+        ids = []
+        for n in names:
+            if n not in index:
+                close = [k for k in index if n.lower() in k or k in n.lower()][:5]
+                hint = f" (did you mean {', '.join(close)}?)" if close else ""
+                raise DetectorError(
+                    f"class {n!r} is not one the detector knows{hint}; "
+                    "`ecgrasp detector info` lists them"
+                )
+            ids.append(index[n])
+        return np.array(ids, dtype=np.int64)
+
+    def raw(self, batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-anchor output of a preprocessed batch (B, 3, 300, 300) float32.
+
+        Returns ``boxes`` (B, 1917, 4) normalised ``(ymin, xmin, ymax, xmax)`` and ``scores``
+        (B, 1917, C + 1) float32.
+        """
+        if self._cv_net is not None:
+            boxes, scores = [], []
+            for x in batch:
+                self._cv_net.setInput(np.ascontiguousarray(x[None]))
+                b, s = self._cv_net.forward(["boxes", "scores"])
+                boxes.append(np.asarray(b).reshape(-1, 4))
+                scores.append(np.asarray(s).reshape(b.shape[-2] if b.ndim > 1 else -1, -1))
+            return np.stack(boxes).astype(np.float32), np.stack(scores).astype(np.float32)
+        import torch
+
+        with torch.inference_mode():
+            b, s = self.model(torch.from_numpy(np.ascontiguousarray(batch)))
+        return b.numpy(), s.numpy()
+
+    def detect(
+        self,
+        image_rgb: np.ndarray,
+        *,
+        score_threshold: float = 0.3,
+        iou_threshold: float = 0.5,
+        class_ids: np.ndarray | None = None,
+        crop_xyxy_px: tuple[int, int, int, int] | None = None,
+    ) -> Detections:
+        """Detect objects in one RGB image (or in a crop of it).
+
+        Parameters
+        ----------
+        image_rgb : ndarray, (H, W, 3) uint8
+        score_threshold, iou_threshold : float
+            Minimum score; per-class NMS IoU.
+        class_ids : ndarray of int, optional
+            Keep only these class indices (see :meth:`class_ids_of`).
+        crop_xyxy_px : (x0, y0, x1, y1), optional
+            Run the network on this crop only (integer pixels, end exclusive); boxes are still
+            returned in pixels of the whole image.
+        """
+        return self.detect_crops(
+            image_rgb,
+            [crop_xyxy_px],
+            score_threshold=score_threshold,
+            iou_threshold=iou_threshold,
+            class_ids=class_ids,
+        )[0]
+
+    def detect_crops(
+        self,
+        image_rgb: np.ndarray,
+        crops_xyxy_px: Sequence[tuple[int, int, int, int] | None],
+        *,
+        score_threshold: float = 0.3,
+        iou_threshold: float = 0.5,
+        class_ids: np.ndarray | None = None,
+    ) -> list[Detections]:
+        """:meth:`detect` on several crops of one image in one batch (``None`` = whole image)."""
+        from ecgrasp.detect.postprocess import select_detections
+
+        img = np.asarray(image_rgb)
+        if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
+            raise DetectorError(
+                f"colour image has shape {img.shape} dtype {img.dtype}; expected (H, W, 3) uint8"
+            )
+        h, w = img.shape[:2]
+        boxes_list = []
+        parts = []
+        for c in crops_xyxy_px:
+            x0, y0, x1, y1 = (0, 0, w, h) if c is None else (int(v) for v in c)
+            x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
+            if x1 - x0 < 2 or y1 - y0 < 2:
+                raise DetectorError(f"crop {c} is empty inside the {w}x{h} image")
+            boxes_list.append((x0, y0, x1, y1))
+            parts.append(img[y0:y1, x0:x1])
+        boxes, scores = self.raw(preprocess(parts))
+        out = []
+        for (x0, y0, x1, y1), b, s in zip(boxes_list, boxes, scores, strict=True):
+            px, cls, sc = select_detections(
+                b,
+                s,
+                image_width=x1 - x0,
+                image_height=y1 - y0,
+                score_threshold=score_threshold,
+                iou_threshold=iou_threshold,
+                allowed_class_ids=class_ids,
+            )
+            px = px + np.array([x0, y0, x0, y0], np.float32)
+            out.append(self._detections(px, cls, sc))
+        return out
+
+    def _detections(self, px: np.ndarray, cls: np.ndarray, sc: np.ndarray) -> Detections:
+        if len(sc) == 0:
+            return Detections.empty()
+        return Detections(
+            boxes_xyxy_px=px.astype(np.float32),
+            labels=np.array([self.class_names[c] for c in cls], dtype=str),
+            coco_ids=np.array([self.coco_ids[c] for c in cls], dtype=np.int32),
+            scores=sc.astype(np.float32),
+        )
+
+
+def load_detector(
+    weights: str | os.PathLike | None = None,
+    *,
+    backend: str = "torch",
+    num_threads: int | None = None,
+) -> Detector:
+    """Load the detector.
+
+    Parameters
+    ----------
+    weights : path-like, optional
+        A weights file from ``ecgrasp detector convert`` / ``train`` (default: the shipped COCO
+        weights, sha256-checked), or, with ``backend="opencv"``, an ``.onnx`` file from
+        ``ecgrasp detector export``.
+    backend : {"torch", "opencv"}
+    num_threads : int, optional
+        CPU threads for the backend (``torch.set_num_threads`` / ``cv2.setNumThreads``).
+    """
+    if backend not in BACKENDS:
+        raise DetectorError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    if num_threads is not None:
+        import cv2
+        import torch
+
+        torch.set_num_threads(int(num_threads))
+        cv2.setNumThreads(int(num_threads))
+    from ecgrasp.detect.checkpoint import load_checkpoint
+
+    onnx_path = None
+    if weights is not None and str(weights).lower().endswith(".onnx"):
+        if backend != "opencv":
+            raise DetectorError(f"{weights} is an ONNX file; use it with --backend opencv")
+        onnx_path = Path(weights)
+        if not onnx_path.is_file():
+            raise DetectorError(f"ONNX model {onnx_path} not found")
+        weights = None  # class names come from the shipped checkpoint
+    ckpt = load_checkpoint(weights)
+    return Detector(checkpoint=ckpt, backend=backend, onnx_path=onnx_path)
