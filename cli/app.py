@@ -37,7 +37,13 @@ def _root(
 
 # Each module cli/commands_<name>.py defines ``register(app)``; the order here is the order
 # of the subcommands in ``ecgrasp --help``.
-_COMMAND_MODULES: list[str] = ["commands_info", "commands_segment", "commands_fit", "commands_view"]
+_COMMAND_MODULES: list[str] = [
+    "commands_info",
+    "commands_segment",
+    "commands_fit",
+    "commands_view",
+    "commands_simulate",
+]
 
 
 def _register() -> None:

@@ -32,9 +32,9 @@ DT_M = 0.15
 
 T_BASE_FROM_TABLE = make_transform(np.eye(3), np.array([0.0, 0.0, TABLE_TOP_Z_BASE_M]))
 
-#: Default Kinect pose: above and behind the arm, 0.80 m above the table, looking at the
-#: workspace centre 51° below the horizontal (1.03 m away).
-DEFAULT_CAMERA_EYE_TABLE_M = (-0.15, 0.15, 0.80)
+#: Default Kinect pose: above the arm, 0.70 m above the table, looking at the workspace centre
+#: 54.5° below the horizontal (0.86 m away).
+DEFAULT_CAMERA_EYE_TABLE_M = (-0.15, 0.0, 0.70)
 DEFAULT_CAMERA_TARGET_TABLE_M = (-0.15, -0.50, 0.0)
 
 

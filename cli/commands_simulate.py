@@ -1,0 +1,108 @@
+"""``ecgrasp simulate``: write a simulated Kinect v2 recording of a cluttered table."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from cli.output import emit_json, progress, say
+
+
+class Resolution(StrEnum):
+    sd = "sd"
+    qhd = "qhd"
+
+
+_LAYOUTS = (
+    "experiment1",
+    "experiment2",
+    "experiment3",
+    "ring",
+    "touching",
+    "tall-flat",
+    "image-border",
+)
+
+
+def simulate(
+    output: Annotated[
+        Path, typer.Option("-o", "--output", help="Output ROS 2 .mcap file.", dir_okay=False)
+    ],
+    layout: Annotated[
+        str | None,
+        typer.Option(
+            "--layout",
+            help=f"Named scene: {', '.join(_LAYOUTS)}.",
+            show_default=False,
+        ),
+    ] = None,
+    random_n: Annotated[
+        int | None,
+        typer.Option(
+            "--random", min=1, max=40, help="Random cluttered scene of N objects (target included)."
+        ),
+    ] = None,
+    seed: Annotated[
+        int, typer.Option("--seed", min=0, help="Seed of the random layout and of the noise.")
+    ] = 0,
+    frames: Annotated[
+        int, typer.Option("--frames", min=1, max=1000, help="Frames (fresh noise each, 30 Hz).")
+    ] = 1,
+    resolution: Annotated[
+        Resolution,
+        typer.Option("--resolution", help="sd: 512x424 depth grid; qhd: 960x540 colour grid."),
+    ] = Resolution.sd,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+) -> None:
+    """Simulate a Kinect v2 recording (iai_kinect2 topics) of objects on a table, with truth.
+
+    Writes colour (bgr8), depth (16UC1 mm, time-of-flight noise), camera_info and /tf_static
+    like a real recording, plus the ground truth on /ecgrasp/ground_truth and per-frame
+    instance masks. The same arguments give a byte-identical file.
+
+    Example: ecgrasp simulate --layout experiment3 --frames 3 -o scene.mcap
+    """
+    if (layout is None) == (random_n is None):
+        raise typer.BadParameter(
+            "give exactly one of --layout NAME or --random N", param_hint="--layout/--random"
+        )
+    if layout is not None and layout not in _LAYOUTS:
+        raise typer.BadParameter(
+            f"unknown layout {layout!r}; choose one of {', '.join(_LAYOUTS)}",
+            param_hint="--layout",
+        )
+    from ecgrasp.io.atomic import check_output_path
+    from ecgrasp.simulate import named_layout, random_layout
+    from ecgrasp.simulate.recorder import record_scene
+
+    check_output_path(output, overwrite=overwrite)  # fail before any rendering
+    scene = named_layout(layout) if layout is not None else random_layout(random_n, rng=seed)
+    ticks = iter(progress(range(frames), label="frames", total=frames))
+    summary = record_scene(
+        scene,
+        output,
+        frames=frames,
+        resolution=resolution.value,
+        seed=seed,
+        overwrite=overwrite,
+        on_frame=lambda _k: next(ticks, None),
+    )
+    if json_out:
+        emit_json(summary)
+        return
+    t = summary["timings_ms"]
+    per_frame = t["total"] / frames
+    say(
+        f"wrote {summary['path']}: {summary['layout']} (seed {summary['seed']}), "
+        f"{summary['n_objects']} objects, target {summary['target']} (id {summary['target_id']}), "
+        f"{frames} frame(s) {summary['width']}x{summary['height']}, "
+        f"{summary['size_bytes'] / 1e6:.2f} MB, {per_frame / 1000:.2f} s/frame"
+    )
+
+
+def register(app: typer.Typer) -> None:
+    app.command("simulate")(simulate)

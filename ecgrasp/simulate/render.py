@@ -1,0 +1,332 @@
+"""Render a :class:`~ecgrasp.simulate.scene.Scene` as a Kinect v2 sees it.
+
+Open3D's CPU ray caster (``open3d.t.geometry.RaycastingScene``) intersects the camera rays with
+triangle meshes of the table (a board with an edge), the floor below it and every object
+(boxes; cylinders with 96 sides; spheres with 48 x 96 facets, < 0.1 mm from the true surface).
+Each pixel is sampled by ``supersample²`` sub-pixel rays plus one ray through its centre:
+
+- the centre ray gives the instance mask (object id, 0 = table / floor / nothing) and the
+  noise-free depth;
+- the sub-pixel rays give the colour (averaged: anti-aliased edges) and the returns from which
+  :func:`ecgrasp.simulate.tof_noise.tof_depth` makes the measured depth (flying pixels, noise,
+  dropouts).
+
+Colour: Lambertian shading, ``albedo (0.35 + 0.65 max(0, n·l) s)`` with one directional light
+``l`` and a shadow ray (s = 0 in shadow, else 1); a faint wood grain on the table; Gaussian
+pixel noise (σ = 2 of 255). Smooth normals on spheres and cylinders come from the geometry, not
+the facets. The colour image is registered to the depth image (same camera, same pixel grid).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ecgrasp.camera import CameraIntrinsics
+from ecgrasp.simulate import kinect
+from ecgrasp.simulate.scene import Scene, SceneObject
+from ecgrasp.simulate.tof_noise import TofNoiseModel, tof_depth
+from ecgrasp.transforms import invert_transform, rotation_z
+
+#: Light direction (towards the light) in the table frame: above, a little to the front left.
+LIGHT_DIR_TABLE = np.array([0.3, 0.4, 1.0]) / np.linalg.norm([0.3, 0.4, 1.0])
+AMBIENT = 0.35
+COLOR_NOISE_SIGMA = 2.0  # of 255
+
+_CYL_SIDES = 96
+_SPHERE_LAT, _SPHERE_LON = 48, 96
+
+
+def _box_mesh(half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned box centred on the origin: (8, 3) vertices, (12, 3) triangles (outwards)."""
+    sx, sy, sz = half
+    v = np.array(
+        [[x, y, z] for x in (-sx, sx) for y in (-sy, sy) for z in (-sz, sz)], dtype=np.float64
+    )
+    # vertex index = 4 ix + 2 iy + iz
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    tris = []
+    for a, b, c, d in quads:
+        tris += [(a, b, c), (a, c, d)]
+    return v, np.array(tris, dtype=np.int64)
+
+
+def _cylinder_mesh(radius: float, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """Closed cylinder standing on z = 0, axis +Z; circumscribed polygon (faces at ≥ radius)."""
+    n = _CYL_SIDES
+    r = radius / math.cos(math.pi / n)  # polygon whose faces touch the true circle... at midpoints
+    r = (radius + r) / 2  # ... halve the error both ways (max |err| = r (1 - cos(π/n)) / 2)
+    ang = 2 * np.pi * np.arange(n) / n
+    ring = np.stack([r * np.cos(ang), r * np.sin(ang)], axis=1)
+    bottom = np.c_[ring, np.zeros(n)]
+    top = np.c_[ring, np.full(n, height)]
+    v = np.vstack([bottom, top, [[0, 0, 0]], [[0, 0, height]]])
+    cb, ct = 2 * n, 2 * n + 1
+    tris = []
+    for i in range(n):
+        j = (i + 1) % n
+        tris += [(i, j, n + j), (i, n + j, n + i), (ct, n + i, n + j), (cb, j, i)]
+    return v, np.array(tris, dtype=np.int64)
+
+
+def _sphere_mesh(radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """UV sphere centred on the origin."""
+    nlat, nlon = _SPHERE_LAT, _SPHERE_LON
+    theta = np.linspace(0, np.pi, nlat + 1)[1:-1]
+    phi = 2 * np.pi * np.arange(nlon) / nlon
+    st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
+    ones = np.ones((1, nlon))
+    ring = np.stack([st * np.cos(phi), st * np.sin(phi), ct * ones], axis=-1)
+    v = np.vstack([[[0, 0, 1]], ring.reshape(-1, 3), [[0, 0, -1]]]) * radius
+    tris = []
+    idx = lambda i, j: 1 + i * nlon + (j % nlon)  # noqa: E731
+    south = len(v) - 1
+    for j in range(nlon):
+        tris.append((0, idx(0, j), idx(0, j + 1)))
+        tris.append((south, idx(nlat - 2, j + 1), idx(nlat - 2, j)))
+    for i in range(nlat - 2):
+        for j in range(nlon):
+            a, b, c, d = idx(i, j), idx(i, j + 1), idx(i + 1, j + 1), idx(i + 1, j)
+            tris += [(a, d, c), (a, c, b)]
+    return v, np.array(tris, dtype=np.int64)
+
+
+def object_mesh(obj: SceneObject) -> tuple[np.ndarray, np.ndarray]:
+    """(V, 3) float64 vertices in the table frame and (T, 3) int64 triangles of an object."""
+    length, width, height = obj.size_m
+    cx, cy = obj.center_xy_table_m
+    if obj.shape == "box":
+        v, t = _box_mesh(np.array([length, width, height]) / 2)
+        v = v @ rotation_z(obj.yaw_rad).T + [cx, cy, height / 2]
+    elif obj.shape == "cylinder":
+        v, t = _cylinder_mesh(length / 2, height)
+        v = v + np.array([cx, cy, 0.0])
+    else:
+        v, t = _sphere_mesh(length / 2)
+        v = v + np.array([cx, cy, length / 2])
+    return v, t
+
+
+@dataclass(frozen=True, eq=False)
+class CastView:
+    """The noise-free ray-cast of a scene from one camera (shared by all frames of a log).
+
+    Attributes
+    ----------
+    intrinsics : CameraIntrinsics
+    T_table_from_camera : ndarray, (4, 4)
+    depth_m : ndarray, (H, W) float32
+        True depth of each pixel centre, NaN where the ray hits nothing.
+    instance_mask : ndarray, (H, W) uint16
+        Object id at each pixel centre, 0 = table, floor or nothing.
+    sub_depth_m, sub_amplitude, sub_incidence_rad : ndarray, (S, H, W) float32
+        Per sub-pixel ray: depth (NaN = no return), IR amplitude ``ρ cos θ / r²``, incidence.
+    color_linear : ndarray, (H, W, 3) float32
+        Shaded colour in [0, 1], averaged over the sub-pixel rays (before noise).
+    """
+
+    intrinsics: CameraIntrinsics
+    T_table_from_camera: np.ndarray
+    depth_m: np.ndarray
+    instance_mask: np.ndarray
+    sub_depth_m: np.ndarray
+    sub_amplitude: np.ndarray
+    sub_incidence_rad: np.ndarray
+    color_linear: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class RenderedFrame:
+    """One simulated Kinect frame.
+
+    Attributes
+    ----------
+    color_rgb : ndarray, (H, W, 3) uint8
+    depth_m : ndarray, (H, W) float32
+        Measured (noisy) depth, NaN = no reading.
+    instance_mask : ndarray, (H, W) uint16
+        Object id per pixel, 0 = background.
+    true_depth_m : ndarray, (H, W) float32
+        Noise-free depth of the pixel centres.
+    intrinsics : CameraIntrinsics
+    T_base_from_camera : ndarray, (4, 4)
+    """
+
+    color_rgb: np.ndarray
+    depth_m: np.ndarray
+    instance_mask: np.ndarray
+    true_depth_m: np.ndarray
+    intrinsics: CameraIntrinsics
+    T_base_from_camera: np.ndarray
+
+
+def _rays(intr: CameraIntrinsics, T_table_from_camera: np.ndarray, offsets: np.ndarray):
+    """(S, H, W, 6) float32 rays (origin, direction with unit optical-axis component)."""
+    h, w = intr.height, intr.width
+    R = T_table_from_camera[:3, :3]
+    o = T_table_from_camera[:3, 3]
+    us = np.arange(w, dtype=np.float64)
+    vs = np.arange(h, dtype=np.float64)
+    out = np.empty((len(offsets), h, w, 6), dtype=np.float32)
+    for k, (du, dv) in enumerate(offsets):
+        x = ((us + du - intr.cx) / intr.fx)[None, :].repeat(h, 0)
+        y = ((vs + dv - intr.cy) / intr.fy)[:, None].repeat(w, 1)
+        d_cam = np.stack([x, y, np.ones_like(x)], axis=-1)
+        out[k, ..., :3] = o
+        out[k, ..., 3:] = d_cam @ R.T
+    return out
+
+
+def cast_view(scene: Scene, *, resolution: str = "sd", supersample: int = 2) -> CastView:
+    """Ray-cast the scene from the Kinect's ``sd`` (depth) or ``qhd`` (colour) camera.
+
+    Parameters
+    ----------
+    scene : Scene
+    resolution : {"sd", "qhd"}
+    supersample : int
+        ``supersample x supersample`` sub-pixel rays per pixel (≥ 1).
+    """
+    import open3d as o3d
+
+    intr = kinect.intrinsics_for(resolution)
+    T_table_from_base = invert_transform(scene.T_base_from_table)
+    T_table_from_camera = T_table_from_base @ scene.T_base_from_camera_for(resolution)
+
+    rc = o3d.t.geometry.RaycastingScene()
+    # geometry kinds: 0 = floor, 1 = table, 2+ = objects in id order
+    x0, y0, x1, y1 = scene.table_extent_table_m
+    th = scene.table_thickness_m
+    meshes = [
+        _box_mesh(np.array([4.0, 4.0, 0.01])),
+        _box_mesh(np.array([(x1 - x0) / 2, (y1 - y0) / 2, th / 2])),
+    ]
+    meshes[0] = (
+        meshes[0][0] + [(x0 + x1) / 2, (y0 + y1) / 2, scene.floor_z_table_m - 0.01],
+        meshes[0][1],
+    )
+    meshes[1] = (meshes[1][0] + [(x0 + x1) / 2, (y0 + y1) / 2, -th / 2], meshes[1][1])
+    meshes += [object_mesh(o) for o in scene.objects]
+    for v, t in meshes:
+        rc.add_triangles(
+            o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(t.astype(np.uint32))
+        )
+    albedo = np.array(
+        [scene.floor_color_rgb, scene.table_color_rgb, *(o.color_rgb for o in scene.objects)],
+        dtype=np.float64,
+    )
+    s = max(1, int(supersample))
+    grid = (np.arange(s) + 0.5) / s - 0.5
+    offsets = np.array([[du, dv] for dv in grid for du in grid] + [[0.0, 0.0]])
+    rays = _rays(intr, T_table_from_camera, offsets)
+    n_sub = len(offsets) - 1
+    h, w = intr.height, intr.width
+    ans = rc.cast_rays(o3d.core.Tensor(rays.reshape(-1, 6)))
+    t_hit = ans["t_hit"].numpy().astype(np.float64)
+    gid = ans["geometry_ids"].numpy().astype(np.int64)
+    fnormal = ans["primitive_normals"].numpy().astype(np.float64)
+    miss = ~np.isfinite(t_hit)
+    gid = np.where(miss, -1, gid)
+    flat = rays.reshape(-1, 6).astype(np.float64)
+    pts = flat[:, :3] + np.where(miss, 0.0, t_hit)[:, None] * flat[:, 3:]
+    dirs = flat[:, 3:]
+    normals = _smooth_normals(scene, pts, gid, fnormal)
+    # whatever the winding, the normal faces the viewer
+    normals *= -np.sign(np.einsum("ij,ij->i", normals, dirs) + 1e-12)[:, None]
+    rng_m = np.linalg.norm(dirs, axis=1) * np.where(miss, np.nan, t_hit)
+    cos_inc = np.abs(np.einsum("ij,ij->i", normals, dirs)) / np.linalg.norm(dirs, axis=1)
+    cos_inc = np.clip(cos_inc, 0.0, 1.0)
+    rho = np.where(miss, 0.0, albedo[np.maximum(gid, 0)].mean(axis=1))
+    amplitude = np.where(miss, 0.0, rho * cos_inc / np.where(miss, 1.0, rng_m) ** 2)
+
+    # shading with a shadow ray towards the light
+    lit = np.einsum("ij,j->i", normals, LIGHT_DIR_TABLE)
+    need = (~miss) & (lit > 0)
+    shadow = np.zeros(len(t_hit), dtype=bool)
+    if need.any():
+        origins = pts[need] + 1e-4 * normals[need]
+        srays = np.c_[origins, np.broadcast_to(LIGHT_DIR_TABLE, origins.shape)].astype(np.float32)
+        occ = rc.test_occlusions(o3d.core.Tensor(srays)).numpy()
+        shadow[np.nonzero(need)[0][occ.astype(bool)]] = True
+    shade = AMBIENT + (1 - AMBIENT) * np.clip(lit, 0, None) * (~shadow)
+    base = albedo[np.maximum(gid, 0)]
+    on_table = gid == 1
+    grain = 1.0 + 0.05 * np.sin(
+        2 * np.pi * pts[:, 0] / 0.045 + 2.5 * np.sin(2 * np.pi * pts[:, 1] / 0.6)
+    )
+    base = base * np.where(on_table, grain, 1.0)[:, None]
+    color = np.where(miss[:, None], 0.0, base * shade[:, None])
+
+    S = n_sub + 1
+    t_hit = t_hit.reshape(S, h, w)
+    gid = gid.reshape(S, h, w)
+    depth = np.where(np.isfinite(t_hit), t_hit, np.nan).astype(np.float32)
+    centre_gid = gid[-1]
+    mask = np.where(centre_gid >= 2, centre_gid - 1, 0).astype(np.uint16)
+    return CastView(
+        intrinsics=intr,
+        T_table_from_camera=T_table_from_camera,
+        depth_m=depth[-1],
+        instance_mask=mask,
+        sub_depth_m=depth[:n_sub],
+        sub_amplitude=amplitude.reshape(S, h, w)[:n_sub].astype(np.float32),
+        sub_incidence_rad=np.arccos(cos_inc).reshape(S, h, w)[:n_sub].astype(np.float32),
+        color_linear=color.reshape(S, h, w, 3)[:n_sub].mean(axis=0).astype(np.float32),
+    )
+
+
+def _smooth_normals(scene: Scene, pts: np.ndarray, gid: np.ndarray, fnormal: np.ndarray):
+    """Unit normals: true ones for spheres and cylinder sides, facet normals elsewhere."""
+    n = fnormal.copy()
+    for o in scene.objects:
+        if o.shape == "box":
+            continue
+        sel = gid == o.id + 1
+        if not sel.any():
+            continue
+        cx, cy = o.center_xy_table_m
+        if o.shape == "sphere":
+            d = pts[sel] - [cx, cy, o.size_m[0] / 2]
+        else:
+            side = np.abs(fnormal[sel, 2]) < 0.5
+            d = fnormal[sel].copy()
+            d[side] = np.c_[pts[sel][side, :2] - [cx, cy], np.zeros(side.sum())]
+        n[sel] = d / np.linalg.norm(d, axis=1, keepdims=True)
+    return n
+
+
+def render_frame(
+    scene: Scene,
+    *,
+    resolution: str = "sd",
+    rng: int | np.random.Generator | None = None,
+    view: CastView | None = None,
+    noise: TofNoiseModel | None = None,
+) -> RenderedFrame:
+    """One noisy Kinect frame of ``scene``.
+
+    Parameters
+    ----------
+    scene : Scene
+    resolution : {"sd", "qhd"}
+    rng : seed or Generator
+        Noise of this frame (depth and colour).
+    view : CastView, optional
+        A :func:`cast_view` of the same scene and resolution, to reuse across frames.
+    noise : TofNoiseModel, optional
+    """
+    gen = np.random.default_rng(rng)
+    v = view if view is not None else cast_view(scene, resolution=resolution)
+    depth = tof_depth(v.sub_depth_m, v.sub_amplitude, v.sub_incidence_rad, rng=gen, model=noise)
+    col = v.color_linear * 255.0 + gen.normal(0.0, COLOR_NOISE_SIGMA, v.color_linear.shape)
+    color = np.clip(np.rint(col), 0, 255).astype(np.uint8)
+    return RenderedFrame(
+        color_rgb=color,
+        depth_m=depth,
+        instance_mask=v.instance_mask,
+        true_depth_m=v.depth_m,
+        intrinsics=v.intrinsics,
+        T_base_from_camera=scene.T_base_from_camera_for(resolution),
+    )
