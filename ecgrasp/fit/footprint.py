@@ -1,7 +1,8 @@
 """An object's footprint (BRIEF.md stage 3): major axis, 3-D box, envelope rectangle Rs and its
 circumscribed ellipse El, all in the table frame (z = height above the table).
 
-- PCA of the points' (x, y) gives the principal (major) axis in the table plane.
+- PCA of the vertically projected footprint (its occupied cells on a 3 mm grid, see
+  :func:`pca_yaw`) gives the principal (major) axis in the table plane.
 - The minimal 3-D box along those axes with a vertical axis spans the points' extents along the
   major axis u, the minor axis v and from the table (z = 0) up to the top; projected vertically,
   its vertices give the rectangle Rs itself, oriented along the major axis (the paper's).
@@ -58,14 +59,56 @@ def canonical_yaw(yaw_rad: float) -> float:
     return y
 
 
-def pca_yaw(xy_m: np.ndarray) -> float:
-    """Direction of the principal axis of (N, 2) points, in (−π/2, π/2]."""
+def _points_pca_yaw(xy_m: np.ndarray) -> float:
     q = xy_m - xy_m.mean(axis=0)
     cxx = float(q[:, 0] @ q[:, 0])
     cyy = float(q[:, 1] @ q[:, 1])
     cxy = float(q[:, 0] @ q[:, 1])
     # closed form of the 2x2 eigenvector of the largest eigenvalue
     return canonical_yaw(0.5 * np.arctan2(2.0 * cxy, cxx - cyy))
+
+
+def polygon_moments(poly: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """Area, centroid (2,) and central second moments [cxx, cyy, cxy] (per unit area) of a
+    simple polygon (K, 2) (Green's theorem; either orientation)."""
+    x, y = poly[:, 0], poly[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cr = x * yn - xn * y
+    a = cr.sum() / 2
+    if abs(a) < 1e-15:
+        return 0.0, poly.mean(axis=0), np.zeros(3)
+    cx = ((x + xn) * cr).sum() / (6 * a)
+    cy = ((y + yn) * cr).sum() / (6 * a)
+    ixx = ((x * x + x * xn + xn * xn) * cr).sum() / (12 * a)
+    iyy = ((y * y + y * yn + yn * yn) * cr).sum() / (12 * a)
+    ixy = ((x * yn + 2 * x * y + 2 * xn * yn + xn * y) * cr).sum() / (24 * a)
+    return abs(a), np.array([cx, cy]), np.array([ixx - cx * cx, iyy - cy * cy, ixy - cx * cy])
+
+
+def pca_yaw(xy_m: np.ndarray, *, cell_m: float = 0.003) -> float:
+    """Direction of the principal axis of the vertically projected footprint, in (−π/2, π/2].
+
+    PCA of the footprint's *area*, not of the points: the projected points are binned on a
+    ``cell_m`` grid and every occupied cell counts once. A camera sees an object's top and the
+    sides facing it; projected, the side points pile up along two edges of the footprint and
+    tilt a plain point PCA by several degrees (10° for a box whose sides hold as many points as
+    its top), and the point density also changes with depth. The occupied cells are the same
+    however the points are spread over them; a few flying pixels add a few cells only.
+
+    Parameters
+    ----------
+    xy_m : ndarray, (N, 2) float
+        The object's points projected on the table plane, metres.
+    cell_m : float
+        Grid cell; about the point spacing (3 mm: Kinect v2 at 1 m).
+    """
+    q = xy_m - xy_m.min(axis=0)
+    ij = np.floor(q / cell_m).astype(np.int64)
+    key = np.unique(ij[:, 0] * (1 << 32) + ij[:, 1])
+    if len(key) < 3:
+        return _points_pca_yaw(xy_m)
+    cells = np.c_[key >> 32, key & ((1 << 32) - 1)].astype(np.float64) * cell_m
+    return _points_pca_yaw(cells)
 
 
 def min_area_yaw(xy_m: np.ndarray) -> float:
@@ -85,6 +128,20 @@ def rectangle_corners(center_xy: np.ndarray, yaw_rad: float, length: float, widt
     local = np.array([[1, -1], [1, 1], [-1, 1], [-1, -1]], dtype=np.float64)
     local *= np.array([length / 2, width / 2])
     return center_xy[None, :] + local @ R.T
+
+
+def _extents(xy: np.ndarray, yaw: float, trim: float) -> tuple[float, float, float, float]:
+    """Trimmed extents (u0, u1, v0, v1) of points along the axes at ``yaw``."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    u = xy[:, 0] * c + xy[:, 1] * s
+    v = xy[:, 1] * c - xy[:, 0] * s
+    if trim > 0 and len(xy) >= 20:
+        k = int(trim * len(xy))
+        n = len(xy)
+        pu = np.partition(u, (k, n - 1 - k))
+        pv = np.partition(v, (k, n - 1 - k))
+        return float(pu[k]), float(pu[n - 1 - k]), float(pv[k]), float(pv[n - 1 - k])
+    return float(u.min()), float(u.max()), float(v.min()), float(v.max())
 
 
 def fit_footprint(
@@ -118,17 +175,19 @@ def fit_footprint(
         raise ValueError(f"method must be 'pca' or 'min-area', got {method!r}")
     xy = pts[:, :2]
     yaw = pca_yaw(xy) if method == "pca" else min_area_yaw(xy)
-    c, s = np.cos(yaw), np.sin(yaw)
-    u = xy @ np.array([c, s])
-    v = xy @ np.array([-s, c])
+    u0, u1, v0, v1 = _extents(xy, yaw, trim)
+    length, width = float(u1 - u0), float(v1 - v0)
+    if method == "pca" and abs(length - width) <= 2 * square_tol * max(length, width):
+        # A near-square footprint has no principal axis: PCA's direction is noise there, and
+        # the rectangle along it is too big; the minimum-area rectangle finds the sides.
+        yaw = min_area_yaw(xy)
+        u0, u1, v0, v1 = _extents(xy, yaw, trim)
+        length, width = float(u1 - u0), float(v1 - v0)
     if trim > 0 and len(pts) >= 20:
-        u0, u1 = np.quantile(u, [trim, 1 - trim])
-        v0, v1 = np.quantile(v, [trim, 1 - trim])
         top = float(np.quantile(pts[:, 2], 1 - trim))
     else:
-        u0, u1, v0, v1 = u.min(), u.max(), v.min(), v.max()
         top = float(pts[:, 2].max())
-    length, width = float(u1 - u0), float(v1 - v0)
+    c, s = np.cos(yaw), np.sin(yaw)
     cu, cv = (u0 + u1) / 2, (v0 + v1) / 2
     center_xy = np.array([cu * c - cv * s, cu * s + cv * c])
     if width > length:

@@ -1,0 +1,71 @@
+"""Grid clustering: separates objects 1 cm apart, keeps one object whole."""
+
+import numpy as np
+from synth_scene import KINECT_SD, Thing, camera_pose, render_depth
+
+from ecgrasp.camera import back_project
+from ecgrasp.segment.cluster import grid_components, relabel_by_size
+from ecgrasp.transforms import apply_transform
+
+
+def _above_table(things, *, noise=0.0, rng=0):
+    T_tc = camera_pose()
+    depth = render_depth(things, T_tc, noise_m=noise, rng=rng)
+    pts = back_project(depth, KINECT_SD)
+    pts_t = apply_transform(T_tc.astype(np.float32), pts)  # T_table_from_camera
+    with np.errstate(invalid="ignore"):
+        mask = pts_t[..., 2] > 0.005
+    return pts_t, mask
+
+
+def test_two_boxes_one_centimetre_apart_are_two_clusters():
+    things = [
+        Thing("box", (-0.045, 0.0), (0.08, 0.06, 0.10)),
+        Thing("box", (0.045, 0.0), (0.08, 0.06, 0.06)),
+    ]
+    pts, mask = _above_table(things, noise=0.002)
+    labels, _n = grid_components(pts, mask, tolerance_m=0.008)
+    kept, sizes = relabel_by_size(labels, min_points=40)
+    assert len(sizes) == 2
+    # each cluster lies on one side of the gap (x = 0)
+    for k in (1, 2):
+        x = pts[kept == k][:, 0]
+        assert (x < -0.004).all() or (x > 0.004).all()
+
+
+def test_a_tall_cylinder_seen_obliquely_is_one_cluster():
+    things = [Thing("cylinder", (0.1, 0.1), (0.07, 0.07, 0.25))]
+    _, clean = _above_table(things)
+    pts, mask = _above_table(things, noise=0.002)
+    labels, _ = grid_components(pts, mask & clean, tolerance_m=0.008)
+    _kept, sizes = relabel_by_size(labels, min_points=40)
+    assert len(sizes) == 1
+    assert sizes[0] >= 0.97 * clean.sum()
+
+
+def test_relabel_orders_by_size_and_applies_limits():
+    labels = np.zeros((10, 10), np.int32)
+    labels[0, :3] = 5  # 3 px
+    labels[2:4, :] = 2  # 20 px
+    labels[5, :6] = 7  # 6 px
+    kept, sizes = relabel_by_size(labels, min_points=4)
+    assert sizes.tolist() == [20, 6]
+    assert (kept[2:4] == 1).all() and (kept[5, :6] == 2).all() and (kept[0] == 0).all()
+    kept, sizes = relabel_by_size(labels, min_points=1, max_points=10)
+    assert sizes.tolist() == [6, 3]
+
+
+def test_empty_mask_gives_no_components():
+    labels, n = grid_components(
+        np.zeros((4, 5, 3), np.float32), np.zeros((4, 5), bool), tolerance_m=0.01
+    )
+    assert n == 0 and labels.shape == (4, 5) and not labels.any()
+
+
+def test_a_depth_jump_splits_neighbouring_pixels():
+    pts = np.zeros((3, 4, 3), np.float32)
+    pts[..., 0] = np.arange(4) * 0.002
+    pts[:, 2:, 2] = 0.05  # the right half is 5 cm farther
+    labels, n = grid_components(pts, np.ones((3, 4), bool), tolerance_m=0.01)
+    assert n == 2
+    assert len(set(labels[:, :2].ravel())) == 1 and len(set(labels[:, 2:].ravel())) == 1
