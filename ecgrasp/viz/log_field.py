@@ -10,6 +10,7 @@ minimum is marked in both.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -93,6 +94,7 @@ def log_field(
     name: str,
     minimum_table_m: np.ndarray | None = None,
     minimum_value: float | None = None,
+    mark_minimum: bool = True,
 ) -> FieldMinimum | None:
     """Log one field grid in 3-D (table plane) and 2-D (image), with its minimum marked.
 
@@ -110,6 +112,8 @@ def log_field(
         The minimum to mark (e.g. the planner's refined one); default the grid's smallest value.
     minimum_value : float, optional
         Its value (default: the grid value there).
+    mark_minimum : bool
+        Draw the minimum (off for repulsive fields, whose minimum is just a far corner).
 
     Returns
     -------
@@ -148,7 +152,7 @@ def log_field(
         ),
     )
 
-    if not np.isfinite(v).any():
+    if not mark_minimum or not np.isfinite(v).any():
         return None
     if minimum_table_m is None:
         p, val = grid_minimum(v, x_m, y_m)
@@ -168,6 +172,108 @@ def log_field(
     return FieldMinimum(point_table_m=p, value=val, pixel=pix)
 
 
-def log_field_frame(rec: rr.RecordingStream, frame: Any) -> int:
-    """Log every field grid of one field-artifact frame; returns how many were logged."""
-    return 0
+def field_name(kind: str, object_id: int) -> str:
+    """``attractive_<id>`` / ``repulsive_<id>``: the entity name of one object's field."""
+    return f"{kind}_{int(object_id)}"
+
+
+def log_field_frames(rec: rr.RecordingStream, frames: Sequence[Any]) -> int:
+    """Log the field-artifact records of one source frame (one record per plan stage).
+
+    Each record (stage ``field``, see ``docs/artifacts.md``) holds the grid axes ``x_m``/``y_m``,
+    ``resultant`` and ``field_<id>`` grids (ny, nx), the ``valid`` mask of placement centres,
+    a ``fields`` table (``object_id``, ``kind``, ellipse columns) and meta ``plan_stage``,
+    ``grasped_id`` and ``minimum`` (the planner's placement: ``center_table_m``, ``value``).
+    Logged per stage: ``resultant`` (minimum marked), ``resultant_feasible`` (the resultant
+    where the placement constraints hold, grey elsewhere) and every object's field, each in 3-D
+    and 2-D; the objects' ellipses are drawn over the 2-D resultant.
+
+    Returns
+    -------
+    int
+        The number of field grids logged.
+    """
+    n = 0
+    for fr in frames:
+        arrays = fr.arrays
+        if "resultant" not in arrays or "x_m" not in arrays or "y_m" not in arrays:
+            continue
+        stage = int(fr.meta.get("plan_stage") or 1)
+        x_m, y_m = np.asarray(arrays["x_m"]), np.asarray(arrays["y_m"])
+        res = np.asarray(arrays["resultant"], dtype=np.float64)
+        mini = fr.meta.get("minimum") or {}
+        m_pt = mini.get("center_table_m")
+        m_val = mini.get("value")
+        log_field(
+            rec,
+            res,
+            x_m=x_m,
+            y_m=y_m,
+            stage=stage,
+            name="resultant",
+            minimum_table_m=m_pt,
+            minimum_value=m_val,
+        )
+        n += 1
+        if "valid" in arrays:
+            feasible = np.where(np.asarray(arrays["valid"]).astype(bool), res, np.nan)
+            log_field(
+                rec,
+                feasible,
+                x_m=x_m,
+                y_m=y_m,
+                stage=stage,
+                name="resultant_feasible",
+                minimum_table_m=m_pt,
+                minimum_value=m_val,
+            )
+            n += 1
+        tab = fr.tables.get("fields", {})
+        ids = np.asarray(tab.get("object_id", np.zeros(0, np.int32))).astype(np.int64)
+        kinds = np.asarray(tab.get("kind", np.zeros(0, str))).astype(str)
+        for oid, kind in zip(ids.tolist(), kinds.tolist(), strict=True):
+            grid = arrays.get(f"field_{oid}")
+            if grid is None:
+                continue
+            log_field(
+                rec,
+                grid,
+                x_m=x_m,
+                y_m=y_m,
+                stage=stage,
+                name=field_name(kind, oid),
+                mark_minimum=kind == "attractive",
+            )
+            n += 1
+        _log_ellipses_2d(rec, tab, x_m=x_m, y_m=y_m, stage=stage)
+    return n
+
+
+def _log_ellipses_2d(
+    rec: rr.RecordingStream, tab: Any, *, x_m: np.ndarray, y_m: np.ndarray, stage: int
+) -> None:
+    import rerun as rr
+
+    from ecgrasp.viz.colors import id_color
+    from ecgrasp.viz.log_objects import ellipse_outline
+
+    ids = np.asarray(tab.get("object_id", np.zeros(0, np.int32))).astype(np.int64)
+    if not len(ids):
+        return
+    centers = np.asarray(tab["ellipse_center_m"], np.float64).reshape(-1, 2)
+    axes = np.asarray(tab["ellipse_semi_axes_m"], np.float64).reshape(-1, 2)
+    yaws = np.asarray(tab["ellipse_yaw_rad"], np.float64).reshape(-1)
+    strips = [
+        table_to_pixel(ellipse_outline(centers[k], axes[k], yaws[k])[:, :2], x_m, y_m)
+        for k in range(len(ids))
+    ]
+    kinds = np.asarray(tab.get("kind", np.full(len(ids), ""))).astype(str)
+    rec.log(
+        f"{ent.field_2d(stage, 'resultant')}/ellipses",
+        rr.LineStrips2D(
+            strips,
+            colors=id_color(ids),
+            labels=[f"{k} #{i}" for k, i in zip(kinds.tolist(), ids.tolist(), strict=True)],
+            radii=0.5,
+        ),
+    )

@@ -62,6 +62,7 @@ def log_table(
     rec: rr.RecordingStream,
     *,
     workspace_table_m: Sequence[float] | None,
+    hull_table_m: np.ndarray | Sequence[Sequence[float]] | None = None,
     margin_m: float = 0.05,
 ) -> None:
     """Log the table plane (z = 0 of the table frame) and the workspace rectangle.
@@ -69,38 +70,59 @@ def log_table(
     Parameters
     ----------
     workspace_table_m : (4,) float, optional
-        ``[xmin, ymin, xmax, ymax]`` of the workspace in the table frame, metres. ``None`` logs
-        nothing.
+        ``[xmin, ymin, xmax, ymax]`` of the workspace in the table frame, metres; drawn as an
+        outline. Without a hull, the plane is drawn over it (plus ``margin_m``).
+    hull_table_m : (K, 2) float, optional
+        The table's convex hull in the table frame (a segment artifact's
+        ``table_hull_table_m``); the plane is drawn over it when given.
     margin_m : float
-        How far the drawn plane extends beyond the workspace.
+        How far a plane drawn from the workspace extends beyond it.
     """
     import rerun as rr
 
-    if workspace_table_m is None:
-        return
-    x0, y0, x1, y1 = (float(v) for v in workspace_table_m)
-    if not all(np.isfinite([x0, y0, x1, y1])):
-        return
-    m = float(margin_m)
+    ws = None
+    if workspace_table_m is not None:
+        w = np.asarray(workspace_table_m, dtype=np.float64).reshape(-1)
+        if w.shape == (4,) and np.isfinite(w).all():
+            ws = w
+    hull = None
+    if hull_table_m is not None:
+        h = np.asarray(hull_table_m, dtype=np.float64)
+        if h.ndim == 2 and h.shape[1] == 2 and len(h) >= 3 and np.isfinite(h).all():
+            hull = h
     # Slightly below z = 0 so the points and outlines drawn on the table stay visible.
     z = -0.002
-    quad = np.array(
-        [[x0 - m, y0 - m, z], [x1 + m, y0 - m, z], [x1 + m, y1 + m, z], [x0 - m, y1 + m, z]]
-    )
+    if hull is not None:
+        verts = np.column_stack([hull, np.full(len(hull), z)])
+        # A convex polygon: a triangle fan from its first vertex.
+        tris = [[0, k, k + 1] for k in range(1, len(hull) - 1)]
+    elif ws is not None:
+        x0, y0, x1, y1 = ws
+        m = float(margin_m)
+        verts = np.array(
+            [[x0 - m, y0 - m, z], [x1 + m, y0 - m, z], [x1 + m, y1 + m, z], [x0 - m, y1 + m, z]]
+        )
+        tris = [[0, 1, 2], [0, 2, 3]]
+    else:
+        return
     rec.log(
         ent.TABLE_PLANE,
         rr.Mesh3D(
-            vertex_positions=quad,
-            triangle_indices=[[0, 1, 2], [0, 2, 3]],
-            vertex_normals=np.tile([0.0, 0.0, 1.0], (4, 1)),
+            vertex_positions=verts,
+            triangle_indices=tris,
+            vertex_normals=np.tile([0.0, 0.0, 1.0], (len(verts), 1)),
             albedo_factor=(*TABLE_COLOR, 255),
         ),
     )
-    outline = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0], [x0, y0, 0.0]])
-    rec.log(
-        ent.WORKSPACE,
-        rr.LineStrips3D([outline], colors=[WORKSPACE_COLOR], labels=["workspace"], radii=0.001),
-    )
+    if ws is not None:
+        x0, y0, x1, y1 = ws
+        outline = np.array(
+            [[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0], [x0, y0, 0.0]]
+        )
+        rec.log(
+            ent.WORKSPACE,
+            rr.LineStrips3D([outline], colors=[WORKSPACE_COLOR], labels=["workspace"], radii=0.001),
+        )
 
 
 def log_instance_labels(rec: rr.RecordingStream, labels_image: np.ndarray) -> None:

@@ -80,20 +80,25 @@ def _intrinsics(meta: Mapping[str, Any]) -> CameraIntrinsics | None:
 
 
 class _Frames:
-    """The artifact frames of one source frame index, by stage."""
+    """The artifact frames of one source frame index, by stage (the field stage has one record
+    per plan stage, so a stage may hold several)."""
 
     def __init__(self) -> None:
-        self.by_stage: dict[str, ArtifactFrame] = {}
+        self.by_stage: dict[str, list[ArtifactFrame]] = {}
+
+    def all(self) -> Iterator[ArtifactFrame]:
+        for frs in self.by_stage.values():
+            yield from frs
 
     def meta_value(self, key: str) -> Any:
-        for fr in self.by_stage.values():
+        for fr in self.all():
             if key in fr.meta and fr.meta[key] is not None:
                 return fr.meta[key]
         return None
 
     @property
     def log_time_ns(self) -> int | None:
-        for fr in self.by_stage.values():
+        for fr in self.all():
             return int(fr.log_time_ns)
         return None
 
@@ -132,7 +137,9 @@ def record(
     for art in artifacts:
         summary.stages.append(art.stage)
         for fr in art.frames:
-            by_index.setdefault(int(fr.index), _Frames()).by_stage[art.stage] = fr
+            by_index.setdefault(int(fr.index), _Frames()).by_stage.setdefault(art.stage, []).append(
+                fr
+            )
 
     # The world: the table frame if any stage found it, else the base (extrinsics), else camera.
     T_base_from_table = None
@@ -248,7 +255,20 @@ def _log_one(
         )
         summary.images += int(rgbd is not None)
 
-    for stage, fr in fs.by_stage.items():
+    for stage, frs in fs.by_stage.items():
+        if stage == "field":
+            from ecgrasp.viz.log_field import log_field_frames
+
+            summary.fields += log_field_frames(rec, frs)
+            continue
+        fr = frs[-1]
+        if stage == "fit-ellipses" and "segment" in fs.by_stage:
+            # The segment artifact already drew the label image and the points.
+            from ecgrasp.viz.log_objects import log_objects
+
+            if world == WORLD_TABLE:
+                summary.objects += log_objects(rec, fr.tables.get("objects", {}))
+            continue
         _log_stage_frame(
             rec,
             stage,
@@ -261,7 +281,7 @@ def _log_one(
 
 
 def _intrinsics_of(fs: _Frames) -> CameraIntrinsics | None:
-    for fr in fs.by_stage.values():
+    for fr in fs.all():
         intr = _intrinsics(fr.meta)
         if intr is not None:
             return intr
@@ -292,10 +312,6 @@ def _log_stage_frame(
             world=world,
             summary=summary,
         )
-    elif stage == "field":
-        from ecgrasp.viz.log_field import log_field_frame
-
-        summary.fields += log_field_frame(rec, fr)
 
 
 def _log_objects_frame(
@@ -322,7 +338,11 @@ def _log_objects_frame(
     labels = np.asarray(tab.get("label", np.zeros(0, str)))
     log_object_classes(rec, ids=ids, labels=labels)
     if world == WORLD_TABLE:
-        log_table(rec, workspace_table_m=fr.meta.get("workspace_table_m"))
+        log_table(
+            rec,
+            workspace_table_m=fr.meta.get("workspace_table_m"),
+            hull_table_m=fr.meta.get("table_hull_table_m"),
+        )
     label_image = fr.arrays.get("labels")
     if label_image is not None:
         log_instance_labels(rec, label_image)
