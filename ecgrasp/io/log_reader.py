@@ -646,7 +646,8 @@ class RGBDLog:
         pending: dict[int, dict[str, RawMessage]] = {}
         ordinal = {c_topic: 0, d_topic: 0}
         next_k = 0
-        for msg in self._source.messages(topics={c_topic, d_topic}):
+        # The scan checked the CRCs already; reading the same file again need not.
+        for msg in self._source.messages(topics={c_topic, d_topic}, check_crcs=False):
             n = ordinal[msg.topic]
             ordinal[msg.topic] = n + 1
             # A topic can be both colour and depth only by user choice; then it is colour.

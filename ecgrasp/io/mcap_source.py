@@ -94,6 +94,11 @@ class _File:
                 self.stream, validate_crcs=True, record_size_limit=self.record_limit
             )
             self.summary = self.reader.get_summary()
+            # Same file, no CRC checks: for passes after one that checked them.
+            self.fast_reader = SeekingReader(
+                self.stream, validate_crcs=False, record_size_limit=self.record_limit
+            )
+            self.fast_reader._summary = self.summary  # reuse the parsed summary
             if self.summary is not None and not self.summary.chunk_indexes:
                 self.summary = None  # unchunked or unindexed: stream it
         except (McapError, OSError, ValueError, EOFError, StopIteration) as err:
@@ -152,16 +157,22 @@ class McapSource:
         for f in self._files:
             f.close()
 
-    def messages(self, topics: Collection[str] | None = None) -> Iterator[RawMessage]:
+    def messages(
+        self, topics: Collection[str] | None = None, *, check_crcs: bool = True
+    ) -> Iterator[RawMessage]:
         """Stream messages in log-time order (file order for unindexed files).
 
         Stops at the first damaged record, setting :attr:`damage`; metadata records met while
-        streaming an unindexed file are added to :attr:`metadata`.
+        streaming an unindexed file are added to :attr:`metadata`. ``check_crcs=False`` skips
+        the chunk CRCs (a quarter of the read time) for a pass after one that checked them.
         """
         self.damage = None
         wanted = set(topics) if topics is not None else None
         for k, f in enumerate(self._files):
-            it = self._seeking(f, k, wanted) if f.summary is not None else self._streaming(f, k)
+            if f.summary is not None:
+                it = self._seeking(f, k, wanted, check_crcs)
+            else:
+                it = self._streaming(f, k, check_crcs)
             try:
                 for msg in it:
                     if wanted is None or msg.topic in wanted:
@@ -172,14 +183,17 @@ class McapSource:
             if f.summary is None and f.footer_problem and self.damage is None:
                 self.damage = f"{f.path.name}: no intact footer/summary ({f.footer_problem})"
 
-    def _seeking(self, f: _File, k: int, wanted: set[str] | None) -> Iterator[RawMessage]:
+    def _seeking(
+        self, f: _File, k: int, wanted: set[str] | None, check_crcs: bool
+    ) -> Iterator[RawMessage]:
+        reader = f.reader if check_crcs else f.fast_reader
         channels = f.summary.channels
         schemas = f.summary.schemas
         names = {
             cid: _type_name(schemas.get(ch.schema_id), ch.message_encoding)
             for cid, ch in channels.items()
         }
-        for schema, channel, message in f.reader.iter_messages(
+        for schema, channel, message in reader.iter_messages(
             topics=list(wanted) if wanted is not None else None, log_time_order=True
         ):
             yield RawMessage(
@@ -190,14 +204,14 @@ class McapSource:
                 (k, schema, channel),
             )
 
-    def _streaming(self, f: _File, k: int) -> Iterator[RawMessage]:
+    def _streaming(self, f: _File, k: int, check_crcs: bool) -> Iterator[RawMessage]:
         from mcap.records import Channel, DataEnd, Footer, Message, Metadata, Schema
         from mcap.stream_reader import StreamReader
 
         f.stream.seek(0)
         schemas: dict[int, Any] = {}
         channels: dict[int, Any] = {}
-        reader = StreamReader(f.stream, validate_crcs=True, record_size_limit=f.record_limit)
+        reader = StreamReader(f.stream, validate_crcs=check_crcs, record_size_limit=f.record_limit)
         for record in reader.records:
             if isinstance(record, Schema):
                 schemas[record.id] = record

@@ -28,7 +28,9 @@ class MessageSource(Protocol):
     metadata: dict[str, dict[str, str]]
     damage: str | None  # why the last iteration stopped early, None when it reached the end
 
-    def messages(self, topics: Collection[str] | None = None) -> Iterator[RawMessage]:
+    def messages(
+        self, topics: Collection[str] | None = None, *, check_crcs: bool = True
+    ) -> Iterator[RawMessage]:
         """Stream messages (only of ``topics`` when given); stops early at damage."""
         ...
 

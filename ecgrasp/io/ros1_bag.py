@@ -71,8 +71,13 @@ class Ros1BagSource:
     def connections(self) -> list[Any]:
         return list(self._reader.connections)
 
-    def messages(self, topics: Collection[str] | None = None) -> Iterator[RawMessage]:
-        """Stream messages in time order; stops at a damaged chunk, setting :attr:`damage`."""
+    def messages(
+        self, topics: Collection[str] | None = None, *, check_crcs: bool = True
+    ) -> Iterator[RawMessage]:
+        """Stream messages in time order; stops at a damaged chunk, setting :attr:`damage`.
+
+        ROS 1 bags carry no checksums; ``check_crcs`` exists for the common interface.
+        """
         self.damage = None
         conns = [c for c in self._reader.connections if topics is None or c.topic in topics]
         if not conns:
