@@ -39,6 +39,7 @@ def _root(
 # of the subcommands in ``ecgrasp --help``.
 _COMMAND_MODULES: list[str] = [
     "commands_info",
+    "commands_detect",
     "commands_segment",
     "commands_fit",
     "commands_view",

@@ -3,22 +3,10 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-REFERENCE_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "reference" / "detector"
-REALDATA_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "realdata"
-
-
-def load_reference_image(key: str) -> np.ndarray:
-    """RGB uint8 image of a ``reference_detections.json`` key."""
-    import cv2
-
-    if key.endswith(".png"):
-        return cv2.cvtColor(cv2.imread(str(REFERENCE_DIR / key)), cv2.COLOR_BGR2RGB)
-    return np.load(REALDATA_DIR / key, allow_pickle=True).item()["rgb"]
+from detect_logs import REFERENCE_DIR, load_reference_image
 
 
 @pytest.fixture(scope="session")
