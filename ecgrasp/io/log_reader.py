@@ -438,6 +438,8 @@ class RGBDLog:
                 got = pending.pop(next_k)
                 yield self._frame(next_k, got["color"], got["depth"])
                 next_k += 1
+            if next_k == len(self._pairs):  # nothing after the last pair is needed
+                return
         if next_k < len(self._pairs) and self._source.damage:
             note = f"reading stopped at damage after {next_k} frames ({self._source.damage})"
             if note not in self.warnings:

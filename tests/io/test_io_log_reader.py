@@ -394,3 +394,24 @@ def test_real_logs_match_the_uois_stills_pixel_for_pixel(path):
         np.testing.assert_array_equal(frame.depth_m, logs.expected_depth_m(depth_mm))
         assert frame.camera_frame_id == "camera_color_optical_frame"
     assert frames[8].log_time_ns - frames[0].log_time_ns == 8 * logs.SEC
+
+
+def test_frames_stream_with_bounded_memory(tmp_path):
+    """30 frames of 160x120 (~2.9 MB of pixels): reading them never holds more than a few."""
+    import tracemalloc
+
+    path = tmp_path / "long.mcap"
+    logs.write_rgbd_log(path, n_frames=30, width=160, height=120, chunk_size=64 * 1024)
+    total_pixel_bytes = 30 * 160 * 120 * (3 + 2)
+    with open_log(path) as log:
+        for _ in log.frames():  # first pass: one-time imports and decoder generation
+            pass
+        tracemalloc.start()
+        n = 0
+        for frame in log.frames():
+            n += frame.depth_m.shape[0] > 0
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+    assert n == 30
+    # Measured ~0.5 MB: a frame being decoded, its messages and one decompressed chunk.
+    assert peak < total_pixel_bytes / 3, (peak, total_pixel_bytes)
