@@ -15,7 +15,7 @@ truncated MCAP yields the frames before the damage and says so in :attr:`RGBDLog
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -409,22 +409,35 @@ class RGBDLog:
         return out
 
     # -- frames ------------------------------------------------------------------------------
-    def frames(self) -> Iterator[RGBDFrame]:
+    def frames(self, *, indices: Collection[int] | None = None) -> Iterator[RGBDFrame]:
         """Stream the registered colour + depth frames, one decoded pair at a time.
+
+        Parameters
+        ----------
+        indices : collection of int, optional
+            Only these frame indices (0-based, as in ``RGBDFrame.index``); the other images
+            are skipped without being decoded. Indices past the last frame are ignored.
 
         Yields
         ------
         RGBDFrame
-            ``color_rgb`` (H, W, 3) uint8 RGB, ``depth_m`` (H, W) float32 metres (NaN = no
-            reading), the depth grid's intrinsics, ``log_time_ns`` = depth header stamp,
-            ``T_base_from_camera`` (4, 4) or None; ``extras`` has ``color_time_ns``.
+            In index order: ``color_rgb`` (H, W, 3) uint8 RGB, ``depth_m`` (H, W) float32
+            metres (NaN = no reading), the depth grid's intrinsics, ``log_time_ns`` = depth
+            header stamp, ``T_base_from_camera`` (4, 4) or None; ``extras`` has
+            ``color_time_ns``.
         """
+        n_pairs = len(self._pairs)
+        order = sorted(set(range(n_pairs)) if indices is None else
+                       {int(k) for k in indices if 0 <= int(k) < n_pairs})  # fmt: skip
+        if not order:
+            return
+        wanted = set(order)
         c_topic, d_topic = self._color_si.topic, self._depth_si.topic
-        want_c = {i: k for k, (i, _) in enumerate(self._pairs)}
-        want_d = {j: k for k, (_, j) in enumerate(self._pairs)}
+        want_c = {i: k for k, (i, _) in enumerate(self._pairs) if k in wanted}
+        want_d = {j: k for k, (_, j) in enumerate(self._pairs) if k in wanted}
         pending: dict[int, dict[str, RawMessage]] = {}
         ordinal = {c_topic: 0, d_topic: 0}
-        next_k = 0
+        pos = 0  # next position in ``order`` to yield
         # The scan checked the CRCs already; reading the same file again need not.
         for msg in self._source.messages(topics={c_topic, d_topic}, check_crcs=False):
             n = ordinal[msg.topic]
@@ -434,14 +447,14 @@ class RGBDLog:
             if k is None:
                 continue
             pending.setdefault(k, {})[role] = msg
-            while next_k in pending and len(pending[next_k]) == 2:
-                got = pending.pop(next_k)
-                yield self._frame(next_k, got["color"], got["depth"])
-                next_k += 1
-            if next_k == len(self._pairs):  # nothing after the last pair is needed
+            while pos < len(order) and len(pending.get(order[pos], ())) == 2:
+                got = pending.pop(order[pos])
+                yield self._frame(order[pos], got["color"], got["depth"])
+                pos += 1
+            if pos == len(order):  # nothing after the last wanted pair is needed
                 return
-        if next_k < len(self._pairs) and self._source.damage:
-            note = f"reading stopped at damage after {next_k} frames ({self._source.damage})"
+        if self._source.damage:
+            note = f"reading stopped at damage after {pos} frames ({self._source.damage})"
             if note not in self.warnings:
                 self.warnings.append(note)
 

@@ -415,3 +415,13 @@ def test_frames_stream_with_bounded_memory(tmp_path):
     assert n == 30
     # Measured ~0.5 MB: a frame being decoded, its messages and one decompressed chunk.
     assert peak < total_pixel_bytes / 3, (peak, total_pixel_bytes)
+
+
+def test_frames_subset_by_index(tmp_path):
+    path = tmp_path / "log.mcap"
+    truth = logs.write_rgbd_log(path, n_frames=5)
+    with open_log(path) as log:
+        got = list(log.frames(indices=[3, 1, 99]))
+        assert list(log.frames(indices=[])) == []
+    assert [f.index for f in got] == [1, 3]
+    np.testing.assert_array_equal(got[1].color_rgb, truth[3][0])
