@@ -12,6 +12,7 @@ the copies of El scaled by s about c, i.e. the ellipses of the same centre and e
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -79,15 +80,25 @@ class Ellipse:
 
     def quadratic_form(self) -> np.ndarray:
         """(2, 2) matrix M with ρ(p)² = (p − c)ᵀ M (p − c)."""
-        c, s = np.cos(self.yaw_rad), np.sin(self.yaw_rad)
-        R = np.array([[c, -s], [s, c]])
-        return R @ np.diag([1.0 / self.a**2, 1.0 / self.b**2]) @ R.T
+        return self._forms[0]
 
     def shape_matrix(self) -> np.ndarray:
         """(2, 2) matrix Q = R diag(a², b²) Rᵀ; the support function is h(d) = √(dᵀ Q d)."""
+        return self._forms[1]
+
+    @cached_property
+    def _forms(self) -> tuple[np.ndarray, np.ndarray]:
         c, s = np.cos(self.yaw_rad), np.sin(self.yaw_rad)
-        R = np.array([[c, -s], [s, c]])
-        return R @ np.diag([self.a**2, self.b**2]) @ R.T
+        a2, b2 = self.a**2, self.b**2
+        M = np.array([[c * c / a2 + s * s / b2, c * s * (1 / a2 - 1 / b2)], [0.0, 0.0]])
+        M[1, 0] = M[0, 1]
+        M[1, 1] = s * s / a2 + c * c / b2
+        Q = np.array([[c * c * a2 + s * s * b2, c * s * (a2 - b2)], [0.0, 0.0]])
+        Q[1, 0] = Q[0, 1]
+        Q[1, 1] = s * s * a2 + c * c * b2
+        M.flags.writeable = False
+        Q.flags.writeable = False
+        return M, Q
 
     def local(self, points_m: np.ndarray) -> np.ndarray:
         """(..., 2) coordinates (u, v) of (..., 2) table points in the ellipse's own frame."""

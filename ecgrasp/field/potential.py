@@ -6,11 +6,13 @@ With q(p) = ρ(p)² the squared elliptical cone of an object's ellipse El (see
 
 - attractive field of the current grasped object g::
 
-      F_at(p) = μ · (b_g / d_cg)² · s_g(p)
+      F_at(p) = μ · (b_g / d_cg)² · (√(1 + s_g(p)²) − 1)
 
-  0 inside El_g, then increasing; far out it behaves like μ·(x/d_cg)² with x the displacement
-  along the minor axis and μ·(x·b_g/(a_g·d_cg))² along the major one (the classic quadratic
-  attractive potential, measured in units of d_cg, the distance from g to its nearest object);
+  0 inside El_g, then increasing, with a zero slope on El_g (C¹: no kink where the object's old
+  footprint ends, so its minimum is well posed); far out it behaves like μ·(x/d_cg)² with x the
+  displacement along the minor axis and μ·(x·b_g/(a_g·d_cg))² along the major one (the classic
+  quadratic attractive potential, measured in units of d_cg, the distance from g to its nearest
+  object);
 - repulsive field of every other object r (target included)::
 
       F_rep(p) = k_rep · (h_r / h_ref) · κ² / (κ² + s_r(p))
@@ -68,7 +70,8 @@ class FieldParams:
 @dataclass(frozen=True)
 class ObjectField:
     """One object's field: ``kind`` 'attractive' (coefficient = μ(b/d_cg)²) or 'repulsive'
-    (coefficient = k_rep·h/h_ref, the value inside El), built on ``ellipse``."""
+    (coefficient = k_rep·h/h_ref, the value inside El), built on ``ellipse``; ``kappa`` is κ
+    (repulsive only)."""
 
     object_id: int
     kind: str
@@ -83,8 +86,15 @@ def excess(rho_sq: np.ndarray) -> np.ndarray:
 
 
 def attractive_value(rho_sq: np.ndarray, *, coefficient: float) -> np.ndarray:
-    """F_at = coefficient · max(ρ² − 1, 0)."""
-    return coefficient * excess(rho_sq)
+    """F_at = coefficient · (√(1 + s²) − 1), s = max(ρ² − 1, 0)."""
+    s = excess(rho_sq)
+    return coefficient * (np.sqrt(1.0 + s * s) - 1.0)
+
+
+def attractive_rho_sq_bound(value: float, *, coefficient: float) -> float:
+    """The largest ρ² where F_at ≤ ``value`` (inverse of :func:`attractive_value`)."""
+    r = 1.0 + max(float(value), 0.0) / coefficient
+    return 1.0 + float(np.sqrt(r * r - 1.0))
 
 
 def repulsive_value(rho_sq: np.ndarray, *, coefficient: float, kappa: float) -> np.ndarray:
@@ -233,6 +243,10 @@ def _fields_on(
     if field.kind == "attractive":
         t = _rho_sq_plus(field.ellipse, xs, ys, -1.0, dtype)
         np.maximum(t, 0.0, out=t)
+        np.multiply(t, t, out=t)
+        t += 1.0
+        np.sqrt(t, out=t)
+        t -= 1.0
         t *= field.coefficient
     else:
         k2 = field.kappa * field.kappa
@@ -250,9 +264,37 @@ def resultant_on_axes(
     fields: Sequence[ObjectField], xs: np.ndarray, ys: np.ndarray, *, dtype=np.float32
 ) -> np.ndarray:
     """F_res on the tensor grid ys × xs: (len(ys), len(xs)) array of ``dtype``."""
+    if len(fields) * len(xs) * len(ys) <= 200_000:
+        return _resultant_small(fields, xs, ys).astype(dtype, copy=False)
     out = np.zeros((len(ys), len(xs)), dtype=dtype)
     for f in fields:
         _fields_on(f, xs, ys, dtype=dtype, out=out)
+    return out
+
+
+def _resultant_small(fields: Sequence[ObjectField], xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """Every field at once on a small grid, float64 (fewer numpy calls than one per field)."""
+    out = np.zeros((len(ys), len(xs)))
+    xs = np.asarray(xs, dtype=np.float64)
+    ys = np.asarray(ys, dtype=np.float64)
+    for kind in ("attractive", "repulsive"):
+        fs = [f for f in fields if f.kind == kind]
+        if not fs:
+            continue
+        M = np.array([f.ellipse.quadratic_form()[[0, 0, 1], [0, 1, 1]] for f in fs])  # (J, 3)
+        c = np.array([f.ellipse.center_m for f in fs])
+        dx = xs[None, :] - c[:, :1]  # (J, C)
+        dy = ys[None, :] - c[:, 1:]  # (J, R)
+        t = (2 * M[:, 1:2] * dy)[:, :, None] * dx[:, None, :]
+        t += (M[:, 0:1] * dx * dx)[:, None, :]
+        t += (M[:, 2:3] * dy * dy)[:, :, None]
+        coef = np.array([f.coefficient for f in fs])[:, None, None]
+        if kind == "attractive":
+            e = np.maximum(t - 1.0, 0.0)
+            out += np.sum(coef * (np.sqrt(1.0 + e * e) - 1.0), axis=0)
+        else:
+            k2 = np.array([f.kappa**2 for f in fs])[:, None, None]
+            out += np.sum(coef * k2 / (k2 + np.maximum(t - 1.0, 0.0)), axis=0)
     return out
 
 

@@ -1,0 +1,369 @@
+"""The placement checker shared by every placement method (so the comparison is fair).
+
+A placement of the moved object (its ellipse El_m at centre p and yaw ψ) is *valid* when
+
+1. El_m is clear of every other object's ellipse by at least ``clearance_m``;
+2. El_m lies inside the workspace rectangle [xmin, xmax] × [ymin, ymax];
+3. p is at least ``dt_m`` from the target's centre (so the object no longer interferes).
+
+Separation of two ellipses. For convex sets A, B with support functions h_A, h_B (about their
+centres c_A, c_B) the gap along a unit direction d is g(d) = d·(c_B − c_A) − h_A(d) − h_B(d), and
+the distance between disjoint sets is max over d of g(d) (separating axis theorem; negative when
+they overlap). For an ellipse h(d) = √(dᵀ Q d), Q = R diag(a², b²) Rᵀ. Every g(d) is a lower bound
+of that maximum, so a sampled maximum never over-states a clearance:
+
+- :func:`separation_m` samples 720 directions then refines the best by golden-section search
+  (error far below 1 µm for table-top ellipses);
+- :func:`feasible_mask` (the grid used by the searches) tests 144 directions, i.e. a
+  circumscribed 144-gon of the Minkowski sum: it may reject a centre up to ~2.4e-4·(a_m + a_r)
+  inside the true free space (< 0.1 mm here) but never accepts an overlapping one, and anything it
+  accepts :func:`check_placement` accepts too (144 divides 720).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ecgrasp.field.ellipse import Ellipse
+
+_CHECK_DIRECTIONS = 720
+_MASK_DIRECTIONS = 144
+
+
+@dataclass(frozen=True)
+class PlacementConstraints:
+    """The hard constraints of a placement.
+
+    Attributes
+    ----------
+    workspace_table_m : tuple of 4 floats
+        (xmin, ymin, xmax, ymax) of the manipulator's workspace Wm, table frame, metres.
+    target_center_m : tuple of 2 floats
+        Target centre (x, y), table frame.
+    dt_m : float
+        Dt: minimum distance of the placed centre from the target's centre.
+    clearance_m : float
+        Minimum gap between the placed footprint and every other footprint.
+    """
+
+    workspace_table_m: tuple[float, float, float, float]
+    target_center_m: tuple[float, float]
+    dt_m: float
+    clearance_m: float
+
+
+@dataclass(frozen=True)
+class PlacementCheck:
+    """Result of :func:`check_placement`.
+
+    ``clearance_m`` is the smallest gap to another footprint (inf when there is none), ``reason``
+    names the first violated constraint or is None when ``ok``.
+    """
+
+    ok: bool
+    reason: str | None
+    clearance_m: float
+    nearest_index: int | None
+
+
+def _directions(k: int) -> np.ndarray:
+    t = 2 * np.pi * np.arange(k) / k
+    return np.stack([np.cos(t), np.sin(t)], axis=-1)
+
+
+def _support_at_angles(Q: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.sqrt(np.maximum(Q[0, 0] * c * c + 2 * Q[0, 1] * c * s + Q[1, 1] * s * s, 0.0))
+
+
+def separations_m(moved: Ellipse, others: Sequence[Ellipse]) -> np.ndarray:
+    """Signed separation of ``moved`` from each of ``others``: (J,) float64, metres.
+
+    Their distance when disjoint, ≤ 0 when they overlap; a lower bound of the exact value (see
+    the module docstring), within ~1e-9 m of it.
+    """
+    if not others:
+        return np.zeros(0)
+    Q1 = moved.shape_matrix()
+    Q2 = np.stack([e.shape_matrix() for e in others])  # (J, 2, 2)
+    dc = np.array([e.center_m for e in others]) - moved.center  # (J, 2)
+
+    def gap(theta: np.ndarray) -> np.ndarray:  # theta (J, T) -> (J, T)
+        c, s = np.cos(theta), np.sin(theta)
+        h1 = np.sqrt(np.maximum(Q1[0, 0] * c * c + 2 * Q1[0, 1] * c * s + Q1[1, 1] * s * s, 0))
+        q = Q2[:, :, :, None]
+        h2 = np.sqrt(
+            np.maximum(q[:, 0, 0] * c * c + 2 * q[:, 0, 1] * c * s + q[:, 1, 1] * s * s, 0)
+        )
+        return c * dc[:, :1] + s * dc[:, 1:] - h1 - h2
+
+    J = len(others)
+    theta = np.broadcast_to(
+        2 * np.pi * np.arange(_CHECK_DIRECTIONS) / _CHECK_DIRECTIONS, (J, _CHECK_DIRECTIONS)
+    )
+    g = gap(theta)
+    k = np.argmax(g, axis=1)
+    best = g[np.arange(J), k]
+    centre = theta[np.arange(J), k]
+    half = 2 * np.pi / _CHECK_DIRECTIONS
+    # Two rounds of dense resampling around the best direction (bracket ±1 sample, then ±1/32).
+    for _ in range(2):
+        t = centre[:, None] + np.linspace(-half, half, 65)[None, :]
+        gt = gap(t)
+        kk = np.argmax(gt, axis=1)
+        val = gt[np.arange(J), kk]
+        better = val > best
+        best = np.where(better, val, best)
+        centre = np.where(better, t[np.arange(J), kk], centre)
+        half /= 32
+    return best
+
+
+def separation_m(e1: Ellipse, e2: Ellipse) -> float:
+    """Signed separation of two ellipses: their distance when disjoint, ≤ 0 when they overlap.
+
+    A lower bound of the exact value (see the module docstring), within ~1e-9 m of it.
+    """
+    return float(separations_m(e1, [e2])[0])
+
+
+def inside_workspace(ellipse: Ellipse, workspace_table_m: Sequence[float]) -> bool:
+    """Whether the ellipse lies inside the (xmin, ymin, xmax, ymax) rectangle (exact)."""
+    xmin, ymin, xmax, ymax = workspace_table_m
+    ex, ey = ellipse.half_extents()
+    x, y = ellipse.center_m
+    return bool(xmin + ex <= x <= xmax - ex and ymin + ey <= y <= ymax - ey)
+
+
+def check_placement(
+    moved: Ellipse,
+    others: Sequence[Ellipse],
+    constraints: PlacementConstraints,
+    *,
+    tolerance_m: float = 1e-6,
+) -> PlacementCheck:
+    """Check the three hard constraints for the moved footprint ``moved`` (at its new pose).
+
+    Parameters
+    ----------
+    moved : Ellipse
+        The moved object's ellipse at the candidate centre and yaw.
+    others : sequence of Ellipse
+        Every other object's footprint at its current pose (target included).
+    constraints : PlacementConstraints
+    tolerance_m : float
+        Slack on the clearance and Dt tests, absorbing the refinement's floating-point error.
+    """
+    gaps = separations_m(moved, others)
+    clearance = float(gaps.min()) if len(gaps) else float("inf")
+    nearest = int(np.argmin(gaps)) if len(gaps) else None
+    if len(gaps) and clearance < constraints.clearance_m - tolerance_m:
+        return PlacementCheck(
+            False,
+            f"footprint is {clearance:.4f} m from another object's, less than the clearance "
+            f"{constraints.clearance_m:.4f} m",
+            clearance,
+            nearest,
+        )
+    if not inside_workspace(moved, constraints.workspace_table_m):
+        return PlacementCheck(False, "footprint is not inside the workspace", clearance, nearest)
+    d = float(np.hypot(*(moved.center - np.asarray(constraints.target_center_m))))
+    if d < constraints.dt_m - tolerance_m:
+        return PlacementCheck(
+            False,
+            f"centre is {d:.4f} m from the target, less than Dt = {constraints.dt_m:.4f} m",
+            clearance,
+            nearest,
+        )
+    return PlacementCheck(True, None, clearance, nearest)
+
+
+@dataclass(frozen=True)
+class PreparedObstacles:
+    """The other footprints as seen by one moved shape at one yaw (for :func:`feasible_mask`).
+
+    ``G[j, k]`` = h_m(d_k) + h_j(d_k) + clearance for the 144 mask directions d_k: centre p is
+    blocked by obstacle j iff d_k·(p − c_j) < G[j, k] for every k.
+    """
+
+    semi_axes_m: tuple[float, float]
+    yaw_rad: float
+    constraints: PlacementConstraints
+    centers_m: np.ndarray  # (J, 2)
+    G: np.ndarray  # (J, K)
+    reach_m: np.ndarray  # (J,) max_k G[j, k]
+
+
+def prepare_obstacles(
+    *,
+    semi_axes_m: tuple[float, float],
+    yaw_rad: float,
+    others: Sequence[Ellipse],
+    constraints: PlacementConstraints,
+) -> PreparedObstacles:
+    """Precompute the support sums of the moved shape and every other footprint."""
+    dirs = _directions(_MASK_DIRECTIONS)
+    moved = Ellipse((0.0, 0.0), semi_axes_m, yaw_rad)
+    h_moved = moved.support(dirs)
+    if others:
+        G = np.stack([h_moved + e.support(dirs) for e in others]) + constraints.clearance_m
+        centers = np.array([e.center_m for e in others], dtype=np.float64)
+    else:
+        G = np.zeros((0, _MASK_DIRECTIONS))
+        centers = np.zeros((0, 2))
+    return PreparedObstacles(
+        tuple(semi_axes_m), float(yaw_rad), constraints, centers, G, G.max(axis=1, initial=0.0)
+    )
+
+
+_DIRS = _directions(_MASK_DIRECTIONS)
+_COS, _SIN = _DIRS[:, 0], _DIRS[:, 1]
+_POS = np.flatnonzero(_COS > 1e-12)
+_NEG = np.flatnonzero(_COS < -1e-12)
+_ZERO = np.flatnonzero(np.abs(_COS) <= 1e-12)
+
+
+def _row_intervals(G: np.ndarray, qy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Blocked x-interval (lo, hi) relative to the obstacle centre for rows at offsets ``qy``.
+
+    ``G`` (..., K), ``qy`` (..., R) → lo, hi (..., R); lo ≥ hi means the row is free. For
+    cos_k > 0 the half-plane d_k·q < G_k bounds q_x from above, for cos_k < 0 from below.
+    """
+    qy3 = qy[..., :, None]
+    Gp, Gn, Gz = G[..., None, _POS], G[..., None, _NEG], G[..., None, _ZERO]
+    hi = np.min((Gp - _SIN[_POS] * qy3) / _COS[_POS], axis=-1)
+    lo = np.max((Gn - _SIN[_NEG] * qy3) / _COS[_NEG], axis=-1)
+    row_ok = np.all(_SIN[_ZERO] * qy3 < Gz, axis=-1)
+    return lo, np.where(row_ok, hi, -np.inf)
+
+
+def feasible_mask(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    *,
+    semi_axes_m: tuple[float, float] | None = None,
+    yaw_rad: float | None = None,
+    others: Sequence[Ellipse] = (),
+    constraints: PlacementConstraints | None = None,
+    prepared: PreparedObstacles | None = None,
+) -> np.ndarray:
+    """Which centres of the tensor grid ys × xs are valid placements (conservative, see above).
+
+    Parameters
+    ----------
+    xs, ys : ndarray, shape (nx,), (ny,)
+        Increasing cell-centre coordinates, table frame, metres.
+    semi_axes_m, yaw_rad
+        The moved object's ellipse shape and its placement yaw.
+    others : sequence of Ellipse
+        Every other footprint (target included).
+    constraints : PlacementConstraints
+    prepared : PreparedObstacles, optional
+        :func:`prepare_obstacles` of the above (then they may be omitted); faster when the same
+        obstacles are tested on many grids.
+
+    Returns
+    -------
+    ndarray of bool, shape (ny, nx)
+    """
+    if prepared is None:
+        if semi_axes_m is None or yaw_rad is None or constraints is None:
+            raise ValueError("feasible_mask needs semi_axes_m, yaw_rad and constraints")
+        prepared = prepare_obstacles(
+            semi_axes_m=semi_axes_m, yaw_rad=yaw_rad, others=others, constraints=constraints
+        )
+    c = prepared.constraints
+    xs = np.asarray(xs, dtype=np.float64)
+    ys = np.asarray(ys, dtype=np.float64)
+    moved = Ellipse((0.0, 0.0), prepared.semi_axes_m, prepared.yaw_rad)
+    xmin, ymin, xmax, ymax = c.workspace_table_m
+    ex, ey = moved.half_extents()
+    okx = (xs >= xmin + ex) & (xs <= xmax - ex)
+    oky = (ys >= ymin + ey) & (ys <= ymax - ey)
+    mask = oky[:, None] & okx[None, :]
+    if not mask.any():
+        return mask
+    # Dt disc around the target.
+    tx, ty = c.target_center_m
+    dx2 = (xs - tx) ** 2
+    dy2 = (ys - ty) ** 2
+    rows = np.nonzero(dy2 < c.dt_m**2)[0]
+    if rows.size:
+        mask[rows] &= (dx2[None, :] + dy2[rows, None]) >= c.dt_m**2
+    if len(prepared.centers_m) == 0:
+        return mask
+    # Obstacles that can reach the grid at all.
+    cx, cy = prepared.centers_m[:, 0], prepared.centers_m[:, 1]
+    r = prepared.reach_m
+    live = (cx + r > xs[0]) & (cx - r < xs[-1]) & (cy + r > ys[0]) & (cy - r < ys[-1])
+    idx = np.flatnonzero(live)
+    if idx.size == 0:
+        return mask
+    if len(xs) * len(ys) <= 4096:
+        # Small grid (refinement windows): every obstacle at once.
+        lo, hi = _row_intervals(prepared.G[idx], ys[None, :] - cy[idx, None])  # (J, R)
+        lo += cx[idx, None]
+        hi += cx[idx, None]
+        blocked = (xs[None, None, :] > lo[..., None]) & (xs[None, None, :] < hi[..., None])
+        mask &= ~blocked.any(axis=0)
+        return mask
+    for j in idx:
+        qy = ys - cy[j]
+        band = np.nonzero(np.abs(qy) < r[j])[0]
+        if band.size == 0:
+            continue
+        lo, hi = _row_intervals(prepared.G[j], qy[band])
+        lo, hi = lo + cx[j], hi + cx[j]
+        keep = lo < hi
+        if not keep.any():
+            continue
+        band, lo, hi = band[keep], lo[keep], hi[keep]
+        c0, c1 = np.searchsorted(xs, [lo.min(), hi.max()])
+        xc = xs[c0:c1]
+        if xc.size == 0:
+            continue
+        r0, r1 = band[0], band[-1] + 1
+        inside = (xc[None, :] > lo[:, None]) & (xc[None, :] < hi[:, None])
+        if r1 - r0 == band.size:
+            mask[r0:r1, c0:c1] &= ~inside
+        else:
+            mask[band, c0:c1] &= ~inside
+    return mask
+
+
+def feasible_points(
+    points_m: np.ndarray,
+    *,
+    semi_axes_m: tuple[float, float],
+    yaw_rad: float,
+    others: Sequence[Ellipse],
+    constraints: PlacementConstraints,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The same test as :func:`feasible_mask` at scattered centres.
+
+    Returns
+    -------
+    ok : ndarray of bool, shape (N,)
+    clearance_m : ndarray of float64, shape (N,)
+        Lower bound of the smallest gap to another footprint (inf when there is none).
+    """
+    p = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
+    moved = Ellipse((0.0, 0.0), semi_axes_m, yaw_rad)
+    xmin, ymin, xmax, ymax = constraints.workspace_table_m
+    ex, ey = moved.half_extents()
+    ok = (p[:, 0] >= xmin + ex) & (p[:, 0] <= xmax - ex)
+    ok &= (p[:, 1] >= ymin + ey) & (p[:, 1] <= ymax - ey)
+    t = np.asarray(constraints.target_center_m)
+    ok &= np.sum((p - t) ** 2, axis=1) >= constraints.dt_m**2
+    dirs = _directions(_MASK_DIRECTIONS)
+    h_moved = moved.support(dirs)
+    clearance = np.full(len(p), np.inf)
+    for e in others:
+        G = h_moved + e.support(dirs)
+        gap = ((p - e.center) @ dirs.T - G[None, :]).max(axis=1)
+        clearance = np.minimum(clearance, gap)
+    ok &= clearance >= constraints.clearance_m
+    return ok, clearance

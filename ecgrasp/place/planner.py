@@ -1,0 +1,808 @@
+"""Interference selection, placement search and the multi-stage plan (BRIEF.md stage 5).
+
+:func:`plan_placements` takes the objects table of a ``fit-ellipses`` artifact as data (a dict of
+columns, interfaces item 4) and returns the ``ecgrasp.plan/1`` dict. For each stage:
+
+1. interference objects: centre distance to the target (in the table plane, the paper's Dis)
+   below Dt, nearest first; none left → grasp the target;
+2. the nearest is the current grasped object g; it must be graspable top-down across its width
+   (``size_m[1] ≤ gripper_max_width_m``);
+3. the placement method proposes a pose for g (``ellipse``: minimum of the resultant
+   elliptical-cone field over the valid centres of a grid, then refined continuously);
+4. the shared checker (:mod:`ecgrasp.place.constraints`) validates it; g is moved there and
+   becomes a repulsive object for the next stage.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ecgrasp.field.ellipse import Ellipse
+from ecgrasp.field.potential import (
+    FieldParams,
+    Grid,
+    ObjectField,
+    attractive_rho_sq_bound,
+    build_fields,
+    resultant_at,
+    resultant_on_axes,
+)
+from ecgrasp.place.constraints import (
+    PlacementConstraints,
+    PreparedObstacles,
+    check_placement,
+    feasible_mask,
+    prepare_obstacles,
+)
+
+METHODS = ("ellipse", "rect-apf", "rsc", "circle")
+PLACE_YAWS = ("keep", "free")
+_FREE_YAW_STEPS = 12  # π/12 = 15° apart; an ellipse is symmetric under a turn by π
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Every option of the planner (the plan's ``parameters``).
+
+    Attributes
+    ----------
+    method : str
+        'ellipse' (ours), 'rect-apf', 'rsc' or 'circle'.
+    dt_m : float
+        Dt: interference threshold on the centre distance to the target, and the minimum distance
+        of a placed centre from it.
+    clearance_m : float
+        Minimum gap between a placed footprint and every other footprint.
+    resolution_m : float
+        Grid step of the placement search (the answer is refined below it).
+    place_yaw : str
+        'keep' (the object keeps its yaw) or 'free' (the planner picks it, 15° steps).
+    gripper_max_width_m : float
+        Widest object the gripper can grasp across its width.
+    field : FieldParams
+        μ and the other field parameters.
+    rsc_samples : int
+        Number of placements the rsc baseline samples.
+    """
+
+    method: str = "ellipse"
+    dt_m: float = 0.15
+    clearance_m: float = 0.01
+    resolution_m: float = 0.005
+    place_yaw: str = "keep"
+    gripper_max_width_m: float = 0.085
+    field: FieldParams = field(default_factory=FieldParams)
+    rsc_samples: int = 2000
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.place_yaw not in PLACE_YAWS:
+            raise ValueError(f"place_yaw must be 'keep' or 'free', got {self.place_yaw!r}")
+        for name in ("dt_m", "resolution_m", "gripper_max_width_m"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {v}")
+        if not (np.isfinite(self.clearance_m) and self.clearance_m >= 0):
+            raise ValueError(f"clearance_m must be finite and ≥ 0, got {self.clearance_m}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "method": self.method,
+            "dt_m": self.dt_m,
+            "clearance_m": self.clearance_m,
+            "resolution_m": self.resolution_m,
+            "place_yaw": self.place_yaw,
+            "gripper_max_width_m": self.gripper_max_width_m,
+            "mu": self.field.mu,
+            "k_rep": self.field.k_rep,
+            "kappa": self.field.kappa,
+            "h_ref_m": self.field.h_ref_m,
+            "rsc_samples": self.rsc_samples,
+        }
+
+
+@dataclass
+class SceneState:
+    """The objects of one frame, as the planner moves them.
+
+    Arrays are indexed by row of the objects table; ``ellipses[i]`` is the footprint of row i at
+    its current pose, ``centers_table_m[i]`` its 3-D box centre (table frame).
+    """
+
+    ids: np.ndarray
+    labels: list[str]
+    sources: list[str]
+    scores: np.ndarray
+    centers_table_m: np.ndarray
+    yaws_rad: np.ndarray
+    sizes_m: np.ndarray
+    ellipses: list[Ellipse]
+
+    @property
+    def heights_m(self) -> np.ndarray:
+        return self.sizes_m[:, 2]
+
+    def xy(self) -> np.ndarray:
+        return np.array([e.center_m for e in self.ellipses]).reshape(-1, 2)
+
+
+@dataclass(frozen=True)
+class StageContext:
+    """What a placement method sees at one stage."""
+
+    grasped: int  # row of the current grasped object
+    others: list[int]  # rows of every other object (target included)
+    target: int
+    scene: SceneState
+    d_cg_m: float
+    constraints: PlacementConstraints
+    params: PlannerParams
+    yaws_rad: list[float]  # candidate placement yaws, the current one first
+    grid: Grid
+    rng: np.random.Generator
+
+
+@dataclass(frozen=True)
+class Proposal:
+    """A method's proposed placement: centre (table frame), yaw, and its objective value."""
+
+    center_m: tuple[float, float]
+    yaw_rad: float
+    field_value: float
+    fields: list[ObjectField] | None = None
+
+
+@dataclass
+class StageRecord:
+    """One stage of the plan, for the field artifact: grasped row, fields, proposal, mask."""
+
+    step: int
+    grasped_id: int
+    fields: list[ObjectField]
+    proposal: Proposal | None
+    constraints: PlacementConstraints
+    semi_axes_m: tuple[float, float]
+    yaw_rad: float
+    other_ellipses: list[Ellipse]
+
+
+@dataclass
+class PlanResult:
+    """What :func:`run_planner` returns: the plan dict and the per-stage records."""
+
+    plan: dict[str, Any]
+    stages: list[StageRecord]
+
+
+# ---------------------------------------------------------------------------------------------
+# input
+
+
+_REQUIRED = (
+    "id",
+    "label",
+    "source",
+    "score",
+    "center_table_m",
+    "yaw_rad",
+    "size_m",
+    "ellipse_center_m",
+    "ellipse_semi_axes_m",
+    "ellipse_yaw_rad",
+)
+
+
+def scene_from_table(objects: Mapping[str, np.ndarray]) -> SceneState:
+    """A :class:`SceneState` from the columns of an objects table (interfaces item 4).
+
+    Raises ValueError naming a missing or malformed column.
+    """
+    missing = [c for c in _REQUIRED if c not in objects]
+    if missing:
+        raise ValueError(f"objects table lacks column(s) {', '.join(missing)}")
+    n = len(objects["id"])
+    shapes = {
+        "center_table_m": (n, 3),
+        "size_m": (n, 3),
+        "ellipse_center_m": (n, 2),
+        "ellipse_semi_axes_m": (n, 2),
+    }
+    for c in _REQUIRED:
+        arr = np.asarray(objects[c])
+        want = shapes.get(c, (n,))
+        if arr.shape != want and not (n == 0 and arr.size == 0):
+            raise ValueError(f"objects column {c} has shape {arr.shape}, expected {want}")
+    ids = np.asarray(objects["id"], dtype=np.int64).reshape(n)
+    if len(set(ids.tolist())) != n:
+        raise ValueError("objects table has duplicate ids")
+    centers = np.asarray(objects["center_table_m"], dtype=np.float64).reshape(n, 3)
+    semi = np.asarray(objects["ellipse_semi_axes_m"], dtype=np.float64).reshape(n, 2)
+    ec = np.asarray(objects["ellipse_center_m"], dtype=np.float64).reshape(n, 2)
+    eyaw = np.asarray(objects["ellipse_yaw_rad"], dtype=np.float64).reshape(n)
+    ellipses = []
+    for i in range(n):
+        a, b = semi[i]
+        if not (np.isfinite(a) and np.isfinite(b) and a > 0 and b > 0):
+            raise ValueError(f"object {ids[i]} has invalid ellipse semi-axes ({a}, {b})")
+        if b > a:
+            a, b, ey = b, a, eyaw[i] + np.pi / 2
+        else:
+            ey = eyaw[i]
+        ellipses.append(Ellipse((float(ec[i, 0]), float(ec[i, 1])), (float(a), float(b)), ey))
+    return SceneState(
+        ids=ids,
+        labels=[str(s) for s in np.asarray(objects["label"]).reshape(n)],
+        sources=[str(s) for s in np.asarray(objects["source"]).reshape(n)],
+        scores=np.asarray(objects["score"], dtype=np.float64).reshape(n),
+        centers_table_m=centers.copy(),
+        yaws_rad=np.asarray(objects["yaw_rad"], dtype=np.float64).reshape(n).copy(),
+        sizes_m=np.asarray(objects["size_m"], dtype=np.float64).reshape(n, 3),
+        ellipses=ellipses,
+    )
+
+
+def resolve_target(
+    scene: SceneState, target: str | int, *, labels_image: np.ndarray | None = None
+) -> tuple[int | None, str | None]:
+    """The row of the target object, or (None, reason).
+
+    ``target`` is a class label (the highest-scoring object with it), ``id:N`` (or an int N), or
+    ``pixel:U,V`` (the object whose id is ``labels_image[V, U]``). Raises ValueError for a
+    malformed specification or a pixel outside the label image.
+    """
+    ids = scene.ids.tolist()
+    spec = f"id:{int(target)}" if isinstance(target, (int, np.integer)) else str(target).strip()
+    if not spec:
+        raise ValueError("target is empty; give a class label, id:N or pixel:U,V")
+    if spec.startswith("id:"):
+        try:
+            oid = int(spec[3:])
+        except ValueError:
+            raise ValueError(f"target {spec!r}: expected id:N with an integer N") from None
+        if oid in ids:
+            return ids.index(oid), None
+        return None, f"no object has id {oid} (ids: {', '.join(map(str, ids)) or 'none'})"
+    if spec.startswith("pixel:"):
+        try:
+            u, v = (round(float(t)) for t in spec[6:].split(","))
+        except ValueError:
+            raise ValueError(f"target {spec!r}: expected pixel:U,V with two numbers") from None
+        if labels_image is None:
+            raise ValueError("target pixel:U,V needs the objects artifact's 'labels' image")
+        h, w = labels_image.shape[:2]
+        if not (0 <= u < w and 0 <= v < h):
+            raise ValueError(f"target pixel ({u}, {v}) is outside the {w}x{h} label image")
+        oid = int(labels_image[v, u])
+        if oid == 0:
+            return None, f"pixel ({u}, {v}) is on no object (table or background)"
+        if oid in ids:
+            return ids.index(oid), None
+        return None, f"pixel ({u}, {v}) has label {oid}, which no object has"
+    rows = [i for i, lab in enumerate(scene.labels) if lab == spec]
+    if not rows:
+        known = ", ".join(sorted(set(scene.labels))) or "none"
+        return None, f"no object is labelled {spec!r} (labels: {known})"
+    scores = np.array([scene.scores[i] for i in rows])
+    scores = np.where(np.isfinite(scores), scores, -np.inf)
+    return rows[int(np.argmax(scores))], None
+
+
+# ---------------------------------------------------------------------------------------------
+# the ellipse (and circle) method: grid minimum + continuous refinement
+
+
+def _tie_pick(values: np.ndarray, dist2: np.ndarray, *, rel_tol: float = 1e-6) -> int:
+    """Index of the minimum of ``values`` (inf = invalid); among equal minima (within
+    ``rel_tol``·(1 + |min|)) the closest (smallest ``dist2``)."""
+    vmin = float(values.min())
+    tol = rel_tol * (1.0 + abs(vmin))
+    cand = np.flatnonzero(values <= vmin + tol)
+    return int(cand[np.argmin(dist2[cand])])
+
+
+def _masked_min(
+    fields: Sequence[ObjectField],
+    xs: np.ndarray,
+    ys: np.ndarray,
+    mask: np.ndarray,
+    origin: np.ndarray,
+    dtype=np.float64,
+    rel_tol: float = 1e-6,
+) -> tuple[float, np.ndarray] | None:
+    if not mask.any():
+        return None
+    F = resultant_on_axes(fields, xs, ys, dtype=dtype)
+    F = np.where(mask, F, np.inf)
+    d2 = (ys[:, None] - origin[1]) ** 2 + (xs[None, :] - origin[0]) ** 2
+    k = _tie_pick(F.ravel(), d2.ravel(), rel_tol=rel_tol)
+    iy, ix = np.unravel_index(k, F.shape)
+    return float(F[iy, ix]), np.array([xs[ix], ys[iy]])
+
+
+def refine(
+    fields: Sequence[ObjectField],
+    start_m: np.ndarray,
+    step_m: float,
+    *,
+    prepared: PreparedObstacles,
+    origin_m: np.ndarray,
+    tol_m: float = 2e-5,
+) -> tuple[float, np.ndarray] | None:
+    """Refine a grid minimum continuously: nested local grids, each 8× finer, down to ``tol_m``.
+
+    Each local grid spans ±2 steps of the previous level around the current best valid centre
+    (re-centred on each better point: a pattern search), with the same closed-form field and
+    the same constraint test as the search, so the result no longer depends on the search grid.
+    None if no valid centre is found near ``start_m``.
+    """
+    best = np.asarray(start_m, dtype=np.float64)
+    start_ok = feasible_mask(best[:1], best[1:], prepared=prepared)[0, 0]
+    # A start cell flagged by the relaxed search mask may itself be invalid: then any valid
+    # point of the first window is better.
+    best_val = float(resultant_at(fields, best)) if start_ok else np.inf
+    h = float(step_m)
+    n = 16  # ±16 cells of h/8 = ±2 h
+    while h > tol_m:
+        s = h / 8.0
+        offs = s * np.arange(-n, n + 1)
+        for _ in range(40):  # walk (re-centre) until the window's best is its centre
+            xs, ys = best[0] + offs, best[1] + offs
+            mask = feasible_mask(xs, ys, prepared=prepared)
+            # Equal minima are told apart on the search grid; here only exact ties count.
+            r = _masked_min(fields, xs, ys, mask, origin_m, rel_tol=1e-13)
+            if r is None:
+                break
+            val, p = r
+            if val < best_val and not np.array_equal(p, best):
+                best_val, best = val, p
+            else:
+                break
+        h = s
+        if not np.isfinite(best_val):
+            return None
+    return best_val, best
+
+
+def _candidate_cells(
+    F: np.ndarray, xs: np.ndarray, ys: np.ndarray, origin: np.ndarray, k: int
+) -> list[tuple[float, np.ndarray]]:
+    """The grid minimum (ties: closest to ``origin``) and up to k − 1 other local minima of the
+    valid cells whose value is within 5 % of it (candidates for refinement)."""
+    flat = F.ravel()
+    if not np.isfinite(flat).any():
+        return []
+    d2 = (xs[None, :] - origin[0]) ** 2 + (ys[:, None] - origin[1]) ** 2
+    j0 = _tie_pick(flat, d2.ravel())
+    vmin = float(flat[j0])
+    iy0, ix0 = np.unravel_index(j0, F.shape)
+    out = [(vmin, np.array([xs[ix0], ys[iy0]]))]
+    if k <= 1:
+        return out
+    thr = vmin + 0.05 * (1.0 + abs(vmin))
+    near = np.flatnonzero(flat <= thr)
+    if near.size > 20000:  # a flat plateau: the tie rule already chose
+        return out
+    iy, ix = np.unravel_index(near, F.shape)
+    P = np.pad(F, 1, constant_values=np.inf)
+    v = F[iy, ix]
+    is_min = np.ones(near.size, bool)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dy or dx:
+                is_min &= v <= P[iy + 1 + dy, ix + 1 + dx]
+    order = np.argsort(v[is_min], kind="stable")
+    cy, cx = iy[is_min][order], ix[is_min][order]
+    sep2 = 9.0
+    for a, b in zip(cy, cx, strict=True):
+        if len(out) >= k:
+            break
+        p = np.array([xs[b], ys[a]])
+        h = xs[1] - xs[0] if len(xs) > 1 else 1.0
+        if all(np.sum((p - q) ** 2) > sep2 * h * h for _, q in out):
+            out.append((float(F[a, b]), p))
+    return out
+
+
+def _relaxed(c: PlacementConstraints, r: float) -> PlacementConstraints:
+    """The constraints loosened by r: every centre within r of a valid one passes."""
+    xmin, ymin, xmax, ymax = c.workspace_table_m
+    return PlacementConstraints(
+        (xmin - r, ymin - r, xmax + r, ymax + r), c.target_center_m, c.dt_m - r, c.clearance_m - r
+    )
+
+
+def search_field_minimum(
+    fields: Sequence[ObjectField],
+    ctx: StageContext,
+    *,
+    refine_result: bool = True,
+    n_candidates: int = 3,
+) -> Proposal | None:
+    """Minimum of the resultant field over the valid centres of ``ctx.grid``, for every candidate
+    yaw; among equal minima the closest to the object (then the smallest turn); refined.
+
+    Speed (exact, not a heuristic): F_res ≥ F_at, so with U the field value at any valid centre
+    (the best of a 4× coarser grid), the minimum lies where F_at ≤ U, an ellipse around g
+    (:func:`attractive_rho_sq_bound`); masks and fields at full resolution are only evaluated on
+    that ellipse's bounding box. Pockets narrower than a cell: cells within half a cell diagonal
+    of a valid centre (a relaxed mask) that beat every valid cell are refined too.
+    """
+    scene = ctx.scene
+    g = scene.ellipses[ctx.grasped]
+    origin = g.center
+    others = [scene.ellipses[i] for i in ctx.others]
+    xs, ys = ctx.grid.xs, ctx.grid.ys
+    h = ctx.grid.resolution_m
+    attractive = fields[0]
+    ac = attractive.ellipse.center
+    ex, ey = attractive.ellipse.half_extents()
+    best: tuple[float, float, float, np.ndarray, float] | None = None  # (val, d2, |dyaw|, p, yaw)
+    for yaw in ctx.yaws_rad:
+        prepared = prepare_obstacles(
+            semi_axes_m=g.semi_axes_m, yaw_rad=yaw, others=others, constraints=ctx.constraints
+        )
+        # Upper bound U from a coarse grid (every 4th cell).
+        cxs, cys = xs[2::4], ys[2::4]
+        U = np.inf
+        if len(cxs) and len(cys):
+            cm = feasible_mask(cxs, cys, prepared=prepared)
+            if cm.any():
+                Fc = resultant_on_axes(fields, cxs, cys, dtype=np.float32)
+                U = float(np.min(np.where(cm, Fc, np.inf))) * 1.0001 + 1e-9
+        if attractive.coefficient > 0 and np.isfinite(U):
+            scale = np.sqrt(attractive_rho_sq_bound(U, coefficient=attractive.coefficient))
+            cx0, cx1 = np.searchsorted(xs, [ac[0] - scale * ex - h, ac[0] + scale * ex + h])
+            cy0, cy1 = np.searchsorted(ys, [ac[1] - scale * ey - h, ac[1] + scale * ey + h])
+        else:
+            cx0, cx1, cy0, cy1 = 0, len(xs), 0, len(ys)
+        sxs, sys_ = xs[cx0:cx1], ys[cy0:cy1]
+        if len(sxs) == 0 or len(sys_) == 0:
+            continue
+        exact = feasible_mask(sxs, sys_, prepared=prepared)
+        relaxed = feasible_mask(
+            sxs,
+            sys_,
+            semi_axes_m=g.semi_axes_m,
+            yaw_rad=yaw,
+            others=others,
+            constraints=_relaxed(ctx.constraints, h * np.sqrt(0.5)),
+        )
+        if not relaxed.any():
+            continue
+        F = resultant_on_axes(fields, sxs, sys_, dtype=np.float32).astype(np.float64)
+        cands = [
+            (v, p, True)
+            for v, p in _candidate_cells(
+                np.where(exact, F, np.inf), sxs, sys_, origin, n_candidates
+            )
+        ]
+        vmin = cands[0][0] if cands else np.inf
+        pocket = relaxed & ~exact & (vmin > F)
+        if pocket.any():
+            for v, p in _candidate_cells(np.where(pocket, F, np.inf), sxs, sys_, origin, 2):
+                # a relaxed cell next to a valid candidate lies on the same boundary: skip it
+                if all(np.sum((p - q) ** 2) > (3 * h) ** 2 for _, q, _ in cands):
+                    cands.append((v, p, False))
+        for val, p, valid in cands:
+            # Refine a runner-up only if refinement could plausibly overtake the best.
+            if valid and val > vmin + 0.05 * (1.0 + abs(vmin)):
+                continue
+            if refine_result:
+                r = refine(fields, p, h, prepared=prepared, origin_m=origin)
+                if r is None:
+                    continue
+                val, p = r
+            elif not valid:
+                continue
+            d2 = float(np.sum((p - origin) ** 2))
+            dyaw = abs(_wrap_pi(yaw - g.yaw_rad))
+            key = (val, d2, dyaw)
+            if best is None or _better(key, best[:3]):
+                best = (val, d2, dyaw, p, yaw)
+    if best is None:
+        return None
+    return Proposal(
+        (float(best[3][0]), float(best[3][1])), float(best[4]), float(best[0]), list(fields)
+    )
+
+
+def _better(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
+    tol = 1e-6 * (1.0 + abs(b[0]))
+    if a[0] < b[0] - tol:
+        return True
+    if a[0] > b[0] + tol:
+        return False
+    if abs(a[1] - b[1]) > 1e-10:
+        return a[1] < b[1]
+    return a[2] < b[2]
+
+
+def _wrap_pi(angle: float) -> float:
+    """Angle modulo π into (−π/2, π/2] (an ellipse looks the same after a half turn)."""
+    a = (float(angle) + np.pi / 2) % np.pi - np.pi / 2
+    return a if a != -np.pi / 2 else np.pi / 2
+
+
+def ellipse_fields(ctx: StageContext) -> list[ObjectField]:
+    """Our fields at this stage: attractive on El_g, repulsive on every other El."""
+    s = ctx.scene
+    return build_fields(
+        int(s.ids[ctx.grasped]),
+        s.ellipses[ctx.grasped],
+        ctx.d_cg_m,
+        [int(s.ids[i]) for i in ctx.others],
+        [s.ellipses[i] for i in ctx.others],
+        [float(s.heights_m[i]) for i in ctx.others],
+        params=ctx.params.field,
+    )
+
+
+def propose_ellipse(ctx: StageContext) -> Proposal | None:
+    """Ours: minimum of the elliptical-cone resultant field, refined continuously."""
+    return search_field_minimum(ellipse_fields(ctx), ctx)
+
+
+# ---------------------------------------------------------------------------------------------
+# the plan
+
+
+def _method(name: str) -> Callable[[StageContext], Proposal | None]:
+    if name == "ellipse":
+        return propose_ellipse
+    from ecgrasp.place import baselines
+
+    return {
+        "rect-apf": baselines.propose_rect_apf,
+        "rsc": baselines.propose_rsc,
+        "circle": baselines.propose_circle,
+    }[name]
+
+
+def _to_base(T: np.ndarray | None, p: np.ndarray) -> list[float] | None:
+    if T is None:
+        return None
+    return [float(v) for v in (T[:3, :3] @ p + T[:3, 3])]
+
+
+def run_planner(
+    objects: Mapping[str, np.ndarray],
+    *,
+    target: str | int,
+    workspace_table_m: Sequence[float],
+    params: PlannerParams = PlannerParams(),
+    labels_image: np.ndarray | None = None,
+    T_base_from_table: np.ndarray | None = None,
+    T_table_from_camera: np.ndarray | None = None,
+    source: Mapping[str, Any] | None = None,
+    rng: int | np.random.Generator | None = None,
+) -> PlanResult:
+    """Plan the moves that free the target; see :func:`plan_placements` (this also returns the
+    per-stage fields, for the field artifact)."""
+    from ecgrasp.place.plan import build_plan
+
+    t_start = time.perf_counter()
+    rng = np.random.default_rng(rng)
+    ws = tuple(float(v) for v in workspace_table_m)
+    if len(ws) != 4 or not (ws[2] > ws[0] and ws[3] > ws[1]) or not all(np.isfinite(ws)):
+        raise ValueError(
+            f"workspace must be xmin,ymin,xmax,ymax with max > min, got {workspace_table_m}"
+        )
+    scene = scene_from_table(objects)
+    T_bt = None if T_base_from_table is None else np.asarray(T_base_from_table, dtype=np.float64)
+    initial = replace(
+        scene,
+        centers_table_m=scene.centers_table_m.copy(),
+        yaws_rad=scene.yaws_rad.copy(),
+        ellipses=list(scene.ellipses),
+    )
+    t_row, reason = resolve_target(scene, target, labels_image=labels_image)
+    timings: dict[str, float] = {}
+    common = dict(
+        params=params,
+        source=source,
+        T_base_from_table=T_bt,
+        T_table_from_camera=T_table_from_camera,
+        initial=initial,
+    )
+    if t_row is None:
+        timings["total"] = (time.perf_counter() - t_start) * 1e3
+        plan = build_plan(
+            status="target_not_found",
+            reason=reason,
+            target_row=None,
+            moves=[],
+            scene=scene,
+            timings_ms=timings,
+            **common,
+        )
+        plan["parameters"].update(workspace_table_m=list(ws), target=str(target))
+        return PlanResult(plan, [])
+
+    grid = Grid.over(ws, params.resolution_m)
+    propose = _method(params.method)
+    moves: list[dict[str, Any]] = []
+    stages: list[StageRecord] = []
+    moved_rows: set[int] = set()
+    status, reason = "ok", None
+    dt = params.dt_m
+    for step in range(1, len(scene.ids) + 1):
+        xy = scene.xy()
+        dist = np.hypot(*(xy - xy[t_row]).T)
+        interf = [i for i in np.argsort(dist, kind="stable") if i != t_row and dist[i] < dt]
+        if not interf:
+            break
+        g = int(interf[0])
+        label = f"object {int(scene.ids[g])} ({scene.labels[g]})"
+        if g in moved_rows:
+            status, reason = (
+                "infeasible",
+                f"{label} is again within Dt of the target after its move",
+            )
+            break
+        width = float(scene.sizes_m[g, 1])
+        if width > params.gripper_max_width_m:
+            status = "infeasible"
+            reason = (
+                f"{label} is {width:.3f} m wide, more than the gripper's "
+                f"{params.gripper_max_width_m:.3f} m: it cannot be grasped to clear the target"
+            )
+            break
+        others = [i for i in range(len(scene.ids)) if i != g]
+        d_cg = float(np.min(np.hypot(*(xy[others] - xy[g]).T))) if others else 1.0
+        constraints = PlacementConstraints(
+            ws, (float(xy[t_row, 0]), float(xy[t_row, 1])), dt, params.clearance_m
+        )
+        e_g = scene.ellipses[g]
+        if params.place_yaw == "free":
+            yaws = [e_g.yaw_rad + k * np.pi / _FREE_YAW_STEPS for k in range(_FREE_YAW_STEPS)]
+        else:
+            yaws = [e_g.yaw_rad]
+        ctx = StageContext(g, others, t_row, scene, d_cg, constraints, params, yaws, grid, rng)
+        t0 = time.perf_counter()
+        prop = propose(ctx)
+        timings[f"stage_{step}"] = (time.perf_counter() - t0) * 1e3
+        other_ell = [scene.ellipses[i] for i in others]
+        stages.append(
+            StageRecord(
+                step,
+                int(scene.ids[g]),
+                prop.fields if prop and prop.fields else ellipse_fields(ctx),
+                prop,
+                constraints,
+                e_g.semi_axes_m,
+                prop.yaw_rad if prop else e_g.yaw_rad,
+                other_ell,
+            )
+        )
+        if prop is None:
+            status = "infeasible"
+            reason = (
+                f"no valid placement for {label}: every centre in the workspace is closer than "
+                f"Dt = {dt:.3f} m to the target, lets its footprint leave the workspace, or "
+                f"comes within {params.clearance_m:.3f} m of another object"
+            )
+            break
+        moved_e = e_g.moved(prop.center_m, prop.yaw_rad)
+        check = check_placement(moved_e, other_ell, constraints)
+        if not check.ok:
+            status = "infeasible"
+            reason = (
+                f"method {params.method} proposed an invalid placement for {label}: {check.reason}"
+            )
+            break
+        dyaw = prop.yaw_rad - e_g.yaw_rad
+        pick_c = scene.centers_table_m[g].copy()
+        place_c = np.array([prop.center_m[0], prop.center_m[1], pick_c[2]])
+        # The box centre moves rigidly with the ellipse centre (they may differ slightly).
+        off = pick_c[:2] - e_g.center
+        c, s = np.cos(dyaw), np.sin(dyaw)
+        place_c[:2] = np.array(prop.center_m) + np.array(
+            [c * off[0] - s * off[1], s * off[0] + c * off[1]]
+        )
+        new_yaw = _wrap_pi(scene.yaws_rad[g] + dyaw)
+        moves.append(
+            {
+                "step": step,
+                "object_id": int(scene.ids[g]),
+                "pick": {
+                    "center_table_m": [float(v) for v in pick_c],
+                    "center_base_m": _to_base(T_bt, pick_c),
+                    "yaw_rad": float(scene.yaws_rad[g]),
+                    "grasp_width_m": width,
+                },
+                "place": {
+                    "center_table_m": [float(v) for v in place_c],
+                    "center_base_m": _to_base(T_bt, place_c),
+                    "yaw_rad": float(new_yaw),
+                },
+                "field_value": float(prop.field_value),
+                "clearance_m": float(check.clearance_m),
+            }
+        )
+        scene.ellipses[g] = moved_e
+        scene.centers_table_m[g] = place_c
+        scene.yaws_rad[g] = new_yaw
+        moved_rows.add(g)
+
+    if status == "ok":
+        width = float(scene.sizes_m[t_row, 1])
+        if width > params.gripper_max_width_m:
+            status = "infeasible"
+            reason = (
+                f"the target, object {int(scene.ids[t_row])} ({scene.labels[t_row]}), is "
+                f"{width:.3f} m wide, more than the gripper's {params.gripper_max_width_m:.3f} m"
+            )
+        elif not moves:
+            status = "no_interference"
+    timings["total"] = (time.perf_counter() - t_start) * 1e3
+    plan = build_plan(
+        status=status,
+        reason=reason,
+        target_row=t_row,
+        moves=moves,
+        scene=scene,
+        timings_ms=timings,
+        **common,
+    )
+    plan["parameters"].update(workspace_table_m=list(ws), target=str(target))
+    return PlanResult(plan, stages)
+
+
+def plan_placements(
+    objects: Mapping[str, np.ndarray],
+    *,
+    target: str | int,
+    workspace_table_m: Sequence[float],
+    params: PlannerParams = PlannerParams(),
+    labels_image: np.ndarray | None = None,
+    T_base_from_table: np.ndarray | None = None,
+    T_table_from_camera: np.ndarray | None = None,
+    source: Mapping[str, Any] | None = None,
+    rng: int | np.random.Generator | None = None,
+) -> dict[str, Any]:
+    """Plan how to clear the interference objects and grasp the target: the ``ecgrasp.plan/1`` dict.
+
+    Parameters
+    ----------
+    objects : mapping of str to ndarray
+        The objects table of one frame of a ``fit-ellipses`` artifact (interfaces item 4):
+        ``id``, ``label``, ``source``, ``score``, ``center_table_m`` (N, 3), ``center_base_m``
+        (optional), ``yaw_rad``, ``size_m`` (N, 3), ``ellipse_center_m`` (N, 2),
+        ``ellipse_semi_axes_m`` (N, 2), ``ellipse_yaw_rad``; table frame, metres, radians.
+    target : str or int
+        A class label, ``id:N`` or ``pixel:U,V`` (needs ``labels_image``).
+    workspace_table_m : sequence of 4 floats
+        (xmin, ymin, xmax, ymax) of the workspace Wm, table frame.
+    params : PlannerParams
+    labels_image : ndarray of int32, shape (H, W), optional
+        The instance label image (value = object id), for ``pixel:U,V``.
+    T_base_from_table, T_table_from_camera : ndarray (4, 4), optional
+        Reported in the plan; the first also gives every ``center_base_m``.
+    source : mapping, optional
+        ``{"log", "frame_index", "log_time_ns"}`` for the plan's ``source``.
+    rng : int or Generator, optional
+        Seed of the rsc baseline's sampling (the other methods are deterministic).
+
+    Returns
+    -------
+    dict
+        The plan; ``status`` is ok, no_interference, infeasible or target_not_found (then
+        ``reason`` says why). Raises ValueError for malformed input.
+    """
+    return run_planner(
+        objects,
+        target=target,
+        workspace_table_m=workspace_table_m,
+        params=params,
+        labels_image=labels_image,
+        T_base_from_table=T_base_from_table,
+        T_table_from_camera=T_table_from_camera,
+        source=source,
+        rng=rng,
+    ).plan
