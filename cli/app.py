@@ -42,6 +42,8 @@ _COMMAND_MODULES: list[str] = [
     "commands_detect",
     "commands_segment",
     "commands_fit",
+    "commands_field",
+    "commands_place",
     "commands_view",
     "commands_simulate",
 ]
