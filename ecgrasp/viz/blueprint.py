@@ -9,20 +9,40 @@ The time panel opens on the ``frame`` timeline.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
+
+import numpy as np
 
 from ecgrasp.viz import entities as ent
 
 
-def default_blueprint(*, stage: int = 1) -> Any:
+def default_blueprint(
+    *,
+    stage: int = 1,
+    eye_position_m: Sequence[float] | None = None,
+    look_target_m: Sequence[float] | None = None,
+) -> Any:
     """The :class:`rerun.blueprint.Blueprint` every ecgrasp recording opens with.
 
     Parameters
     ----------
     stage : int
         The plan stage whose resultant field is shown (1 = the first interference object).
+    eye_position_m, look_target_m : (3,) float, optional
+        Where the 3-D view's eye starts and what it looks at, world frame, metres (see
+        :func:`eye_behind_camera`); default the viewer's own choice.
     """
     import rerun.blueprint as rrb
+
+    eye = None
+    if eye_position_m is not None and look_target_m is not None:
+        eye = rrb.EyeControls3D(
+            kind=rrb.Eye3DKind.Orbital,
+            position=[float(v) for v in eye_position_m],
+            look_target=[float(v) for v in look_target_m],
+            eye_up=[0.0, 0.0, 1.0],
+        )
 
     resultant_3d = ent.field_3d(stage, "resultant")
     view_3d = rrb.Spatial3DView(
@@ -34,8 +54,12 @@ def default_blueprint(*, stage: int = 1) -> Any:
             "- world/fields/**",
             f"+ {resultant_3d}/**",
         ],
+        eye_controls=eye,
     )
-    view_image = rrb.Spatial2DView(name="camera", origin=ent.CAMERA)
+    # The depth image would cover the colour one in 2-D; it shows as a point cloud in 3-D.
+    view_image = rrb.Spatial2DView(
+        name="camera", origin=ent.CAMERA, contents=["+ $origin/**", f"- {ent.DEPTH}"]
+    )
     view_field = rrb.Spatial2DView(
         name=f"resultant field, stage {stage}", origin=ent.field_2d(stage, "resultant")
     )
@@ -52,3 +76,17 @@ def default_blueprint(*, stage: int = 1) -> Any:
         rrb.TimePanel(timeline=ent.FRAME_TIMELINE),
         collapse_panels=False,
     )
+
+
+def eye_behind_camera(
+    T_world_from_camera: np.ndarray, target_m: Sequence[float], *, back_off: float = 0.35
+) -> tuple[np.ndarray, np.ndarray]:
+    """A 3-D eye a little behind and above the camera, looking at ``target_m``.
+
+    Returns ``(eye_position_m, look_target_m)``, (3,) each: the eye sits on the line from the
+    target through the camera, ``back_off`` times the camera's distance further out, so the
+    view opens like the camera's own with its frustum in sight.
+    """
+    cam = np.asarray(T_world_from_camera, dtype=np.float64)[:3, 3]
+    target = np.asarray(target_m, dtype=np.float64).reshape(3)
+    return cam + back_off * (cam - target), target

@@ -275,5 +275,6 @@ def _log_ellipses_2d(
             colors=id_color(ids),
             labels=[f"{k} #{i}" for k, i in zip(kinds.tolist(), ids.tolist(), strict=True)],
             radii=0.5,
+            show_labels=False,
         ),
     )

@@ -31,6 +31,21 @@ class ViewerError(EcgraspError):
     """The Rerun viewer cannot be started or reached."""
 
 
+def viewer_executable() -> str | None:
+    """The ``rerun`` viewer that ships with rerun-sdk: on PATH, else beside this Python.
+
+    ``.venv/bin/ecgrasp`` runs without an activated virtualenv, so PATH alone may miss it.
+    """
+    import shutil
+    import sys
+
+    found = shutil.which("rerun")
+    if found:
+        return found
+    beside = Path(sys.executable).parent / "rerun"
+    return str(beside) if beside.exists() else None
+
+
 def check_rrd_path(path: str | os.PathLike, *, overwrite: bool) -> Path:
     """Validate a ``--rrd`` output before any work is done.
 
@@ -127,7 +142,9 @@ def open_recording(
         sinks = []
         if spawn:
             try:
-                rec.spawn(port=port, connect=False)
+                rr.spawn(
+                    port=port, connect=False, executable_path=viewer_executable(), recording=rec
+                )
             except Exception as err:
                 raise ViewerError(
                     f"cannot start the Rerun viewer ({err}); save a recording with --rrd PATH "

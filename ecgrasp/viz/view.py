@@ -435,6 +435,22 @@ def _log_artifact_summaries(rec: rr.RecordingStream, artifacts: Sequence[Artifac
 # files
 
 
+def blueprint_for(artifacts: Sequence[Artifact]) -> Any:
+    """The default blueprint, its 3-D eye behind the camera looking at the workspace centre
+    when an artifact gives the table frame and the workspace."""
+    from ecgrasp.viz.blueprint import default_blueprint, eye_behind_camera
+
+    for art in artifacts:
+        for fr in art.frames:
+            T = _matrix(fr.meta.get("T_table_from_camera"))
+            ws = fr.meta.get("workspace_table_m")
+            if T is not None and isinstance(ws, (list, tuple)) and len(ws) == 4:
+                target = [0.5 * (ws[0] + ws[2]), 0.5 * (ws[1] + ws[3]), 0.0]
+                eye, look = eye_behind_camera(T, target)
+                return default_blueprint(eye_position_m=eye, look_target_m=look)
+    return default_blueprint()
+
+
 def read_plan(path: str | os.PathLike) -> dict[str, Any]:
     """Read an ``ecgrasp.plan/1`` JSON file; :class:`ArtifactError` if it is not one."""
     p = Path(path)
@@ -602,6 +618,7 @@ def view_data(
         url=url,
         overwrite=overwrite,
         recording_name=f"ecgrasp {name}",
+        blueprint=blueprint_for(arts),
     ) as rec:
         if log is not None:
             from ecgrasp.io.log_reader import open_log
