@@ -66,7 +66,6 @@ class _File:
     """One open MCAP file: its reader mode, decoder factory, and decoders by schema id."""
 
     def __init__(self, path: Path) -> None:
-        from mcap.exceptions import McapError
         from mcap.reader import SeekingReader
         from mcap_ros2.decoder import DecoderFactory
 
@@ -101,7 +100,7 @@ class _File:
             self.fast_reader._summary = self.summary  # reuse the parsed summary
             if self.summary is not None and not self.summary.chunk_indexes:
                 self.summary = None  # unchunked or unindexed: stream it
-        except (McapError, OSError, ValueError, EOFError, StopIteration) as err:
+        except Exception as err:  # McapError, OSError (file shorter than a footer), ...
             self.footer_problem = _describe(err)
             self.summary = None
 

@@ -174,7 +174,9 @@ _TF_ROS1 = "geometry_msgs/TransformStamped[] transforms\n"
 class Ros1Log:
     """Context manager writing a ROS 1 bag (``compression`` "bz2", "lz4" or "none")."""
 
-    def __init__(self, path: Path, *, compression: str = "bz2") -> None:
+    def __init__(
+        self, path: Path, *, compression: str = "bz2", chunk_threshold: int | None = None
+    ) -> None:
         from rosbags.rosbag1 import Writer
         from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -187,6 +189,8 @@ class Ros1Log:
                     compression
                 ]
             )
+        if chunk_threshold is not None:
+            self._w.chunk_threshold = chunk_threshold
         self._w.open()
         self._conns: dict[str, Any] = {}
         self._seq = 0

@@ -434,3 +434,34 @@ def test_negative_pair_tolerance_is_a_usage_error(tmp_path, capsys, monkeypatch)
     logs.write_rgbd_log(p)
     code, _, err = run(["info", p, "--pair-tolerance-ms", "-1"], capsys, monkeypatch)
     assert code == 2 and "Traceback" not in err
+
+
+def test_mcap_magic_followed_by_garbage(tmp_path, capsys, monkeypatch):
+    from ecgrasp.io.mcap_source import MCAP_MAGIC
+
+    p = tmp_path / "garbage.mcap"
+    p.write_bytes(MCAP_MAGIC + np.random.default_rng(3).bytes(5000))
+    assert_error(
+        run(["info", p], capsys, monkeypatch),
+        "is truncated or damaged before its first complete message",
+    )
+
+
+def test_damaged_bz2_chunk_in_a_bag_keeps_the_frames_before_it(tmp_path, capsys, monkeypatch):
+    p = tmp_path / "log.bag"
+    truth = logs.write_rgbd_log(p, fmt="ros1", n_frames=6, chunk_threshold=1)
+    data = bytearray(p.read_bytes())
+    # bz2 streams start with "BZh9"; wreck the 12th chunk's (frame 4) compressed bytes.
+    starts = [i for i in range(len(data)) if data[i : i + 4] == b"BZh9"]
+    at = starts[12] + 40
+    data[at : at + 30] = bytes(30)
+    p.write_bytes(bytes(data))
+    with open_log(p) as log:
+        frames = list(log.frames())
+        warnings = list(log.warnings)
+    assert 1 <= len(frames) < 6
+    for f in frames:
+        np.testing.assert_array_equal(f.color_rgb, truth[f.index][0])
+    assert any("is truncated or damaged" in w for w in warnings), warnings
+    code, _, err = run(["info", p], capsys, monkeypatch)
+    assert code == 0 and "warning: " in err
