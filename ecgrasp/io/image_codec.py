@@ -65,15 +65,18 @@ def encoding_role(encoding: str) -> str | None:
     return enc.role if enc else None
 
 
-def compressed_role(format: str) -> str:
+def compressed_role(format: str, topic: str = "") -> str:
     """``"color"`` or ``"depth"`` for a ``sensor_msgs/CompressedImage`` ``format`` string.
 
     ``format`` is e.g. ``"rgb8; jpeg compressed bgr8"``, ``"16UC1; compressedDepth png"``,
-    ``"16UC1; tiff compressed"`` (iai_kinect2) or just ``"jpeg"``.
+    ``"16UC1; tiff compressed"`` (iai_kinect2) or just ``"jpeg"``/``"png"``; when it names no
+    encoding, a ``topic`` with "depth" in its name is taken as depth.
     """
     f = format.lower()
     first = format.split(";")[0].strip()
-    if "compresseddepth" in f or encoding_role(first) == "depth" or "tiff" in f or "tif" in f:
+    if "compresseddepth" in f or encoding_role(first) == "depth" or "tif" in f:
+        return "depth"
+    if encoding_role(first) is None and "depth" in topic.lower():
         return "depth"
     return "color"
 
@@ -125,11 +128,9 @@ def raw_image_array(
             f"{what} claims {width}x{height} {encoding} (step {step}) = {step * height} bytes "
             f"but carries {buf.size}"
         )
-    if buf.size >= step * height:
-        rows = buf[: step * height].reshape(height, step)
-    else:  # strided view over the unpadded last row
-        rows = np.lib.stride_tricks.as_strided(buf, shape=(height, step), strides=(step, 1))
-    pix = rows[:, :row_bytes]
+    if buf.size < step * height:  # last row sent without its padding: pad a copy
+        buf = np.concatenate([buf[:needed], np.zeros(step * height - needed, np.uint8)])
+    pix = buf[: step * height].reshape(height, step)[:, :row_bytes]
     order = ">" if is_bigendian else "<"
     dt = np.dtype(enc.dtype).newbyteorder(order) if itemsize > 1 else np.dtype(enc.dtype)
     if not pix.flags.c_contiguous:

@@ -205,7 +205,7 @@ class RGBDLog:
                 if role is None:  # unknown encoding: guess from the name, fail when chosen
                     role = "depth" if "depth" in t.lower() else "color"
             else:
-                role = image_codec.compressed_role(si.encoding)
+                role = image_codec.compressed_role(si.encoding, t)
             roles[t] = role
         if color_topic:
             roles[color_topic] = "color"
@@ -258,7 +258,7 @@ class RGBDLog:
                     f"{what} has encoding {si.encoding!r}, which is {enc_role}, not {role}; "
                     "check --color-topic/--depth-topic"
                 )
-        elif role == "depth" and image_codec.compressed_role(si.encoding) != "depth":
+        elif role == "depth" and image_codec.compressed_role(si.encoding, si.topic) != "depth":
             raise LogReadError(f"{what} has format {si.encoding!r}, which is not depth")
         image_codec.check_size(si.width, si.height, what=what)
 
