@@ -20,7 +20,14 @@ _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
 
 
 def grid_components(
-    points: np.ndarray, mask: np.ndarray, *, tolerance_m: float
+    points: np.ndarray,
+    mask: np.ndarray,
+    *,
+    tolerance_m: float,
+    depth_m: np.ndarray | None = None,
+    focal_px: float = 1.0,
+    spacing_factor: float = 3.0,
+    min_tolerance_m: float = 0.004,
 ) -> tuple[np.ndarray, int]:
     """Connected components of the selected pixels under the 3-D distance tolerance.
 
@@ -32,6 +39,12 @@ def grid_components(
         Selected pixels (their points must be finite).
     tolerance_m : float
         Neighbouring pixels closer than this in 3-D are linked.
+    depth_m, focal_px, spacing_factor, min_tolerance_m
+        With the depth image (H, W) and the focal length, the tolerance follows the point
+        spacing ``z / f``: ``clip(spacing_factor * z / f, min_tolerance_m, tolerance_m)``, so
+        that a close, fine-grained cloud (a RealSense at 0.7 m: 1.1 mm pixels) is cut at gaps
+        of a few millimetres while a coarse one (Kinect v2 SD at 1.5 m: 4 mm pixels) still
+        holds together.
 
     Returns
     -------
@@ -57,6 +70,11 @@ def grid_components(
     flat = np.flatnonzero(m.ravel())
     node[flat] = np.arange(len(flat), dtype=np.int32)
     tol2 = np.float32(tolerance_m**2)
+    tol2_px = None
+    if depth_m is not None and spacing_factor > 0:
+        z = np.ascontiguousarray(depth_m[r0:r1, c0:c1], dtype=np.float32).ravel()
+        tol_px = np.clip(z * np.float32(spacing_factor / focal_px), min_tolerance_m, tolerance_m)
+        tol2_px = (tol_px * tol_px).astype(np.float32)
     src, dst = [], []
     for dy, dx in _OFFSETS:
         a = (slice(0, hh - dy), slice(max(0, -dx), ww - max(0, dx)))
@@ -69,7 +87,7 @@ def grid_components(
         for c in coords:
             e = c[fa] - c[fb]
             d2 += e * e
-        near = d2 < tol2
+        near = d2 < (tol2 if tol2_px is None else tol2_px[fa])
         src.append(node[fa[near]])
         dst.append(node[fb[near]])
     s = np.concatenate(src)
@@ -111,3 +129,82 @@ def relabel_by_size(
     lut = np.zeros(len(counts), dtype=np.int32)
     lut[order] = np.arange(1, len(order) + 1, dtype=np.int32)
     return lut[labels], counts[order]
+
+
+def merge_overlapping(
+    labels: np.ndarray,
+    points_table: np.ndarray,
+    *,
+    min_overlap: float = 0.25,
+) -> tuple[np.ndarray, int]:
+    """Merge clusters whose footprints overlap when projected vertically onto the table.
+
+    Two objects standing on a table do not overlap in the table plane, but the parts of one
+    object the camera sees can be disconnected in the image (an object seen through the
+    handle of a mug, a pen in front of a box splitting it) while projecting onto one
+    footprint. (The outer front wall of a bowl and its inside, cut apart by a rim without depth
+    readings, only touch in projection and stay two clusters.) Clusters ``i`` and ``j`` merge
+    when the convex hulls of their (x, y) points intersect by at least ``min_overlap`` of the
+    smaller hull's area.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Clusters 1..n (0 = none), numbered by decreasing size.
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        Merged clusters renumbered 1..k by decreasing size.
+    k : int
+    """
+    import cv2
+
+    n = int(labels.max()) if labels.size else 0
+    if n < 2:
+        return labels.astype(np.int32), n
+    flat = labels.ravel()
+    pix = np.flatnonzero(flat)
+    order = pix[np.argsort(flat[pix], kind="stable")]
+    lab_sorted = flat[order]
+    bounds = np.searchsorted(lab_sorted, np.arange(1, n + 2))
+    x = points_table[..., 0].ravel()
+    y = points_table[..., 1].ravel()
+    hulls, areas, boxes = [], np.zeros(n), np.zeros((n, 4))
+    for k in range(n):
+        idx = order[bounds[k] : bounds[k + 1]]
+        xy = np.c_[x[idx], y[idx]].astype(np.float32) * np.float32(1000.0)  # mm
+        hull = cv2.convexHull(xy)
+        hulls.append(hull)
+        areas[k] = cv2.contourArea(hull)
+        boxes[k] = [*xy.min(axis=0), *xy.max(axis=0)]
+    parent = np.arange(n)
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i in range(n):
+        for j in range(i + 1, n):
+            bi, bj = boxes[i], boxes[j]
+            if bi[0] > bj[2] or bj[0] > bi[2] or bi[1] > bj[3] or bj[1] > bi[3]:
+                continue
+            small = min(areas[i], areas[j])
+            if small <= 0:
+                continue
+            inter, _ = cv2.intersectConvexConvex(hulls[i], hulls[j])
+            if inter >= min_overlap * small:
+                ri, rj = root(i), root(j)
+                if ri != rj:
+                    parent[max(ri, rj)] = min(ri, rj)
+    roots = np.array([root(i) for i in range(n)])
+    if len(np.unique(roots)) == n:
+        return labels.astype(np.int32), n
+    lut = np.zeros(n + 1, dtype=np.int32)
+    lut[1:] = roots + 1
+    merged, sizes = relabel_by_size(lut[labels], min_points=1)
+    return merged, len(sizes)

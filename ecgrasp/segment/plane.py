@@ -82,6 +82,23 @@ def _ransac(
     return np.array([*normals[k], ds[k]])
 
 
+def _extent(points: np.ndarray, plane: np.ndarray) -> tuple[float, float]:
+    """Trimmed (5-95 %) spans of plane inliers along their two in-plane principal axes, sorted
+    (larger first), metres."""
+    if len(points) < 10:
+        return 0.0, 0.0
+    q = points.astype(np.float64) - points.mean(axis=0)
+    n = plane[:3]
+    q -= np.outer(q @ n, n)
+    _, vecs = np.linalg.eigh(q.T @ q)
+    spans = []
+    for k in (2, 1):
+        t = q @ vecs[:, k]
+        lo, hi = np.quantile(t, [0.05, 0.95])
+        spans.append(float(hi - lo))
+    return spans[0], spans[1]
+
+
 def plane_distance(points: np.ndarray, plane: np.ndarray) -> np.ndarray:
     """Signed distances ``n·p + d`` of (..., 3) points, computed column by column.
 
@@ -109,7 +126,8 @@ def fit_table_plane(
     max_planes: int = 3,
     min_share: float = 0.08,
     parallel_deg: float = 15.0,
-    support_ratio: float = 0.25,
+    support_ratio: float = 0.5,
+    min_table_extent_m: tuple[float, float] = (0.3, 0.2),
     up_base_cam: np.ndarray | None = None,
     max_tilt_deg: float = 45.0,
     refine_size: int = 20000,
@@ -136,6 +154,9 @@ def fit_table_plane(
         A parallel candidate closer to the camera than the largest plane replaces it (table
         above the floor) if it has at least this share of the largest plane's inliers; box tops
         are smaller than that.
+    min_table_extent_m : (float, float)
+        ... and if its inliers span at least this much (larger, smaller in-plane axis, 5-95 %
+        of the points): a box top is not a table.
     up_base_cam : ndarray, (3,), optional
         The base +Z axis in the camera frame (with extrinsics): candidates tilted more than
         ``max_tilt_deg`` from it (walls) are ignored.
@@ -173,7 +194,7 @@ def fit_table_plane(
         plane = refine_plane(remaining[inl])
         dist = np.abs(plane_distance(remaining, plane))
         inl = dist < threshold_m
-        candidates.append(np.append(plane, inl.sum()))
+        candidates.append(np.array([*plane, inl.sum(), *_extent(remaining[inl], plane)]))
         remaining = remaining[~inl]
     if up_base_cam is not None:
         up = np.asarray(up_base_cam, dtype=np.float64)
@@ -194,7 +215,14 @@ def fit_table_plane(
         # d is the camera's distance from the plane: a smaller d is a plane closer to the
         # camera (a table above the floor); 3 cm apart at least, so that a warped or noisy
         # table's second band is never taken for another plane.
-        if parallel and c[4] >= support_ratio * best[4] and c[3] < chosen[3] - 0.03:
+        # ... and a box top is not a table: the candidate must span min_table_extent_m
+        if (
+            parallel
+            and c[4] >= support_ratio * best[4]
+            and c[3] < chosen[3] - 0.03
+            and c[5] >= min_table_extent_m[0]
+            and c[6] >= min_table_extent_m[1]
+        ):
             chosen = c
     plane = chosen[:4]
     # Final least-squares refinement on every inlier of the full cloud (two passes: the second

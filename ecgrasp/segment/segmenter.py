@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
-from ecgrasp.segment.cluster import grid_components, relabel_by_size
+from ecgrasp.segment.cluster import grid_components, merge_overlapping, relabel_by_size
 from ecgrasp.segment.detected import assign_detections
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
@@ -29,6 +29,9 @@ class SegmentParams:
     height_max_m: float = 0.40
     workspace_m: tuple[float, float, float, float] | None = None
     cluster_tolerance_m: float = 0.008
+    # the link tolerance follows the point spacing z/f: clip(3 z/f, 4 mm, cluster_tolerance_m)
+    cluster_spacing_factor: float = 3.0
+    cluster_tolerance_min_m: float = 0.004
     min_cluster_points: int = 40
     max_cluster_points: int | None = None
     plane_threshold_m: float = 0.01
@@ -39,6 +42,9 @@ class SegmentParams:
     # a clustered object must have >= 10 % of its points this high (noise blobs on the table
     # are a few millimetres high; a pen lying flat is ~12 mm)
     min_object_height_m: float = 0.01
+    # clusters whose footprints overlap by this share of the smaller one are one object (the
+    # outside and the inside of a bowl); 0 disables the merge
+    merge_overlap: float = 0.25
 
 
 @dataclass
@@ -280,7 +286,15 @@ def segment_frame(
     timings["passthrough"] = _ms(t0)
 
     t0 = time.perf_counter()
-    comps, _ = grid_components(pts_table, keep, tolerance_m=p.cluster_tolerance_m)
+    comps, _ = grid_components(
+        pts_table,
+        keep,
+        tolerance_m=p.cluster_tolerance_m,
+        depth_m=pts_cam[..., 2],
+        focal_px=0.5 * (intrinsics.fx + intrinsics.fy),
+        spacing_factor=p.cluster_spacing_factor,
+        min_tolerance_m=p.cluster_tolerance_min_m,
+    )
     timings["components"] = _ms(t0)
     t0 = time.perf_counter()
     labels = np.zeros(shape, dtype=np.int32)
@@ -316,6 +330,8 @@ def segment_frame(
     rest, _ = relabel_by_size(
         comps, min_points=p.min_cluster_points, max_points=p.max_cluster_points
     )
+    if p.merge_overlap > 0:
+        rest, _ = merge_overlapping(rest, pts_table, min_overlap=p.merge_overlap)
     n_rest = int(rest.max()) if rest.size else 0
     if n_rest and p.min_object_height_m > 0:
         tall = np.bincount(rest[pts_table[..., 2] >= p.min_object_height_m], minlength=n_rest + 1)

@@ -53,7 +53,7 @@ def test_table_wins_over_a_smaller_parallel_box_top_and_a_lower_floor():
     n = [0, -0.6, -0.8]
     table = _plane_points(n, 1.0, 20000, half=0.5, rng=1)
     box_top = _plane_points(n, 0.9, 3000, half=0.1, rng=2)  # 10 cm above the table
-    floor = _plane_points(n, 1.8, 40000, half=1.5, rng=3)  # floor 80 cm below, bigger
+    floor = _plane_points(n, 1.8, 30000, half=1.5, rng=3)  # floor 80 cm below, bigger
     fit = fit_table_plane(np.vstack([table, box_top, floor]), rng=0)
     assert fit.status == "ok"
     assert abs(fit.plane[3] - 1.0) < 0.003
