@@ -192,7 +192,12 @@ class RGBDLog:
                 raise LogReadError(
                     f"{opt} {t} is not in {self.path} (found: {_list_topics(listed)})"
                 )
-            if scan.topics[t].msgtype not in kinds or not topics.is_camera_topic(t):
+            if not topics.is_camera_topic(t):
+                raise LogReadError(
+                    f"{opt} {t} is one of ecgrasp's own channels ({topics.RESERVED_PREFIX}...), "
+                    "never a camera stream"
+                )
+            if scan.topics[t].msgtype not in kinds:
                 raise LogReadError(f"{opt} {t} carries {scan.topics[t].msgtype}, not {kinds[0]}")
 
         # Roles from the first message of each image topic.

@@ -465,3 +465,27 @@ def test_damaged_bz2_chunk_in_a_bag_keeps_the_frames_before_it(tmp_path, capsys,
     assert any("is truncated or damaged" in w for w in warnings), warnings
     code, _, err = run(["info", p], capsys, monkeypatch)
     assert code == 0 and "warning: " in err
+
+
+def test_topic_option_of_the_wrong_type_or_reserved(tmp_path, capsys, monkeypatch):
+    p = tmp_path / "log.mcap"
+    logs.write_rgbd_log(p)
+    _, d = logs.scene()
+    with logs.McapLog(tmp_path / "gt.mcap") as w:
+        for topic in (*logs.REALSENSE[:2], "/ecgrasp/ground_truth/instance_mask"):
+            w.write(
+                topic,
+                logs.IMAGE,
+                logs.image_fields(d, "16UC1", t_ns=logs.T0, frame_id="c"),
+                logs.T0,
+            )
+    assert_error(
+        run(["info", p, "--color-topic", logs.REALSENSE[2]], capsys, monkeypatch),
+        "--color-topic /camera/color/camera_info carries sensor_msgs/msg/CameraInfo, not "
+        "sensor_msgs/msg/Image",
+    )
+    assert_error(
+        run(["info", tmp_path / "gt.mcap", "--depth-topic", "/ecgrasp/ground_truth/instance_mask"],
+            capsys, monkeypatch),
+        "is one of ecgrasp's own channels",
+    )  # fmt: skip
