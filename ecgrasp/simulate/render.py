@@ -224,56 +224,59 @@ def cast_view(scene: Scene, *, resolution: str = "sd", supersample: int = 2) -> 
     n_sub = len(offsets) - 1
     h, w = intr.height, intr.width
     ans = rc.cast_rays(o3d.core.Tensor(rays.reshape(-1, 6)))
-    t_hit = ans["t_hit"].numpy().astype(np.float64)
-    gid = ans["geometry_ids"].numpy().astype(np.int64)
-    fnormal = ans["primitive_normals"].numpy().astype(np.float64)
+    S = n_sub + 1
+    t_all = ans["t_hit"].numpy().reshape(S, h, w)
+    gid_all = ans["geometry_ids"].numpy().astype(np.int32).reshape(S, h, w)
+    depth = np.where(np.isfinite(t_all), t_all, np.nan).astype(np.float32)
+    centre_gid = np.where(np.isfinite(t_all[-1]), gid_all[-1], -1)
+    mask = np.where(centre_gid >= 2, centre_gid - 1, 0).astype(np.uint16)
+
+    # Shading and amplitude of the sub-pixel rays only (float32 is ample: 0.1 µm at 1 m).
+    m = n_sub * h * w
+    t_hit = t_all[:n_sub].reshape(m)
     miss = ~np.isfinite(t_hit)
-    gid = np.where(miss, -1, gid)
-    flat = rays.reshape(-1, 6).astype(np.float64)
-    pts = flat[:, :3] + np.where(miss, 0.0, t_hit)[:, None] * flat[:, 3:]
+    gid = np.where(miss, 0, gid_all[:n_sub].reshape(m))
+    fnormal = ans["primitive_normals"].numpy().reshape(S, h * w, 3)[:n_sub].reshape(m, 3)
+    flat = rays[:n_sub].reshape(m, 6)
     dirs = flat[:, 3:]
+    t0 = np.where(miss, np.float32(0), t_hit)
+    pts = flat[:, :3] + t0[:, None] * dirs
     normals = _smooth_normals(scene, pts, gid, fnormal)
+    dot = np.einsum("ij,ij->i", normals, dirs)
     # whatever the winding, the normal faces the viewer
-    normals *= -np.sign(np.einsum("ij,ij->i", normals, dirs) + 1e-12)[:, None]
-    rng_m = np.linalg.norm(dirs, axis=1) * np.where(miss, np.nan, t_hit)
-    cos_inc = np.abs(np.einsum("ij,ij->i", normals, dirs)) / np.linalg.norm(dirs, axis=1)
-    cos_inc = np.clip(cos_inc, 0.0, 1.0)
-    rho = np.where(miss, 0.0, albedo[np.maximum(gid, 0)].mean(axis=1))
-    amplitude = np.where(miss, 0.0, rho * cos_inc / np.where(miss, 1.0, rng_m) ** 2)
+    normals *= np.where(dot > 0, np.float32(-1), np.float32(1))[:, None]
+    dnorm = np.sqrt(np.einsum("ij,ij->i", dirs, dirs))
+    cos_inc = np.clip(np.abs(dot) / dnorm, 0.0, 1.0)
+    rng_m = np.where(miss, np.float32(1), dnorm * t0)
+    rho = albedo.mean(axis=1).astype(np.float32)[gid]
+    amplitude = np.where(miss, np.float32(0), rho * cos_inc / (rng_m * rng_m))
 
     # shading with a shadow ray towards the light
-    lit = np.einsum("ij,j->i", normals, LIGHT_DIR_TABLE)
-    need = (~miss) & (lit > 0)
-    shadow = np.zeros(len(t_hit), dtype=bool)
-    if need.any():
-        origins = pts[need] + 1e-4 * normals[need]
-        srays = np.c_[origins, np.broadcast_to(LIGHT_DIR_TABLE, origins.shape)].astype(np.float32)
-        occ = rc.test_occlusions(o3d.core.Tensor(srays)).numpy()
-        shadow[np.nonzero(need)[0][occ.astype(bool)]] = True
-    shade = AMBIENT + (1 - AMBIENT) * np.clip(lit, 0, None) * (~shadow)
-    base = albedo[np.maximum(gid, 0)]
+    light = LIGHT_DIR_TABLE.astype(np.float32)
+    lit = normals @ light
+    need = np.nonzero((~miss) & (lit > 0))[0]
+    shadow = np.zeros(m, dtype=bool)
+    if len(need):
+        origins = pts[need] + np.float32(1e-4) * normals[need]
+        srays = np.concatenate([origins, np.broadcast_to(light, origins.shape)], axis=1)
+        occ = rc.test_occlusions(o3d.core.Tensor(np.ascontiguousarray(srays))).numpy()
+        shadow[need[occ.astype(bool)]] = True
+    shade = AMBIENT + (1 - AMBIENT) * np.maximum(lit, 0) * ~shadow
     on_table = gid == 1
     grain = 1.0 + 0.05 * np.sin(
         2 * np.pi * pts[:, 0] / 0.045 + 2.5 * np.sin(2 * np.pi * pts[:, 1] / 0.6)
     )
-    base = base * np.where(on_table, grain, 1.0)[:, None]
-    color = np.where(miss[:, None], 0.0, base * shade[:, None])
-
-    S = n_sub + 1
-    t_hit = t_hit.reshape(S, h, w)
-    gid = gid.reshape(S, h, w)
-    depth = np.where(np.isfinite(t_hit), t_hit, np.nan).astype(np.float32)
-    centre_gid = gid[-1]
-    mask = np.where(centre_gid >= 2, centre_gid - 1, 0).astype(np.uint16)
+    shade = np.where(miss, 0.0, shade * np.where(on_table, grain, 1.0)).astype(np.float32)
+    color = albedo.astype(np.float32)[gid] * shade[:, None]
     return CastView(
         intrinsics=intr,
         T_table_from_camera=T_table_from_camera,
         depth_m=depth[-1],
         instance_mask=mask,
         sub_depth_m=depth[:n_sub],
-        sub_amplitude=amplitude.reshape(S, h, w)[:n_sub].astype(np.float32),
-        sub_incidence_rad=np.arccos(cos_inc).reshape(S, h, w)[:n_sub].astype(np.float32),
-        color_linear=color.reshape(S, h, w, 3)[:n_sub].mean(axis=0).astype(np.float32),
+        sub_amplitude=amplitude.reshape(n_sub, h, w).astype(np.float32),
+        sub_incidence_rad=np.arccos(cos_inc).reshape(n_sub, h, w).astype(np.float32),
+        color_linear=color.reshape(n_sub, h, w, 3).mean(axis=0).astype(np.float32),
     )
 
 
@@ -283,17 +286,20 @@ def _smooth_normals(scene: Scene, pts: np.ndarray, gid: np.ndarray, fnormal: np.
     for o in scene.objects:
         if o.shape == "box":
             continue
-        sel = gid == o.id + 1
-        if not sel.any():
+        sel = np.nonzero(gid == o.id + 1)[0]
+        if not len(sel):
             continue
         cx, cy = o.center_xy_table_m
+        p = pts[sel]
         if o.shape == "sphere":
-            d = pts[sel] - [cx, cy, o.size_m[0] / 2]
+            d = p - np.array([cx, cy, o.size_m[0] / 2], dtype=p.dtype)
         else:
-            side = np.abs(fnormal[sel, 2]) < 0.5
             d = fnormal[sel].copy()
-            d[side] = np.c_[pts[sel][side, :2] - [cx, cy], np.zeros(side.sum())]
-        n[sel] = d / np.linalg.norm(d, axis=1, keepdims=True)
+            side = np.abs(d[:, 2]) < 0.5
+            d[side, 0] = p[side, 0] - cx
+            d[side, 1] = p[side, 1] - cy
+            d[side, 2] = 0.0
+        n[sel] = d / np.sqrt(np.einsum("ij,ij->i", d, d))[:, None]
     return n
 
 
