@@ -8,6 +8,8 @@ Presets cover the drivers ecgrasp's users record with (any namespace prefix is a
   ``<ns>rgb/camera_info``;
 - RealSense: ``<ns>/color/image_raw`` + ``<ns>/aligned_depth_to_color/image_raw`` (+ either
   camera_info), with ``<ns>`` = ``/camera`` (ROS 1, old ROS 2) or ``/camera/camera`` (new ROS 2);
+- OpenNI (Kinect v1, Primesense): ``<ns>/rgb/image_rect_color`` (or ``image_raw``) +
+  ``<ns>/depth_registered/...`` (``image_raw``, ``image_rect_raw``, ``hw_registered/...``);
 - the image_transport ``/compressed`` and ``/compressedDepth`` variants of each image topic.
 
 When no preset matches, a log with exactly one colour and one depth stream is taken as is.
@@ -57,6 +59,18 @@ PRESETS: tuple[Preset, ...] = (
         "/color/image_raw",
         "/aligned_depth_to_color/image_raw",
         ("/color/camera_info", "/aligned_depth_to_color/camera_info"),
+    ),
+    # openni_launch / openni2_launch (Kinect v1, Primesense, Xtion) with depth registration on.
+    *(
+        Preset("OpenNI", color, depth, ("/rgb/camera_info", "/depth_registered/camera_info"))
+        for color in ("/rgb/image_rect_color", "/rgb/image_raw")
+        for depth in (
+            "/depth_registered/image_raw",
+            "/depth_registered/image_rect_raw",
+            "/depth_registered/hw_registered/image_rect_raw",
+            "/depth_registered/sw_registered/image_rect_raw",
+            "/depth_registered/image_rect",
+        )
     ),
 )
 

@@ -83,3 +83,18 @@ def test_single_pair_fallback_and_failures():
     assert select_topics({"/a": C, "/b": C, "/z": D}, []) == "ambiguous"
     sel = select_topics({"/a": C, "/b": C, "/z": D}, [], color_topic="/b")
     assert (sel.color, sel.depth, sel.preset) == ("/b", "/z", "options")
+
+
+def test_openni_registered_depth():
+    roles = {
+        "/camera/rgb/image_rect_color": C,
+        "/camera/depth/image_raw": D,
+        "/camera/depth_registered/hw_registered/image_rect_raw": D,
+    }
+    sel = select_topics(roles, ["/camera/rgb/camera_info", "/camera/depth/camera_info"])
+    assert (sel.color, sel.depth, sel.info, sel.preset) == (
+        "/camera/rgb/image_rect_color",
+        "/camera/depth_registered/hw_registered/image_rect_raw",
+        "/camera/rgb/camera_info",
+        "OpenNI",
+    )
