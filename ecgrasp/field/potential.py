@@ -264,7 +264,7 @@ def resultant_on_axes(
     fields: Sequence[ObjectField], xs: np.ndarray, ys: np.ndarray, *, dtype=np.float32
 ) -> np.ndarray:
     """F_res on the tensor grid ys × xs: (len(ys), len(xs)) array of ``dtype``."""
-    if len(fields) * len(xs) * len(ys) <= 200_000:
+    if len(fields) * len(xs) * len(ys) <= 20_000:
         return _resultant_small(fields, xs, ys).astype(dtype, copy=False)
     out = np.zeros((len(ys), len(xs)), dtype=dtype)
     for f in fields:
