@@ -73,10 +73,13 @@ def compressed_role(format: str, topic: str = "") -> str:
     encoding, a ``topic`` with "depth" in its name is taken as depth.
     """
     f = format.lower()
-    first = format.split(";")[0].strip()
-    if "compresseddepth" in f or encoding_role(first) == "depth" or "tif" in f:
+    if "compresseddepth" in f:
         return "depth"
-    if encoding_role(first) is None and "depth" in topic.lower():
+    first_role = encoding_role(format.split(";")[0].strip())
+    if first_role is not None:
+        return first_role
+    # No encoding named: iai_kinect2 sends depth as plain TIFF; else trust the topic name.
+    if "tif" in f or "depth" in topic.lower():
         return "depth"
     return "color"
 

@@ -164,4 +164,6 @@ def test_compressed_roles_from_format_strings():
     assert ic.compressed_role("16UC1; tiff compressed") == "depth"
     assert ic.compressed_role("32FC1; compressedDepth") == "depth"
     assert ic.compressed_role("png", "/camera/depth/image_raw/compressed") == "depth"
+    assert ic.compressed_role("rgb8; tiff compressed bgr8") == "color"
+    assert ic.compressed_role("tiff") == "depth"
     assert ic.compressed_role("rgb8; png compressed bgr8", "/depth_cam/rgb/compressed") == "color"

@@ -425,3 +425,46 @@ def test_frames_subset_by_index(tmp_path):
         assert list(log.frames(indices=[])) == []
     assert [f.index for f in got] == [1, 3]
     np.testing.assert_array_equal(got[1].color_rgb, truth[3][0])
+
+
+@pytest.mark.parametrize("fmt", ["mcap", "ros1"])
+def test_real_openni_tiffs_as_compressed_images(tmp_path, fmt):
+    """The pcl-grabber Kinect v1 TIFFs (real 16-bit depth, RGB) sent as CompressedImage."""
+    stems = sorted(
+        p.name[: -len("_depth.tiff")] for p in (REAL / "pcl-grabber").glob("*_depth.tiff")
+    )
+    path = tmp_path / ("log.mcap" if fmt == "mcap" else "log.bag")
+    K = CameraIntrinsics(width=640, height=480, fx=525.0, fy=525.0, cx=320.0, cy=240.0)
+    with logs.writer(fmt, path) as w:
+        for k, stem in enumerate(stems):
+            t = logs.T0 + k * logs.SEC // 4
+            for suffix, topic, fmt_s in (
+                ("rgb", "/camera/rgb/image_rect_color/compressed", "rgb8; tiff compressed bgr8"),
+                (
+                    "depth",
+                    "/camera/depth_registered/image_raw/compressed",
+                    "16UC1; tiff compressed",
+                ),
+            ):
+                data = (REAL / "pcl-grabber" / f"{stem}_{suffix}.tiff").read_bytes()
+                w.write(
+                    topic,
+                    logs.COMPRESSED,
+                    logs.compressed_fields(data, fmt_s, t_ns=t, frame_id="rgb_optical"),
+                    t,
+                )
+            w.write(
+                "/camera/rgb/camera_info",
+                logs.INFO,
+                logs.camera_info_fields(K, t_ns=t, frame_id="rgb_optical"),
+                t,
+            )
+    info, frames, _, _ = _frames(path)
+    assert info.selected_by == "OpenNI" and info.frame_count == 3
+    for frame, stem in zip(frames, stems, strict=True):
+        mm = cv2.imread(str(REAL / "pcl-grabber" / f"{stem}_depth.tiff"), cv2.IMREAD_UNCHANGED)
+        bgr = cv2.imread(str(REAL / "pcl-grabber" / f"{stem}_rgb.tiff"), cv2.IMREAD_COLOR)
+        np.testing.assert_array_equal(frame.depth_m, logs.expected_depth_m(mm))
+        np.testing.assert_array_equal(frame.color_rgb, bgr[:, :, ::-1])
+        valid = np.isfinite(frame.depth_m)
+        assert 0.3 < float(np.median(frame.depth_m[valid])) < 3.0  # a table scene, metres
