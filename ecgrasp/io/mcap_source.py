@@ -53,7 +53,11 @@ def rosbag2_files(directory: Path) -> list[Path]:
     rel = info.get("relative_file_paths") or [
         f["path"] for f in info.get("files", []) if "path" in f
     ]
-    files = [directory / str(r) for r in rel]
+    # Old rosbag2 releases wrote paths that start with the bag directory's own name.
+    files = [
+        directory / str(r) if (directory / str(r)).is_file() else directory / Path(str(r)).name
+        for r in rel
+    ]
     if not files:
         raise LogReadError(f"{meta_path} lists no data files")
     missing = [str(f) for f in files if not f.is_file()]

@@ -468,3 +468,16 @@ def test_real_openni_tiffs_as_compressed_images(tmp_path, fmt):
         np.testing.assert_array_equal(frame.color_rgb, bgr[:, :, ::-1])
         valid = np.isfinite(frame.depth_m)
         assert 0.3 < float(np.median(frame.depth_m[valid])) < 3.0  # a table scene, metres
+
+
+def test_rosbag2_paths_with_the_directory_name(tmp_path):
+    """Foxy-era metadata.yaml lists 'bag/bag_0.mcap' for a file that lies in bag/."""
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    logs.write_rgbd_log(bag / "bag_0.mcap", n_frames=2)
+    (bag / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  storage_identifier: mcap\n"
+        "  relative_file_paths: [bag/bag_0.mcap]\n"
+    )
+    info, frames, _, _ = _frames(bag)
+    assert info.frame_count == 2 and len(frames) == 2
