@@ -29,8 +29,9 @@ _LAYOUTS = (
 
 def simulate(
     output: Annotated[
-        Path, typer.Option("-o", "--output", help="Output ROS 2 .mcap file.", dir_okay=False)
-    ],
+        Path | None,
+        typer.Option("-o", "--output", help="Output ROS 2 .mcap file.", dir_okay=False),
+    ] = None,
     layout: Annotated[
         str | None,
         typer.Option(
@@ -55,6 +56,18 @@ def simulate(
         Resolution,
         typer.Option("--resolution", help="sd: 512x424 depth grid; qhd: 960x540 colour grid."),
     ] = Resolution.sd,
+    coco_dataset: Annotated[
+        Path | None,
+        typer.Option(
+            "--coco-dataset",
+            help="Instead of a log, write DIR/images/*.png + DIR/annotations.json (COCO) of "
+            "--scenes random scenes (needs --random).",
+            file_okay=False,
+        ),
+    ] = None,
+    scenes: Annotated[
+        int, typer.Option("--scenes", min=1, max=100000, help="Scenes of --coco-dataset.")
+    ] = 1,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
 ) -> None:
@@ -65,7 +78,20 @@ def simulate(
     instance masks. The same arguments give a byte-identical file.
 
     Example: ecgrasp simulate --layout experiment3 --frames 3 -o scene.mcap
+
+    Example: ecgrasp simulate --coco-dataset synth/ --random 8 --scenes 500 --seed 1
     """
+    if (output is None) == (coco_dataset is None):
+        raise typer.BadParameter(
+            "give exactly one of -o FILE.mcap or --coco-dataset DIR", param_hint="-o/--coco-dataset"
+        )
+    if coco_dataset is not None:
+        if random_n is None or layout is not None:
+            raise typer.BadParameter(
+                "--coco-dataset needs --random N (and no --layout)", param_hint="--coco-dataset"
+            )
+        _coco(coco_dataset, random_n, scenes, seed, resolution.value, overwrite, json_out)
+        return
     if (layout is None) == (random_n is None):
         raise typer.BadParameter(
             "give exactly one of --layout NAME or --random N", param_hint="--layout/--random"
@@ -101,6 +127,30 @@ def simulate(
         f"{summary['n_objects']} objects, target {summary['target']} (id {summary['target_id']}), "
         f"{frames} frame(s) {summary['width']}x{summary['height']}, "
         f"{summary['size_bytes'] / 1e6:.2f} MB, {per_frame / 1000:.2f} s/frame"
+    )
+
+
+def _coco(
+    out: Path, n: int, scenes: int, seed: int, resolution: str, overwrite: bool, json_out: bool
+) -> None:
+    from ecgrasp.simulate.coco import export_coco
+
+    ticks = iter(progress(range(scenes), label="scenes", total=scenes))
+    summary = export_coco(
+        out,
+        n_objects=n,
+        scenes=scenes,
+        seed=seed,
+        resolution=resolution,
+        overwrite=overwrite,
+        on_scene=lambda _k: next(ticks, None),
+    )
+    if json_out:
+        emit_json(summary)
+        return
+    say(
+        f"wrote {summary['path']}: {summary['images']} images, {summary['annotations']} "
+        f"annotations, {summary['timings_ms']['total'] / 1000 / scenes:.2f} s/scene"
     )
 
 
