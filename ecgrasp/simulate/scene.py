@@ -348,6 +348,17 @@ class Scene:
         x0, y0, x1, y1 = self.workspace_table_m
         return (x0 + dx, y0 + dy, x1 + dx, y1 + dy)
 
+    @property
+    def centers_table_m(self) -> np.ndarray:
+        """(N, 3) float64 object box centres in the table frame (z = height / 2), id order."""
+        return np.array([o.center_table_m for o in self.objects]).reshape(-1, 3)
+
+    @property
+    def centers_base_m(self) -> np.ndarray:
+        """(N, 3) float64 object box centres in the base frame, id order."""
+        c = self.centers_table_m
+        return c @ self.T_base_from_table[:3, :3].T + self.T_base_from_table[:3, 3]
+
     def footprints(self) -> list[Footprint]:
         """True footprints of all objects, in id order."""
         return [o.footprint() for o in self.objects]

@@ -172,3 +172,10 @@ def test_random_layout_error_messages():
         random_layout(3, rng=0, labels=["sofa"])
     with pytest.raises(ConfigError, match="gap_range_m must be"):
         random_layout(3, rng=0, gap_range_m=(0.03, 0.01))
+
+
+def test_centres_in_both_frames():
+    scene = named_layout("experiment3")
+    np.testing.assert_allclose(scene.centers_table_m[0], [-0.12, -0.50, 0.04])
+    np.testing.assert_allclose(scene.centers_base_m - scene.centers_table_m, [[0, 0, -0.04]] * 4)
+    assert scene.workspace_base_m == scene.workspace_table_m
