@@ -103,11 +103,16 @@ def pca_yaw(xy_m: np.ndarray, *, cell_m: float = 0.003) -> float:
         Grid cell; about the point spacing (3 mm: Kinect v2 at 1 m).
     """
     q = xy_m - xy_m.min(axis=0)
-    ij = np.floor(q / cell_m).astype(np.int64)
-    key = np.unique(ij[:, 0] * (1 << 32) + ij[:, 1])
+    ij = (q / cell_m).astype(np.int64)
+    nx, ny = int(ij[:, 0].max()) + 1, int(ij[:, 1].max()) + 1
+    if nx * ny > 4_000_000:  # a huge, sparse cloud: the grid would not pay off
+        return _points_pca_yaw(xy_m)
+    occupied = np.zeros(nx * ny, dtype=bool)
+    occupied[ij[:, 0] * ny + ij[:, 1]] = True
+    key = np.flatnonzero(occupied)
     if len(key) < 3:
         return _points_pca_yaw(xy_m)
-    cells = np.c_[key >> 32, key & ((1 << 32) - 1)].astype(np.float64) * cell_m
+    cells = np.c_[key // ny, key % ny].astype(np.float64) * cell_m
     return _points_pca_yaw(cells)
 
 
@@ -130,6 +135,12 @@ def rectangle_corners(center_xy: np.ndarray, yaw_rad: float, length: float, widt
     return center_xy[None, :] + local @ R.T
 
 
+def _upper_quantile(z: np.ndarray, share: float) -> float:
+    """The value with ``share`` of ``z`` above it (np.partition: O(N), unlike np.quantile)."""
+    k = len(z) - 1 - int(share * len(z))
+    return float(np.partition(z, k)[k])
+
+
 def _extents(xy: np.ndarray, yaw: float, trim: float) -> tuple[float, float, float, float]:
     """Trimmed extents (u0, u1, v0, v1) of points along the axes at ``yaw``."""
     c, s = np.cos(yaw), np.sin(yaw)
@@ -150,6 +161,7 @@ def fit_footprint(
     method: str = "pca",
     trim: float = 0.005,
     square_tol: float = 0.05,
+    noise_sigma_m: float = 0.0,
 ) -> Footprint:
     """Fit Rs, El and the box of one object's points.
 
@@ -163,6 +175,10 @@ def fit_footprint(
         Share of points ignored at each end of every extent (flying pixels on the rims).
     square_tol : float
         Sides within this relative difference make a near-square footprint (see module doc).
+    noise_sigma_m : float
+        Depth noise (e.g. the table plane's RMS residual); when given, the height is the
+        97.5th percentile of z minus 1.96 sigma instead of the trimmed maximum, which the
+        noise's upper tail inflates by 2-3 sigma.
 
     Returns
     -------
@@ -183,8 +199,12 @@ def fit_footprint(
         yaw = min_area_yaw(xy)
         u0, u1, v0, v1 = _extents(xy, yaw, trim)
         length, width = float(u1 - u0), float(v1 - v0)
-    if trim > 0 and len(pts) >= 20:
-        top = float(np.quantile(pts[:, 2], 1 - trim))
+    if noise_sigma_m > 0 and len(pts) >= 20:
+        # The highest points of a flat top are its noise's upper tail: the 97.5th percentile of
+        # a flat top is 1.96 sigma above it.
+        top = _upper_quantile(pts[:, 2], 0.025) - 1.96 * noise_sigma_m
+    elif trim > 0 and len(pts) >= 20:
+        top = _upper_quantile(pts[:, 2], trim)
     else:
         top = float(pts[:, 2].max())
     c, s = np.cos(yaw), np.sin(yaw)

@@ -60,7 +60,13 @@ def refine_plane(points: np.ndarray) -> np.ndarray:
 
 
 def _ransac(
-    pts: np.ndarray, *, threshold_m: float, n_hypotheses: int, rng: np.random.Generator
+    pts: np.ndarray,
+    *,
+    threshold_m: float,
+    n_hypotheses: int,
+    rng: np.random.Generator,
+    preview: int = 300,
+    keep: int = 8,
 ) -> np.ndarray | None:
     """Best plane of ``n_hypotheses`` random triplets, all scored at once on ``pts``."""
     n = len(pts)
@@ -73,13 +79,25 @@ def _ransac(
     good = norm > 1e-9
     if not good.any():
         return None
-    normals = normals[good] / norm[good, None]
-    ds = -np.einsum("ij,ij->i", normals, a[good])
-    # (K, N) distances: one matrix product scores every hypothesis on every sample point.
-    dist = np.abs(pts @ normals.T + ds[None, :])
-    scores = (dist < threshold_m).sum(axis=0)
-    k = int(np.argmax(scores))
-    return np.array([*normals[k], ds[k]])
+    normals = (normals[good] / norm[good, None]).astype(np.float32)
+    ds = -(normals * a[good]).sum(axis=1)
+    # Preemptive scoring: every hypothesis on the first ``preview`` points (in random order),
+    # the best ``keep`` of them on all points. Broadcast sums, not a matrix product: BLAS with
+    # an inner dimension of 3 is slow, and slower still on a busy machine.
+    prev = pts[:preview]
+    scores = _count_inliers(prev, normals, ds, threshold_m)
+    top = np.argsort(-scores, kind="stable")[:keep]
+    scores = _count_inliers(pts, normals[top], ds[top], threshold_m)
+    k = int(top[int(np.argmax(scores))])
+    return np.array([*normals[k], ds[k]], dtype=np.float64)
+
+
+def _count_inliers(pts: np.ndarray, normals: np.ndarray, ds: np.ndarray, thr: float) -> np.ndarray:
+    dist = pts[:, 0:1] * normals[:, 0]
+    dist += pts[:, 1:2] * normals[:, 1]
+    dist += pts[:, 2:3] * normals[:, 2]
+    dist += ds
+    return (np.abs(dist) < thr).sum(axis=0)
 
 
 def _extent(points: np.ndarray, plane: np.ndarray) -> tuple[float, float]:
@@ -94,8 +112,9 @@ def _extent(points: np.ndarray, plane: np.ndarray) -> tuple[float, float]:
     spans = []
     for k in (2, 1):
         t = q @ vecs[:, k]
-        lo, hi = np.quantile(t, [0.05, 0.95])
-        spans.append(float(hi - lo))
+        i, j = int(0.05 * len(t)), int(0.95 * len(t))
+        part = np.partition(t, (i, j))
+        spans.append(float(part[j] - part[i]))
     return spans[0], spans[1]
 
 

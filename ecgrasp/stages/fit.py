@@ -51,6 +51,7 @@ def fit_objects(
     *,
     T_base_from_table: np.ndarray | None,
     rect: str = "pca",
+    noise_sigma_m: float = 0.0,
 ) -> dict[str, np.ndarray]:
     """Fit every object of one segmented frame.
 
@@ -65,6 +66,9 @@ def fit_objects(
     T_base_from_table : ndarray, (4, 4) or None
         For ``center_base_m`` (NaN without extrinsics).
     rect : {"pca", "min-area"}
+    noise_sigma_m : float
+        Depth noise for the height estimate (the segment's ``plane_rms_m``), see
+        :func:`ecgrasp.fit.footprint.fit_footprint`.
 
     Returns
     -------
@@ -86,7 +90,7 @@ def fit_objects(
         if b - a < 3:
             continue
         rows.append(k)
-        fits.append(fit_footprint(pts[order[a:b]], method=rect))
+        fits.append(fit_footprint(pts[order[a:b]], method=rect, noise_sigma_m=noise_sigma_m))
     if not rows:
         return empty_objects_table()
     sel = np.asarray(rows)
@@ -136,6 +140,7 @@ def fit_frame(seg: ArtifactFrame, *, rect: str = "pca") -> ArtifactFrame:
             seg.tables.get("objects", {}),
             T_base_from_table=None if T_bt is None else np.asarray(T_bt),
             rect=rect,
+            noise_sigma_m=float(meta_in.get("plane_rms_m") or 0.0),
         )
     else:
         table = empty_objects_table()

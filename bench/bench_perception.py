@@ -1,0 +1,292 @@
+"""Perception benchmark: speed of segment + fit-ellipses, and accuracy on simulated scenes.
+
+1. Speed on one simulated 512x424 Kinect v2 frame with 8 objects (median of repeats).
+2. Speed on the 9 real 640x480 ``uois`` frames, side by side with the straightforward Open3D
+   pipeline (``segment_plane`` + ``cluster_dbscan`` + ``get_minimal_oriented_bounding_box``),
+   with the ratio.
+3. Accuracy over N seeded random scenes of 8 objects with 1-3 cm gaps (ground truth from the
+   simulator's instance masks): objects found (no merge, split, miss), phantoms, centre, yaw
+   and size errors.
+
+Timings exclude process start and file I/O (the arrays are in memory). The machine is shared:
+compare the two pipelines only within one run.
+
+Usage: .venv/bin/python bench/bench_perception.py [--scenes 50] [--repeats 15]
+Writes bench/results/perception.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from ecgrasp.camera import CameraIntrinsics, back_project  # noqa: E402
+from ecgrasp.segment.segmenter import segment_frame  # noqa: E402
+from ecgrasp.stages.fit import fit_objects  # noqa: E402
+
+REAL = ROOT / ".." / "shared" / "realdata" / "uois"
+
+
+def ours(depth, K, T_bc=None, rng=0):
+    res = segment_frame(depth, K, T_base_from_camera=T_bc, rng=rng)
+    tab = fit_objects(
+        res.points_table_m,
+        res.point_object_id,
+        {"id": res.ids, "label": res.object_labels, "source": res.sources, "score": res.scores},
+        T_base_from_table=res.T_base_from_table,
+        noise_sigma_m=res.plane_rms_m if np.isfinite(res.plane_rms_m) else 0.0,
+    )
+    return res, tab
+
+
+def open3d_pipeline(depth, K):
+    """What a roboticist would write with Open3D (the brief's baseline)."""
+    import open3d as o3d
+
+    pts = back_project(depth, K).reshape(-1, 3)
+    pts = pts[np.isfinite(pts[:, 2])].astype(np.float64)
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    plane, _inliers = pcd.segment_plane(distance_threshold=0.01, ransac_n=3, num_iterations=1000)
+    n = np.asarray(plane[:3])
+    d = plane[3]
+    if d < 0:
+        n, d = -n, -d
+    h = pts @ n + d
+    keep = (h > 0.005) & (h < 0.40)
+    objs = pcd.select_by_index(np.flatnonzero(keep).tolist())
+    labels = np.asarray(objs.cluster_dbscan(eps=0.01, min_points=10))
+    boxes = []
+    for k in range(labels.max() + 1 if len(labels) else 0):
+        idx = np.flatnonzero(labels == k)
+        if len(idx) < 40:
+            continue
+        cl = objs.select_by_index(idx.tolist())
+        with contextlib.suppress(RuntimeError):
+            boxes.append(cl.get_minimal_oriented_bounding_box())
+    return boxes
+
+
+def uois_frames():
+    cp = json.loads((REAL / "camera_params.json").read_text())
+    K = CameraIntrinsics(640, 480, cp["fx"], cp["fy"], cp["x_offset"], cp["y_offset"])
+    out = []
+    for i in range(9):
+        d = np.load(REAL / f"image_{i:04d}.npy", allow_pickle=True).item()
+        out.append((d["depth"].astype(np.float32) / 1000.0, K))
+    return out
+
+
+def median_ms(fn, repeats):
+    """Median wall-clock and CPU (this process) milliseconds of ``fn()``."""
+    ts, cs = [], []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        ts.append((time.perf_counter() - t0) * 1000)
+        cs.append((time.process_time() - c0) * 1000)
+    return statistics.median(ts), statistics.median(cs)
+
+
+def _yaw_err_deg(a, b):
+    return abs(np.degrees((a - b + np.pi / 2) % np.pi - np.pi / 2))
+
+
+def evaluate_scene(scene, frame, res, tab):
+    """Per-object outcome and errors of one simulated frame."""
+    inst = frame.instance_mask.astype(np.int64)
+    visible = np.bincount(
+        inst[np.isfinite(frame.depth_m)].ravel(), minlength=len(scene.objects) + 1
+    )
+    majority, purity = {}, {}
+    phantoms = 0
+    for k in res.ids:
+        sel = res.labels == k
+        b = np.bincount(inst[sel], minlength=len(scene.objects) + 1)
+        j = int(b.argmax())
+        if j == 0:
+            phantoms += 1
+            continue
+        majority.setdefault(j, []).append(int(k))
+        purity[int(k)] = b[j] / sel.sum()
+    rows = []
+    T_bt_true = scene.T_base_from_table
+    for o in scene.objects:
+        if visible[o.id] < 40:
+            continue
+        ks = majority.get(o.id, [])
+        if not ks:
+            outcome = "missed"
+        elif len(ks) > 1:
+            outcome = "split"
+        elif purity[ks[0]] < 0.8:
+            outcome = "merged"
+        else:
+            outcome = "found"
+        row = {"scene": scene.seed, "id": o.id, "shape": o.shape, "outcome": outcome}
+        if outcome == "found":
+            r = int(np.flatnonzero(tab["id"] == ks[0])[0])
+            c_true = (T_bt_true @ np.r_[o.center_table_m, 1.0])[:2]
+            row["center_err_m"] = float(np.linalg.norm(tab["center_base_m"][r, :2] - c_true))
+            l, w = tab["size_m"][r, :2]
+            row["length_err_m"] = float(abs(l - o.size_m[0]))
+            row["width_err_m"] = float(abs(w - o.size_m[1]))
+            if o.shape == "box" and o.size_m[0] / o.size_m[1] >= 1.3:
+                # both frames' X axes are the base X: the table-frame yaws compare directly
+                row["yaw_err_deg"] = float(_yaw_err_deg(tab["yaw_rad"][r], o.yaw_rad))
+        rows.append(row)
+    return rows, phantoms
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=50)
+    ap.add_argument("--repeats", type=int, default=15)
+    args = ap.parse_args()
+    from ecgrasp.simulate import random_layout, render_frame
+
+    results: dict = {"machine_note": "shared 2-core machine; compare within this run only"}
+
+    # 1. one simulated 512x424 frame with 8 objects
+    scene = random_layout(8, rng=0, gap_range_m=(0.01, 0.03))
+    fr = render_frame(scene, rng=0)
+    for _ in range(3):
+        ours(fr.depth_m, fr.intrinsics, fr.T_base_from_camera)
+    seg_ms, seg_cpu = median_ms(
+        lambda: segment_frame(fr.depth_m, fr.intrinsics, T_base_from_camera=fr.T_base_from_camera),
+        args.repeats,
+    )
+    both_ms, both_cpu = median_ms(
+        lambda: ours(fr.depth_m, fr.intrinsics, fr.T_base_from_camera), args.repeats
+    )
+    res, _ = ours(fr.depth_m, fr.intrinsics, fr.T_base_from_camera)
+    load = os.getloadavg()[0]
+    results["load_average_1min_at_start"] = round(load, 2)
+    results["sim_512x424_8_objects"] = {
+        "segment_ms_median": round(seg_ms, 2),
+        "segment_plus_fit_ms_median": round(both_ms, 2),
+        "segment_cpu_ms_median": round(seg_cpu, 2),
+        "segment_plus_fit_cpu_ms_median": round(both_cpu, 2),
+        "objects_found": len(res.ids),
+        "target_ms": 30.0,
+        "repeats": args.repeats,
+    }
+    print(
+        f"\nspeed, one simulated 512x424 frame, 8 objects (median of {args.repeats}; "
+        f"load average {load:.1f} on {os.cpu_count()} cores)"
+    )
+    print(f"  {'':20} {'wall ms':>8} {'cpu ms':>8}")
+    print(f"  {'segment':20} {seg_ms:8.1f} {seg_cpu:8.1f}")
+    print(f"  {'segment + fit':20} {both_ms:8.1f} {both_cpu:8.1f}   (target <= 30 ms)")
+
+    # 2. real uois frames vs Open3D
+    if REAL.is_dir():
+        frames = uois_frames()
+        o3d_ms, our_ms, o3d_cpu, our_cpu = [], [], [], []
+        import open3d  # noqa: F401  (import outside the timing)
+
+        for depth, K in frames:
+            ours(depth, K)  # warm
+            w, c = median_ms(lambda d=depth, k=K: ours(d, k), max(3, args.repeats // 3))
+            our_ms.append(w)
+            our_cpu.append(c)
+            w, c = median_ms(lambda d=depth, k=K: open3d_pipeline(d, k), 1)
+            o3d_ms.append(w)
+            o3d_cpu.append(c)
+        mo, mu = statistics.median(o3d_ms), statistics.median(our_ms)
+        co, cu = statistics.median(o3d_cpu), statistics.median(our_cpu)
+        results["uois_640x480"] = {
+            "frames": len(frames),
+            "open3d_ms_per_frame": [round(v, 1) for v in o3d_ms],
+            "ecgrasp_ms_per_frame": [round(v, 2) for v in our_ms],
+            "open3d_ms_median": round(mo, 1),
+            "ecgrasp_ms_median": round(mu, 2),
+            "speedup_median": round(mo / mu, 1),
+            "open3d_cpu_ms_median": round(co, 1),
+            "ecgrasp_cpu_ms_median": round(cu, 2),
+            "cpu_speedup_median": round(co / cu, 1),
+            "target_speedup": 10.0,
+        }
+        print("\nspeed, 9 real uois frames 640x480 (wall ms; median over frames)")
+        print(f"  {'frame':>5} {'open3d':>10} {'ecgrasp':>10} {'ratio':>6}")
+        for i, (a, b) in enumerate(zip(o3d_ms, our_ms, strict=True)):
+            print(f"  {i:5d} {a:10.1f} {b:10.1f} {a / b:6.1f}")
+        print(f"  {'med':>5} {mo:10.1f} {mu:10.1f} {mo / mu:6.1f}   (target ratio >= 10)")
+        print(f"  {'cpu':>5} {co:10.1f} {cu:10.1f} {co / cu:6.1f}   (CPU ms, this process)")
+
+    # 3. accuracy over seeded random scenes
+    rows, phantoms, n_scenes = [], 0, 0
+    t0 = time.perf_counter()
+    for seed in range(args.scenes):
+        sc = random_layout(8, rng=seed, gap_range_m=(0.01, 0.03))
+        f = render_frame(sc, rng=seed)
+        res, tab = ours(f.depth_m, f.intrinsics, f.T_base_from_camera, rng=seed)
+        r, p = evaluate_scene(sc, f, res, tab)
+        rows += r
+        phantoms += p
+        n_scenes += 1
+    outcomes = {
+        k: sum(1 for r in rows if r["outcome"] == k) for k in ("found", "missed", "split", "merged")
+    }
+    n = len(rows)
+
+    def med(key):
+        v = [r[key] for r in rows if key in r]
+        return (float(np.median(v)), len(v)) if v else (float("nan"), 0)
+
+    ce, _cn = med("center_err_m")
+    ye, yn = med("yaw_err_deg")
+    le, _ = med("length_err_m")
+    we, _ = med("width_err_m")
+    results["accuracy_sim_8_objects"] = {
+        "scenes": n_scenes,
+        "objects_visible": n,
+        **outcomes,
+        "phantoms": phantoms,
+        "found_rate": round(outcomes["found"] / max(n, 1), 4),
+        "center_err_mm_median": round(ce * 1000, 2),
+        "yaw_err_deg_median_boxes_ratio_ge_1.3": round(ye, 2),
+        "yaw_objects": yn,
+        "length_err_mm_median": round(le * 1000, 2),
+        "width_err_mm_median": round(we * 1000, 2),
+        "targets": {"found_rate": 0.98, "center_mm": 5, "yaw_deg": 3, "size_mm": 8},
+        "seconds": round(time.perf_counter() - t0, 1),
+        "outcomes_by_shape": {
+            s: {k: sum(1 for r in rows if r["shape"] == s and r["outcome"] == k) for k in outcomes}
+            for s in sorted({r["shape"] for r in rows})
+        },
+    }
+    a = results["accuracy_sim_8_objects"]
+    print(f"\naccuracy, {n_scenes} simulated scenes x 8 objects, gaps 1-3 cm ({n} visible objects)")
+    print(
+        f"  found {a['found']}  missed {a['missed']}  split {a['split']}  merged {a['merged']}"
+        f"  phantoms {phantoms}   found rate {a['found_rate']:.3f} (target >= 0.98)"
+    )
+    print(f"  centre error median  {a['center_err_mm_median']:6.2f} mm  (target <= 5)")
+    print(
+        f"  yaw error median     {a['yaw_err_deg_median_boxes_ratio_ge_1.3']:6.2f} deg "
+        f"({yn} boxes with l/w >= 1.3; target <= 3)"
+    )
+    print(f"  length error median  {a['length_err_mm_median']:6.2f} mm  (target <= 8)")
+    print(f"  width error median   {a['width_err_mm_median']:6.2f} mm  (target <= 8)")
+    print(f"  by shape: {a['outcomes_by_shape']}")
+
+    out = ROOT / "bench" / "results" / "perception.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2) + "\n")
+    print(f"\nwrote {out.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
