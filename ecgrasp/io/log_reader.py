@@ -30,6 +30,7 @@ from ecgrasp.io.log_scan import (
     COMPRESSED,
     IMAGE,
     LogScan,
+    message_fields,
     pair_by_stamp,
     scan_log,
     stream_info,
@@ -47,6 +48,28 @@ def _attr(msg: Any, *names: str) -> Any:
         if hasattr(msg, n):
             return getattr(msg, n)
     raise AttributeError(names[0])
+
+
+def _camera_info_intrinsics(
+    info_si: StreamInfo, info_msg: Any, width: int, height: int
+) -> CameraIntrinsics:
+    """Intrinsics of a CameraInfo (ROS 2 ``k``/``d`` or ROS 1 ``K``/``D``); size 0 → given."""
+    K = [float(v) for v in _attr(info_msg, "k", "K")]
+    if len(K) != 9 or K[0] == 0.0:
+        raise LogReadError(
+            f"camera_info on {info_si.topic} is uncalibrated (K is all zero); pass "
+            "--intrinsics fx,fy,cx,cy (pixels) or a calibration file"
+        )
+    return CameraIntrinsics(
+        width=info_si.width or width,
+        height=info_si.height or height,
+        fx=K[0],
+        fy=K[4],
+        cx=K[2],
+        cy=K[5],
+        distortion_model=str(info_msg.distortion_model),
+        distortion=tuple(float(v) for v in _attr(info_msg, "d", "D")),
+    )
 
 
 def _list_topics(names: list[str]) -> str:
@@ -321,22 +344,8 @@ class RGBDLog:
                     f"(camera_info topics: {_list_topics(scan.of_types(topics.CAMERA_INFO_TYPE))}"
                     "); pass --info-topic, or --intrinsics fx,fy,cx,cy"
                 )
-            K = [float(v) for v in _attr(info_msg, "k", "K")]
-            if len(K) != 9 or K[0] == 0.0:
-                raise LogReadError(
-                    f"camera_info on {info_si.topic} is uncalibrated (K is all zero); pass "
-                    "--intrinsics fx,fy,cx,cy (pixels) or a calibration file"
-                )
-            base = CameraIntrinsics(
-                width=info_si.width or dw,
-                height=info_si.height or dh,
-                fx=K[0],
-                fy=K[4],
-                cx=K[2],
-                cy=K[5],
-                distortion_model=str(info_msg.distortion_model),
-                distortion=tuple(float(v) for v in _attr(info_msg, "d", "D")),
-            )
+            with message_fields(info_si.topic, info_si.msgtype):
+                base = _camera_info_intrinsics(info_si, info_msg, dw, dh)
             source, size_from = "camera_info", f"camera_info on {info_si.topic}"
         iw, ih = base.width, base.height
         c = self._color_si
@@ -465,6 +474,10 @@ class RGBDLog:
 
     def _decode(self, msg: RawMessage, si: StreamInfo, role: str, index: int) -> np.ndarray:
         m = self._source.decode(msg)
+        with message_fields(si.topic, si.msgtype):
+            return self._decode_fields(m, si, role, index)
+
+    def _decode_fields(self, m: Any, si: StreamInfo, role: str, index: int) -> np.ndarray:
         what = f"{'colour' if role == 'color' else 'depth'} image {index} on {si.topic}"
         if si.msgtype == IMAGE:
             if (int(m.width), int(m.height)) != (si.width, si.height):

@@ -6,7 +6,9 @@ Also the stamp pairing of colour and depth images (:func:`pair_by_stamp`).
 from __future__ import annotations
 
 import bisect
+import contextlib
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -93,15 +95,35 @@ def scan_log(source: MessageSource) -> LogScan:
             s.stamps_ns.append(stamp_from_header(msg.data, cdr=cdr))
             s.log_times_ns.append(msg.log_time_ns)
         elif msg.msgtype == TF and msg.topic.endswith("tf_static"):
-            for ts in source.decode(msg).transforms:
-                T = transform_from_msg(ts.transform)
-                tf_edges.append((str(ts.header.frame_id), str(ts.child_frame_id), T))
+            tf = source.decode(msg)
+            with message_fields(msg.topic, TF):
+                for ts in tf.transforms:
+                    T = transform_from_msg(ts.transform)
+                    tf_edges.append((str(ts.header.frame_id), str(ts.child_frame_id), T))
     return LogScan(scans, tf_edges, t0 or 0, t1 or 0, source.damage)
+
+
+@contextlib.contextmanager
+def message_fields(topic: str, msgtype: str) -> Iterator[None]:
+    """Turn a decoded message that lacks the fields of its type (a corrupt schema) into a
+    LogReadError instead of an AttributeError deep in the reader."""
+    try:
+        yield
+    except (AttributeError, TypeError, ValueError, KeyError, IndexError) as err:
+        raise LogReadError(
+            f"a message on {topic} does not have the fields of {msgtype} "
+            f"({type(err).__name__}: {err}); the log is corrupt"
+        ) from err
 
 
 def stream_info(source: MessageSource, topic: str, scan: TopicScan) -> tuple[StreamInfo, Any]:
     """StreamInfo of an image or camera-info topic from its first message (and that message)."""
     msg = source.decode(scan.first)
+    with message_fields(topic, scan.msgtype):
+        return _stream_info(msg, topic, scan)
+
+
+def _stream_info(msg: Any, topic: str, scan: TopicScan) -> tuple[StreamInfo, Any]:
     frame_id = str(msg.header.frame_id)
     if scan.msgtype == IMAGE:
         w, h, enc = int(msg.width), int(msg.height), str(msg.encoding)

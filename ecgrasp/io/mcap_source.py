@@ -10,6 +10,8 @@ stopped, and the caller reports it as a warning. CDR payloads are decoded with
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 from collections.abc import Collection, Iterator
 from pathlib import Path
@@ -246,7 +248,18 @@ class McapSource:
             )
         dec = f.decoders.get(schema.id)
         if dec is None:
-            dec = f.factory.decoder_for(channel.message_encoding, schema)
+            try:
+                # rosidl's parser prints its complaints; library code stays silent.
+                with (
+                    contextlib.redirect_stderr(io.StringIO()),
+                    contextlib.redirect_stdout(io.StringIO()),
+                ):
+                    dec = f.factory.decoder_for(channel.message_encoding, schema)
+            except Exception as err:
+                raise LogReadError(
+                    f"the schema of {schema.name!r} on {message.topic} is unreadable "
+                    f"({_describe(err)}); the log is corrupt"
+                ) from err
             if dec is None:
                 raise LogReadError(f"no decoder for {schema.name} on {message.topic}")
             f.decoders[schema.id] = dec
