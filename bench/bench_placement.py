@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import statistics
 import sys
 import time
@@ -230,6 +231,12 @@ def main() -> int:
     reps = 3 if args.quick else 7
     scs = scenes(n)
     t0 = time.perf_counter()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"load average at start: {load:.1f} on {os.cpu_count()} CPUs (timings are inflated "
+        "when the machine is shared)",
+        flush=True,
+    )
     methods = run_methods(scs, args.resolution)
     print(
         f"\nplacement on {n} random scenes (5-10 objects, {args.resolution * 1000:g} mm grid, "
@@ -256,7 +263,8 @@ def main() -> int:
     speed = speed_10_objects(5 if args.quick else 20, reps)
     print(
         f"\nours, 10 objects, 1 m x 1 m, 2 mm: field + placement per stage median "
-        f"{speed['median_stage_ms']:.1f} ms (p90 {speed['p90_stage_ms']:.1f}, "
+        f"{speed['median_stage_ms']:.1f} ms (each stage: best of {reps} runs; median over all "
+        f"runs {speed['median_stage_ms_all_runs']:.1f} ms; p90 {speed['p90_stage_ms']:.1f}; "
         f"{speed['stages']} stages; budget 10 ms); full-grid resultant alone "
         f"{speed['median_full_grid_field_ms']:.1f} ms"
     )

@@ -6,13 +6,13 @@ With q(p) = ρ(p)² the squared elliptical cone of an object's ellipse El (see
 
 - attractive field of the current grasped object g::
 
-      F_at(p) = μ · (b_g / d_cg)² · (√(1 + s_g(p)²) − 1)
+      F_at(p) = μ · (a_g / d_cg)² · (√(1 + s_g(p)²) − 1)
 
   0 inside El_g, then increasing, with a zero slope on El_g (C¹: no kink where the object's old
   footprint ends, so its minimum is well posed); far out it behaves like μ·(x/d_cg)² with x the
-  displacement along the minor axis and μ·(x·b_g/(a_g·d_cg))² along the major one (the classic
+  displacement along the major axis and μ·(x·a_g/(b_g·d_cg))² along the minor one (the classic
   quadratic attractive potential, measured in units of d_cg, the distance from g to its nearest
-  object);
+  object; never cheaper than that in any direction);
 - repulsive field of every other object r (target included)::
 
       F_rep(p) = k_rep · (h_r / h_ref) · κ² / (κ² + s_r(p))
@@ -69,7 +69,7 @@ class FieldParams:
 
 @dataclass(frozen=True)
 class ObjectField:
-    """One object's field: ``kind`` 'attractive' (coefficient = μ(b/d_cg)²) or 'repulsive'
+    """One object's field: ``kind`` 'attractive' (coefficient = μ(a/d_cg)²) or 'repulsive'
     (coefficient = k_rep·h/h_ref, the value inside El), built on ``ellipse``; ``kappa`` is κ
     (repulsive only)."""
 
@@ -104,9 +104,13 @@ def repulsive_value(rho_sq: np.ndarray, *, coefficient: float, kappa: float) -> 
 
 
 def attractive_coefficient(ellipse: Ellipse, d_cg_m: float, params: FieldParams) -> float:
-    """μ · (b / d_cg)², with d_cg floored at ``params.d_cg_min_m``."""
+    """μ · (a / d_cg)², with d_cg floored at ``params.d_cg_min_m``.
+
+    With a (not b) the far field costs μ·(x/d_cg)² along the major axis, its cheapest direction,
+    and more along the minor one: an elongated object is never sent far along its length.
+    """
     d = max(float(d_cg_m), params.d_cg_min_m)
-    return params.mu * (ellipse.b / d) ** 2
+    return params.mu * (ellipse.a / d) ** 2
 
 
 def repulsive_coefficient(height_m: float, params: FieldParams) -> float:

@@ -122,7 +122,7 @@ def test_taller_objects_repel_more_everywhere():
 def test_attraction_scales_with_mu_and_inverse_square_of_d_cg():
     e = Ellipse((0.0, 0.0), (0.1, 0.04), 0.3)
     p = FieldParams(mu=2.0)
-    assert attractive_coefficient(e, 0.1, p) == pytest.approx(2.0 * (0.04 / 0.1) ** 2)
+    assert attractive_coefficient(e, 0.1, p) == pytest.approx(2.0 * (0.1 / 0.1) ** 2)
     assert attractive_coefficient(e, 0.05, p) == pytest.approx(
         4 * attractive_coefficient(e, 0.1, p)
     )
@@ -130,11 +130,14 @@ def test_attraction_scales_with_mu_and_inverse_square_of_d_cg():
     assert attractive_coefficient(e, 0.0, p) == attractive_coefficient(e, p.d_cg_min_m, p)
 
 
-def test_far_field_of_the_attraction_is_quadratic_in_the_displacement_over_d_cg():
+def test_far_field_of_the_attraction_is_quadratic_in_displacement_over_d_cg():
     e = Ellipse((0.0, 0.0), (0.1, 0.04), 0.0)
     f = ObjectField(1, "attractive", e, attractive_coefficient(e, 0.1, FieldParams(mu=1.0)))
-    # along the minor axis, x ≫ b: F ≈ μ (x/d_cg)²
-    assert field_at(f, np.array([0.0, 3.0])) == pytest.approx((3.0 / 0.1) ** 2, rel=1e-3)
+    # along the major axis, x ≫ a: F ≈ μ (x/d_cg)²; along the minor one (a/b)² times more
+    assert field_at(f, np.array([10.0, 0.0])) == pytest.approx((10.0 / 0.1) ** 2, rel=1e-3)
+    assert field_at(f, np.array([0.0, 10.0])) == pytest.approx(
+        (10.0 * 0.1 / (0.04 * 0.1)) ** 2, rel=1e-3
+    )
 
 
 def test_grid_evaluation_equals_the_closed_form_at_the_cell_centres():
