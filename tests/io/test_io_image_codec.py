@@ -8,6 +8,8 @@ import tracemalloc
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ecgrasp.errors import LogReadError
 from ecgrasp.io import image_codec as ic
@@ -167,3 +169,29 @@ def test_compressed_roles_from_format_strings():
     assert ic.compressed_role("rgb8; tiff compressed bgr8") == "color"
     assert ic.compressed_role("tiff") == "depth"
     assert ic.compressed_role("rgb8; png compressed bgr8", "/depth_cam/rgb/compressed") == "color"
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    encoding=st.sampled_from(sorted(ic.ENCODINGS)),
+    width=st.integers(1, 9),
+    height=st.integers(1, 7),
+    pad=st.integers(0, 5),
+    big=st.booleans(),
+    seed=st.integers(0, 2**16),
+)
+def test_raw_round_trip_any_layout(encoding, width, height, pad, big, seed):
+    """Whatever the size, padding and byte order, the view equals the array written."""
+    enc = ic.ENCODINGS[encoding]
+    g = np.random.default_rng(seed)
+    shape = (height, width) if enc.channels == 1 else (height, width, enc.channels)
+    if enc.dtype == "f4":
+        arr = g.uniform(0.1, 5.0, size=shape).astype(np.float32)
+    else:
+        arr = g.integers(0, np.iinfo(enc.dtype).max, size=shape, endpoint=True).astype(enc.dtype)
+    data, step = _raw(arr, pad=pad, big=big)
+    out = ic.raw_image_array(
+        encoding=encoding, width=width, height=height, step=step, is_bigendian=big, data=data
+    )
+    assert out.dtype.isnative and out.shape == shape
+    np.testing.assert_array_equal(out, arr)
