@@ -28,6 +28,17 @@ def _human(d: dict) -> list[str]:
         f"  ({d['intrinsics_source']})",
         f"  time span   {span['duration_s']:.3f} s  (start {span['start_ns']} ns)",
     ]
+    chosen = {c["topic"], dp["topic"]}
+    others = [
+        t
+        for t, v in d["topics"].items()
+        if t not in chosen
+        and not t.startswith("/ecgrasp/")
+        and v["type"].endswith(("/Image", "/CompressedImage"))
+    ]
+    if others:
+        more = f" (+{len(others) - 6} more)" if len(others) > 6 else ""
+        lines.append(f"  other images {', '.join(others[:6])}{more}")
     e = d["extrinsics"]
     if e:
         t = [row[3] for row in e["T_base_from_camera"][:3]]

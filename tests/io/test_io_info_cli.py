@@ -489,3 +489,35 @@ def test_topic_option_of_the_wrong_type_or_reserved(tmp_path, capsys, monkeypatc
             capsys, monkeypatch),
         "is one of ecgrasp's own channels",
     )  # fmt: skip
+
+
+def test_info_human_output_lists_the_other_image_topics(tmp_path, capsys, monkeypatch):
+    p = tmp_path / "log.mcap"
+    logs.write_rgbd_log(p)
+    rgb, _ = logs.scene()
+    with logs.McapLog(tmp_path / "more.mcap") as w:
+        for topic in ("/camera/color/image_raw", "/camera/infra1/image_rect_raw"):
+            w.write(
+                topic,
+                logs.IMAGE,
+                logs.image_fields(rgb, "rgb8", t_ns=logs.T0, frame_id="c"),
+                logs.T0,
+            )
+        _, d = logs.scene()
+        w.write(
+            logs.REALSENSE[1],
+            logs.IMAGE,
+            logs.image_fields(d, "16UC1", t_ns=logs.T0, frame_id="c"),
+            logs.T0,
+        )
+        w.write(
+            logs.REALSENSE[2],
+            logs.INFO,
+            logs.camera_info_fields(logs.intrinsics(), t_ns=logs.T0, frame_id="c"),
+            logs.T0,
+        )
+    code, out, _ = run(["info", tmp_path / "more.mcap"], capsys, monkeypatch)
+    assert code == 0
+    assert "  other images /camera/infra1/image_rect_raw" in out
+    code, out, _ = run(["info", p], capsys, monkeypatch)
+    assert "other images" not in out
