@@ -4,7 +4,8 @@
 Side by side in the same run:
 - the whole command (cold process: Python, Open3D import, layout, ray cast, noise, MCAP write),
   1 frame and 10 frames (the per-frame cost once the scene is cast);
-- the ray cast with 2x2 sub-pixel rays + centre ray (what the simulator does) against the
+- the ray cast (centre ray per pixel, 2x2 sub-pixel rays at geometry edges, shadow rays, shading:
+  what the simulator does) against the
   baseline of one ray per pixel with Open3D's own ``create_rays_pinhole`` (the least any
   ray-cast renderer does), and the per-frame noise;
 - random layout generation (used without rendering by the placement benchmarks);
@@ -102,9 +103,9 @@ def main() -> None:
         ("  same, --frames 10", res["cli_10_frames_s"]),
         ("  per extra frame", res["cli_per_extra_frame_s"]),
         ("baseline: python -c 'import open3d' (cold)", res["import_open3d_s"]),
-        ("cast_view sd (5 rays/pixel + shadows)", res["cast_sd_supersample2_s"]),
+        ("cast_view sd (adaptive 2x2 + shadows)", res["cast_sd_supersample2_s"]),
         ("baseline: 1 ray/pixel, create_rays_pinhole", res["baseline_one_ray_per_pixel_s"]),
-        ("cast_view qhd (5 rays/pixel + shadows)", res["cast_qhd_supersample2_s"]),
+        ("cast_view qhd (adaptive 2x2 + shadows)", res["cast_qhd_supersample2_s"]),
         ("ToF noise + colour noise, one sd frame", res["noise_per_frame_s"]),
         ("random_layout(8) incl. camera draw", res["random_layout_8_s"]),
         ("random_layout(8, random_camera=False)", res["random_layout_8_nocam_s"]),

@@ -3,13 +3,15 @@
 Open3D's CPU ray caster (``open3d.t.geometry.RaycastingScene``) intersects the camera rays with
 triangle meshes of the table (a board with an edge), the floor below it and every object
 (boxes; cylinders with 96 sides; spheres with 48 x 96 facets, < 0.1 mm from the true surface).
-Each pixel is sampled by ``supersample²`` sub-pixel rays plus one ray through its centre:
+Each pixel gets one ray through its centre, and pixels whose 8-neighbourhood sees another
+geometry (object, table, floor; all objects are convex, so every depth edge is one of these)
+get ``supersample²`` sub-pixel rays as well:
 
 - the centre ray gives the instance mask (object id, 0 = table / floor / nothing) and the
   noise-free depth;
 - the sub-pixel rays give the colour (averaged: anti-aliased edges) and the returns from which
   :func:`ecgrasp.simulate.tof_noise.tof_depth` makes the measured depth (flying pixels, noise,
-  dropouts).
+  dropouts); inside a smooth surface every sub-pixel takes the centre sample.
 
 Colour: Lambertian shading, ``albedo (0.35 + 0.65 max(0, n·l) s)`` with one directional light
 ``l`` and a shadow ray (s = 0 in shadow, else 1); a faint wood grain on the table; Gaussian
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -80,17 +83,19 @@ def _sphere_mesh(radius: float) -> tuple[np.ndarray, np.ndarray]:
     ones = np.ones((1, nlon))
     ring = np.stack([st * np.cos(phi), st * np.sin(phi), ct * ones], axis=-1)
     v = np.vstack([[[0, 0, 1]], ring.reshape(-1, 3), [[0, 0, -1]]]) * radius
-    tris = []
-    idx = lambda i, j: 1 + i * nlon + (j % nlon)  # noqa: E731
+    j = np.arange(nlon)
+    jn = (j + 1) % nlon
     south = len(v) - 1
-    for j in range(nlon):
-        tris.append((0, idx(0, j), idx(0, j + 1)))
-        tris.append((south, idx(nlat - 2, j + 1), idx(nlat - 2, j)))
-    for i in range(nlat - 2):
-        for j in range(nlon):
-            a, b, c, d = idx(i, j), idx(i, j + 1), idx(i + 1, j + 1), idx(i + 1, j)
-            tris += [(a, d, c), (a, c, b)]
-    return v, np.array(tris, dtype=np.int64)
+    last = 1 + (nlat - 2) * nlon
+    caps = [
+        np.stack([np.zeros(nlon, int), 1 + j, 1 + jn], 1),
+        np.stack([np.full(nlon, south), last + jn, last + j], 1),
+    ]
+    i0 = 1 + np.arange(nlat - 2)[:, None] * nlon
+    a, b = i0 + j, i0 + jn
+    c, d = b + nlon, a + nlon
+    quads = [np.stack([a, d, c], -1).reshape(-1, 3), np.stack([a, c, b], -1).reshape(-1, 3)]
+    return v, np.concatenate(caps + quads).astype(np.int64)
 
 
 def object_mesh(obj: SceneObject) -> tuple[np.ndarray, np.ndarray]:
@@ -162,21 +167,77 @@ class RenderedFrame:
     T_base_from_camera: np.ndarray
 
 
-def _rays(intr: CameraIntrinsics, T_table_from_camera: np.ndarray, offsets: np.ndarray):
-    """(S, H, W, 6) float32 rays (origin, direction with unit optical-axis component)."""
-    h, w = intr.height, intr.width
+def _pixel_rays(
+    intr: CameraIntrinsics, T_table_from_camera: np.ndarray, u: np.ndarray, v: np.ndarray
+) -> np.ndarray:
+    """(M, 6) float32 rays through image points (u, v) (pixel units, 0 = first pixel centre):
+    origin, and direction with a unit optical-axis component (so t_hit = depth)."""
     R = T_table_from_camera[:3, :3]
-    o = T_table_from_camera[:3, 3]
-    us = np.arange(w, dtype=np.float64)
-    vs = np.arange(h, dtype=np.float64)
-    out = np.empty((len(offsets), h, w, 6), dtype=np.float32)
-    for k, (du, dv) in enumerate(offsets):
-        x = ((us + du - intr.cx) / intr.fx)[None, :].repeat(h, 0)
-        y = ((vs + dv - intr.cy) / intr.fy)[:, None].repeat(w, 1)
-        d_cam = np.stack([x, y, np.ones_like(x)], axis=-1)
-        out[k, ..., :3] = o
-        out[k, ..., 3:] = d_cam @ R.T
+    d_cam = np.stack(
+        [(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u, dtype=np.float64)], -1
+    )
+    out = np.empty((len(u), 6), dtype=np.float32)
+    out[:, :3] = T_table_from_camera[:3, 3]
+    out[:, 3:] = d_cam @ R.T
     return out
+
+
+def _edge_pixels(gid: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels whose 8-neighbourhood sees another geometry (object, table, floor,
+    nothing). All objects are convex, so every depth discontinuity lies between two geometries."""
+    edge = np.zeros(gid.shape, dtype=bool)
+    h, w = gid.shape
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        a = (slice(0, h - dy), slice(max(0, -dx), w - max(0, dx)))
+        b = (slice(dy, h), slice(max(0, dx), w - max(0, -dx)))
+        diff = gid[a] != gid[b]
+        edge[a] |= diff
+        edge[b] |= diff
+    return edge
+
+
+def _trace(rc: Any, o3d: Any, scene: Scene, albedo: np.ndarray, rays: np.ndarray) -> dict:
+    """Cast (M, 6) rays; per ray: depth (NaN = miss), geometry id (-1 = miss), IR amplitude,
+    incidence angle and shaded colour (with a shadow ray towards the light)."""
+    ans = rc.cast_rays(o3d.core.Tensor(rays))
+    t_hit = ans["t_hit"].numpy()
+    miss = ~np.isfinite(t_hit)
+    gid_raw = ans["geometry_ids"].numpy().astype(np.int32)
+    gid = np.where(miss, 0, gid_raw)
+    fnormal = ans["primitive_normals"].numpy()
+    dirs = rays[:, 3:]
+    t0 = np.where(miss, np.float32(0), t_hit)
+    pts = rays[:, :3] + t0[:, None] * dirs
+    normals = _smooth_normals(scene, pts, gid, fnormal)
+    dot = np.einsum("ij,ij->i", normals, dirs)
+    # whatever the winding, the normal faces the viewer
+    normals *= np.where(dot > 0, np.float32(-1), np.float32(1))[:, None]
+    dnorm = np.sqrt(np.einsum("ij,ij->i", dirs, dirs))
+    cos_inc = np.clip(np.abs(dot) / dnorm, 0.0, 1.0)
+    rng_m = np.where(miss, np.float32(1), dnorm * t0)
+    rho = albedo.mean(axis=1).astype(np.float32)[gid]
+    amplitude = np.where(miss, np.float32(0), rho * cos_inc / (rng_m * rng_m))
+    light = LIGHT_DIR_TABLE.astype(np.float32)
+    lit = normals @ light
+    need = np.nonzero((~miss) & (lit > 0))[0]
+    shadow = np.zeros(len(t_hit), dtype=bool)
+    if len(need):
+        origins = pts[need] + np.float32(1e-4) * normals[need]
+        srays = np.concatenate([origins, np.broadcast_to(light, origins.shape)], axis=1)
+        occ = rc.test_occlusions(o3d.core.Tensor(np.ascontiguousarray(srays))).numpy()
+        shadow[need[occ.astype(bool)]] = True
+    shade = AMBIENT + (1 - AMBIENT) * np.maximum(lit, 0) * ~shadow
+    grain = 1.0 + 0.05 * np.sin(
+        2 * np.pi * pts[:, 0] / 0.045 + 2.5 * np.sin(2 * np.pi * pts[:, 1] / 0.6)
+    )
+    shade = np.where(miss, 0.0, shade * np.where(gid == 1, grain, 1.0)).astype(np.float32)
+    return {
+        "depth": np.where(miss, np.nan, t_hit).astype(np.float32),
+        "gid": np.where(miss, -1, gid_raw),
+        "amplitude": amplitude.astype(np.float32),
+        "incidence": np.arccos(cos_inc).astype(np.float32),
+        "color": albedo.astype(np.float32)[gid] * shade[:, None],
+    }
 
 
 def cast_view(scene: Scene, *, resolution: str = "sd", supersample: int = 2) -> CastView:
@@ -217,66 +278,45 @@ def cast_view(scene: Scene, *, resolution: str = "sd", supersample: int = 2) -> 
         [scene.floor_color_rgb, scene.table_color_rgb, *(o.color_rgb for o in scene.objects)],
         dtype=np.float64,
     )
+    h, w = intr.height, intr.width
+    # 1. one ray through every pixel centre: mask, true depth, and where the surfaces change
+    vv, uu = np.mgrid[0:h, 0:w]
+    centre = _trace(
+        rc,
+        o3d,
+        scene,
+        albedo,
+        _pixel_rays(intr, T_table_from_camera, uu.ravel() * 1.0, vv.ravel() * 1.0),
+    )
+    depth_c = centre["depth"].reshape(h, w)
+    gid_c = centre["gid"].reshape(h, w)
+    mask = np.where(gid_c >= 2, gid_c - 1, 0).astype(np.uint16)
+    # 2. supersample x supersample sub-pixel rays where the pixel may straddle an edge; a pixel
+    #    inside one smooth surface gets its centre sample for every sub-pixel (the mean depth
+    #    over a planar patch is its centre depth)
     s = max(1, int(supersample))
     grid = (np.arange(s) + 0.5) / s - 0.5
-    offsets = np.array([[du, dv] for dv in grid for du in grid] + [[0.0, 0.0]])
-    rays = _rays(intr, T_table_from_camera, offsets)
-    n_sub = len(offsets) - 1
-    h, w = intr.height, intr.width
-    ans = rc.cast_rays(o3d.core.Tensor(rays.reshape(-1, 6)))
-    S = n_sub + 1
-    t_all = ans["t_hit"].numpy().reshape(S, h, w)
-    gid_all = ans["geometry_ids"].numpy().astype(np.int32).reshape(S, h, w)
-    depth = np.where(np.isfinite(t_all), t_all, np.nan).astype(np.float32)
-    centre_gid = np.where(np.isfinite(t_all[-1]), gid_all[-1], -1)
-    mask = np.where(centre_gid >= 2, centre_gid - 1, 0).astype(np.uint16)
-
-    # Shading and amplitude of the sub-pixel rays only (float32 is ample: 0.1 µm at 1 m).
-    m = n_sub * h * w
-    t_hit = t_all[:n_sub].reshape(m)
-    miss = ~np.isfinite(t_hit)
-    gid = np.where(miss, 0, gid_all[:n_sub].reshape(m))
-    fnormal = ans["primitive_normals"].numpy().reshape(S, h * w, 3)[:n_sub].reshape(m, 3)
-    flat = rays[:n_sub].reshape(m, 6)
-    dirs = flat[:, 3:]
-    t0 = np.where(miss, np.float32(0), t_hit)
-    pts = flat[:, :3] + t0[:, None] * dirs
-    normals = _smooth_normals(scene, pts, gid, fnormal)
-    dot = np.einsum("ij,ij->i", normals, dirs)
-    # whatever the winding, the normal faces the viewer
-    normals *= np.where(dot > 0, np.float32(-1), np.float32(1))[:, None]
-    dnorm = np.sqrt(np.einsum("ij,ij->i", dirs, dirs))
-    cos_inc = np.clip(np.abs(dot) / dnorm, 0.0, 1.0)
-    rng_m = np.where(miss, np.float32(1), dnorm * t0)
-    rho = albedo.mean(axis=1).astype(np.float32)[gid]
-    amplitude = np.where(miss, np.float32(0), rho * cos_inc / (rng_m * rng_m))
-
-    # shading with a shadow ray towards the light
-    light = LIGHT_DIR_TABLE.astype(np.float32)
-    lit = normals @ light
-    need = np.nonzero((~miss) & (lit > 0))[0]
-    shadow = np.zeros(m, dtype=bool)
-    if len(need):
-        origins = pts[need] + np.float32(1e-4) * normals[need]
-        srays = np.concatenate([origins, np.broadcast_to(light, origins.shape)], axis=1)
-        occ = rc.test_occlusions(o3d.core.Tensor(np.ascontiguousarray(srays))).numpy()
-        shadow[need[occ.astype(bool)]] = True
-    shade = AMBIENT + (1 - AMBIENT) * np.maximum(lit, 0) * ~shadow
-    on_table = gid == 1
-    grain = 1.0 + 0.05 * np.sin(
-        2 * np.pi * pts[:, 0] / 0.045 + 2.5 * np.sin(2 * np.pi * pts[:, 1] / 0.6)
-    )
-    shade = np.where(miss, 0.0, shade * np.where(on_table, grain, 1.0)).astype(np.float32)
-    color = albedo.astype(np.float32)[gid] * shade[:, None]
+    offsets = np.array([[du, dv] for dv in grid for du in grid])
+    n_sub = len(offsets)
+    edge_idx = np.flatnonzero(_edge_pixels(gid_c)) if s > 1 else np.zeros(0, int)
+    sub = {k: np.repeat(v[None], n_sub, axis=0) for k, v in centre.items() if k != "gid"}
+    if len(edge_idx):
+        eu = (edge_idx % w)[None, :] + offsets[:, :1]
+        ev = (edge_idx // w)[None, :] + offsets[:, 1:]
+        traced = _trace(
+            rc, o3d, scene, albedo, _pixel_rays(intr, T_table_from_camera, eu.ravel(), ev.ravel())
+        )
+        for k in sub:
+            sub[k][:, edge_idx] = traced[k].reshape(n_sub, len(edge_idx), *traced[k].shape[1:])
     return CastView(
         intrinsics=intr,
         T_table_from_camera=T_table_from_camera,
-        depth_m=depth[-1],
+        depth_m=depth_c,
         instance_mask=mask,
-        sub_depth_m=depth[:n_sub],
-        sub_amplitude=amplitude.reshape(n_sub, h, w).astype(np.float32),
-        sub_incidence_rad=np.arccos(cos_inc).reshape(n_sub, h, w).astype(np.float32),
-        color_linear=color.reshape(n_sub, h, w, 3).mean(axis=0).astype(np.float32),
+        sub_depth_m=sub["depth"].reshape(n_sub, h, w),
+        sub_amplitude=sub["amplitude"].reshape(n_sub, h, w),
+        sub_incidence_rad=sub["incidence"].reshape(n_sub, h, w),
+        color_linear=sub["color"].reshape(n_sub, h, w, 3).mean(axis=0).astype(np.float32),
     )
 
 
