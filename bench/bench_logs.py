@@ -96,8 +96,13 @@ def main() -> None:
             ("synthetic MCAP zstd, 20 x 1920x1080", hd),
         ]
         for name, path in cases:
-            floor_s = _median(lambda p=path: _floor(p), repeats)
-            runs = [_ecgrasp(path) for _ in range(repeats)]
+            # Interleaved (floor, ecgrasp) repeats, so load drift on the shared machine hits
+            # both sides alike.
+            floors, runs = [], []
+            for _ in range(repeats):
+                floors.append(_median(lambda p=path: _floor(p), 1))
+                runs.append(_ecgrasp(path))
+            floor_s = statistics.median(floors)
             open_s = statistics.median(r[0] for r in runs)
             frames_s = statistics.median(r[1] for r in runs)
             n = runs[0][2]
@@ -111,19 +116,24 @@ def main() -> None:
                     "frames_ms": frames_s * 1e3,
                     "ms_per_frame": total * 1e3 / n,
                     "ratio_total_to_floor": total / floor_s,
+                    "ratio_open_to_floor": open_s / floor_s,
+                    "ratio_frames_to_floor": frames_s / floor_s,
                 }
             )
-    head = (
-        f"{'case':<38}{'floor ms':>10}{'open ms':>10}{'frames ms':>11}{'ms/frame':>10}{'ratio':>8}"
+    print(
+        f"{'case':<38}{'floor ms':>10}{'open ms':>10}{'frames ms':>11}{'ms/frame':>10}"
+        f"{'open/fl':>9}{'frames/fl':>10}{'total/fl':>10}"
     )
-    print(head)
     for r in rows:
         print(
             f"{r['case']:<38}{r['floor_read_ms']:>10.1f}{r['open_scan_ms']:>10.1f}"
-            f"{r['frames_ms']:>11.1f}{r['ms_per_frame']:>10.1f}{r['ratio_total_to_floor']:>7.2f}x"
+            f"{r['frames_ms']:>11.1f}{r['ms_per_frame']:>10.1f}"
+            f"{r['ratio_open_to_floor']:>8.2f}x{r['ratio_frames_to_floor']:>9.2f}x"
+            f"{r['ratio_total_to_floor']:>9.2f}x"
         )
-    print("floor = one pass of the container library over all messages, no decoding;")
-    print("ratio = (open + frames) / floor; ecgrasp passes over the log twice (scan + frames).")
+    print("floor (fl) = one pass of the container library over all messages, no decoding.")
+    print("ecgrasp passes over the log twice (open = header scan, frames = decode), so the")
+    print("least it can cost is ~1x per pass, ~2x in total.")
     out = ROOT / "bench" / "results" / "logs.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"repeats": repeats, "rows": rows}, indent=2))
