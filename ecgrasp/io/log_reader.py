@@ -203,6 +203,10 @@ class RGBDLog:
         """Pick the colour/depth/info topics and check the chosen images can be decoded."""
         image_topics = scan.of_types(IMAGE, COMPRESSED)
         info_topics = scan.of_types(topics.CAMERA_INFO_TYPE)
+        if color_topic is not None and color_topic == depth_topic:
+            raise LogReadError(
+                f"--color-topic and --depth-topic are both {color_topic}; name two topics"
+            )
         for opt, t, kinds in (
             ("--color-topic", color_topic, (IMAGE, COMPRESSED)),
             ("--depth-topic", depth_topic, (IMAGE, COMPRESSED)),

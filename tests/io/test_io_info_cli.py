@@ -521,3 +521,13 @@ def test_info_human_output_lists_the_other_image_topics(tmp_path, capsys, monkey
     assert "  other images /camera/infra1/image_rect_raw" in out
     code, out, _ = run(["info", p], capsys, monkeypatch)
     assert "other images" not in out
+
+
+def test_same_topic_for_colour_and_depth(tmp_path, capsys, monkeypatch):
+    p = tmp_path / "log.mcap"
+    logs.write_rgbd_log(p)
+    t = logs.REALSENSE[0]
+    assert_error(
+        run(["info", p, "--color-topic", t, "--depth-topic", t], capsys, monkeypatch),
+        f"--color-topic and --depth-topic are both {t}",
+    )
