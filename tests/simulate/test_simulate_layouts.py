@@ -179,3 +179,41 @@ def test_centres_in_both_frames():
     np.testing.assert_allclose(scene.centers_table_m[0], [-0.12, -0.50, 0.04])
     np.testing.assert_allclose(scene.centers_base_m - scene.centers_table_m, [[0, 0, -0.04]] * 4)
     assert scene.workspace_base_m == scene.workspace_table_m
+
+
+def _boundary(fp: Footprint, n: int = 800) -> np.ndarray:
+    if fp.kind == "circle":
+        a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        return np.asarray(fp.center_xy_m) + fp.radius_m * np.c_[np.cos(a), np.sin(a)]
+    c = fp.corners_m()
+    t = np.linspace(0, 1, n // 4, endpoint=False)[:, None]
+    return np.concatenate([c[k] + t * (c[(k + 1) % 4] - c[k]) for k in range(4)])
+
+
+def test_footprint_distance_matches_brute_force():
+    rng = np.random.default_rng(0)
+    for _ in range(80):
+        fps = []
+        for _ in range(2):
+            kind = "rect" if rng.uniform() < 0.6 else "circle"
+            length, width = sorted(rng.uniform(0.03, 0.2, 2), reverse=True)
+            if kind == "circle":
+                width = length
+            fps.append(
+                Footprint(
+                    kind, tuple(rng.uniform(-0.15, 0.15, 2)), rng.uniform(-1.5, 1.5), length, width
+                )
+            )
+        d = footprint_distance(*fps)
+        pa, pb = _boundary(fps[0]), _boundary(fps[1])
+        brute = np.min(np.linalg.norm(pa[:, None] - pb[None], axis=2))
+        if d > 1e-3:
+            # boundary sampling over-estimates the true gap by at most the sample spacing
+            assert brute - 0.002 <= d <= brute + 1e-9
+        elif d < -1e-3:
+            # overlapping: the boundaries cross, or one footprint contains the other's centre
+            dot = [Footprint("circle", f.center_xy_m, 0.0, 1e-9, 1e-9) for f in fps]
+            contains = (
+                footprint_distance(dot[0], fps[1]) < 0 or footprint_distance(dot[1], fps[0]) < 0
+            )
+            assert brute < 0.002 or contains
