@@ -332,7 +332,7 @@ def refine(
     *,
     prepared: PreparedObstacles,
     origin_m: np.ndarray,
-    tol_m: float = 2e-5,
+    tol_m: float = 1e-4,
 ) -> tuple[float, np.ndarray] | None:
     """Refine a grid minimum continuously: nested local grids, each 8× finer, down to ``tol_m``.
 
