@@ -162,6 +162,7 @@ def fit_footprint(
     trim: float = 0.005,
     square_tol: float = 0.05,
     noise_sigma_m: float = 0.0,
+    foot_share: float = 0.25,
 ) -> Footprint:
     """Fit Rs, El and the box of one object's points.
 
@@ -179,6 +180,9 @@ def fit_footprint(
         Depth noise (e.g. the table plane's RMS residual); when given, the height is the
         97.5th percentile of z minus 1.96 sigma instead of the trimmed maximum, which the
         noise's upper tail inflates by 2-3 sigma.
+    foot_share : float
+        Only points higher than this share of the height shape the footprint (vertical sides
+        project onto it anyway; table noise at the object's foot does not).
 
     Returns
     -------
@@ -189,7 +193,19 @@ def fit_footprint(
         raise ValueError(f"need (N>=3, 3) points, got shape {pts.shape}")
     if method not in ("pca", "min-area"):
         raise ValueError(f"method must be 'pca' or 'min-area', got {method!r}")
-    xy = pts[:, :2]
+    if noise_sigma_m > 0 and len(pts) >= 20:
+        # The highest points of a flat top are its noise's upper tail: the 97.5th percentile of
+        # a flat top is 1.96 sigma above it.
+        top = _upper_quantile(pts[:, 2], 0.025) - 1.96 * noise_sigma_m
+    elif trim > 0 and len(pts) >= 20:
+        top = _upper_quantile(pts[:, 2], trim)
+    else:
+        top = float(pts[:, 2].max())
+    # The footprint comes from the points above ``foot_share`` of the height: the lowest ones
+    # include the table's own noise where it touches the object (it links to the object's
+    # foot) and would widen the rectangle by a centimetre or more.
+    upper = pts[:, 2] >= foot_share * top
+    xy = pts[upper, :2] if upper.sum() >= 3 else pts[:, :2]
     yaw = pca_yaw(xy) if method == "pca" else min_area_yaw(xy)
     u0, u1, v0, v1 = _extents(xy, yaw, trim)
     length, width = float(u1 - u0), float(v1 - v0)
@@ -199,14 +215,6 @@ def fit_footprint(
         yaw = min_area_yaw(xy)
         u0, u1, v0, v1 = _extents(xy, yaw, trim)
         length, width = float(u1 - u0), float(v1 - v0)
-    if noise_sigma_m > 0 and len(pts) >= 20:
-        # The highest points of a flat top are its noise's upper tail: the 97.5th percentile of
-        # a flat top is 1.96 sigma above it.
-        top = _upper_quantile(pts[:, 2], 0.025) - 1.96 * noise_sigma_m
-    elif trim > 0 and len(pts) >= 20:
-        top = _upper_quantile(pts[:, 2], trim)
-    else:
-        top = float(pts[:, 2].max())
     c, s = np.cos(yaw), np.sin(yaw)
     cu, cv = (u0 + u1) / 2, (v0 + v1) / 2
     center_xy = np.array([cu * c - cv * s, cu * s + cv * c])

@@ -2,9 +2,11 @@
 
 A detection box also covers the table (removed by the pass-through filter) and bits of the
 objects around and behind it. The object is the connected component (see
-:mod:`ecgrasp.segment.cluster`) with the most pixels inside the box; when most of that
-component lies inside the box it is taken whole (the box may clip the object's rim), otherwise
-only its part inside the box (two touching objects merged into one component).
+:mod:`ecgrasp.segment.cluster`) with the most pixels inside the box, plus every other
+component lying mostly inside it (an object cut in two by a thin occluder). A component with
+most of its pixels inside the box is taken whole (the box may clip the object's rim); the best
+one otherwise only with its part inside the box (two touching objects merged into one
+component).
 """
 
 from __future__ import annotations
@@ -70,13 +72,14 @@ def assign_detections(
             masks.append(None)
             continue
         k = int(np.argmax(counts))
-        comp = remaining == k
-        total = int(comp.sum())
-        mask = np.zeros(shape, dtype=bool)
-        if counts[k] >= whole_share * total:
-            mask = comp
-        else:
-            mask[r0:r1, c0:c1] = window == k
+        totals = np.bincount(remaining.ravel(), minlength=len(counts))[: len(counts)]
+        # every component of at least min_points lying mostly inside the box is part of the
+        # object (an object cut in two by a thin occluder), the best one in any case
+        whole = np.flatnonzero((totals >= min_points) & (counts >= whole_share * totals))
+        whole = whole[whole > 0]
+        mask = np.isin(remaining, whole) if len(whole) else np.zeros(shape, dtype=bool)
+        if k not in whole:
+            mask[r0:r1, c0:c1] |= window == k
         remaining[mask] = 0
         masks.append(mask)
     return masks, remaining
