@@ -393,6 +393,9 @@ def test_real_logs_match_the_uois_stills_pixel_for_pixel(path):
         np.testing.assert_array_equal(frame.color_rgb, rgb)
         np.testing.assert_array_equal(frame.depth_m, logs.expected_depth_m(depth_mm))
         assert frame.camera_frame_id == "camera_color_optical_frame"
+        # Own, writable memory (not views of message buffers): stages may draw into them.
+        assert frame.color_rgb.flags.writeable and frame.depth_m.flags.writeable
+        assert frame.color_rgb.flags.c_contiguous and frame.depth_m.flags.c_contiguous
     assert frames[8].log_time_ns - frames[0].log_time_ns == 8 * logs.SEC
 
 
