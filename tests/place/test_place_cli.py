@@ -278,3 +278,17 @@ def test_field_exit_3_when_infeasible(objects, tmp_path):
     assert r.exit_code == 3
     art = read_artifact(out)
     assert art.frames[-1].meta["plan_status"] == "infeasible"
+
+
+def test_field_with_nothing_to_move_writes_one_record_without_grids(tmp_path):
+    objects = _objects_artifact(tmp_path / "obj.npz")
+    out = tmp_path / "f.mcap"
+    # the beverage (id 4) has no object within Dt
+    r = runner.invoke(app, ["field", str(objects), "-t", "id:4", "-o", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["status"] == "no_interference"
+    art = read_artifact(out, expect_stage="field")
+    assert len(art.frames) == 1
+    fr = art.frames[0]
+    assert fr.meta["plan_stage"] == 0 and fr.meta["plan_status"] == "no_interference"
+    assert fr.arrays == {}

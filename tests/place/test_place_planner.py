@@ -340,3 +340,12 @@ def test_ellipse_helper_is_consistent_with_the_table():
     assert e.semi_axes_m == pytest.approx(ref.semi_axes_m)
     for corner in tab["corners_table_m"][0]:
         assert e.rho(corner) == pytest.approx(1.0)
+
+
+def test_an_empty_objects_table_means_target_not_found():
+    from ecgrasp.stages.fit import empty_objects_table
+
+    plan = _plan(empty_objects_table(), target="apple")
+    assert plan["status"] == "target_not_found"
+    assert plan["reason"] == "no object is labelled 'apple' (labels: none)"
+    assert plan["objects"] == []
