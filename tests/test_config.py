@@ -1,0 +1,90 @@
+"""Configuration: defaults from the stage records, TOML overlay, command-line overrides, errors."""
+
+from __future__ import annotations
+
+import pytest
+
+from ecgrasp.config import build_records, load_config, settings
+from ecgrasp.errors import ConfigError
+from ecgrasp.place.planner import PlannerParams
+from ecgrasp.segment.segmenter import SegmentParams
+
+
+def test_defaults_are_the_stage_records_defaults():
+    cfg = load_config()
+    recs = build_records(cfg)
+    assert recs["segment"] == SegmentParams()
+    assert recs["place"] == PlannerParams()
+    assert cfg.get("place", "dt_m") == 0.15
+    assert cfg.source("place", "dt_m") == "default"
+    keys = {(s.section, s.key) for s in settings()}
+    assert {("field", "mu"), ("place", "clearance_m"), ("reader", "depth_topic")} <= keys
+
+
+def test_file_overrides_defaults_and_command_line_overrides_file(tmp_path):
+    p = tmp_path / "ecgrasp.toml"
+    p.write_text(
+        "[place]\ndt_m = 0.2\nclearance_m = 0.02\n[field]\nmu = 3\n"
+        "[segment]\nworkspace_m = [-0.5, -0.8, 0.5, -0.2]\n[pipeline]\ntarget = 'apple'\n"
+    )
+    cfg = load_config(p)
+    assert cfg.get("place", "dt_m") == 0.2
+    assert cfg.source("place", "dt_m") == f"file {p}"
+    assert cfg.get("field", "mu") == 3.0 and isinstance(cfg.get("field", "mu"), float)
+    assert cfg.get("segment", "workspace_m") == (-0.5, -0.8, 0.5, -0.2)
+    cli = cfg.with_overrides("place", dt_m=0.1, clearance_m=None)
+    assert cli.get("place", "dt_m") == 0.1 and cli.source("place", "dt_m") == "command line"
+    assert cli.get("place", "clearance_m") == 0.02
+    recs = build_records(cli)
+    assert recs["place"].dt_m == 0.1 and recs["place"].field.mu == 3.0
+    assert recs["segment"].workspace_m == (-0.5, -0.8, 0.5, -0.2)
+    d = cli.to_dict()
+    assert d["place"]["dt_m"] == {"value": 0.1, "source": "command line"}
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[plaec]\ndt_m = 1\n", "unknown section [plaec]; sections are reader, detect"),
+        ("[place]\ndt = 1\n", "unknown setting place.dt; [place] has method, dt_m"),
+        ("[place]\ndt_m = 'far'\n", "place.dt_m must be a number, got 'far'"),
+        ("[segment]\nmin_cluster_points = 2.5\n", "segment.min_cluster_points must be an integer"),
+        ("[segment]\nworkspace_m = [1, 2]\n", "segment.workspace_m must have 4 values, got 2"),
+        ("[place\n", "is not valid TOML"),
+    ],
+)
+def test_bad_files_name_the_problem(tmp_path, text, message):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        load_config(p)
+
+
+def test_values_the_records_reject_are_config_errors(tmp_path):
+    p = tmp_path / "c.toml"
+    p.write_text("[place]\ndt_m = -1.0\n")
+    with pytest.raises(ConfigError, match="invalid configuration: dt_m must be"):
+        build_records(load_config(p))
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_config(tmp_path / "nope.toml")
+
+
+def test_config_command_prints_values_and_sources(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from cli.app import app
+
+    p = tmp_path / "c.toml"
+    p.write_text("[place]\nclearance_m = 0.02\n")
+    r = CliRunner().invoke(app, ["config", "--config", str(p), "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["settings"]["place"]["clearance_m"] == {"value": 0.02, "source": f"file {p}"}
+    assert d["settings"]["place"]["dt_m"] == {"value": 0.15, "source": "default"}
+    r = CliRunner().invoke(app, ["config"])
+    assert "  dt_m = 0.15    # default" in r.stdout
