@@ -46,6 +46,7 @@ _COMMAND_MODULES: list[str] = [
     "commands_place",
     "commands_view",
     "commands_simulate",
+    "commands_config",
 ]
 
 
