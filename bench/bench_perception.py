@@ -133,7 +133,13 @@ def evaluate_scene(scene, frame, res, tab):
             outcome = "merged"
         else:
             outcome = "found"
-        row = {"scene": scene.seed, "id": o.id, "shape": o.shape, "outcome": outcome}
+        row = {
+            "scene": scene.seed,
+            "id": o.id,
+            "shape": o.shape,
+            "outcome": outcome,
+            "visible_px": int(visible[o.id]),
+        }
         if outcome == "found":
             r = int(np.flatnonzero(tab["id"] == ks[0])[0])
             c_true = (T_bt_true @ np.r_[o.center_table_m, 1.0])[:2]
@@ -281,6 +287,7 @@ def main() -> int:
     print(f"  width error median   {a['width_err_mm_median']:6.2f} mm  (target <= 8)")
     print(f"  by shape: {a['outcomes_by_shape']}")
 
+    results["objects"] = rows
     out = ROOT / "bench" / "results" / "perception.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")

@@ -208,3 +208,77 @@ def merge_overlapping(
     lut[1:] = roots + 1
     merged, sizes = relabel_by_size(lut[labels], min_points=1)
     return merged, len(sizes)
+
+
+def sparse_clusters(
+    points_table: np.ndarray,
+    leftover: np.ndarray,
+    taken: np.ndarray,
+    *,
+    cell_m: float = 0.01,
+    min_cell_points: int = 2,
+    min_points: int = 40,
+) -> tuple[np.ndarray, int]:
+    """Second pass for objects whose depth is too sparse and noisy to link pixel by pixel.
+
+    A dark object seen by a time-of-flight camera returns few, noisy readings: its pixels do
+    not touch each other on the image grid and the first pass shreds it into specks. Here the
+    pixels left over are binned on a ``cell_m`` grid in the table plane; cells with at least
+    ``min_cell_points`` points (the table's own noise above the height threshold is far
+    sparser) are grouped 8-connected, and a group of at least ``min_points`` points that does
+    not touch a cell of an object already found is a new object.
+
+    Parameters
+    ----------
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    leftover : ndarray, (H, W) bool
+        Pass-through pixels no object took.
+    taken : ndarray, (H, W) bool
+        Pixels of the objects already found.
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        New objects 1..k on the leftover pixels (0 elsewhere).
+    k : int
+    """
+    import cv2
+
+    h, w = leftover.shape
+    out = np.zeros((h, w), dtype=np.int32)
+    idx = np.flatnonzero(leftover.ravel())
+    if len(idx) < min_points:
+        return out, 0
+    x = points_table[..., 0].ravel()
+    y = points_table[..., 1].ravel()
+    tk = np.flatnonzero(taken.ravel())
+    all_x = np.concatenate([x[idx], x[tk]])
+    all_y = np.concatenate([y[idx], y[tk]])
+    x0, y0 = float(all_x.min()), float(all_y.min())
+    ci = ((x[idx] - x0) / cell_m).astype(np.int64)
+    cj = ((y[idx] - y0) / cell_m).astype(np.int64)
+    nx = int((all_x.max() - x0) / cell_m) + 1
+    ny = int((all_y.max() - y0) / cell_m) + 1
+    if nx * ny > 25_000_000:
+        return out, 0
+    cell = cj * nx + ci
+    counts = np.bincount(cell, minlength=nx * ny).reshape(ny, nx)
+    occ = (counts >= min_cell_points).astype(np.uint8)
+    busy = np.zeros((ny, nx), dtype=np.uint8)
+    if len(tk):
+        ti = ((x[tk] - x0) / cell_m).astype(np.int64)
+        tj = ((y[tk] - y0) / cell_m).astype(np.int64)
+        busy[tj, ti] = 1
+        busy = cv2.dilate(busy, np.ones((3, 3), np.uint8))
+    k, comp = cv2.connectedComponents(occ, connectivity=8, ltype=cv2.CV_32S)
+    if k <= 1:
+        return out, 0
+    pts_per = np.bincount(comp.ravel(), weights=counts.ravel(), minlength=k)
+    touching = np.bincount(comp.ravel(), weights=busy.ravel().astype(np.float64), minlength=k)
+    good = (pts_per >= min_points) & (touching == 0)
+    good[0] = False
+    lut = np.zeros(k, dtype=np.int32)
+    lut[good] = np.arange(1, int(good.sum()) + 1, dtype=np.int32)
+    out.ravel()[idx] = lut[comp.ravel()[cell]]
+    return out, int(good.sum())

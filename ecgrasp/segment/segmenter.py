@@ -10,7 +10,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
-from ecgrasp.segment.cluster import grid_components, merge_overlapping, relabel_by_size
+from ecgrasp.segment.cluster import (
+    grid_components,
+    merge_overlapping,
+    relabel_by_size,
+    sparse_clusters,
+)
 from ecgrasp.segment.detected import assign_detections
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
@@ -45,6 +50,9 @@ class SegmentParams:
     # clusters whose footprints overlap by this share of the smaller one are one object (the
     # outside and the inside of a bowl); 0 disables the merge
     merge_overlap: float = 0.25
+    # second pass for sparse, noisy objects (dark objects under a ToF camera): leftover points
+    # binned on this grid in the table plane; 0 disables it
+    sparse_cell_m: float = 0.01
 
 
 @dataclass
@@ -333,6 +341,18 @@ def segment_frame(
     if p.merge_overlap > 0:
         rest, _ = merge_overlapping(rest, pts_table, min_overlap=p.merge_overlap)
     n_rest = int(rest.max()) if rest.size else 0
+    if p.sparse_cell_m > 0:
+        sparse, n_sparse = sparse_clusters(
+            pts_table,
+            keep & (labels == 0) & (rest == 0),
+            (labels > 0) | (rest > 0),
+            cell_m=p.sparse_cell_m,
+            min_points=p.min_cluster_points,
+        )
+        if n_sparse:
+            sel_sparse = sparse > 0
+            rest[sel_sparse] = sparse[sel_sparse] + n_rest
+            n_rest += n_sparse
     if n_rest and p.min_object_height_m > 0:
         tall = np.bincount(rest[pts_table[..., 2] >= p.min_object_height_m], minlength=n_rest + 1)
         allpix = np.bincount(rest.ravel(), minlength=n_rest + 1)
