@@ -15,6 +15,7 @@ Side by side in the same run:
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -32,6 +33,20 @@ def _median(fn, repeats: int) -> float:
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _child_cpu_s(fn, repeats: int) -> float:
+    """Median CPU time (user + sys) of the child processes ``fn`` runs: on a loaded shared
+    machine wall time mostly measures the other users, CPU time does not."""
+    import resource
+
+    times = []
+    for _ in range(repeats):
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        fn()
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        times.append((r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime))
     return statistics.median(times)
 
 
@@ -68,10 +83,16 @@ def main() -> None:
         out = Path(d) / "b.mcap"
         res["cli_1_frame_s"] = _median(lambda: _cli(1, out), 5)
         res["cli_10_frames_s"] = _median(lambda: _cli(10, out), 3)
+        res["cli_1_frame_cpu_s"] = _child_cpu_s(lambda: _cli(1, out), 3)
+        res["cli_10_frames_cpu_s"] = _child_cpu_s(lambda: _cli(10, out), 3)
     res["cli_per_extra_frame_s"] = (res["cli_10_frames_s"] - res["cli_1_frame_s"]) / 9
     res["import_open3d_s"] = _median(
         lambda: subprocess.run([sys.executable, "-c", "import open3d"], check=True), 5
     )
+    res["import_open3d_cpu_s"] = _child_cpu_s(
+        lambda: subprocess.run([sys.executable, "-c", "import open3d"], check=True), 3
+    )
+    res["load_average_1min"] = os.getloadavg()[0]
 
     scene = random_layout(8, rng=1)
     res["cast_sd_supersample2_s"] = _median(lambda: cast_view(scene, resolution="sd"), 5)
@@ -103,6 +124,9 @@ def main() -> None:
         ("  same, --frames 10", res["cli_10_frames_s"]),
         ("  per extra frame", res["cli_per_extra_frame_s"]),
         ("baseline: python -c 'import open3d' (cold)", res["import_open3d_s"]),
+        ("CPU time (user+sys): 1-frame command", res["cli_1_frame_cpu_s"]),
+        ("CPU time: 10-frame command", res["cli_10_frames_cpu_s"]),
+        ("CPU time: python -c 'import open3d'", res["import_open3d_cpu_s"]),
         ("cast_view sd (adaptive 2x2 + shadows)", res["cast_sd_supersample2_s"]),
         ("baseline: 1 ray/pixel, create_rays_pinhole", res["baseline_one_ray_per_pixel_s"]),
         ("cast_view qhd (adaptive 2x2 + shadows)", res["cast_qhd_supersample2_s"]),
@@ -115,6 +139,10 @@ def main() -> None:
         print(f"{name:<48}{s * 1e3:>14.1f}")
     ratio = res["cast_sd_supersample2_s"] / res["baseline_one_ray_per_pixel_s"]
     print(f"ratio cast_view sd / 1-ray baseline: {ratio:.2f}x")
+    print(
+        f"load average (1 min) during the run: {res['load_average_1min']:.1f} "
+        f"on {os.cpu_count()} cores"
+    )
     print(
         f"budget 2 s per frame (1-frame command, cold start included): "
         f"{'met' if res['cli_1_frame_s'] < 2.0 else 'NOT met'} ({res['cli_1_frame_s']:.2f} s)"
