@@ -199,6 +199,95 @@ def export(
     say(f"wrote {p} ({out['size_bytes'] / 1e6:.1f} MB) from {det.weights_path}")
 
 
+@detector_app.command("train")
+def train(
+    dataset: Annotated[
+        Path, typer.Argument(help="COCO-format dataset folder: images + annotations.json.")
+    ],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Weights file to write (.pt).")],
+    classes: Annotated[
+        str | None,
+        typer.Option("--classes", help="New class list, e.g. apple,cup,box (default: dataset's)."),
+    ] = None,
+    weights: Annotated[
+        Path | None, typer.Option("--weights", help="Start from these weights (default COCO).")
+    ] = None,
+    steps: Annotated[int, typer.Option("--steps", min=1, help="Optimiser steps.")] = 300,
+    batch_size: Annotated[int, typer.Option("--batch-size", min=1, help="Images per step.")] = 8,
+    lr: Annotated[float, typer.Option("--lr", min=0.0, help="Adam learning rate.")] = 1e-3,
+    train_backbone: Annotated[
+        bool, typer.Option("--train-backbone", help="Also train MobileNetV2 (slow on a CPU).")
+    ] = False,
+    val_fraction: Annotated[
+        float,
+        typer.Option("--val-fraction", min=0.0, max=0.9, help="Images held out for the mAP."),
+    ] = 0.2,
+    no_augment: Annotated[
+        bool, typer.Option("--no-augment", help="No crop/flip/colour augmentation.")
+    ] = False,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of split, batches, augmentation.")] = 0,
+    threads: Annotated[int | None, typer.Option("--threads", min=1, help="CPU threads.")] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+) -> None:
+    """Fine-tune the COCO detector on your own objects (new class list), report mAP@0.5.
+
+    Example: ecgrasp detector train my_dataset -o mine.pt --classes apple,cup,box,beverage
+    && ecgrasp detect scene.mcap -o det.mcap --weights mine.pt
+    """
+    import sys
+
+    from ecgrasp.detect.train import TrainParams, train_detector
+    from ecgrasp.stages.detect import parse_classes
+
+    if not dataset.is_dir():
+        raise typer.BadParameter(f"{dataset} is not a folder", param_hint="DATASET")
+    if weights is not None and not weights.exists():
+        raise typer.BadParameter(f"{weights} does not exist", param_hint="--weights")
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)
+    tty = sys.stderr.isatty()
+
+    def on_step(step: int, total: int, parts: dict) -> None:
+        if not tty and step != total and step % max(total // 10, 1):
+            return
+        bar = "#" * (30 * step // total)
+        line = f"[{bar:<30}] step {step}/{total} loss {parts['loss']:.3f}"
+        line += f" (cls {parts['cls']:.3f}, box {parts['loc']:.3f})"
+        sys.stderr.write(("\r" if tty else "") + line + ("" if tty and step < total else "\n"))
+        sys.stderr.flush()
+
+    params = TrainParams(
+        steps=steps,
+        batch_size=batch_size,
+        learning_rate=lr,
+        freeze_backbone=not train_backbone,
+        val_fraction=val_fraction,
+        augment=not no_augment,
+        seed=seed,
+    )
+    out = train_detector(
+        dataset,
+        output,
+        classes=parse_classes(classes),
+        base_weights=weights,
+        params=params,
+        overwrite=overwrite,
+        on_step=on_step,
+    )
+    if json_out:
+        emit_json(out)
+        return
+    aps = ", ".join(f"{k} {v:.3f}" for k, v in out["map50"].items() if k != "mAP")
+    say(
+        f"wrote {out['output']}: {len(out['classes'])} classes, loss {out['losses'][0]:.3f} -> "
+        f"{out['losses'][-1]:.3f}, mAP@0.5 {out['map50']['mAP']:.3f} on {out['val_images']} "
+        f"validation images ({aps})"
+    )
+
+
 @detector_app.command("info")
 def info(
     weights: Annotated[
