@@ -199,7 +199,7 @@ def run_detect(
         timings_ms), ``weights`` and ``backend``.
     """
     from ecgrasp.detect.detector import load_detector
-    from ecgrasp.detect.roi import ROI_MODES, detect_with_roi
+    from ecgrasp.detect.roi import ROI_MODES
     from ecgrasp.io.log_reader import open_log
 
     if roi not in ROI_MODES:
@@ -226,57 +226,17 @@ def run_detect(
                     f"frames (0-{info.frame_count - 1})"
                 )
         for fr in _frames(log, wanted):
-            t0 = time.perf_counter()
-            dets, roi_info = detect_with_roi(
+            record, message, s = detect_frame(
                 detector,
-                fr.color_rgb,
-                mode=roi,
-                depth_m=fr.depth_m,
-                intrinsics=fr.intrinsics,
+                fr,
+                roi=roi,
                 score_threshold=score_threshold,
                 iou_threshold=iou_threshold,
                 class_ids=class_ids,
-                rng=seed + fr.index,
+                seed=seed,
             )
-            total_ms = round((time.perf_counter() - t0) * 1000, 3)
-            h, w = fr.color_rgb.shape[:2]
-            meta = {
-                "image_width": int(w),
-                "image_height": int(h),
-                "status": "ok",
-                "reason": roi_info["reason"],
-                "roi": roi_info["roi"],
-                "crops_xyxy_px": roi_info["crops_xyxy_px"],
-                "camera_frame_id": fr.camera_frame_id,
-                "timings_ms": {"total": total_ms},
-            }
-            records.append(
-                ArtifactFrame(
-                    index=fr.index,
-                    log_time_ns=fr.log_time_ns,
-                    meta=meta,
-                    tables={"detections": dets.to_table()},
-                )
-            )
-            display.append(
-                DisplayMessage(
-                    topic=ANNOTATION_TOPIC,
-                    schema_name="foxglove.ImageAnnotations",
-                    schema=IMAGE_ANNOTATIONS_SCHEMA,
-                    log_time_ns=fr.log_time_ns,
-                    payload=image_annotations(dets, log_time_ns=fr.log_time_ns),
-                )
-            )
-            s = {
-                "index": fr.index,
-                "log_time_ns": fr.log_time_ns,
-                "detections": len(dets),
-                "labels": [str(x) for x in dets.labels],
-                "scores": [round(float(x), 4) for x in dets.scores],
-                "roi": roi_info["roi"],
-                "reason": roi_info["reason"],
-                "timings_ms": meta["timings_ms"],
-            }
+            records.append(record)
+            display.append(message)
             summary.append(s)
             if on_frame is not None:
                 on_frame(s)
@@ -312,6 +272,70 @@ def run_detect(
         "weights": str(detector.weights_path),
         "frames": summary,
     }
+
+
+def detect_frame(
+    detector: Any,
+    fr: Any,
+    *,
+    roi: str = "table",
+    score_threshold: float = 0.4,
+    iou_threshold: float = 0.5,
+    class_ids: Sequence[int] | None = None,
+    seed: int = 0,
+) -> tuple[ArtifactFrame, DisplayMessage, dict[str, Any]]:
+    """Detect in one :class:`~ecgrasp.camera.RGBDFrame`: its artifact record, its
+    ``foxglove.ImageAnnotations`` message and its summary dict."""
+    from ecgrasp.detect.roi import detect_with_roi
+
+    t0 = time.perf_counter()
+    dets, roi_info = detect_with_roi(
+        detector,
+        fr.color_rgb,
+        mode=roi,
+        depth_m=fr.depth_m,
+        intrinsics=fr.intrinsics,
+        score_threshold=score_threshold,
+        iou_threshold=iou_threshold,
+        class_ids=class_ids,
+        rng=seed + fr.index,
+    )
+    total_ms = round((time.perf_counter() - t0) * 1000, 3)
+    h, w = fr.color_rgb.shape[:2]
+    meta = {
+        "image_width": int(w),
+        "image_height": int(h),
+        "status": "ok",
+        "reason": roi_info["reason"],
+        "roi": roi_info["roi"],
+        "crops_xyxy_px": roi_info["crops_xyxy_px"],
+        "camera_frame_id": fr.camera_frame_id,
+        "timings_ms": {"total": total_ms},
+    }
+    record = ArtifactFrame(
+        index=fr.index,
+        log_time_ns=fr.log_time_ns,
+        meta=meta,
+        tables={"detections": dets.to_table()},
+    )
+    message = DisplayMessage(
+        topic=ANNOTATION_TOPIC,
+        schema_name="foxglove.ImageAnnotations",
+        schema=IMAGE_ANNOTATIONS_SCHEMA,
+        log_time_ns=fr.log_time_ns,
+        payload=image_annotations(dets, log_time_ns=fr.log_time_ns),
+    )
+    summary = {
+        "index": fr.index,
+        "log_time_ns": fr.log_time_ns,
+        "detections": len(dets),
+        "labels": [str(x) for x in dets.labels],
+        "scores": [round(float(x), 4) for x in dets.scores],
+        "roi": roi_info["roi"],
+        "reason": roi_info["reason"],
+        "timings_ms": meta["timings_ms"],
+    }
+    return record, message, summary
 
 
 def _frames(log: Any, wanted: set[int] | None) -> Iterator[Any]:
