@@ -198,6 +198,7 @@ def run_segment(
     log_p = Path(log_path)
     records: list[ArtifactFrame] = []
     summary_frames: list[dict[str, Any]] = []
+    missing_det: list[int] = []
     with open_log(
         log_p,
         color_topic=color_topic,
@@ -226,6 +227,8 @@ def run_segment(
                 if det is not None:
                     boxes, labels, scores = _boxes_for(det, w, h)
                     n_det = len(boxes)
+                else:
+                    missing_det.append(fr.index)
             t0 = time.perf_counter()
             res = segment_frame(
                 fr.depth_m,
@@ -262,6 +265,12 @@ def run_segment(
                 }
             )
         warnings = list(log.warnings)
+    if missing_det:
+        warnings.append(
+            f"{detections_path} has no detections for frame(s) "
+            f"{', '.join(str(k) for k in missing_det[:10])}"
+            f"{' ...' if len(missing_det) > 10 else ''}; those frames were only clustered"
+        )
     if not records:
         raise ConfigError(f"{log_p}: no frames to segment (the log has {info.frame_count})")
     provenance = {

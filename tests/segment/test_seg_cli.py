@@ -159,6 +159,30 @@ def test_detections_give_detected_objects(log, seg, tmp_path):
     assert tab["score"][0] == pytest.approx(0.8)
 
 
+def test_frames_without_detections_are_clustered_with_a_warning(log, tmp_path):
+    det = tmp_path / "det.npz"
+    frame = ArtifactFrame(
+        index=0,
+        log_time_ns=T0,
+        meta={"image_width": K.width, "image_height": K.height, "status": "ok"},
+        tables={
+            "detections": {
+                "box_xyxy_px": np.zeros((0, 4), np.float32),
+                "label": np.zeros(0, dtype=str),
+                "coco_id": np.zeros(0, np.int32),
+                "score": np.zeros(0, np.float32),
+            }
+        },
+    )
+    write_artifact(det, Artifact("detect", {"stage": "detect"}, [frame]))
+    r = run("segment", str(log), "--detections", str(det), "-o", str(tmp_path / "s.npz"),
+            "--frames", "0-1", "--json", "--min-cluster-points", "20")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert [f["clustered"] for f in summary["per_frame"]] == [3, 3]
+    assert any("no detections for frame(s) 1;" in w for w in summary["warnings"])
+
+
 def test_segment_refuses_to_overwrite(log, seg):
     out, _ = seg
     r = run("segment", str(log), "-o", str(out))
