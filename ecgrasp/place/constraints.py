@@ -195,6 +195,7 @@ class PreparedObstacles:
     centers_m: np.ndarray  # (J, 2)
     G: np.ndarray  # (J, K)
     reach_m: np.ndarray  # (J,) max_k G[j, k]
+    half_extents_m: tuple[float, float] = (0.0, 0.0)  # of the moved ellipse at yaw_rad
 
 
 def prepare_obstacles(
@@ -215,7 +216,13 @@ def prepare_obstacles(
         G = np.zeros((0, _MASK_DIRECTIONS))
         centers = np.zeros((0, 2))
     return PreparedObstacles(
-        tuple(semi_axes_m), float(yaw_rad), constraints, centers, G, G.max(axis=1, initial=0.0)
+        tuple(semi_axes_m),
+        float(yaw_rad),
+        constraints,
+        centers,
+        G,
+        G.max(axis=1, initial=0.0),
+        moved.half_extents(),
     )
 
 
@@ -278,9 +285,8 @@ def feasible_mask(
     c = prepared.constraints
     xs = np.asarray(xs, dtype=np.float64)
     ys = np.asarray(ys, dtype=np.float64)
-    moved = Ellipse((0.0, 0.0), prepared.semi_axes_m, prepared.yaw_rad)
     xmin, ymin, xmax, ymax = c.workspace_table_m
-    ex, ey = moved.half_extents()
+    ex, ey = prepared.half_extents_m
     okx = (xs >= xmin + ex) & (xs <= xmax - ex)
     oky = (ys >= ymin + ey) & (ys <= ymax - ey)
     mask = oky[:, None] & okx[None, :]
