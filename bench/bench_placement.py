@@ -131,7 +131,7 @@ def run_methods(scs, resolution):
 def speed_10_objects(n_scenes: int, repeats: int):
     """Per-stage time of ours, 10 objects over 1 m × 1 m at 2 mm."""
     ws = (-0.5, -0.5, 0.5, 0.5)
-    stage_ms, all_ms, field_ms = [], [], []
+    stage_ms, all_ms, field_ms, cpu_ms = [], [], [], []
     seed = 1000
     used = 0
     while used < n_scenes:
@@ -144,9 +144,14 @@ def speed_10_objects(n_scenes: int, repeats: int):
         params = PlannerParams(resolution_m=0.002, gripper_max_width_m=0.2)
         best = None
         for _ in range(repeats):
+            c0 = time.process_time()
             plan = plan_placements(
                 tab, target=f"id:{sc.target_id}", workspace_table_m=ws, params=params
             )
+            n_st = sum(k.startswith("stage_") for k in plan["timings_ms"])
+            if n_st:
+                # CPU time of the whole plan per stage: less sensitive to other processes
+                cpu_ms.append((time.process_time() - c0) * 1e3 / n_st)
             st = [v for k, v in plan["timings_ms"].items() if k.startswith("stage_")]
             all_ms += st
             best = st if best is None else [min(a, b) for a, b in zip(best, st, strict=True)]
@@ -171,6 +176,7 @@ def speed_10_objects(n_scenes: int, repeats: int):
         "stages": len(stage_ms),
         "median_stage_ms": statistics.median(stage_ms),
         "median_stage_ms_all_runs": statistics.median(all_ms),
+        "median_cpu_ms_per_stage": statistics.median(cpu_ms),
         "p90_stage_ms": float(np.percentile(stage_ms, 90)),
         "median_full_grid_field_ms": statistics.median(field_ms),
     }
@@ -264,7 +270,8 @@ def main() -> int:
     print(
         f"\nours, 10 objects, 1 m x 1 m, 2 mm: field + placement per stage median "
         f"{speed['median_stage_ms']:.1f} ms (each stage: best of {reps} runs; median over all "
-        f"runs {speed['median_stage_ms_all_runs']:.1f} ms; p90 {speed['p90_stage_ms']:.1f}; "
+        f"runs {speed['median_stage_ms_all_runs']:.1f} ms; CPU time per stage "
+        f"{speed['median_cpu_ms_per_stage']:.1f} ms; p90 {speed['p90_stage_ms']:.1f}; "
         f"{speed['stages']} stages; budget 10 ms); full-grid resultant alone "
         f"{speed['median_full_grid_field_ms']:.1f} ms"
     )
