@@ -219,51 +219,18 @@ def run_segment(
         for fr in log.frames():
             if wanted is not None and fr.index not in wanted:
                 continue
-            h, w = fr.depth_m.shape
-            boxes = labels = scores = None
-            n_det = None
-            if dets is not None:
-                det = dets.get(fr.index)
-                if det is not None:
-                    boxes, labels, scores = _boxes_for(det, w, h)
-                    n_det = len(boxes)
-                else:
-                    missing_det.append(fr.index)
-            t0 = time.perf_counter()
-            res = segment_frame(
-                fr.depth_m,
-                fr.intrinsics,
-                T_base_from_camera=fr.T_base_from_camera,
-                boxes_xyxy_px=boxes,
-                box_labels=labels,
-                box_scores=scores,
+            det = dets.get(fr.index) if dets is not None else None
+            if dets is not None and det is None:
+                missing_det.append(fr.index)
+            record, s = segment_log_frame(
+                fr,
+                det,
                 params=params,
-                rng=seed + fr.index,
+                seed=seed,
+                source_log=str(log_p),
             )
-            res.timings_ms["stage_total"] = round((time.perf_counter() - t0) * 1000, 3)
-            records.append(
-                result_to_frame(
-                    res,
-                    index=fr.index,
-                    log_time_ns=fr.log_time_ns,
-                    intrinsics=fr.intrinsics.to_dict(),
-                    camera_frame_id=fr.camera_frame_id,
-                    source_log=str(log_p),
-                    n_detections=n_det,
-                )
-            )
-            summary_frames.append(
-                {
-                    "index": fr.index,
-                    "log_time_ns": fr.log_time_ns,
-                    "status": res.status,
-                    "reason": res.reason,
-                    "objects": len(res.ids),
-                    "detected": int(np.sum(res.sources == "detected")),
-                    "clustered": int(np.sum(res.sources == "clustered")),
-                    "timings_ms": dict(res.timings_ms),
-                }
-            )
+            records.append(record)
+            summary_frames.append(s)
         warnings = list(log.warnings)
     if missing_det:
         warnings.append(
@@ -299,6 +266,58 @@ def run_segment(
         "per_frame": summary_frames,
         "warnings": warnings,
     }
+
+
+def segment_log_frame(
+    fr: Any,
+    detections: ArtifactFrame | None,
+    *,
+    params: SegmentParams,
+    seed: int = 0,
+    source_log: str = "",
+) -> tuple[ArtifactFrame, dict[str, Any]]:
+    """Segment one :class:`~ecgrasp.camera.RGBDFrame` (with its detections record, if any).
+
+    Returns the segment-artifact record and the frame's summary dict.
+    """
+    h, w = fr.depth_m.shape
+    boxes = labels = scores = None
+    n_det = None
+    if detections is not None:
+        boxes, labels, scores = _boxes_for(detections, w, h)
+        n_det = len(boxes)
+    t0 = time.perf_counter()
+    res = segment_frame(
+        fr.depth_m,
+        fr.intrinsics,
+        T_base_from_camera=fr.T_base_from_camera,
+        boxes_xyxy_px=boxes,
+        box_labels=labels,
+        box_scores=scores,
+        params=params,
+        rng=seed + fr.index,
+    )
+    res.timings_ms["stage_total"] = round((time.perf_counter() - t0) * 1000, 3)
+    record = result_to_frame(
+        res,
+        index=fr.index,
+        log_time_ns=fr.log_time_ns,
+        intrinsics=fr.intrinsics.to_dict(),
+        camera_frame_id=fr.camera_frame_id,
+        source_log=source_log,
+        n_detections=n_det,
+    )
+    summary = {
+        "index": fr.index,
+        "log_time_ns": fr.log_time_ns,
+        "status": res.status,
+        "reason": res.reason,
+        "objects": len(res.ids),
+        "detected": int(np.sum(res.sources == "detected")),
+        "clustered": int(np.sum(res.sources == "clustered")),
+        "timings_ms": dict(res.timings_ms),
+    }
+    return record, summary
 
 
 def _version() -> str:
