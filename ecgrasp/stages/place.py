@@ -73,6 +73,30 @@ def plan_frame(
     path = Path(objects_path)
     art = read_artifact(path, expect_stage=OBJECTS_STAGE)
     fr = select_frame(art, path, frame_index)
+    result = plan_record(
+        fr,
+        path=path,
+        default_log=str(art.provenance.get("input", {}).get("path", path)),
+        target=target,
+        params=params,
+        workspace_table_m=workspace_table_m,
+        rng=rng,
+    )
+    result.plan["input"] = {"path": str(path), "size_bytes": path.stat().st_size}
+    return result, fr
+
+
+def plan_record(
+    fr: ArtifactFrame,
+    *,
+    path: Path,
+    default_log: str,
+    target: str,
+    params: PlannerParams,
+    workspace_table_m: Sequence[float] | None = None,
+    rng: int | None = None,
+) -> PlanResult:
+    """Run the planner on one objects-artifact record (``path`` names it in error messages)."""
     meta = fr.meta
     ws = workspace_table_m if workspace_table_m is not None else meta.get("workspace_table_m")
     if ws is None:
@@ -81,7 +105,7 @@ def plan_frame(
     if objects is None:
         raise ArtifactError(f"frame {fr.index} of {path} has no 'objects' table")
     source = {
-        "log": str(meta.get("source_log") or art.provenance.get("input", {}).get("path", path)),
+        "log": str(meta.get("source_log") or default_log),
         "frame_index": int(fr.index),
         "log_time_ns": int(fr.log_time_ns),
     }
@@ -103,8 +127,7 @@ def plan_frame(
         if str(err).startswith(("target", "workspace")):
             raise ConfigError(str(err)) from err
         raise ArtifactError(f"{path} frame {fr.index}: {err}") from err
-    result.plan["input"] = {"path": str(path), "size_bytes": path.stat().st_size}
-    return result, fr
+    return result
 
 
 def write_plan(path: str | os.PathLike, plan: dict[str, Any], *, overwrite: bool) -> Path:
