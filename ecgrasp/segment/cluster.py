@@ -218,6 +218,7 @@ def sparse_clusters(
     cell_m: float = 0.01,
     min_cell_points: int = 2,
     min_points: int = 40,
+    min_median_height_m: float = 0.02,
 ) -> tuple[np.ndarray, int]:
     """Second pass for objects whose depth is too sparse and noisy to link pixel by pixel.
 
@@ -225,8 +226,9 @@ def sparse_clusters(
     not touch each other on the image grid and the first pass shreds it into specks. Here the
     pixels left over are binned on a ``cell_m`` grid in the table plane; cells with at least
     ``min_cell_points`` points (the table's own noise above the height threshold is far
-    sparser) are grouped 8-connected, and a group of at least ``min_points`` points that does
-    not touch a cell of an object already found is a new object.
+    sparser) are grouped 8-connected, and a group of at least ``min_points`` points, half of
+    them at least ``min_median_height_m`` high, that does not touch a cell of an object already
+    found is a new object.
 
     Parameters
     ----------
@@ -252,6 +254,7 @@ def sparse_clusters(
         return out, 0
     x = points_table[..., 0].ravel()
     y = points_table[..., 1].ravel()
+    z = points_table[..., 2].ravel()
     tk = np.flatnonzero(taken.ravel())
     all_x = np.concatenate([x[idx], x[tk]])
     all_y = np.concatenate([y[idx], y[tk]])
@@ -276,7 +279,13 @@ def sparse_clusters(
         return out, 0
     pts_per = np.bincount(comp.ravel(), weights=counts.ravel(), minlength=k)
     touching = np.bincount(comp.ravel(), weights=busy.ravel().astype(np.float64), minlength=k)
-    good = (pts_per >= min_points) & (touching == 0)
+    # most of the points well above the table: the leftovers also hold the table's noise and
+    # low clutter, which a real object's sparse returns are not
+    point_comp = comp.ravel()[cell]
+    high = z[idx] >= min_median_height_m
+    high_per = np.bincount(point_comp, weights=high.astype(np.float64), minlength=k)
+    all_per = np.bincount(point_comp, minlength=k)
+    good = (pts_per >= min_points) & (touching == 0) & (high_per >= 0.5 * np.maximum(all_per, 1))
     good[0] = False
     lut = np.zeros(k, dtype=np.int32)
     lut[good] = np.arange(1, int(good.sum()) + 1, dtype=np.int32)

@@ -100,6 +100,33 @@ def _count_inliers(pts: np.ndarray, normals: np.ndarray, ds: np.ndarray, thr: fl
     return (np.abs(dist) < thr).sum(axis=0)
 
 
+def _contiguous_support(
+    cand: np.ndarray,
+    pts: np.ndarray,
+    pixel_index: np.ndarray,
+    image_shape: tuple[int, int],
+    threshold_m: float,
+    n_sub: int,
+) -> float:
+    """Inliers (scaled to the subsample size) of the largest 8-connected patch of a plane's
+    inlier pixels, on a grid 4x coarser than the image."""
+    import cv2
+
+    h, w = image_shape
+    hs, ws = (h + 3) // 4, (w + 3) // 4
+    inl = np.abs(plane_distance(pts, cand[:4])) < threshold_m
+    idx = pixel_index[inl]
+    cells = (idx // w // 4) * ws + (idx % w) // 4
+    count = np.bincount(cells, minlength=hs * ws).reshape(hs, ws)
+    occ = cv2.dilate((count > 0).astype(np.uint8), np.ones((3, 3), np.uint8))
+    k, lab = cv2.connectedComponents(occ, connectivity=8, ltype=cv2.CV_32S)
+    if k <= 1:
+        return 0.0
+    per = np.bincount(lab.ravel(), weights=count.ravel(), minlength=k)
+    per[0] = 0
+    return float(per.max()) * n_sub / max(len(pts), 1)
+
+
 def _extent(points: np.ndarray, plane: np.ndarray) -> tuple[float, float]:
     """Trimmed (5-95 %) spans of plane inliers along their two in-plane principal axes, sorted
     (larger first), metres."""
@@ -145,11 +172,13 @@ def fit_table_plane(
     max_planes: int = 3,
     min_share: float = 0.08,
     parallel_deg: float = 15.0,
-    support_ratio: float = 0.5,
+    support_ratio: float = 0.25,
     min_table_extent_m: tuple[float, float] = (0.3, 0.2),
     up_base_cam: np.ndarray | None = None,
     max_tilt_deg: float = 45.0,
     refine_size: int = 20000,
+    pixel_index: np.ndarray | None = None,
+    image_shape: tuple[int, int] | None = None,
     rng: np.random.Generator | int | None = None,
 ) -> PlaneFit:
     """Find the table plane in a cloud.
@@ -181,6 +210,9 @@ def fit_table_plane(
         ``max_tilt_deg`` from it (walls) are ignored.
     refine_size : int
         The least-squares refinement uses at most this many random inliers.
+    pixel_index, image_shape : ndarray (N,) int and (H, W), optional
+        Flat image index of each point: then a closer parallel candidate's support is its
+        largest contiguous patch (on a 4x coarser grid), not its inlier count.
     rng : Generator, int or None
         Seeds the RANSAC sampling.
 
@@ -233,15 +265,22 @@ def fit_table_plane(
         parallel = abs(float(c[:3] @ best[:3])) >= cos_par
         # d is the camera's distance from the plane: a smaller d is a plane closer to the
         # camera (a table above the floor); 3 cm apart at least, so that a warped or noisy
-        # table's second band is never taken for another plane.
-        # ... and a box top is not a table: the candidate must span min_table_extent_m
-        if (
+        # table's second band is never taken for another plane; and a box top is not a table:
+        # the candidate must span min_table_extent_m.
+        if not (
             parallel
-            and c[4] >= support_ratio * best[4]
             and c[3] < chosen[3] - 0.03
             and c[5] >= min_table_extent_m[0]
             and c[6] >= min_table_extent_m[1]
         ):
+            continue
+        # Its support: with pixel positions, only its largest contiguous patch in the image
+        # counts (a table is one surface; the tops of several objects standing at one height
+        # are as many small patches).
+        support = c[4] if pixel_index is None else _contiguous_support(c, pts, pixel_index,
+                                                                       image_shape, threshold_m,
+                                                                       len(sub))  # fmt: skip
+        if support >= support_ratio * best[4]:
             chosen = c
     plane = chosen[:4]
     # Final least-squares refinement on every inlier of the full cloud (two passes: the second

@@ -38,6 +38,9 @@ class SegmentParams:
     cluster_spacing_factor: float = 3.0
     cluster_tolerance_min_m: float = 0.004
     min_cluster_points: int = 40
+    # ... and at least this much seen area, sum of (z/fx)(z/fy) over its pixels (2 cm^2; 40
+    # points are 4 cm^2 for a Kinect v2 SD at 1 m but 0.7 cm^2 for a VGA camera at 0.8 m)
+    min_cluster_area_m2: float = 2e-4
     max_cluster_points: int | None = None
     plane_threshold_m: float = 0.01
     ransac_hypotheses: int = 256
@@ -244,6 +247,8 @@ def segment_frame(
         valid_idx = valid_idx[rng.integers(0, n_valid, size=60000)]
     fit = fit_table_plane(
         flat_cam[valid_idx],
+        pixel_index=valid_idx,
+        image_shape=shape,
         threshold_m=p.plane_threshold_m,
         n_hypotheses=p.ransac_hypotheses,
         up_base_cam=up,
@@ -353,14 +358,26 @@ def segment_frame(
             sel_sparse = sparse > 0
             rest[sel_sparse] = sparse[sel_sparse] + n_rest
             n_rest += n_sparse
-    if n_rest and p.min_object_height_m > 0:
-        tall = np.bincount(rest[pts_table[..., 2] >= p.min_object_height_m], minlength=n_rest + 1)
-        allpix = np.bincount(rest.ravel(), minlength=n_rest + 1)
-        flat_ok = tall[1:] >= 0.1 * allpix[1:]
+    if n_rest:
+        ok = np.ones(n_rest, dtype=bool)
+        sel = rest > 0
+        if p.min_object_height_m > 0:
+            tall = np.bincount(
+                rest[sel & (pts_table[..., 2] >= p.min_object_height_m)], minlength=n_rest + 1
+            )
+            allpix = np.bincount(rest[sel], minlength=n_rest + 1)
+            ok &= tall[1:] >= 0.1 * allpix[1:]
+        if p.min_cluster_area_m2 > 0:
+            # seen area: each pixel covers (z/fx)(z/fy) of a surface facing the camera
+            z = pts_cam[..., 2][sel]
+            area = np.bincount(
+                rest[sel], weights=z * z / (intrinsics.fx * intrinsics.fy), minlength=n_rest + 1
+            )
+            ok &= area[1:] >= p.min_cluster_area_m2
         lut = np.zeros(n_rest + 1, dtype=np.int32)
-        lut[1:][flat_ok] = np.arange(1, int(flat_ok.sum()) + 1, dtype=np.int32)
+        lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
         rest = lut[rest]
-        n_rest = int(flat_ok.sum())
+        n_rest = int(ok.sum())
     sel = rest > 0
     labels[sel] = rest[sel] + (next_id - 1)
     for k in range(n_rest):
