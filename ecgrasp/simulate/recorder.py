@@ -16,6 +16,7 @@ arguments give byte-identical files):
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from collections.abc import Callable
@@ -132,6 +133,11 @@ def record_scene(
             {
                 "target": scene.target_label,
                 "target_id": str(scene.target_id),
+                # where the target stands, so a planner can find it even when the detector does
+                # not recognise the rendered object (JSON [x, y, z], base frame, metres)
+                "target_center_base_m": json.dumps(
+                    [round(float(v), 6) for v in scene.centers_base_m[scene.target_id - 1]]
+                ),
                 "layout": scene.name,
                 "seed": str(int(seed)),
                 "resolution": resolution,
