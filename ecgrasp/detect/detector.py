@@ -169,8 +169,14 @@ class Detector:
             for x in batch:
                 self._cv_net.setInput(np.ascontiguousarray(x[None]))
                 b, s = self._cv_net.forward(["boxes", "scores"])
+                s = np.asarray(s)
+                if s.shape[-1] != len(self.class_names):
+                    raise DetectorError(
+                        f"the ONNX model scores {s.shape[-1] - 1} classes but the weights name "
+                        f"{len(self.class_names) - 1}; export it again from the same weights"
+                    )
                 boxes.append(np.asarray(b).reshape(-1, 4))
-                scores.append(np.asarray(s).reshape(b.shape[-2] if b.ndim > 1 else -1, -1))
+                scores.append(s.reshape(-1, s.shape[-1]))
             return np.stack(boxes).astype(np.float32), np.stack(scores).astype(np.float32)
         import torch
 

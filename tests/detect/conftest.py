@@ -22,11 +22,20 @@ def reference_images(reference_detections) -> dict[str, np.ndarray]:
     return {k: load_reference_image(k) for k in reference_detections}
 
 
-@pytest.fixture(scope="session")
-def torch_detector():
+@pytest.fixture(scope="session", autouse=True)
+def _one_torch_thread():
+    """One torch thread in these tests: with 2 threads on the 2 shared, busy cores torch's
+    OpenMP workers thrash (a forward pass went from 45 ms to > 1 s under load)."""
     import torch
 
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="session")
+def torch_detector():
     from ecgrasp.detect.detector import load_detector
 
-    torch.set_num_threads(2)
     return load_detector()

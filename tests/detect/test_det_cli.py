@@ -179,3 +179,24 @@ def test_detector_convert_rejects_a_foreign_package(tmp_path):
         app, ["detector", "convert", "--package", str(pkg), "-o", str(tmp_path / "w.pt")]
     )
     assert r.exit_code == 1 and "has integrity sha512-" in str(r.exception)
+
+
+def test_real_ros2_log_frame_matches_the_reference(tmp_path, reference_detections):
+    """The rosbag2 of the uois frames (pixels identical to the .npy stills), end to end."""
+    from detect_logs import REALDATA_DIR
+
+    from ecgrasp.io.artifact import read_artifact
+
+    log = REALDATA_DIR / "ros" / "uois_rgbd_ros2"
+    if not log.exists():
+        pytest.skip(f"{log} not available")
+    out = tmp_path / "real.npz"
+    r = runner.invoke(
+        app,
+        ["detect", str(log), "-o", str(out), "--frames", "0", "--roi", "full", "--score", "0.3"],
+    )
+    assert r.exit_code == 0, r.output
+    t = read_artifact(out).frames[0].tables["detections"]
+    ref = reference_detections["uois/image_0000.npy"]
+    assert sorted(t["label"]) == sorted(d["label"] for d in ref)
+    np.testing.assert_allclose(np.sort(t["score"]), np.sort([d["score"] for d in ref]), atol=0.01)
