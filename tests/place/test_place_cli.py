@@ -91,10 +91,13 @@ def test_place_human_output_names_the_moves(objects):
 
 def test_infeasible_exits_3_and_still_writes_the_plan(objects, tmp_path):
     out = tmp_path / "plan.json"
-    r = runner.invoke(app, ["place", str(objects), "--target", "apple", "-o", str(out)])
+    r = runner.invoke(
+        app,
+        ["place", str(objects), "--target", "apple", "-o", str(out), "--gripper-max-width", "0.05"],
+    )
     assert r.exit_code == 3
     plan = json.loads(out.read_text())
-    assert plan["status"] == "infeasible" and "more than the gripper's 0.085 m" in plan["reason"]
+    assert plan["status"] == "infeasible" and "more than the gripper's 0.050 m" in plan["reason"]
 
 
 def test_target_not_found_exits_3_with_the_plan_on_stdout(objects):
@@ -218,8 +221,9 @@ def test_place_never_imports_torch(objects):
         "import sys\n"
         "from typer.testing import CliRunner\n"
         "from cli.app import app\n"
-        f"r = CliRunner().invoke(app, ['place', {str(objects)!r}, '-t', 'apple', '--json'])\n"
-        "assert r.exit_code == 3, r.output\n"
+        f"r = CliRunner().invoke(app, ['place', {str(objects)!r}, '-t', 'apple', '--json',"
+        " '--gripper-max-width', '0.1'])\n"
+        "assert r.exit_code == 0, r.output\n"
         "print(','.join(m for m in ('torch', 'open3d', 'rerun', 'cv2') if m in sys.modules))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -274,7 +278,9 @@ def test_field_artifact_holds_every_stage(objects, tmp_path, suffix):
 
 def test_field_exit_3_when_infeasible(objects, tmp_path):
     out = tmp_path / "f.npz"
-    r = runner.invoke(app, ["field", str(objects), "-t", "apple", "-o", str(out)])
+    r = runner.invoke(
+        app, ["field", str(objects), "-t", "apple", "-o", str(out), "--gripper-max-width", "0.05"]
+    )
     assert r.exit_code == 3
     art = read_artifact(out)
     assert art.frames[-1].meta["plan_status"] == "infeasible"

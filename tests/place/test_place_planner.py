@@ -17,7 +17,7 @@ from ecgrasp.place.planner import (
 )
 from ecgrasp.simulate import footprint_distance, footprint_inside, named_layout
 
-WIDE = PlannerParams(gripper_max_width_m=0.1)  # the simulator's box is 0.09 m wide
+WIDE = PlannerParams(gripper_max_width_m=0.1)  # placement only: no simulated object refused
 
 
 def _plan(tab, target="apple", ws=WS, params=None, **kw):
@@ -79,11 +79,16 @@ def test_experiment3_is_two_stages_cup_then_box():
     assert [labels[m["object_id"]] for m in plan["moves"]] == ["cup", "box"]
 
 
-def test_the_default_gripper_refuses_the_simulated_box():
-    scene = named_layout("experiment2")
-    plan = _plan(objects_table_from_scene(scene), ws=scene.workspace_table_m)
+def test_an_interference_object_wider_than_the_gripper_is_refused():
+    tab = table(
+        [(1, "apple", 0.0, 0.0, 0.0, 0.07, 0.07, 0.07), (2, "box", 0.1, 0.0, 0.0, 0.14, 0.09, 0.1)]
+    )
+    plan = _plan(tab)  # default gripper limit 0.085 m
     assert plan["status"] == "infeasible"
-    assert "0.090 m wide, more than the gripper's 0.085 m" in plan["reason"]
+    assert plan["reason"] == (
+        "object 2 (box) is 0.090 m wide, more than the gripper's 0.085 m: it cannot be grasped "
+        "to clear the target"
+    )
     assert plan["moves"] == []
 
 
