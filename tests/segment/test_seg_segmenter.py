@@ -1,5 +1,7 @@
 """The whole per-frame segmentation on rendered scenes."""
 
+import functools
+
 import numpy as np
 import pytest
 from synth_scene import KINECT_SD, Thing, camera_pose, render_depth
@@ -20,9 +22,16 @@ EIGHT = [
 ]
 
 
-def _scene(things=EIGHT, *, noise=0.002, rng=0):
+@functools.cache
+def _rendered(things=tuple(EIGHT), noise=0.002, rng=0):
     T_tc = camera_pose()
-    return render_depth(things, T_tc, noise_m=noise, rng=rng), T_tc
+    depth = render_depth(list(things), T_tc, noise_m=noise, rng=rng)
+    depth.setflags(write=False)
+    return depth, T_tc
+
+
+def _scene():
+    return _rendered()
 
 
 def _centres_in_scene_frame(res, T_tc_true):
