@@ -69,6 +69,17 @@ def main() -> None:
     dets = {b: load_detector(backend=b) for b in ("torch", "opencv")}
     for b, det in dets.items():
         cases.append(("network 300x300", f"ecgrasp {b}", lambda d=det: d.raw(x), rounds))
+
+    def torch_one_thread() -> None:
+        # torch's 2 OpenMP threads thrash when the 2 cores are busy with other work; one
+        # thread is the robust choice on a loaded machine (`ecgrasp detect --threads 1`).
+        torch.set_num_threads(1)
+        try:
+            dets["torch"].raw(x)
+        finally:
+            torch.set_num_threads(THREADS)
+
+    cases.append(("network 300x300", "ecgrasp torch, 1 thread", torch_one_thread, rounds))
     for mode in ("full", "table", "tiles"):
         for b, det in dets.items():
             fn = lambda d=det, m=mode: detect_with_roi(  # noqa: E731
@@ -100,7 +111,11 @@ def main() -> None:
         ratio = ms / ref_ms
         print(f"{case:<30}{impl:<32}{ms:>10.1f}{ratio:>8.2f}")
         out.append({"case": case, "implementation": impl, "median_ms": ms, "ratio": ratio})
-    fastest = min(ms for case, impl, ms in rows if case == "network 300x300" and "ecgrasp" in impl)
+    fastest = min(
+        ms
+        for case, impl, ms in rows
+        if case == "network 300x300" and "ecgrasp" in impl and "1 thread" not in impl
+    )
     print(
         f"fastest ecgrasp backend: {fastest:.1f} ms per 300x300 frame (target <= 30 ms); "
         f"ratio column: to the {'onnxruntime reference' if baseline_ms else 'first row'}"
