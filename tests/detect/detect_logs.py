@@ -39,13 +39,16 @@ def intrinsics(width: int, height: int) -> CameraIntrinsics:
     )
 
 
-def write_log(path: Path, images_rgb: list[np.ndarray]) -> Path:
-    """A ROS 2 MCAP with one rgb8 colour + 16UC1 depth + camera info per image."""
+def write_log(path: Path, images_rgb: list[np.ndarray], *, with_table: bool = True) -> Path:
+    """A ROS 2 MCAP with one rgb8 colour + 16UC1 depth + camera info per image.
+
+    ``with_table=False``: a depth image without any reading (no table to find).
+    """
     from ecgrasp.io.ros2_writer import Ros2McapWriter
 
     h, w = images_rgb[0].shape[:2]
     intr = intrinsics(w, h)
-    depth = table_depth_m(w, h, intr)
+    depth = table_depth_m(w, h, intr) if with_table else np.full((h, w), np.nan, np.float32)
     depth_mm = np.where(np.isfinite(depth), np.round(depth * 1000), 0).astype(np.uint16)
     with Ros2McapWriter(str(path)) as wr:
         for k, im in enumerate(images_rgb):

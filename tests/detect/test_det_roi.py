@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from detect_logs import TABLE_BOX, intrinsics, table_depth_m
 
+from ecgrasp.detect.postprocess import box_iou
 from ecgrasp.detect.roi import merge_detections, table_roi, tile_boxes, touches_inner_edge
 
 
@@ -67,3 +68,37 @@ def test_merge_keeps_best_of_overlapping_same_class_and_drops_unkept():
     )
     kept = merge_detections([a, b])
     assert kept.tolist() == [[1, 0]]
+
+
+def test_tiles_find_the_small_cups_of_a_real_frame(torch_detector):
+    """uois image_0000: the squashed full frame misses the small cups that tiles find."""
+    from detect_logs import load_reference_image
+
+    from ecgrasp.detect.roi import detect_with_roi
+
+    img = load_reference_image("uois/image_0000.npy")
+    full, _ = detect_with_roi(torch_detector, img, mode="full", score_threshold=0.4)
+    tiles, info = detect_with_roi(torch_detector, img, mode="tiles", score_threshold=0.4)
+    assert len(info["crops_xyxy_px"]) == 5 and info["crops_xyxy_px"][0] == [0, 0, 640, 480]
+    assert int(np.sum(full.labels == "cup")) == 0
+    assert int(np.sum(tiles.labels == "cup")) >= 2  # measured 3 (0.89, 0.62, 0.58)
+    # what the full frame finds, tiles find too (same class, IoU >= 0.5)
+    for b, lb in zip(full.boxes_xyxy_px, full.labels, strict=True):
+        same = tiles.boxes_xyxy_px[tiles.labels == lb]
+        assert len(same) and box_iou(b, same).max() >= 0.5, lb
+
+
+def test_roi_table_without_a_table_falls_back_to_the_full_frame(tmp_path):
+    from detect_logs import load_reference_image, write_log
+    from typer.testing import CliRunner
+
+    from cli.app import app
+    from ecgrasp.io.artifact import read_artifact
+
+    log = write_log(tmp_path / "flat.mcap", [load_reference_image("coffee.png")], with_table=False)
+    out = tmp_path / "det.npz"
+    r = CliRunner().invoke(app, ["detect", str(log), "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    fr = read_artifact(out).frames[0]
+    assert fr.meta["roi"] == "full" and fr.meta["reason"].startswith("no table plane")
+    assert "cup" in set(fr.tables["detections"]["label"])
