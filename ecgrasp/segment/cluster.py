@@ -291,3 +291,41 @@ def sparse_clusters(
     lut[good] = np.arange(1, int(good.sum()) + 1, dtype=np.int32)
     out.ravel()[idx] = lut[comp.ravel()[cell]]
     return out, int(good.sum())
+
+
+def flying_pixels(depth_m: np.ndarray, *, edge_m: float = 0.015, share: float = 0.25) -> np.ndarray:
+    """Mixed ("flying") pixels at depth edges: readings between the two surfaces of an edge.
+
+    A time-of-flight pixel straddling the rim of a near object and a far one reads a depth in
+    between; a chain of them can bridge the gap between two objects standing a centimetre
+    apart. A pixel is flying when, along one of the four directions through it, its two
+    neighbours differ by more than ``edge_m`` (an edge) and its own depth lies between them,
+    at least ``share`` of that difference away from both.
+
+    Parameters
+    ----------
+    depth_m : ndarray, (H, W) float
+        Depth in metres, NaN = no reading.
+
+    Returns
+    -------
+    ndarray, (H, W) bool
+    """
+    z = np.asarray(depth_m, dtype=np.float32)
+    h, w = z.shape
+    out = np.zeros((h, w), dtype=bool)
+    c = z[1:-1, 1:-1]
+    pairs = (
+        (z[1:-1, :-2], z[1:-1, 2:]),
+        (z[:-2, 1:-1], z[2:, 1:-1]),
+        (z[:-2, :-2], z[2:, 2:]),
+        (z[:-2, 2:], z[2:, :-2]),
+    )
+    with np.errstate(invalid="ignore"):
+        for a, b in pairs:
+            jump = np.abs(b - a)
+            lo = np.minimum(a, b)
+            hi = np.maximum(a, b)
+            margin = share * jump
+            out[1:-1, 1:-1] |= (jump > edge_m) & (c > lo + margin) & (c < hi - margin)
+    return out

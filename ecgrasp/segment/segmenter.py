@@ -11,6 +11,7 @@ import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.segment.cluster import (
+    flying_pixels,
     grid_components,
     merge_overlapping,
     relabel_by_size,
@@ -56,6 +57,8 @@ class SegmentParams:
     # second pass for sparse, noisy objects (dark objects under a ToF camera): leftover points
     # binned on this grid in the table plane; 0 disables it
     sparse_cell_m: float = 0.01
+    # drop mixed pixels between the two sides of a depth edge (they bridge 1 cm gaps)
+    drop_flying_pixels: bool = True
 
 
 @dataclass
@@ -296,6 +299,8 @@ def segment_frame(
         xy_m=xy_ws,
         polygon_m=hull if len(hull) >= 3 else None,
     )
+    if p.drop_flying_pixels:
+        keep &= ~flying_pixels(pts_cam[..., 2])
     timings["passthrough"] = _ms(t0)
 
     t0 = time.perf_counter()
