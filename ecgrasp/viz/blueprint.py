@@ -79,14 +79,23 @@ def default_blueprint(
 
 
 def eye_behind_camera(
-    T_world_from_camera: np.ndarray, target_m: Sequence[float], *, back_off: float = 0.35
+    T_world_from_camera: np.ndarray,
+    target_m: Sequence[float],
+    *,
+    back_off: float = 0.35,
+    turn_rad: float = 0.5,
+    rise_m: float = 0.2,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A 3-D eye a little behind and above the camera, looking at ``target_m``.
+    """A 3-D eye behind, beside and above the camera, looking at ``target_m`` (Z-up world).
 
-    Returns ``(eye_position_m, look_target_m)``, (3,) each: the eye sits on the line from the
-    target through the camera, ``back_off`` times the camera's distance further out, so the
-    view opens like the camera's own with its frustum in sight.
+    Returns ``(eye_position_m, look_target_m)``, (3,) each. The eye starts on the line from the
+    target through the camera, ``back_off`` times the camera's distance further out, is turned
+    ``turn_rad`` about the vertical through the target (so the camera frustum does not block the
+    view and heights show) and raised by ``rise_m``.
     """
     cam = np.asarray(T_world_from_camera, dtype=np.float64)[:3, 3]
     target = np.asarray(target_m, dtype=np.float64).reshape(3)
-    return cam + back_off * (cam - target), target
+    d = (1.0 + back_off) * (cam - target)
+    c, s = np.cos(turn_rad), np.sin(turn_rad)
+    d = np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2] + rise_m])
+    return target + d, target

@@ -23,7 +23,7 @@ WORLD_BASE = "base"
 WORLD_CAMERA = "camera"
 
 # Where the image plane of the frustum is drawn, metres in front of the camera.
-IMAGE_PLANE_DISTANCE_M = 0.15
+IMAGE_PLANE_DISTANCE_M = 0.08
 
 
 def log_world(
@@ -54,7 +54,7 @@ def log_world(
         rec.log(
             ent.BASE,
             rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]),
-            rr.TransformAxes3D(0.1, show_frame=True),
+            rr.TransformAxes3D(0.1, show_frame=False),
             static=True,
         )
 
@@ -99,7 +99,11 @@ def log_camera(
     if color_rgb is not None:
         rec.log(ent.COLOR, rr.Image(np.asarray(color_rgb, dtype=np.uint8), color_model="RGB"))
     if depth_m is not None:
-        rec.log(ent.DEPTH, rr.DepthImage(depth_to_mm(depth_m), meter=1000.0))
+        # Grey: the depth cloud is the backdrop; the objects carry the colours in 3-D.
+        rec.log(
+            ent.DEPTH,
+            rr.DepthImage(depth_to_mm(depth_m), meter=1000.0, colormap="grayscale"),
+        )
 
 
 def log_rgbd_frame(
