@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 SAMPLE := sample_data/experiment3.mcap
 
-.PHONY: setup demo test lint format bench sample-data clean system-deps
+.PHONY: setup demo test lint format bench sample-data screenshots clean system-deps
 
 setup: system-deps $(STAMP)
 
@@ -47,6 +47,10 @@ format: setup
 
 bench: setup
 	$(BIN)/python bench/run_all.py
+
+# Viewer screenshots for docs/viz.md (needs chromium: apt-get install -y chromium).
+screenshots: setup
+	$(BIN)/python bench/viz_screenshots.py
 
 sample-data: setup
 	$(BIN)/ecgrasp simulate --layout experiment3 --frames 3 -o $(SAMPLE) --overwrite
