@@ -69,3 +69,16 @@ def test_a_depth_jump_splits_neighbouring_pixels():
     labels, n = grid_components(pts, np.ones((3, 4), bool), tolerance_m=0.01)
     assert n == 2
     assert len(set(labels[:, :2].ravel())) == 1 and len(set(labels[:, 2:].ravel())) == 1
+
+
+def test_flying_pixels_are_the_readings_between_the_two_sides_of_an_edge():
+    from ecgrasp.segment.cluster import flying_pixels
+
+    z = np.full((5, 9), 1.0, np.float32)
+    z[:, 5:] = 1.10  # a 10 cm depth edge between columns 4 and 5 ...
+    z[2, 4] = 1.05  # ... with one mixed reading on it
+    z[0, 1] = 1.03  # a noise spike on the flat part: above both neighbours, not between
+    z[4, :] = np.linspace(1.0, 1.016, 9)  # a gentle ramp: 2 mm steps, no edge
+    fly = flying_pixels(z)
+    assert fly[2, 4]
+    assert fly.sum() == 1
