@@ -31,6 +31,13 @@ def detect(
         str | None,
         typer.Option("--classes", help="Keep only these classes, e.g. apple,cup (default all)."),
     ] = None,
+    exclude: Annotated[
+        str,
+        typer.Option(
+            "--exclude",
+            help="Drop these classes (default: dining table, which is no object; '' keeps all).",
+        ),
+    ] = "dining table",
     score: Annotated[
         float, typer.Option("--score", min=0.0, max=1.0, help="Minimum detection score.")
     ] = 0.4,
@@ -106,6 +113,7 @@ def detect(
         log,
         output,
         classes=parse_classes(classes),
+        exclude=parse_classes(exclude) or (),
         score_threshold=score,
         iou_threshold=iou,
         roi=roi.value,

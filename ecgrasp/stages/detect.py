@@ -27,6 +27,9 @@ from ecgrasp.io.artifact import Artifact, ArtifactFrame, DisplayMessage, write_a
 from ecgrasp.io.atomic import check_output_path
 
 STAGE = "detect"
+# COCO classes dropped by default: the table itself is no object to move or grasp, and its box
+# (often the whole frame) would hand the segment stage every point left over.
+DEFAULT_EXCLUDE: tuple[str, ...] = ("dining table",)
 ANNOTATION_TOPIC = "/ecgrasp/detect/annotations"
 
 _POINT2 = {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}}}
@@ -151,6 +154,7 @@ def run_detect(
     output: str | os.PathLike,
     *,
     classes: Sequence[str] | None = None,
+    exclude: Sequence[str] = DEFAULT_EXCLUDE,
     score_threshold: float = 0.4,
     iou_threshold: float = 0.5,
     roi: str = "table",
@@ -175,6 +179,8 @@ def run_detect(
         ``.mcap`` or ``.npz`` artifact to write (atomically).
     classes : sequence of str, optional
         Keep only these class names (default: all).
+    exclude : sequence of str
+        Drop these class names (default ``("dining table",)``; applied after ``classes``).
     score_threshold, iou_threshold : float
         Minimum score; per-class NMS IoU.
     roi : {"table", "full", "tiles"}
@@ -209,6 +215,15 @@ def run_detect(
     out_path = check_output_path(output, overwrite=overwrite)
     detector = load_detector(weights, backend=backend, num_threads=num_threads)
     class_ids = detector.class_ids_of(classes) if classes else None
+    # the default list is skipped quietly by weights without those classes; a user's is checked
+    drop = (
+        [n for n in exclude if n in detector.class_names]
+        if tuple(exclude) == DEFAULT_EXCLUDE
+        else list(exclude)
+    )
+    if drop:
+        keep_ids = class_ids if class_ids is not None else np.arange(1, len(detector.class_names))
+        class_ids = np.setdiff1d(keep_ids, detector.class_ids_of(drop))
     log_p = Path(log_path)
     records: list[ArtifactFrame] = []
     display: list[DisplayMessage] = []
@@ -246,6 +261,7 @@ def run_detect(
         "stage": STAGE,
         "parameters": {
             "classes": list(classes) if classes else None,
+            "exclude": list(exclude),
             "score_threshold": score_threshold,
             "iou_threshold": iou_threshold,
             "roi": roi,

@@ -50,6 +50,7 @@ def test_detect_finds_the_cup_in_every_frame(detected):
             # not exactly mirror-symmetric, hence IoU rather than equality)
             assert float(t["score"][i]) > 0.9
             assert box_iou(np.array([600 - 413, 21, 600 - 173, 249.0]), box[None])[0] > 0.9
+        assert "dining table" not in set(t["label"])  # excluded by default (0.78 on frame 0)
         assert fr.meta["image_width"] == 600 and fr.meta["image_height"] == 400
         assert fr.meta["status"] == "ok" and "total" in fr.meta["timings_ms"]
     assert art.provenance["stage"] == "detect"
@@ -193,10 +194,29 @@ def test_real_ros2_log_frame_matches_the_reference(tmp_path, reference_detection
     out = tmp_path / "real.npz"
     r = runner.invoke(
         app,
-        ["detect", str(log), "-o", str(out), "--frames", "0", "--roi", "full", "--score", "0.3"],
+        [
+            "detect",
+            str(log),
+            "-o",
+            str(out),
+            "--frames",
+            "0",
+            "--roi",
+            "full",
+            "--score",
+            "0.3",
+            "--exclude",
+            "",
+        ],
     )
     assert r.exit_code == 0, r.output
     t = read_artifact(out).frames[0].tables["detections"]
     ref = reference_detections["uois/image_0000.npy"]
     assert sorted(t["label"]) == sorted(d["label"] for d in ref)
     np.testing.assert_allclose(np.sort(t["score"]), np.sort([d["score"] for d in ref]), atol=0.01)
+
+
+def test_unknown_excluded_class_is_named(coffee_log, tmp_path):
+    r = runner.invoke(app, ["detect", str(coffee_log), "-o", str(tmp_path / "x.mcap"),
+                            "--exclude", "tables"])  # fmt: skip
+    assert r.exit_code == 1 and "class 'tables' is not one the detector knows" in str(r.exception)
