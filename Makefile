@@ -27,11 +27,11 @@ $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	# torch is pinned (==2.13.0) in pyproject.toml: a looser pin would pull a multi-GB CUDA build.
-	$(BIN)/python -m pip install -q -e ".[dev]"
+	$(BIN)/python -m pip install -q -e ".[dev,ray]"
 	@touch $(STAMP)
 
 demo: setup
-	$(BIN)/ecgrasp info $(SAMPLE)
+	$(BIN)/ecgrasp place $(SAMPLE) --overwrite
 
 test: setup
 	$(BIN)/ruff check ecgrasp cli tests bench

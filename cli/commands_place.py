@@ -13,6 +13,13 @@ from typing import Annotated
 import typer
 
 from cli.output import emit_json, say
+from cli.rerun_options import (
+    RerunFlag,
+    RerunUrlOption,
+    RrdOption,
+    check_rerun_options,
+    emit_to_rerun,
+)
 
 EXIT_NOT_PLANNED = 3
 
@@ -27,6 +34,11 @@ class Method(StrEnum):
 class PlaceYaw(StrEnum):
     keep = "keep"
     free = "free"
+
+
+class Executor(StrEnum):
+    process = "process"
+    ray = "ray"
 
 
 def parse_workspace(value: str | None) -> tuple[float, float, float, float] | None:
@@ -109,75 +121,430 @@ def params_from_options(**kw) -> object:
     return PlannerParams(field=FieldParams(mu=mu), **kw)
 
 
+InputsArg = Annotated[
+    list[Path],
+    typer.Argument(
+        help="Recorded logs (.mcap, rosbag2 directory, .bag), directories of logs, or an objects "
+        "artifact from 'ecgrasp fit-ellipses' (or a segment artifact).",
+        show_default=False,
+        metavar="INPUT...",
+    ),
+]
+
+
 def place(
-    objects: Annotated[Path, typer.Argument(help="Objects artifact from 'ecgrasp fit-ellipses'.")],
-    target: TargetOpt,
+    inputs: InputsArg,
+    target: Annotated[
+        str | None,
+        typer.Option(
+            "--target",
+            "-t",
+            callback=lambda v: None if v is None else check_target(v),
+            help="The object to grasp: a class label (the highest-scoring one), id:N, or "
+            "pixel:U,V. Default: the configuration's pipeline.target, else the log's metadata.",
+        ),
+    ] = None,
     output: Annotated[
-        Path | None, typer.Option("-o", "--output", help="Plan JSON to write.")
+        Path | None,
+        typer.Option(
+            "-o",
+            "--output",
+            help="Plan JSON to write (default: <log>.plan.json next to the log); a directory "
+            "when several logs are given.",
+        ),
+    ] = None,
+    config: Annotated[
+        Path | None, typer.Option("--config", help="TOML configuration file (ecgrasp config).")
     ] = None,
     method: Annotated[
-        Method,
+        Method | None,
         typer.Option(
             "--method",
-            help="ellipse (ours), rect-apf (Zhao et al.), rsc (Stilman et al.), circle.",
+            help="ellipse (ours, default), rect-apf (Zhao et al.), rsc (Stilman et al.), circle.",
         ),
-    ] = Method.ellipse,
-    dt: DtOpt = 0.15,
-    mu: MuOpt = 1.0,
+    ] = None,
+    dt: Annotated[
+        float | None,
+        typer.Option("--dt", min=1e-6, help="Dt (m): objects nearer the target are moved [0.15]."),
+    ] = None,
+    mu: Annotated[
+        float | None, typer.Option("--mu", min=1e-9, help="μ, weight of the attractive field [1].")
+    ] = None,
     clearance: Annotated[
-        float,
-        typer.Option("--clearance", min=0.0, help="Gap kept to every other footprint (m)."),
-    ] = 0.01,
-    resolution: ResolutionOpt = 0.005,
+        float | None,
+        typer.Option("--clearance", min=0.0, help="Gap kept to every other footprint (m) [0.01]."),
+    ] = None,
+    resolution: Annotated[
+        float | None,
+        typer.Option("--resolution", min=1e-4, help="Grid step of the search (m) [0.005]."),
+    ] = None,
     place_yaw: Annotated[
-        PlaceYaw,
-        typer.Option("--place-yaw", help="keep the object's yaw, or let the planner pick it."),
-    ] = PlaceYaw.keep,
+        PlaceYaw | None,
+        typer.Option(
+            "--place-yaw", help="keep the object's yaw (default), or let the planner pick it."
+        ),
+    ] = None,
     gripper_max_width: Annotated[
-        float,
-        typer.Option("--gripper-max-width", min=1e-6, help="Widest graspable width (m)."),
-    ] = 0.085,
+        float | None,
+        typer.Option("--gripper-max-width", min=1e-6, help="Widest graspable width (m) [0.085]."),
+    ] = None,
     workspace: WorkspaceOpt = None,
-    frame: FrameOpt = None,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the rsc sampling.")] = 0,
+    frame: Annotated[
+        int | None,
+        typer.Option(
+            "--frame", min=0, help="Plan on this frame alone (default: fuse the first --fuse)."
+        ),
+    ] = None,
+    fuse: Annotated[
+        int | None,
+        typer.Option("--fuse", min=1, help="Fuse the first K valid frames (median depth) [5]."),
+    ] = None,
+    no_detect: Annotated[
+        bool,
+        typer.Option(
+            "--no-detect", help="Skip the SSD detector: every object is a clustered 'unknown'."
+        ),
+    ] = False,
+    save_stages: Annotated[
+        Path | None,
+        typer.Option(
+            "--save-stages",
+            file_okay=False,
+            help="Also write every stage's artifact (detections, segment, objects, field) here.",
+        ),
+    ] = None,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="Worker processes (batch).")] = 1,
+    executor: Annotated[
+        Executor, typer.Option("--executor", help="process (default) or ray (batch).")
+    ] = Executor.process,
+    address: Annotated[
+        str | None,
+        typer.Option("--address", help="Ray cluster to join (--executor ray); default local."),
+    ] = None,
+    seed: Annotated[
+        int | None, typer.Option("--seed", help="Seed of RANSAC and the rsc sampling [0].")
+    ] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only the plan JSON.")] = False,
+    json_out: Annotated[
+        bool,
+        typer.Option("--json", help="Print only the plan JSON (a batch: one JSON line per log)."),
+    ] = False,
+    rerun: RerunFlag = False,
+    rrd: RrdOption = None,
+    rerun_url: RerunUrlOption = None,
 ) -> None:
     """Plan where to put each interference object, in order, then the grasp of the target.
 
+    From a recorded log it runs detect → segment → fit-ellipses → field → place in one
+    process; from an objects artifact it plans directly. Several logs (or a directory of
+    logs) make a batch: one plan per log, a bad log is reported and skipped.
+
     Exit code 0 when the plan is ok or nothing is in the way, 3 when it is infeasible or the
-    target is not found (the plan is still written and printed).
+    target is not found (the plan is still written and printed), 1 for bad input (in a batch:
+    when any log failed).
 
-    Example: ecgrasp place objects.mcap --target apple -o plan.json --place-yaw free
+    Example: ecgrasp place sample_data/experiment3.mcap --target apple
+
+    Example: ecgrasp place logs/ -o plans/ --target apple --jobs 2 --json
     """
-    from ecgrasp.stages.place import run_place
+    from ecgrasp.batch import expand_inputs
 
+    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)
     ws = parse_workspace(workspace)
-    params = params_from_options(
-        method=method.value,
-        dt_m=dt,
-        mu=mu,
-        clearance_m=clearance,
-        resolution_m=resolution,
-        place_yaw=place_yaw.value,
-        gripper_max_width_m=gripper_max_width,
-    )
-    plan = run_place(
-        objects,
-        output,
+    overrides = {
+        "place": {
+            "method": None if method is None else method.value,
+            "dt_m": dt,
+            "clearance_m": clearance,
+            "resolution_m": resolution,
+            "place_yaw": None if place_yaw is None else place_yaw.value,
+            "gripper_max_width_m": gripper_max_width,
+        },
+        "field": {"mu": mu},
+        "pipeline": {"fuse": fuse, "seed": seed},
+        "segment": {"workspace_m": ws},
+    }
+    logs = expand_inputs(inputs)
+    if len(logs) > 1 or (len(inputs) == 1 and _is_log_directory(inputs[0])):
+        _batch(
+            logs,
+            output=output,
+            config=config,
+            overrides=overrides,
+            target=target,
+            frame=frame,
+            detect=not no_detect,
+            overwrite=overwrite,
+            jobs=jobs,
+            executor=executor.value,
+            address=address,
+            json_out=json_out,
+        )
+        return
+    plan, artifacts, written = _place_one(
+        logs[0],
+        output=output,
+        config=config,
+        overrides=overrides,
         target=target,
-        params=params,
-        frame_index=frame,
+        frame=frame,
+        detect=not no_detect,
+        save_stages=save_stages,
         workspace_table_m=ws,
         overwrite=overwrite,
-        rng=seed,
     )
     if json_out:
         emit_json(plan)
     else:
-        _say_plan(plan, output)
+        _say_plan(plan, written)
+    emit_to_rerun(
+        rerun=rerun,
+        rrd=rrd,
+        rerun_url=rerun_url,
+        overwrite=overwrite,
+        artifacts=artifacts,
+        plan=plan,
+        log=None if _artifact_stage(logs[0]) else logs[0],
+    )
     if plan["status"] in ("infeasible", "target_not_found"):
         raise typer.Exit(EXIT_NOT_PLANNED)
+
+
+def _artifact_stage(path: Path) -> str | None:
+    from ecgrasp.io.artifact import artifact_stage
+
+    return artifact_stage(path)
+
+
+def _is_log_directory(p: Path) -> bool:
+    return p.is_dir() and not (p / "metadata.yaml").is_file()
+
+
+def _default_plan_path(log: Path) -> Path:
+    from ecgrasp.batch import PLAN_SUFFIX
+
+    stem = log.name if log.is_dir() else log.stem
+    return log.parent / f"{stem}{PLAN_SUFFIX}"
+
+
+def _config(config: Path | None, overrides: dict) -> object:
+    from ecgrasp.config import load_config
+
+    cfg = load_config(config)
+    for section, values in overrides.items():
+        cfg = cfg.with_overrides(section, **values)
+    return cfg
+
+
+def _place_one(
+    path: Path,
+    *,
+    output: Path | None,
+    config: Path | None,
+    overrides: dict,
+    target: str | None,
+    frame: int | None,
+    detect: bool,
+    save_stages: Path | None,
+    workspace_table_m,
+    overwrite: bool,
+) -> tuple[dict, list, Path | None]:
+    """Plan one input (log or artifact): the plan, the artifacts made on the way, the file."""
+    from ecgrasp.config import build_records
+    from ecgrasp.io.atomic import check_output_path
+    from ecgrasp.place.plan import validate_plan
+    from ecgrasp.stages.place import write_plan
+
+    cfg = _config(config, overrides)
+    stage = _artifact_stage(path)
+    # a log's plan goes next to the log by default; an artifact's only where -o says
+    out = output if output is not None or stage is not None else _default_plan_path(path)
+    if out is not None:
+        check_output_path(out, overwrite=overwrite)
+    if stage is None:
+        from ecgrasp.stages.pipeline import run_pipeline
+
+        result = run_pipeline(
+            path,
+            config=cfg,
+            target=target,
+            frame=frame,
+            detect=detect,
+            save_stages=save_stages,
+            overwrite=overwrite,
+        )
+        plan, artifacts = result.plan, list(result.artifacts.values())
+    else:
+        if save_stages is not None:
+            raise typer.BadParameter(
+                "--save-stages works when planning from a log, not from an artifact"
+            )
+        plan, artifacts = _place_from_artifact(
+            path,
+            stage,
+            cfg=build_records(cfg),
+            target=target or cfg.get("pipeline", "target"),
+            frame=frame,
+            workspace_table_m=workspace_table_m,
+        )
+    if out is not None:
+        write_plan(out, plan, overwrite=overwrite)
+    else:
+        validate_plan(plan)
+    return plan, artifacts, out
+
+
+def _place_from_artifact(
+    path: Path, stage: str, *, cfg: dict, target: str | None, frame: int | None, workspace_table_m
+) -> tuple[dict, list]:
+    from ecgrasp.errors import ArtifactError
+    from ecgrasp.io.artifact import Artifact, read_artifact
+    from ecgrasp.stages.fit import fit_frame
+    from ecgrasp.stages.place import plan_record, select_frame
+
+    if stage not in ("fit-ellipses", "segment"):
+        raise ArtifactError(
+            f"{path} is a '{stage}' artifact; place takes a log, an objects artifact "
+            "(fit-ellipses) or a segment artifact"
+        )
+    art = read_artifact(path, expect_stage=stage)
+    fr = select_frame(art, path, frame)
+    artifacts = [art]
+    if stage == "segment":
+        fr = fit_frame(fr, rect=cfg["fit"].rect)
+        artifacts.append(Artifact(stage="fit-ellipses", provenance=art.provenance, frames=[fr]))
+    if not target:
+        objects = fr.tables.get("objects", {})
+        found = ", ".join(
+            f"id:{int(i)} {lab}"
+            for i, lab in zip(objects.get("id", []), objects.get("label", []), strict=False)
+        )
+        raise typer.BadParameter(
+            f"give --target LABEL, id:N or pixel:U,V (objects in {path.name}: {found or 'none'})",
+            param_hint="'--target'",
+        )
+    result = plan_record(
+        fr,
+        path=path,
+        default_log=str(art.provenance.get("input", {}).get("path", path)),
+        target=target,
+        params=cfg["place"],
+        workspace_table_m=workspace_table_m,
+        rng=cfg["pipeline"].seed,
+    )
+    plan = result.plan
+    plan["input"] = {"path": str(path), "size_bytes": path.stat().st_size}
+    return plan, artifacts
+
+
+def _batch(
+    logs: list[Path],
+    *,
+    output: Path | None,
+    config: Path | None,
+    overrides: dict,
+    target: str | None,
+    frame: int | None,
+    detect: bool,
+    overwrite: bool,
+    jobs: int,
+    executor: str,
+    address: str | None,
+    json_out: bool,
+) -> None:
+    import json
+    import sys
+
+    from ecgrasp.batch import BatchJob, JobSettings, make_jobs, run_batch
+    from ecgrasp.errors import ConfigError
+
+    _config(config, overrides)  # a bad configuration fails once, before any job
+    if output is not None:
+        if output.exists() and not output.is_dir():
+            raise ConfigError(f"-o {output}: with several logs, -o must be a directory")
+        output.mkdir(parents=True, exist_ok=True)
+        batch_jobs = make_jobs(logs, output)
+    else:
+        batch_jobs = [BatchJob(str(p), str(_default_plan_path(p))) for p in logs]
+    settings = JobSettings(
+        config_path=None if config is None else str(config),
+        overrides={s: {k: v for k, v in d.items() if v is not None} for s, d in overrides.items()},
+        target=target,
+        frame=frame,
+        detect=detect,
+        overwrite=overwrite,
+    )
+    bar = ProgressBar(len(batch_jobs))
+
+    def on_result(rec: dict) -> None:
+        bar.update(rec)
+        if json_out:
+            sys.stdout.write(json.dumps(rec) + "\n")
+            sys.stdout.flush()
+        elif rec["status"] == "error":
+            sys.stderr.write(f"error: {rec['input']}: {rec['reason']}\n")
+
+    try:
+        records = run_batch(
+            batch_jobs,
+            settings,
+            workers=jobs,
+            executor=executor,
+            address=address,
+            on_result=on_result,
+        )
+    except KeyboardInterrupt:
+        bar.close()
+        sys.stderr.write("interrupted: the plans written so far are complete; re-run to finish\n")
+        raise typer.Exit(130) from None
+    bar.close()
+    counts: dict[str, int] = {}
+    for r in records:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    summary = ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
+    sys.stderr.write(f"{len(records)} logs: {summary}\n")
+    if counts.get("error"):
+        raise typer.Exit(1)
+    if counts.get("infeasible") or counts.get("target_not_found"):
+        raise typer.Exit(EXIT_NOT_PLANNED)
+
+
+class ProgressBar:
+    """``[#####.....] 5/10 ok 4 error 1 ETA 12 s`` on stderr, only when stderr is a terminal."""
+
+    def __init__(self, total: int) -> None:
+        import sys
+        import time
+
+        self.total = total
+        self.done = 0
+        self.failed = 0
+        self.t0 = time.monotonic()
+        self.tty = sys.stderr.isatty()
+
+    def update(self, rec: dict) -> None:
+        import sys
+        import time
+
+        self.done += 1
+        self.failed += rec["status"] == "error"
+        if not self.tty:
+            return
+        elapsed = time.monotonic() - self.t0
+        eta = elapsed / self.done * (self.total - self.done)
+        width = 24
+        fill = int(width * self.done / max(self.total, 1))
+        sys.stderr.write(
+            f"\r[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} "
+            f"failed {self.failed} ETA {eta:4.0f} s"
+        )
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        import sys
+
+        if self.tty and self.done:
+            sys.stderr.write("\n")
 
 
 def _fmt(v: list[float] | None) -> str:
@@ -187,6 +554,24 @@ def _fmt(v: list[float] | None) -> str:
 def _say_plan(plan: dict, output: Path | None) -> None:
     say(f"status: {plan['status']}" + (f" ({plan['reason']})" if plan["reason"] else ""))
     labels = {o["id"]: o["label"] for o in plan["objects"]}
+    tid = plan.get("target_id")
+    if tid is not None:
+        src = plan.get("pipeline", {}).get("target_source")
+        say(f"target: object {tid} ({labels.get(tid, '?')})" + (f", from {src}" if src else ""))
+        in_way = sorted(
+            (o for o in plan["objects"] if o["interference"]),
+            key=lambda o: o["distance_to_target_m"],
+        )
+        say(
+            "in the way: "
+            + (
+                ", ".join(
+                    f"object {o['id']} ({o['label']}) at {o['distance_to_target_m']:.3f} m"
+                    for o in in_way
+                )
+                or "nothing"
+            )
+        )
     for m in plan["moves"]:
         say(
             f"move {m['step']}: object {m['object_id']} ({labels[m['object_id']]}) "

@@ -188,7 +188,8 @@ def test_wrong_artifact_stage_is_one_line(tmp_path):
     r = subprocess.run([ECGRASP, "place", str(p), "-t", "apple"], capture_output=True, text=True)
     assert r.returncode == 1
     assert r.stderr.strip() == (
-        f"error: {p} is a 'detect' artifact but a 'fit-ellipses' artifact is needed here"
+        f"error: {p} is a 'detect' artifact; place takes a log, an objects artifact "
+        "(fit-ellipses) or a segment artifact"
     )
 
 

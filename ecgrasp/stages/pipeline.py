@@ -1,0 +1,397 @@
+"""The whole pipeline in one process: log → detect → segment → fit-ellipses → place → plan.
+
+``ecgrasp place LOG`` calls :func:`run_pipeline`. Every stage builds the same records as its
+own command (``detect_frame``, ``segment_log_frame``, ``fit_frame``, ``plan_record``), so the
+plan is identical whether the stages run here in one go or one at a time from artifacts
+(``--save-stages DIR`` writes them; ``ecgrasp place DIR/objects.mcap`` starts from there).
+
+Frames: a log of a static scene has many noisy frames. ``frame`` picks one; otherwise the first
+``fuse`` frames with valid depth are fused (per-pixel median, :mod:`ecgrasp.fusion`) before
+segmentation; detection runs on the colour image of the first of them.
+
+Target: the ``target`` argument (command line), else the configuration's ``pipeline.target``,
+else the log's own metadata (record ``ecgrasp.scene``: ``target`` label and, optionally,
+``target_center_base_m``, which the simulator writes); else :class:`TargetMissingError` listing the
+objects found.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ecgrasp.camera import RGBDFrame
+from ecgrasp.config import Config, build_records
+from ecgrasp.errors import ConfigError, EcgraspError, LogReadError
+from ecgrasp.fusion import fuse_depth, valid_fraction
+from ecgrasp.io.artifact import Artifact, ArtifactFrame, DisplayMessage, write_artifact
+from ecgrasp.io.atomic import check_output_path
+
+#: A frame is "valid" for fusion when at least this share of its pixels has a depth reading.
+MIN_VALID_DEPTH_SHARE = 0.2
+#: A metadata target position picks the object whose centre is within this distance of it.
+TARGET_POSITION_TOLERANCE_M = 0.05
+#: Artifact file names under ``--save-stages DIR``.
+STAGE_FILES = {
+    "detect": "detections.mcap",
+    "segment": "segment.mcap",
+    "fit-ellipses": "objects.mcap",
+    "field": "field.mcap",
+}
+SCENE_METADATA = "ecgrasp.scene"
+
+
+class TargetMissingError(EcgraspError):
+    """No target was given anywhere (command line, configuration, log metadata)."""
+
+
+@dataclass
+class PipelineResult:
+    """What :func:`run_pipeline` produced: the plan and, in memory, every stage's artifact."""
+
+    plan: dict[str, Any]
+    artifacts: dict[str, Artifact]
+    display: list[DisplayMessage]
+    target_source: str
+
+
+def _version() -> str:
+    from ecgrasp import __version__
+
+    return __version__
+
+
+def _input_size(p: Path) -> int:
+    if p.is_dir():
+        return sum(f.stat().st_size for f in p.rglob("*") if f.is_file())
+    return p.stat().st_size
+
+
+def select_frames(log: Any, *, frame: int | None, fuse: int) -> tuple[RGBDFrame, list[int]]:
+    """The frame to plan on: frame ``frame``, or the fusion of the first ``fuse`` valid ones.
+
+    Returns the (possibly fused) frame, with the index and timestamp of its first source frame,
+    and the indices of the frames it was made from.
+    """
+    if frame is not None:
+        for fr in log.frames(indices=[frame]):
+            return fr, [fr.index]
+        n = log.describe().frame_count
+        raise ConfigError(f"--frame {frame}: the log has {n} frames (0-{max(n - 1, 0)})")
+    picked: list[RGBDFrame] = []
+    for fr in log.frames():
+        if valid_fraction(fr.depth_m) >= MIN_VALID_DEPTH_SHARE:
+            picked.append(fr)
+            if len(picked) >= fuse:
+                break
+    if not picked:
+        raise LogReadError(
+            f"no frame of {log.path} has depth readings on {MIN_VALID_DEPTH_SHARE:.0%} of its "
+            "pixels; check the depth topic (--depth-topic) or pick a frame with --frame"
+        )
+    first = picked[0]
+    if len(picked) == 1:
+        return first, [first.index]
+    fused = fuse_depth([f.depth_m for f in picked])
+    extras = {**first.extras, "fused_frames": [f.index for f in picked]}
+    return replace(first, depth_m=fused, extras=extras), [f.index for f in picked]
+
+
+def _metadata_target(metadata: dict[str, dict[str, str]]) -> tuple[str | None, list | None]:
+    rec = metadata.get(SCENE_METADATA, {})
+    label = rec.get("target") or None
+    pos = None
+    if rec.get("target_center_base_m"):
+        try:
+            v = json.loads(rec["target_center_base_m"])
+            if isinstance(v, list) and len(v) == 3 and all(isinstance(x, int | float) for x in v):
+                pos = [float(x) for x in v]
+        except (json.JSONDecodeError, TypeError):
+            pos = None
+    return label, pos
+
+
+def resolve_target(
+    objects_record: ArtifactFrame,
+    *,
+    cli_target: str | None,
+    config_target: str | None,
+    metadata: dict[str, dict[str, str]],
+) -> tuple[str, str]:
+    """The target specification to plan with, and where it came from.
+
+    A metadata target whose label no object carries (the detector did not recognise the
+    object) is found by its recorded position instead: the object whose centre is nearest
+    ``target_center_base_m`` within :data:`TARGET_POSITION_TOLERANCE_M`, as ``id:N``.
+    """
+    if cli_target:
+        return cli_target, "command line"
+    if config_target:
+        return config_target, "configuration"
+    objects = objects_record.tables.get("objects", {})
+    labels = [str(x) for x in objects.get("label", [])]
+    ids = [int(x) for x in objects.get("id", [])]
+    label, pos = _metadata_target(metadata)
+    if label and label in labels:
+        return label, f"log metadata ({SCENE_METADATA}.target)"
+    T_bt = objects_record.meta.get("T_base_from_table")
+    if pos is not None and T_bt is not None and ids:
+        T = np.asarray(T_bt, dtype=np.float64)
+        p_table = np.linalg.solve(T, np.array([*pos, 1.0]))[:3]
+        centers = np.asarray(objects["center_table_m"], dtype=np.float64)
+        d = np.linalg.norm(centers[:, :2] - p_table[:2], axis=1)
+        k = int(np.argmin(d))
+        if d[k] <= TARGET_POSITION_TOLERANCE_M:
+            return f"id:{ids[k]}", (
+                f"log metadata ({SCENE_METADATA}.target_center_base_m, the {label or 'target'} "
+                f"at {d[k] * 1000:.0f} mm)"
+            )
+    found = ", ".join(f"id:{i} {lab}" for i, lab in zip(ids, labels, strict=True)) or "none"
+    why = f"the log names '{label}' but no object matches it; " if label else ""
+    raise TargetMissingError(
+        f"no target given: {why}pass --target LABEL, id:N or pixel:U,V (objects found: {found})"
+    )
+
+
+def run_pipeline(
+    log_path: str | os.PathLike,
+    *,
+    config: Config,
+    target: str | None = None,
+    frame: int | None = None,
+    detect: bool = True,
+    save_stages: str | os.PathLike | None = None,
+    overwrite: bool = False,
+) -> PipelineResult:
+    """Plan from a recorded log in one process.
+
+    Parameters
+    ----------
+    log_path : path-like
+        A log :func:`ecgrasp.io.log_reader.open_log` reads.
+    config : Config
+        The effective configuration (:func:`ecgrasp.config.load_config` + overrides).
+    target : str, optional
+        Target specification from the command line (label, ``id:N``, ``pixel:U,V``).
+    frame : int, optional
+        Plan on this frame alone; default: fuse the first ``pipeline.fuse`` valid frames.
+    detect : bool
+        Run the SSD detector (needed for labelled targets); without it every object is a
+        clustered ``unknown``.
+    save_stages : path-like, optional
+        Directory to write every stage's artifact to (:data:`STAGE_FILES`).
+
+    Returns
+    -------
+    PipelineResult
+        The plan (``ecgrasp.plan/1`` plus ``pipeline`` and ``input`` keys) and the artifacts.
+    """
+    from ecgrasp.io.log_reader import open_log
+    from ecgrasp.stages.fit import fit_frame
+    from ecgrasp.stages.place import plan_record
+    from ecgrasp.stages.segment import segment_log_frame
+
+    recs = build_records(config)
+    reader, det_p, seg_p, fit_p, planner, pipe = (
+        recs["reader"],
+        recs["detect"],
+        recs["segment"],
+        recs["fit"],
+        recs["place"],
+        recs["pipeline"],
+    )
+    if pipe.fuse < 1:
+        raise ConfigError(f"pipeline.fuse must be >= 1, got {pipe.fuse}")
+    stage_dir = None
+    if save_stages is not None:
+        stage_dir = Path(save_stages)
+        if stage_dir.exists() and not stage_dir.is_dir():
+            raise ConfigError(f"--save-stages {stage_dir} is a file; give a directory")
+        stage_dir.mkdir(parents=True, exist_ok=True)
+        for name in STAGE_FILES.values():
+            check_output_path(stage_dir / name, overwrite=overwrite)
+
+    log_p = Path(log_path)
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    with open_log(
+        log_p,
+        color_topic=reader.color_topic,
+        depth_topic=reader.depth_topic,
+        info_topic=reader.info_topic,
+        extrinsics_path=reader.extrinsics,
+    ) as log:
+        fr, used = select_frames(log, frame=frame, fuse=pipe.fuse)
+        metadata = dict(log.metadata)
+        warnings = list(log.warnings)
+    timings["read"] = (time.perf_counter() - t0) * 1000
+
+    provenance_base = {
+        "tool": "ecgrasp",
+        "version": _version(),
+        "input": {"path": str(log_p), "size_bytes": _input_size(log_p)},
+        "source_frames": [fr.log_time_ns],
+        "pipeline": {"frames": used, "fused": len(used) > 1},
+    }
+    artifacts: dict[str, Artifact] = {}
+    display: list[DisplayMessage] = []
+
+    det_record = None
+    if detect:
+        from ecgrasp.detect.detector import load_detector
+        from ecgrasp.stages.detect import detect_frame, parse_classes
+
+        t0 = time.perf_counter()
+        detector = load_detector(det_p.weights, backend=det_p.backend)
+        classes = parse_classes(det_p.classes)
+        class_ids = detector.class_ids_of(classes) if classes else None
+        det_record, message, _ = detect_frame(
+            detector,
+            fr,
+            roi=det_p.roi,
+            score_threshold=det_p.score,
+            class_ids=class_ids,
+            seed=pipe.seed,
+        )
+        display.append(message)
+        artifacts["detect"] = Artifact(
+            stage="detect",
+            provenance={
+                **provenance_base,
+                "stage": "detect",
+                "parameters": {
+                    **asdict(det_p),
+                    "weights": str(detector.weights_path),
+                    "weights_sha256": detector.weights_sha256,
+                    "seed": pipe.seed,
+                },
+            },
+            frames=[det_record],
+        )
+        timings["detect"] = (time.perf_counter() - t0) * 1000
+
+    t0 = time.perf_counter()
+    seg_record, _ = segment_log_frame(
+        fr, det_record, params=seg_p, seed=pipe.seed, source_log=str(log_p)
+    )
+    artifacts["segment"] = Artifact(
+        stage="segment",
+        provenance={
+            **provenance_base,
+            "stage": "segment",
+            "parameters": {
+                **{k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(seg_p).items()},
+                "seed": pipe.seed,
+                "detections": "in-process" if detect else None,
+            },
+        },
+        frames=[seg_record],
+    )
+    timings["segment"] = (time.perf_counter() - t0) * 1000
+
+    t0 = time.perf_counter()
+    obj_record = fit_frame(seg_record, rect=fit_p.rect)
+    artifacts["fit-ellipses"] = Artifact(
+        stage="fit-ellipses",
+        provenance={**provenance_base, "stage": "fit-ellipses", "parameters": {"rect": fit_p.rect}},
+        frames=[obj_record],
+    )
+    timings["fit"] = (time.perf_counter() - t0) * 1000
+
+    if stage_dir is not None:
+        # written before planning, so a missing target still leaves the stages to look at
+        for stage, name in STAGE_FILES.items():
+            if stage in artifacts and stage != "field":
+                write_artifact(
+                    stage_dir / name,
+                    artifacts[stage],
+                    overwrite=overwrite,
+                    display=display if stage == "detect" else (),
+                )
+
+    if obj_record.meta.get("status") != "ok":
+        raise EcgraspError(
+            f"perception failed on frame {fr.index} of {log_p}: {obj_record.meta.get('reason')}"
+            "; try another frame with --frame or check the depth stream"
+        )
+    spec, target_source = resolve_target(
+        obj_record,
+        cli_target=target,
+        config_target=pipe.target,
+        metadata=metadata,
+    )
+
+    t0 = time.perf_counter()
+    objects_path = stage_dir / STAGE_FILES["fit-ellipses"] if stage_dir else log_p
+    result = plan_record(
+        obj_record,
+        path=objects_path,
+        default_log=str(log_p),
+        target=spec,
+        params=planner,
+        rng=pipe.seed,
+    )
+    timings["place"] = (time.perf_counter() - t0) * 1000
+    plan = result.plan
+    if result.stages:
+        artifacts["field"] = _field_artifact(result, obj_record, plan, planner, provenance_base)
+        if stage_dir is not None:
+            write_artifact(
+                stage_dir / STAGE_FILES["field"], artifacts["field"], overwrite=overwrite
+            )
+    plan["timings_ms"] = {
+        **plan.get("timings_ms", {}),
+        **{f"pipeline_{k}": round(v, 3) for k, v in timings.items()},
+    }
+    plan["pipeline"] = {
+        "frames": used,
+        "fused": len(used) > 1,
+        "detector": detect,
+        "target": spec,
+        "target_source": target_source,
+        "warnings": warnings,
+        "configuration": config.to_dict(),
+    }
+    plan["input"] = {"path": str(log_p), "size_bytes": _input_size(log_p)}
+    return PipelineResult(
+        plan=plan, artifacts=artifacts, display=display, target_source=target_source
+    )
+
+
+def _field_artifact(
+    result: Any,
+    obj_record: ArtifactFrame,
+    plan: dict[str, Any],
+    planner: Any,
+    provenance_base: dict[str, Any],
+) -> Artifact:
+    """The ``field`` artifact of a plan: every stage's fields on the workspace grid."""
+    from ecgrasp.field.potential import Grid
+    from ecgrasp.stages.field import stage_frame
+
+    grid = Grid.over(plan["parameters"]["workspace_table_m"], planner.resolution_m)
+    frames = [
+        stage_frame(
+            rec,
+            grid,
+            index=obj_record.index,
+            log_time_ns=obj_record.log_time_ns,
+            target_id=int(plan["target_id"]),
+        )
+        for rec in result.stages
+    ]
+    return Artifact(
+        stage="field",
+        provenance={
+            **provenance_base,
+            "stage": "field",
+            "parameters": plan["parameters"],
+        },
+        frames=frames,
+    )
