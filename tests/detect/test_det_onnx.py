@@ -66,3 +66,20 @@ def test_broken_onnx_is_reported(tmp_path):
     p.write_bytes(b"\x08\x07garbage")
     with pytest.raises(DetectorError, match="OpenCV cannot load the ONNX model"):
         load_detector(p, backend="opencv")
+
+
+def test_detect_command_with_the_opencv_backend(exported, tmp_path):
+    from detect_logs import write_log
+
+    from ecgrasp.io.artifact import read_artifact
+
+    log = write_log(tmp_path / "coffee.mcap", [load_reference_image("coffee.png")])
+    out = tmp_path / "det.npz"
+    args = ["detect", str(log), "-o", str(out), "--roi", "full", "--backend", "opencv"]
+    r = runner.invoke(app, [*args, "--weights", str(exported)])
+    assert r.exit_code == 0, r.output
+    art = read_artifact(out)
+    assert art.provenance["parameters"]["backend"] == "opencv"
+    t = art.frames[0].tables["detections"]
+    i = list(t["label"]).index("cup")
+    assert abs(float(t["score"][i]) - 0.9623) < 0.01
