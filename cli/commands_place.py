@@ -281,18 +281,23 @@ def place(
             json_out=json_out,
         )
         return
-    plan, artifacts, written = _place_one(
-        logs[0],
-        output=output,
-        config=config,
-        overrides=overrides,
-        target=target,
-        frame=frame,
-        detect=not no_detect,
-        save_stages=save_stages,
-        workspace_table_m=ws,
-        overwrite=overwrite,
-    )
+    from ecgrasp.stages.pipeline import TargetMissingError
+
+    try:
+        plan, artifacts, written = _place_one(
+            logs[0],
+            output=output,
+            config=config,
+            overrides=overrides,
+            target=target,
+            frame=frame,
+            detect=not no_detect,
+            save_stages=save_stages,
+            workspace_table_m=ws,
+            overwrite=overwrite,
+        )
+    except TargetMissingError as err:
+        raise typer.BadParameter(str(err), param_hint="'--target'") from None
     if json_out:
         emit_json(plan)
     else:

@@ -1,0 +1,163 @@
+"""``ecgrasp place LOG``: the whole pipeline in one process, equal to the stages run one by one."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from cli.app import app
+from ecgrasp.config import load_config
+from ecgrasp.errors import LogReadError
+from ecgrasp.place.plan import validate_plan
+from ecgrasp.stages.pipeline import TargetMissingError, run_pipeline
+
+ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap"
+VOLATILE = ("timings_ms", "input", "pipeline")
+
+
+def _stable(plan: dict) -> dict:
+    return {k: v for k, v in plan.items() if k not in VOLATILE}
+
+
+def test_sample_log_plan_moves_cup_then_box_and_frees_the_apple(tmp_path):
+    from ecgrasp.simulate import read_ground_truth
+
+    out = tmp_path / "plan.json"
+    r = subprocess.run(
+        [ECGRASP, "place", str(SAMPLE), "-o", str(out)], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
+    assert "in the way:" in r.stdout and "grasp: object" in r.stdout
+    plan = json.loads(out.read_text())
+    validate_plan(plan)
+    assert plan["status"] == "ok"
+    assert plan["pipeline"]["fused"] and plan["pipeline"]["frames"] == [0, 1, 2]
+    assert plan["pipeline"]["target_source"].startswith("log metadata")
+    truth = read_ground_truth(SAMPLE).scene
+    true_xy = {o.label: np.array(o.center_xy_table_m) for o in truth.objects}
+    by_id = {o["id"]: o for o in plan["objects"]}
+
+    def nearest_label(xy):
+        return min(true_xy, key=lambda lab: np.linalg.norm(true_xy[lab] - xy))
+
+    assert nearest_label(by_id[plan["target_id"]]["center_table_m"][:2]) == "apple"
+    moved = [nearest_label(by_id[m["object_id"]]["center_table_m"][:2]) for m in plan["moves"]]
+    assert moved == ["cup", "box"]  # both within Dt, in distance order
+    target_xy = np.array(by_id[plan["target_id"]]["center_table_m"][:2])
+    for m in plan["moves"]:
+        place_xy = np.array(m["place"]["center_table_m"][:2])
+        assert np.linalg.norm(place_xy - target_xy) >= plan["parameters"]["dt_m"] - 1e-9
+        assert m["clearance_m"] >= plan["parameters"]["clearance_m"] - 1e-9
+
+
+def test_in_one_process_equals_stage_by_stage(tmp_path):
+    cfg = load_config()
+    res = run_pipeline(SAMPLE, config=cfg, target=None, save_stages=tmp_path / "st")
+    names = sorted(p.name for p in (tmp_path / "st").iterdir())
+    assert names == ["detections.mcap", "field.mcap", "objects.mcap", "segment.mcap"]
+    target = res.plan["pipeline"]["target"]
+    out = tmp_path / "again.json"
+    r = CliRunner().invoke(
+        app, ["place", str(tmp_path / "st" / "objects.mcap"), "-t", target, "-o", str(out)]
+    )
+    assert r.exit_code == 0, r.output
+    assert _stable(json.loads(out.read_text())) == _stable(json.loads(json.dumps(res.plan)))
+    # from the segment artifact too (fit-ellipses runs on the way)
+    out2 = tmp_path / "from_segment.json"
+    r = CliRunner().invoke(
+        app, ["place", str(tmp_path / "st" / "segment.mcap"), "-t", target, "-o", str(out2)]
+    )
+    assert r.exit_code == 0, r.output
+    assert _stable(json.loads(out2.read_text())) == _stable(json.loads(json.dumps(res.plan)))
+
+
+def test_fusing_frames_lowers_the_depth_noise_on_the_table():
+    cfg = load_config()
+    one = run_pipeline(SAMPLE, config=cfg, frame=0, detect=False, target="id:1")
+    fused = run_pipeline(SAMPLE, config=cfg, detect=False, target="id:1")
+    seg1 = one.artifacts["segment"].frames[0].meta
+    seg3 = fused.artifacts["segment"].frames[0].meta
+    assert seg3["plane_rms_m"] < seg1["plane_rms_m"]
+    assert one.plan["pipeline"]["frames"] == [0] and fused.plan["pipeline"]["frames"] == [0, 1, 2]
+
+
+def test_no_target_anywhere_is_a_usage_error_listing_the_objects(tmp_path, depth_log, table_depth):
+    log = depth_log(tmp_path / "table.mcap", [table_depth] * 2)
+    with pytest.raises(TargetMissingError, match=r"no target given: pass --target"):
+        run_pipeline(log, config=load_config(), detect=False)
+    r = subprocess.run(
+        [ECGRASP, "place", str(log), "--no-detect", "-o", str(tmp_path / "p.json")],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2
+    assert "no target given: pass --target LABEL, id:N or pixel:U,V (objects found: none)" in (
+        r.stderr
+    )
+    assert "Traceback" not in r.stderr
+    assert not (tmp_path / "p.json").exists()
+
+
+def test_target_from_the_configuration_file(tmp_path):
+    cfg_file = tmp_path / "c.toml"
+    cfg_file.write_text("[pipeline]\ntarget = 'id:1'\nfuse = 1\n")
+    out = tmp_path / "p.json"
+    r = CliRunner().invoke(
+        app, ["place", str(SAMPLE), "--no-detect", "--config", str(cfg_file), "-o", str(out)]
+    )
+    assert r.exit_code in (0, 3), r.output
+    plan = json.loads(out.read_text())
+    assert plan["target_id"] == 1
+    assert plan["pipeline"]["target_source"] == "configuration"
+    assert plan["pipeline"]["frames"] == [0]
+    assert plan["pipeline"]["configuration"]["pipeline"]["fuse"]["source"] == f"file {cfg_file}"
+
+
+@pytest.mark.parametrize(
+    ("depth", "message"),
+    [
+        ("nan", "no frame of"),
+        ("wall", None),
+    ],
+)
+def test_degenerate_frames_give_a_clear_status(tmp_path, depth, message, depth_log):
+    if depth == "nan":
+        frames = [np.full((424, 512), np.nan, np.float32)] * 2
+    else:  # a camera looking straight at a wall 1 m away: one plane, nothing on it
+        frames = [np.full((424, 512), 1.0, np.float32)] * 2
+    log = depth_log(tmp_path / f"{depth}.mcap", frames)
+    r = subprocess.run(
+        [ECGRASP, "place", str(log), "--no-detect", "-t", "id:1", "-o", str(tmp_path / "p.json")],
+        capture_output=True,
+        text=True,
+    )
+    assert "Traceback" not in r.stderr
+    if message is not None:
+        assert r.returncode == 1
+        assert message in r.stderr
+        assert not (tmp_path / "p.json").exists()
+    else:
+        assert r.returncode == 3
+        plan = json.loads((tmp_path / "p.json").read_text())
+        validate_plan(plan)
+        assert plan["status"] == "target_not_found"
+
+
+def test_only_the_table_means_target_not_found(tmp_path, depth_log, table_depth):
+    log = depth_log(tmp_path / "table.mcap", [table_depth] * 3)
+    res = run_pipeline(log, config=load_config(), detect=False, target="id:1")
+    assert res.plan["status"] == "target_not_found"
+    assert res.plan["objects"] == []
+
+
+def test_all_nan_depth_raises_a_log_read_error(tmp_path, depth_log):
+    log = depth_log(tmp_path / "nan.mcap", [np.full((424, 512), np.nan, np.float32)])
+    with pytest.raises(LogReadError, match="has depth readings on 20% of its pixels"):
+        run_pipeline(log, config=load_config(), detect=False, target="id:1")
