@@ -133,7 +133,12 @@ class Detector:
                 f"weights {checkpoint.path} do not fit SSDLiteMobileNetV2: {str(err)[:200]}"
             ) from err
         net.eval()
-        self.model = DecodedSSD(net, torch.from_numpy(ssd_anchors())).eval()
+        # channels-last: oneDNN's depthwise convolutions run ~25 % faster in NHWC on the CPU
+        self.model = (
+            DecodedSSD(net, torch.from_numpy(ssd_anchors()))
+            .eval()
+            .to(memory_format=torch.channels_last)
+        )
         self._cv_net = None
         if backend == "opencv":
             from ecgrasp.detect.onnx_export import load_opencv_net, onnx_bytes
@@ -181,7 +186,8 @@ class Detector:
         import torch
 
         with torch.inference_mode():
-            b, s = self.model(torch.from_numpy(np.ascontiguousarray(batch)))
+            x = torch.from_numpy(np.ascontiguousarray(batch, dtype=np.float32))
+            b, s = self.model(x.contiguous(memory_format=torch.channels_last))
         return b.numpy(), s.numpy()
 
     def detect(
