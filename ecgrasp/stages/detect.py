@@ -143,6 +143,26 @@ def image_annotations(dets: Any, *, log_time_ns: int) -> dict[str, Any]:
     return {"circles": [], "points": points, "texts": texts}
 
 
+def resolve_class_ids(
+    detector: Any, *, classes: Sequence[str] | None = None, exclude: Sequence[str] = DEFAULT_EXCLUDE
+) -> np.ndarray | None:
+    """Class indices to keep: ``classes`` (default all) minus ``exclude``; None = all.
+
+    Unknown names raise DetectorError naming them, except the names of the default exclusion,
+    which weights without those classes (fine-tuned ones) skip quietly.
+    """
+    class_ids = detector.class_ids_of(classes) if classes else None
+    drop = (
+        [n for n in exclude if n in detector.class_names]
+        if tuple(exclude) == DEFAULT_EXCLUDE
+        else list(exclude)
+    )
+    if drop:
+        keep_ids = class_ids if class_ids is not None else np.arange(1, len(detector.class_names))
+        class_ids = np.setdiff1d(keep_ids, detector.class_ids_of(drop))
+    return class_ids
+
+
 def _input_size(p: Path) -> int:
     if p.is_dir():
         return sum(f.stat().st_size for f in p.rglob("*") if f.is_file())
@@ -214,16 +234,7 @@ def run_detect(
         raise ConfigError(f"--score {score_threshold}: expected a score in [0, 1]")
     out_path = check_output_path(output, overwrite=overwrite)
     detector = load_detector(weights, backend=backend, num_threads=num_threads)
-    class_ids = detector.class_ids_of(classes) if classes else None
-    # the default list is skipped quietly by weights without those classes; a user's is checked
-    drop = (
-        [n for n in exclude if n in detector.class_names]
-        if tuple(exclude) == DEFAULT_EXCLUDE
-        else list(exclude)
-    )
-    if drop:
-        keep_ids = class_ids if class_ids is not None else np.arange(1, len(detector.class_names))
-        class_ids = np.setdiff1d(keep_ids, detector.class_ids_of(drop))
+    class_ids = resolve_class_ids(detector, classes=classes, exclude=exclude)
     log_p = Path(log_path)
     records: list[ArtifactFrame] = []
     display: list[DisplayMessage] = []
