@@ -17,7 +17,7 @@ app = typer.Typer(
     help=(
         "Plan how a robot arm gets at a target object hemmed in by others, from a recorded "
         "RGB-D log (ROS 2 MCAP or ROS 1 bag).\n\n"
-        "Example: ecgrasp info ../shared/realdata/ros/uois_rgbd_ros2"
+        "Example: ecgrasp place sample_data/experiment3.mcap --target apple"
     ),
     no_args_is_help=True,
     add_completion=False,
