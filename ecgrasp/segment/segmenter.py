@@ -57,8 +57,9 @@ class SegmentParams:
     # second pass for sparse, noisy objects (dark objects under a ToF camera): leftover points
     # binned on this grid in the table plane; 0 disables it
     sparse_cell_m: float = 0.01
-    # drop mixed pixels between the two sides of a depth edge (they bridge 1 cm gaps)
-    drop_flying_pixels: bool = True
+    # drop mixed pixels between the two sides of a depth edge (they bridge 1 cm gaps); off:
+    # it also removes steep faces and split 26 of 380 simulated objects (merges 4 -> 0)
+    drop_flying_pixels: bool = False
 
 
 @dataclass
