@@ -128,16 +128,23 @@ def resolve_target(
 
     A metadata target whose label no object carries (the detector did not recognise the
     object) is found by its recorded position instead: the object whose centre is nearest
-    ``target_center_base_m`` within :data:`TARGET_POSITION_TOLERANCE_M`, as ``id:N``.
+    ``target_center_base_m`` within :data:`TARGET_POSITION_TOLERANCE_M`, as ``id:N``. The same
+    holds when the label given on the command line or in the configuration is the log's own
+    target label.
     """
-    if cli_target:
-        return cli_target, "command line"
-    if config_target:
-        return config_target, "configuration"
     objects = objects_record.tables.get("objects", {})
     labels = [str(x) for x in objects.get("label", [])]
     ids = [int(x) for x in objects.get("id", [])]
     label, pos = _metadata_target(metadata)
+    given = [(cli_target, "command line"), (config_target, "configuration")]
+    for spec, source in given:
+        if not spec:
+            continue
+        if spec in labels or spec != label or pos is None or ":" in spec:
+            return spec, source
+        # the label the user asked for is the log's own target, which no detection carries:
+        # fall through to its recorded position
+        break
     if label and label in labels:
         return label, f"log metadata ({SCENE_METADATA}.target)"
     T_bt = objects_record.meta.get("T_base_from_table")

@@ -161,3 +161,13 @@ def test_all_nan_depth_raises_a_log_read_error(tmp_path, depth_log):
     log = depth_log(tmp_path / "nan.mcap", [np.full((424, 512), np.nan, np.float32)])
     with pytest.raises(LogReadError, match="has depth readings on 20% of its pixels"):
         run_pipeline(log, config=load_config(), detect=False, target="id:1")
+
+
+def test_a_label_the_detector_misses_is_found_by_the_logs_recorded_position(tmp_path):
+    res = run_pipeline(SAMPLE, config=load_config(), target="apple", detect=False)
+    assert res.plan["status"] == "ok"
+    assert res.plan["pipeline"]["target"].startswith("id:")
+    assert "target_center_base_m" in res.plan["pipeline"]["target_source"]
+    # a label that is not the log's target stays as given
+    other = run_pipeline(SAMPLE, config=load_config(), target="cup", detect=False)
+    assert other.plan["status"] == "target_not_found"
