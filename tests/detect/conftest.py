@@ -22,7 +22,7 @@ def reference_images(reference_detections) -> dict[str, np.ndarray]:
     return {k: load_reference_image(k) for k in reference_detections}
 
 
-@pytest.fixture(scope="session", autouse=True)
+@pytest.fixture(scope="module", autouse=True)
 def _one_torch_thread():
     """One torch thread in these tests: with 2 threads on the 2 shared, busy cores torch's
     OpenMP workers thrash (a forward pass went from 45 ms to > 1 s under load)."""
