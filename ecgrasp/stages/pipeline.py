@@ -252,12 +252,15 @@ def run_pipeline(
     det_record = None
     if detect:
         from ecgrasp.detect.detector import load_detector
-        from ecgrasp.stages.detect import detect_frame, parse_classes
+        from ecgrasp.stages.detect import detect_frame, parse_classes, resolve_class_ids
 
         t0 = time.perf_counter()
         detector = load_detector(det_p.weights, backend=det_p.backend)
-        classes = parse_classes(det_p.classes)
-        class_ids = detector.class_ids_of(classes) if classes else None
+        class_ids = resolve_class_ids(
+            detector,
+            classes=parse_classes(det_p.classes),
+            exclude=tuple(parse_classes(det_p.exclude) or ()),
+        )
         det_record, message, _ = detect_frame(
             detector,
             fr,
