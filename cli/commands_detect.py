@@ -9,6 +9,13 @@ from typing import Annotated
 import typer
 
 from cli.output import emit_json, say, warn
+from cli.rerun_options import (
+    RerunFlag,
+    RerunUrlOption,
+    RrdOption,
+    check_rerun_options,
+    emit_to_rerun,
+)
 
 
 class Roi(StrEnum):
@@ -72,6 +79,9 @@ def detect(
     ] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    rerun: RerunFlag = False,
+    rrd: RrdOption = None,
+    rerun_url: RerunUrlOption = None,
     color_topic: Annotated[
         str | None, typer.Option("--color-topic", help="Colour image topic.")
     ] = None,
@@ -94,6 +104,7 @@ def detect(
 
     if weights is not None and not weights.exists():
         raise typer.BadParameter(f"{weights} does not exist", param_hint="--weights")
+    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)
     n_frames = [0]
 
     def on_frame(s: dict) -> None:
@@ -130,8 +141,11 @@ def detect(
     )
     if json_out:
         emit_json(summary)
-        return
-    say(f"wrote {summary['output']} ({summary['frame_count']} frames)")
+    else:
+        say(f"wrote {summary['output']} ({summary['frame_count']} frames)")
+    emit_to_rerun(
+        rerun=rerun, rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, artifacts=[output], log=log
+    )
 
 
 detector_app = typer.Typer(
