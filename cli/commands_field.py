@@ -19,6 +19,13 @@ from cli.commands_place import (
     parse_workspace,
 )
 from cli.output import emit_json, say
+from cli.rerun_options import (
+    RerunFlag,
+    RerunUrlOption,
+    RrdOption,
+    check_rerun_options,
+    emit_to_rerun,
+)
 
 
 def field(
@@ -42,6 +49,9 @@ def field(
     frame: FrameOpt = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    rerun: RerunFlag = False,
+    rrd: RrdOption = None,
+    rerun_url: RerunUrlOption = None,
 ) -> None:
     """Compute every object's field and the resultant, stage by stage, on the workspace grid.
 
@@ -53,6 +63,7 @@ def field(
     """
     from ecgrasp.stages.field import run_field
 
+    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)
     ws = parse_workspace(workspace)
     params = params_from_options(
         method="ellipse",
@@ -89,6 +100,9 @@ def field(
             )
             say(f"stage {s['plan_stage']}: object {s['grasped_id']} attracts; {where}")
         say(f"wrote {summary['output']} ({g['nx']}x{g['ny']} cells of {g['resolution_m']} m)")
+    emit_to_rerun(
+        rerun=rerun, rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, artifacts=[objects, output]
+    )
     if summary["status"] in ("infeasible", "target_not_found"):
         raise typer.Exit(EXIT_NOT_PLANNED)
 
