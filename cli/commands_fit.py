@@ -9,6 +9,13 @@ from typing import Annotated
 import typer
 
 from cli.output import emit_json, say
+from cli.rerun_options import (
+    RerunFlag,
+    RerunUrlOption,
+    RrdOption,
+    check_rerun_options,
+    emit_to_rerun,
+)
 
 
 class Rect(StrEnum):
@@ -31,6 +38,9 @@ def fit_ellipses(
     ] = Rect.pca,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    rerun: RerunFlag = False,
+    rrd: RrdOption = None,
+    rerun_url: RerunUrlOption = None,
 ) -> None:
     """Fit each object's envelope rectangle Rs, circumscribed ellipse El and height.
 
@@ -38,16 +48,20 @@ def fit_ellipses(
     """
     from ecgrasp.stages.fit import run_fit
 
+    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)
     summary = run_fit(segment, output, rect=rect.value, overwrite=overwrite)
     if json_out:
         emit_json(summary)
-        return
-    for f in summary["per_frame"]:
-        if f["status"] == "ok":
-            say(f"frame {f['index']}: {f['objects']} objects  {f['timings_ms']['fit']:.1f} ms")
-        else:
-            say(f"frame {f['index']}: failed: {f['reason']}")
-    say(f"wrote {summary['output']} ({summary['frames']} frames, {summary['failed']} failed)")
+    else:
+        for f in summary["per_frame"]:
+            if f["status"] == "ok":
+                say(f"frame {f['index']}: {f['objects']} objects  {f['timings_ms']['fit']:.1f} ms")
+            else:
+                say(f"frame {f['index']}: failed: {f['reason']}")
+        say(f"wrote {summary['output']} ({summary['frames']} frames, {summary['failed']} failed)")
+    emit_to_rerun(
+        rerun=rerun, rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, artifacts=[segment, output]
+    )
 
 
 def register(app: typer.Typer) -> None:

@@ -8,6 +8,13 @@ from typing import Annotated
 import typer
 
 from cli.output import emit_json, say, warn
+from cli.rerun_options import (
+    RerunFlag,
+    RerunUrlOption,
+    RrdOption,
+    check_rerun_options,
+    emit_to_rerun,
+)
 
 
 def _workspace(spec: str | None) -> tuple[float, float, float, float] | None:
@@ -70,6 +77,9 @@ def segment(
     ] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    rerun: RerunFlag = False,
+    rrd: RrdOption = None,
+    rerun_url: RerunUrlOption = None,
     color_topic: Annotated[
         str | None, typer.Option("--color-topic", help="Colour image topic.")
     ] = None,
@@ -104,6 +114,7 @@ def segment(
             f"must be at least --min-cluster-points ({min_cluster_points})",
             param_hint="--max-cluster-points",
         )
+    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)
     params = SegmentParams(
         height_min_m=height_min,
         height_max_m=height_max,
@@ -127,18 +138,22 @@ def segment(
     )
     if json_out:
         emit_json(summary)
-        return
-    for f in summary["per_frame"]:
-        if f["status"] == "ok":
-            say(
-                f"frame {f['index']}: {f['objects']} objects ({f['detected']} detected, "
-                f"{f['clustered']} clustered)  {f['timings_ms']['total']:.1f} ms"
-            )
-        else:
-            say(f"frame {f['index']}: failed: {f['reason']}")
-    say(f"wrote {summary['output']} ({summary['frames']} frames, {summary['failed']} failed)")
-    for w in summary["warnings"]:
-        warn(w)
+    else:
+        for f in summary["per_frame"]:
+            if f["status"] == "ok":
+                say(
+                    f"frame {f['index']}: {f['objects']} objects ({f['detected']} detected, "
+                    f"{f['clustered']} clustered)  {f['timings_ms']['total']:.1f} ms"
+                )
+            else:
+                say(f"frame {f['index']}: failed: {f['reason']}")
+        say(f"wrote {summary['output']} ({summary['frames']} frames, {summary['failed']} failed)")
+        for w in summary["warnings"]:
+            warn(w)
+    artifacts = [output] if detections is None else [detections, output]
+    emit_to_rerun(
+        rerun=rerun, rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, artifacts=artifacts, log=log
+    )
 
 
 def register(app: typer.Typer) -> None:
