@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from cli.output import emit_json, say, warn
+from cli.reader_options import ColorTopicOpt, DepthTopicOpt, InfoTopicOpt
 from cli.rerun_options import (
     RerunFlag,
     RerunUrlOption,
@@ -82,15 +83,9 @@ def detect(
     rerun: RerunFlag = False,
     rrd: RrdOption = None,
     rerun_url: RerunUrlOption = None,
-    color_topic: Annotated[
-        str | None, typer.Option("--color-topic", help="Colour image topic.")
-    ] = None,
-    depth_topic: Annotated[
-        str | None, typer.Option("--depth-topic", help="Registered depth image topic.")
-    ] = None,
-    info_topic: Annotated[
-        str | None, typer.Option("--info-topic", help="CameraInfo topic of the depth.")
-    ] = None,
+    color_topic: ColorTopicOpt = None,
+    depth_topic: DepthTopicOpt = None,
+    info_topic: InfoTopicOpt = None,
 ) -> None:
     """Detect COCO objects (cups, bowls, bottles, apples, ...) in every colour frame.
 

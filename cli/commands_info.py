@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from cli.output import emit_json, say, warn
+from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 
 
 def _human(d: dict) -> list[str]:
@@ -57,19 +58,10 @@ def info(
         typer.Argument(help="ROS 2 .mcap file, rosbag2 directory (metadata.yaml) or ROS 1 .bag."),
     ],
     json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
-    color_topic: Annotated[
-        str | None, typer.Option("--color-topic", help="Colour image topic.")
-    ] = None,
-    depth_topic: Annotated[
-        str | None, typer.Option("--depth-topic", help="Registered depth image topic.")
-    ] = None,
-    info_topic: Annotated[
-        str | None, typer.Option("--info-topic", help="CameraInfo topic of the depth.")
-    ] = None,
-    extrinsics: Annotated[
-        Path | None,
-        typer.Option("--extrinsics", help="YAML/JSON file with a 4x4 T_base_from_camera (metres)."),
-    ] = None,
+    color_topic: ColorTopicOpt = None,
+    depth_topic: DepthTopicOpt = None,
+    info_topic: InfoTopicOpt = None,
+    extrinsics: ExtrinsicsOpt = None,
     intrinsics: Annotated[
         str | None,
         typer.Option(

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from cli.output import emit_json, say, warn
+from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 from cli.rerun_options import (
     RerunFlag,
     RerunUrlOption,
@@ -80,19 +81,10 @@ def segment(
     rerun: RerunFlag = False,
     rrd: RrdOption = None,
     rerun_url: RerunUrlOption = None,
-    color_topic: Annotated[
-        str | None, typer.Option("--color-topic", help="Colour image topic.")
-    ] = None,
-    depth_topic: Annotated[
-        str | None, typer.Option("--depth-topic", help="Registered depth image topic.")
-    ] = None,
-    info_topic: Annotated[
-        str | None, typer.Option("--info-topic", help="CameraInfo topic of the depth.")
-    ] = None,
-    extrinsics: Annotated[
-        Path | None,
-        typer.Option("--extrinsics", help="YAML/JSON file with a 4x4 T_base_from_camera (metres)."),
-    ] = None,
+    color_topic: ColorTopicOpt = None,
+    depth_topic: DepthTopicOpt = None,
+    info_topic: InfoTopicOpt = None,
+    extrinsics: ExtrinsicsOpt = None,
 ) -> None:
     """Find the table and every object standing on it, frame by frame.
 

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from cli.output import emit_json, say, warn
+from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 from cli.rerun_options import RerunFlag, RerunUrlOption, RrdOption, check_rerun_options
 
 
@@ -39,19 +40,10 @@ def view(
         bool, typer.Option("--overwrite", help="Replace an existing --rrd file.")
     ] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
-    color_topic: Annotated[
-        str | None, typer.Option("--color-topic", help="Colour image topic of the log.")
-    ] = None,
-    depth_topic: Annotated[
-        str | None, typer.Option("--depth-topic", help="Registered depth image topic of the log.")
-    ] = None,
-    info_topic: Annotated[
-        str | None, typer.Option("--info-topic", help="CameraInfo topic of the depth.")
-    ] = None,
-    extrinsics: Annotated[
-        Path | None,
-        typer.Option("--extrinsics", help="YAML/JSON file with a 4x4 T_base_from_camera (metres)."),
-    ] = None,
+    color_topic: ColorTopicOpt = None,
+    depth_topic: DepthTopicOpt = None,
+    info_topic: InfoTopicOpt = None,
+    extrinsics: ExtrinsicsOpt = None,
 ) -> None:
     """Show artifacts, a plan and their log in Rerun, or save them as one .rrd recording.
 
