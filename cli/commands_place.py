@@ -13,6 +13,7 @@ from typing import Annotated
 import typer
 
 from cli.output import emit_json, say
+from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 from cli.rerun_options import (
     RerunFlag,
     RerunUrlOption,
@@ -232,6 +233,10 @@ def place(
     rerun: RerunFlag = False,
     rrd: RrdOption = None,
     rerun_url: RerunUrlOption = None,
+    color_topic: ColorTopicOpt = None,
+    depth_topic: DepthTopicOpt = None,
+    info_topic: InfoTopicOpt = None,
+    extrinsics: ExtrinsicsOpt = None,
 ) -> None:
     """Plan where to put each interference object, in order, then the grasp of the target.
 
@@ -263,6 +268,12 @@ def place(
         "field": {"mu": mu},
         "pipeline": {"fuse": fuse, "seed": seed},
         "segment": {"workspace_m": ws},
+        "reader": {
+            "color_topic": color_topic,
+            "depth_topic": depth_topic,
+            "info_topic": info_topic,
+            "extrinsics": None if extrinsics is None else str(extrinsics),
+        },
     }
     logs = expand_inputs(inputs)
     if len(logs) > 1 or (len(inputs) == 1 and _is_log_directory(inputs[0])):
@@ -295,6 +306,7 @@ def place(
             save_stages=save_stages,
             workspace_table_m=ws,
             overwrite=overwrite,
+            field_artifact=bool(rerun or rrd or rerun_url),
         )
     except TargetMissingError as err:
         raise typer.BadParameter(str(err), param_hint="'--target'") from None
@@ -353,6 +365,7 @@ def _place_one(
     save_stages: Path | None,
     workspace_table_m,
     overwrite: bool,
+    field_artifact: bool = False,
 ) -> tuple[dict, list, Path | None]:
     """Plan one input (log or artifact): the plan, the artifacts made on the way, the file."""
     from ecgrasp.config import build_records
@@ -377,6 +390,7 @@ def _place_one(
             detect=detect,
             save_stages=save_stages,
             overwrite=overwrite,
+            field_artifact=field_artifact,
         )
         plan, artifacts = result.plan, list(result.artifacts.values())
     else:
