@@ -1,0 +1,487 @@
+"""Byte-level mutation fuzz of the log readers: ``open_log`` + ``describe()`` + ``frames()``.
+
+Seeds: the real logs under ``../shared/realdata/ros`` (ROS 1 bag, rosbag2 directory with MCAP
+storage), the simulated sample log (``sample_data/experiment3.mcap``) and tiny generated MCAP and
+ROS 1 logs. Mutations (seeded, ``--seed``):
+
+- ``truncate``: cut the file at a random offset;
+- ``flip``: 1-16 random bytes, half the time in the first/last 4 KiB (headers, schemas, summary);
+- ``run``: overwrite 8-256 bytes with random bytes;
+- ``splice``: copy one random range of the file over another (duplicated records, bad lengths);
+- ``schema``: overwrite a word of a message definition (``uint32``, ``height``, ``Image``...)
+  with random letters of the same length: a wrong schema;
+- ``size``: overwrite an image's encoded height/width with 100000 (absurd sizes);
+- generated ``wrong_type`` logs (CameraInfo on the image topic, Image on the info topic) and
+  ``absurd`` logs (image headers of 100000 x 100000, steps that overflow 32 bits, 0 x 0, camera
+  info of 100000 x 100000) for MCAP and ROS 1.
+
+Every case runs in a worker process with ``signal.alarm`` (``--timeout`` s) and an address-space
+limit (``--mem-gib``), watched by the parent (a case that does not answer in ``timeout + 10`` s
+is a hang; the worker is restarted). Outcomes: ``read`` (frames decoded, shapes consistent),
+``error`` (an EcgraspError of one line), or a finding: ``crash`` (any other exception, e.g. a
+MemoryError from allocating an absurd image), ``hang``, ``multiline`` (an error message of more
+than one line), ``noise`` (stray output on stdout/stderr), ``bad_frame``. There must be none.
+Prints cases/s per seed and mutation, writes ``bench/results/fuzz.json``, exits 1 on a finding.
+
+Run: ``.venv/bin/python bench/bench_fuzz.py [--cases 600] [--timeout 20]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import select
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+REALDATA = ROOT.parent / "shared" / "realdata" / "ros"
+MUTATIONS = ("truncate", "flip", "run", "splice", "schema", "size")
+SCHEMA_WORDS = (b"uint32", b"height", b"width", b"encoding", b"Image", b"string", b"uint8[]")
+FINDINGS = ("crash", "hang", "multiline", "noise", "bad_frame")
+ABSURD = 100_000
+
+
+# --------------------------------------------------------------------------------------------
+# worker: reads case paths on stdin, answers one JSON line per case on the protocol descriptor
+# --------------------------------------------------------------------------------------------
+
+
+def _worker(mem_gib: float, timeout_s: int) -> int:
+    import resource
+    import signal
+    import traceback
+
+    if mem_gib > 0:
+        lim = int(mem_gib * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (lim, lim))
+    proto = os.fdopen(os.dup(1), "w", buffering=1)
+    cap = tempfile.TemporaryFile()  # noqa: SIM115 - lives as long as the worker
+    os.dup2(cap.fileno(), 1)
+    os.dup2(cap.fileno(), 2)
+    sys.stdout = os.fdopen(1, "w", buffering=1)
+    sys.stderr = os.fdopen(2, "w", buffering=1)
+
+    from ecgrasp.errors import EcgraspError
+    from ecgrasp.io.log_reader import open_log
+
+    class _Hang(BaseException):
+        pass
+
+    def _alarm(signum, frame):
+        raise _Hang()
+
+    signal.signal(signal.SIGALRM, _alarm)
+    for line in sys.stdin:
+        path = line.strip()
+        if not path:
+            continue
+        cap.seek(0)
+        cap.truncate()
+        rec: dict = {"frames": 0}
+        signal.alarm(timeout_s)
+        try:
+            with open_log(path) as log:
+                log.describe().to_dict()
+                _ = log.metadata, log.warnings
+                for fr in log.frames():
+                    h, w = fr.depth_m.shape
+                    ok = (
+                        fr.color_rgb.shape == (h, w, 3)
+                        and fr.color_rgb.dtype == np.uint8
+                        and fr.depth_m.dtype == np.float32
+                        and (fr.intrinsics.width, fr.intrinsics.height) == (w, h)
+                    )
+                    if not ok:
+                        rec["outcome"] = "bad_frame"
+                        rec["detail"] = (
+                            f"color {fr.color_rgb.shape} {fr.color_rgb.dtype}, depth "
+                            f"{fr.depth_m.shape} {fr.depth_m.dtype}, intrinsics "
+                            f"{fr.intrinsics.width}x{fr.intrinsics.height}"
+                        )
+                        break
+                    rec["frames"] += 1
+            rec.setdefault("outcome", "read")
+        except EcgraspError as err:
+            msg = str(err)
+            rec["outcome"] = "multiline" if "\n" in msg.strip() else "error"
+            rec["detail"] = msg[:300]
+        except _Hang:
+            rec["outcome"] = "hang"
+            rec["detail"] = f"no answer within {timeout_s} s (alarm)"
+        except BaseException as err:  # a finding, reported
+            rec["outcome"] = "crash"
+            tb = traceback.extract_tb(err.__traceback__)
+            where = f"{Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else "?"
+            rec["detail"] = f"{type(err).__name__}: {str(err)[:200]} at {where}"
+        finally:
+            signal.alarm(0)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        cap.seek(0)
+        noise = cap.read(300)
+        if noise and rec["outcome"] in ("read", "error"):
+            rec["outcome"] = "noise"
+            rec["detail"] = noise.decode("utf-8", "replace")
+        proto.write(json.dumps(rec) + "\n")
+    return 0
+
+
+class Worker:
+    """A worker process with a watchdog; restarted after a hang."""
+
+    def __init__(self, mem_gib: float, timeout_s: int) -> None:
+        self.args = [
+            sys.executable,
+            __file__,
+            "--worker",
+            "--mem-gib",
+            str(mem_gib),
+            "--timeout",
+            str(timeout_s),
+        ]
+        self.timeout_s = timeout_s
+        self.proc: subprocess.Popen | None = None
+
+    def _start(self) -> None:
+        self.proc = subprocess.Popen(
+            self.args,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            cwd=ROOT,
+            bufsize=1,
+        )
+
+    def run(self, path: Path) -> dict:
+        if self.proc is None or self.proc.poll() is not None:
+            self._start()
+        assert self.proc.stdin and self.proc.stdout
+        self.proc.stdin.write(f"{path}\n")
+        self.proc.stdin.flush()
+        # the first case also pays the worker's imports
+        ready, _, _ = select.select([self.proc.stdout], [], [], self.timeout_s + 10)
+        line = self.proc.stdout.readline() if ready else ""
+        if not line:
+            died = self.proc.poll()
+            self.close()
+            if died is not None:
+                return {"outcome": "crash", "detail": f"worker died (exit {died})", "frames": 0}
+            return {"outcome": "hang", "detail": "worker did not answer (killed)", "frames": 0}
+        return json.loads(line)
+
+    def close(self) -> None:
+        if self.proc is not None:
+            if self.proc.poll() is None:
+                self.proc.kill()
+            self.proc.wait()
+            self.proc = None
+
+
+# --------------------------------------------------------------------------------------------
+# seeds and mutations
+# --------------------------------------------------------------------------------------------
+
+
+def _make_generated(dir_: Path) -> list[tuple[str, Path]]:
+    """Tiny MCAP/ROS 1 logs, and logs with wrong message types and absurd image sizes."""
+    sys.path.insert(0, str(ROOT / "tests" / "io"))
+    import rgbd_logs as logs
+
+    out = []
+    tf = [("base_link", "camera_color_optical_frame", np.eye(4))]
+    for fmt, suffix in (("mcap", ".mcap"), ("ros1", ".bag")):
+        p = dir_ / f"tiny_{fmt}{suffix}"
+        kw = {"chunk_size": 2000, "compression": "none"} if fmt == "mcap" else {}
+        logs.write_rgbd_log(p, fmt=fmt, n_frames=3, tf=tf, **kw)
+        out.append((f"tiny-{fmt}", p))
+    return out
+
+
+def _special_logs(dir_: Path) -> list[tuple[str, Path]]:
+    """Whole logs that are wrong by construction: types on the wrong topics, absurd sizes."""
+    import rgbd_logs as logs
+
+    color_t, depth_t, info_t = logs.REALSENSE
+    K = logs.intrinsics()
+    rgb, depth_mm = logs.scene()
+    t = logs.T0
+    fr = "camera_color_optical_frame"
+    color = logs.image_fields(rgb, "rgb8", t_ns=t, frame_id=fr)
+    depth = logs.image_fields(depth_mm, "16UC1", t_ns=t, frame_id=fr)
+    info = logs.camera_info_fields(K, t_ns=t, frame_id=fr)
+    big_info = {**info, "height": ABSURD, "width": ABSURD}
+    variants = {
+        "wrong_type_color": [(color_t, logs.INFO, info), (depth_t, logs.IMAGE, depth)],
+        "wrong_type_info": [
+            (color_t, logs.IMAGE, color),
+            (depth_t, logs.IMAGE, depth),
+            (info_t, logs.IMAGE, color),
+        ],
+        "absurd_color": [
+            (color_t, logs.IMAGE, {**color, "height": ABSURD, "width": ABSURD, "step": 3 * ABSURD}),
+            (depth_t, logs.IMAGE, depth),
+            (info_t, logs.INFO, info),
+        ],
+        "absurd_depth": [
+            (color_t, logs.IMAGE, color),
+            (depth_t, logs.IMAGE, {**depth, "height": ABSURD, "width": ABSURD, "step": 2 * ABSURD}),
+            (info_t, logs.INFO, info),
+        ],
+        "overflow_step": [
+            (color_t, logs.IMAGE, {**color, "height": 2**31, "step": 2**31}),
+            (depth_t, logs.IMAGE, depth),
+            (info_t, logs.INFO, info),
+        ],
+        "zero_size": [
+            (color_t, logs.IMAGE, {**color, "height": 0, "width": 0, "step": 0, "data": b""}),
+            (depth_t, logs.IMAGE, {**depth, "height": 0, "width": 0, "step": 0, "data": b""}),
+            (info_t, logs.INFO, info),
+        ],
+        "absurd_info": [
+            (color_t, logs.IMAGE, color),
+            (depth_t, logs.IMAGE, depth),
+            (info_t, logs.INFO, big_info),
+        ],
+        "unknown_encoding": [
+            (color_t, logs.IMAGE, {**color, "encoding": "yuv422_weird"}),
+            (depth_t, logs.IMAGE, {**depth, "encoding": "64FC7"}),
+            (info_t, logs.INFO, info),
+        ],
+    }
+    out = []
+    for fmt, suffix in (("mcap", ".mcap"), ("ros1", ".bag")):
+        for name, msgs in variants.items():
+            p = dir_ / f"{name}_{fmt}{suffix}"
+            try:
+                with logs.writer(fmt, p) as w:
+                    for k in range(2):
+                        for topic, dtype, fields in msgs:
+                            w.write(topic, dtype, fields, t + k * logs.SEC // 10)
+            except Exception as err:  # the writer itself refuses: nothing to fuzz
+                print(f"  (skip {name} {fmt}: writer refused: {err})", file=sys.stderr)
+                p.unlink(missing_ok=True)
+                continue
+            out.append((f"{name}-{fmt}", p))
+    return out
+
+
+def _size_offsets(data: bytes) -> list[int]:
+    """Offsets of little-endian (height, width) uint32 pairs of the images in ``data``."""
+    offs = []
+    for h, w in ((424, 512), (480, 640), (24, 32), (540, 960), (1080, 1920)):
+        pat = np.array([h, w], "<u4").tobytes()
+        pat_be = np.array([h, w], ">u4").tobytes()  # ROS 1 is little-endian too; both tried
+        for p in (pat, pat_be):
+            start = 0
+            while len(offs) < 64:
+                k = data.find(p, start)
+                if k < 0:
+                    break
+                offs.append(k)
+                start = k + 1
+    return offs
+
+
+def mutate(data: bytes, kind: str, g: np.random.Generator) -> bytes:
+    b = bytearray(data)
+    n = len(b)
+    if kind == "truncate":
+        return bytes(b[: int(g.integers(0, n))])
+    if kind == "flip":
+        for _ in range(int(g.integers(1, 17))):
+            if g.random() < 0.5 and n > 8192:
+                k = (
+                    int(g.integers(0, 4096))
+                    if g.random() < 0.5
+                    else n - 1 - int(g.integers(0, 4096))
+                )
+            else:
+                k = int(g.integers(0, n))
+            b[k] ^= 1 << int(g.integers(0, 8))
+        return bytes(b)
+    if kind == "run":
+        m = int(g.integers(8, 257))
+        at = int(g.integers(0, max(n - m, 1)))
+        b[at : at + m] = g.bytes(m)[: n - at]
+        return bytes(b)
+    if kind == "splice":
+        m = int(g.integers(16, 4097))
+        src = int(g.integers(0, max(n - m, 1)))
+        dst = int(g.integers(0, max(n - m, 1)))
+        b[dst : dst + m] = data[src : src + m]
+        return bytes(b)
+    if kind == "schema":
+        hits = []
+        for w in SCHEMA_WORDS:
+            start = 0
+            while len(hits) < 400:
+                k = data.find(w, start)
+                if k < 0:
+                    break
+                hits.append((k, len(w)))
+                start = k + 1
+        if not hits:
+            return mutate(data, "flip", g)
+        k, m = hits[int(g.integers(0, len(hits)))]
+        b[k : k + m] = bytes(g.integers(97, 123, size=m).astype(np.uint8))
+        return bytes(b)
+    if kind == "size":
+        offs = _size_offsets(data)
+        if not offs:
+            return mutate(data, "flip", g)
+        k = offs[int(g.integers(0, len(offs)))]
+        which = int(g.integers(0, 3))  # height, width, or both
+        big = np.array([ABSURD], "<u4").tobytes()
+        if which in (0, 2):
+            b[k : k + 4] = big
+        if which in (1, 2):
+            b[k + 4 : k + 8] = big
+        return bytes(b)
+    raise ValueError(kind)
+
+
+def _seeds(work: Path) -> list[tuple[str, Path]]:
+    seeds = []
+    bag1 = REALDATA / "uois_rgbd_ros1.bag"
+    bag2 = REALDATA / "uois_rgbd_ros2"
+    if bag1.is_file():
+        seeds.append(("real-ros1-bag", bag1))
+    if bag2.is_dir():
+        seeds.append(("real-rosbag2", bag2))
+    sample = ROOT / "sample_data" / "experiment3.mcap"
+    if sample.is_file():
+        seeds.append(("sim-mcap", sample))
+    seeds.extend(_make_generated(work))
+    return seeds
+
+
+def _write_case(seed_path: Path, mutated: bytes, case_dir: Path) -> Path:
+    """The mutated copy (for a rosbag2 directory: its MCAP is mutated, metadata.yaml kept)."""
+    if seed_path.is_dir():
+        d = case_dir / "bag"
+        d.mkdir()
+        mcap = next(seed_path.glob("*.mcap"))
+        shutil.copy(seed_path / "metadata.yaml", d / "metadata.yaml")
+        (d / mcap.name).write_bytes(mutated)
+        return d
+    p = case_dir / f"case{seed_path.suffix}"
+    p.write_bytes(mutated)
+    return p
+
+
+def _seed_bytes(seed_path: Path) -> bytes:
+    if seed_path.is_dir():
+        return next(seed_path.glob("*.mcap")).read_bytes()
+    return seed_path.read_bytes()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=600, help="mutated cases over all seeds")
+    ap.add_argument("--timeout", type=int, default=20, help="seconds per case before a hang")
+    ap.add_argument("--mem-gib", type=float, default=4.0, help="address-space limit per worker")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "fuzz.json")
+    args = ap.parse_args()
+    if args.worker:
+        return _worker(args.mem_gib, args.timeout)
+
+    g = np.random.default_rng(args.seed)
+    worker = Worker(args.mem_gib, args.timeout)
+    stats: dict[str, dict] = {}
+    findings: list[dict] = []
+    t_all = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="bench_fuzz_") as tmp:
+        work = Path(tmp)
+        seeds = _seeds(work)
+        plan: list[tuple[str, Path, str | None]] = []
+        for name, p in _special_logs(work):
+            plan.append((name, p, None))
+        per_seed = max(args.cases // max(len(seeds), 1), 1)
+        for name, p in seeds:
+            plan.extend((name, p, MUTATIONS[k % len(MUTATIONS)]) for k in range(per_seed))
+        # warm the worker (imports) so that the first case's time is not the import time
+        worker.run(seeds[-1][1])
+        cache: dict[Path, bytes] = {}
+        for i, (name, seed_path, kind) in enumerate(plan):
+            key = f"{name}/{kind or 'generated'}"
+            st = stats.setdefault(key, {"cases": 0, "seconds": 0.0, "outcomes": {}})
+            case_dir = work / f"c{i}"
+            case_dir.mkdir()
+            if kind is None:
+                path = seed_path
+            else:
+                if seed_path not in cache:
+                    cache[seed_path] = _seed_bytes(seed_path)
+                path = _write_case(seed_path, mutate(cache[seed_path], kind, g), case_dir)
+            t0 = time.perf_counter()
+            rec = worker.run(path)
+            st["seconds"] += time.perf_counter() - t0
+            st["cases"] += 1
+            st["outcomes"][rec["outcome"]] = st["outcomes"].get(rec["outcome"], 0) + 1
+            if rec["outcome"] in FINDINGS:
+                findings.append({"case": key, "index": i, **rec})
+                keep = ROOT / "bench" / "results" / "fuzz_findings"
+                keep.mkdir(parents=True, exist_ok=True)
+                dst = keep / f"{i:04d}_{name}_{kind}{seed_path.suffix}"
+                if path.is_dir():
+                    shutil.copytree(path, dst, dirs_exist_ok=True)
+                else:
+                    shutil.copy(path, dst)
+            shutil.rmtree(case_dir, ignore_errors=True)
+            if (i + 1) % 50 == 0:
+                print(f"  {i + 1}/{len(plan)} cases", file=sys.stderr, flush=True)
+    worker.close()
+    wall = time.perf_counter() - t_all
+
+    print(f"\nreader fuzz: {sum(s['cases'] for s in stats.values())} cases, seed {args.seed}")
+    print(f"{'seed/mutation':<34} {'cases':>5} {'cases/s':>8} {'read':>5} {'error':>6} findings")
+    for key, st in stats.items():
+        o = st["outcomes"]
+        bad = sum(v for k, v in o.items() if k in FINDINGS)
+        rate = st["cases"] / st["seconds"] if st["seconds"] else 0.0
+        print(
+            f"{key:<34} {st['cases']:>5} {rate:>8.1f} {o.get('read', 0):>5} "
+            f"{o.get('error', 0):>6} {bad}"
+        )
+    total = sum(s["cases"] for s in stats.values())
+    print(
+        f"total: {total} cases in {wall:.0f} s ({total / wall:.1f} cases/s), "
+        f"{len(findings)} findings (crash/hang/multi-line error/stray output/bad frame)"
+    )
+    for f in findings[:20]:
+        print(f"  FINDING {f['case']} #{f['index']}: {f['outcome']}: {f.get('detail', '')}")
+    result = {
+        "topic": "fuzz",
+        "seed": args.seed,
+        "cases": total,
+        "wall_s": round(wall, 1),
+        "cases_per_s": round(total / wall, 2),
+        "timeout_s": args.timeout,
+        "mem_gib": args.mem_gib,
+        "per_case": {
+            k: {**v, "cases_per_s": round(v["cases"] / v["seconds"], 2) if v["seconds"] else None}
+            for k, v in stats.items()
+        },
+        "findings": findings,
+        "note": (
+            "shared, loaded 2-core machine; cases/s = open_log + describe + all frames per case"
+        ),
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"wrote {args.out}")
+    return 1 if findings else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
