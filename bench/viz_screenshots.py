@@ -30,7 +30,16 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data" / "experiment3.mcap"
 UOIS = ROOT.parent / "shared" / "realdata" / "ros" / "uois_rgbd_ros2"
-RERUN = Path(sys.executable).parent / "rerun"
+
+
+def _rerun_binary() -> str:
+    """The viewer binary itself (``.venv/bin/rerun`` is a Python wrapper that would outlive a
+    terminate of its own process)."""
+    import rerun_cli
+
+    return str(Path(rerun_cli.__file__).parent / "rerun")
+
+
 WINDOW = (1600, 900)
 
 
@@ -88,7 +97,7 @@ class _DevTools:
         from urllib.parse import urlparse
 
         u = urlparse(ws_url)
-        self.sock = socket.create_connection((u.hostname, u.port), timeout=120)
+        self.sock = socket.create_connection((u.hostname, u.port), timeout=400)
         key = base64.b64encode(os.urandom(16)).decode()
         self.sock.sendall(
             (
@@ -174,7 +183,18 @@ def _looks_rendered(png: bytes) -> bool:
     return len(np.unique(small, axis=0)) > 200
 
 
-def screenshot(rrd: Path, png: Path, *, settle_s: float = 25.0, attempts: int = 6) -> None:
+def _same(a: bytes, b: bytes) -> bool:
+    """Two captures look alike (mean absolute difference under 1 grey level)."""
+    import cv2
+
+    ia = cv2.imdecode(np.frombuffer(a, np.uint8), cv2.IMREAD_GRAYSCALE)
+    ib = cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_GRAYSCALE)
+    if ia is None or ib is None or ia.shape != ib.shape:
+        return False
+    return float(np.mean(np.abs(ia.astype(np.int16) - ib.astype(np.int16)))) < 1.0
+
+
+def screenshot(rrd: Path, png: Path, *, settle_s: float = 20.0, attempts: int = 12) -> None:
     """Serve ``rrd`` with the Rerun web viewer and photograph it with headless Chromium.
 
     Chromium's own ``--screenshot`` fires on *virtual* time, often before the viewer's wasm has
@@ -189,7 +209,15 @@ def screenshot(rrd: Path, png: Path, *, settle_s: float = 25.0, attempts: int = 
         raise SystemExit("chromium is not installed: apt-get install -y chromium")
     web, grpc, devtools = _free_port(), _free_port(), _free_port()
     server = subprocess.Popen(
-        [str(RERUN), str(rrd), "--serve-web", "--web-viewer-port", str(web), "--port", str(grpc)],
+        [
+            _rerun_binary(),
+            str(rrd),
+            "--serve-web",
+            "--web-viewer-port",
+            str(web),
+            "--port",
+            str(grpc),
+        ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -225,13 +253,16 @@ def screenshot(rrd: Path, png: Path, *, settle_s: float = 25.0, attempts: int = 
                 pages = [t for t in json.load(r) if t.get("type") == "page"]
             cdp = _DevTools(pages[0]["webSocketDebuggerUrl"])
             try:
-                data = b""
+                data, previous = b"", None
                 for _ in range(attempts):
                     time.sleep(settle_s)
                     shot = cdp.call("Page.captureScreenshot", format="png")
                     data = base64.b64decode(shot["data"])
-                    if _looks_rendered(data):
+                    # Loaded = a viewer with content that no longer changes between captures
+                    # (data streams in for a while on a slow machine).
+                    if _looks_rendered(data) and previous is not None and _same(previous, data):
                         break
+                    previous = data
                 else:
                     print(f"warning: {png.name} may show the viewer still loading", flush=True)
                 png.write_bytes(data)

@@ -22,7 +22,8 @@ from ecgrasp.viz.colors import colormap_viridis
 if TYPE_CHECKING:
     import rerun as rr
 
-FIELD_Z_M = 0.0005
+# Just below z = 0: the table's depth points and the objects stay visible on top of it.
+FIELD_Z_M = -0.001
 UPPER_PERCENTILE = 98.0
 MINIMUM_COLOR = (255, 0, 0)
 INVALID_RGB = (40, 40, 40)
@@ -163,7 +164,7 @@ def log_field(
     text = f"min {val:.4g} at ({p[0]:+.3f}, {p[1]:+.3f}) m"
     rec.log(
         f"{path_3d}/minimum",
-        rr.Points3D([[p[0], p[1], 2 * z]], colors=[MINIMUM_COLOR], radii=0.006, labels=[text]),
+        rr.Points3D([[p[0], p[1], 0.002]], colors=[MINIMUM_COLOR], radii=0.006, labels=[text]),
     )
     rec.log(
         f"{path_2d}/minimum",
