@@ -175,6 +175,7 @@ def run_pipeline(
     detect: bool = True,
     save_stages: str | os.PathLike | None = None,
     overwrite: bool = False,
+    field_artifact: bool = False,
 ) -> PipelineResult:
     """Plan from a recorded log in one process.
 
@@ -193,6 +194,10 @@ def run_pipeline(
         clustered ``unknown``.
     save_stages : path-like, optional
         Directory to write every stage's artifact to (:data:`STAGE_FILES`).
+    field_artifact : bool
+        Also build the ``field`` artifact in memory (every object's field on the grid at
+        every plan stage, for Rerun); always built with ``save_stages``. Off by default: with
+        many objects it costs far more time and memory than the plan (200 objects: minutes).
 
     Returns
     -------
@@ -349,7 +354,7 @@ def run_pipeline(
     )
     timings["place"] = (time.perf_counter() - t0) * 1000
     plan = result.plan
-    if result.stages:
+    if result.stages and (field_artifact or stage_dir is not None):
         artifacts["field"] = _field_artifact(result, obj_record, plan, planner, provenance_base)
         if stage_dir is not None:
             write_artifact(
