@@ -14,6 +14,7 @@ from ecgrasp.segment.cluster import (
     flying_pixels,
     grid_components,
     merge_overlapping,
+    merge_rims,
     relabel_by_size,
     sparse_clusters,
 )
@@ -54,6 +55,9 @@ class SegmentParams:
     # clusters whose footprints overlap by this share of the smaller one are one object (the
     # outside and the inside of a bowl); 0 disables the merge
     merge_overlap: float = 0.25
+    # clusters whose highest points lie on one circle are the two halves of a hollow object
+    # (bowl, mug) cut apart by a rim without depth readings; False disables the merge
+    merge_rims: bool = True
     # second pass for sparse, noisy objects (dark objects under a ToF camera): leftover points
     # binned on this grid in the table plane; 0 disables it
     sparse_cell_m: float = 0.01
@@ -351,6 +355,8 @@ def segment_frame(
     )
     if p.merge_overlap > 0:
         rest, _ = merge_overlapping(rest, pts_table, min_overlap=p.merge_overlap)
+    if p.merge_rims:
+        rest, _ = merge_rims(rest, pts_table)
     n_rest = int(rest.max()) if rest.size else 0
     if p.sparse_cell_m > 0:
         sparse, n_sparse = sparse_clusters(

@@ -4,7 +4,7 @@ import numpy as np
 from synth_scene import KINECT_SD, Thing, camera_pose, render_depth
 
 from ecgrasp.camera import back_project
-from ecgrasp.segment.cluster import grid_components, relabel_by_size
+from ecgrasp.segment.cluster import grid_components, merge_rims, relabel_by_size
 from ecgrasp.transforms import apply_transform
 
 
@@ -82,3 +82,43 @@ def test_flying_pixels_are_the_readings_between_the_two_sides_of_an_edge():
     fly = flying_pixels(z)
     assert fly[2, 4]
     assert fly.sum() == 1
+
+
+def _organized(points):
+    """(N, 3) points as a (1, N, 3) organized cloud."""
+    return np.asarray(points, dtype=np.float32)[None]
+
+
+def _ring_arc(rng, a0, a1, r=0.05, h=0.06, n=400, cx=0.0):
+    a = rng.uniform(a0, a1, n)
+    z = rng.uniform(0.0, h, n)
+    return np.c_[cx + r * np.cos(a), r * np.sin(a), z]
+
+
+def test_merge_rims_joins_the_front_and_back_of_a_hollow_object():
+    rng = np.random.default_rng(0)
+    front = _ring_arc(rng, np.radians(200), np.radians(340))  # outer front wall
+    back = _ring_arc(rng, np.radians(20), np.radians(160), r=0.046)  # inside of the back wall
+    pts = _organized(np.r_[front, back])
+    labels = np.r_[np.full(len(front), 1), np.full(len(back), 2)].astype(np.int32)[None]
+    merged, k = merge_rims(labels, pts)
+    assert k == 1
+    assert set(np.unique(merged)) == {1}
+
+
+def test_merge_rims_keeps_two_solid_objects_apart():
+    rng = np.random.default_rng(1)
+
+    # two cylinders (filled top discs and front walls) 1.5 cm apart, same height
+    def cylinder(cx):
+        top = np.c_[rng.uniform(-1, 1, (600, 2)) * 0.035, np.full(600, 0.06)]
+        top = top[np.hypot(top[:, 0], top[:, 1]) < 0.035]
+        top[:, 0] += cx
+        return np.r_[top, _ring_arc(rng, np.radians(200), np.radians(340), r=0.035, cx=cx)]
+
+    a, b = cylinder(0.0), cylinder(0.085)
+    pts = _organized(np.r_[a, b])
+    labels = np.r_[np.full(len(a), 1), np.full(len(b), 2)].astype(np.int32)[None]
+    merged, k = merge_rims(labels, pts)
+    assert k == 2
+    assert len(np.unique(merged[0, : len(a)])) == 1 and merged[0, 0] != merged[0, -1]

@@ -111,10 +111,8 @@ def test_pcl_grabber_laptop_and_box_are_one_object_each(i):
     assert sorted(front) == sorted([laptop, box])
 
 
-HOLLOW = (
-    "known limitation: the rim has no depth readings, so the inside and the outer front wall "
-    "of a hollow object are two clusters"
-)
+# blue_mug, white_bowl, white_mug: the rim has no depth readings; the inside and the outer
+# front wall are two clusters that merge_rims joins (their highest points lie on one circle)
 GRASPNET = [
     "cheezit",
     "cylinder",
@@ -123,9 +121,9 @@ GRASPNET = [
     "pepper",
     "red_mug",
     "sugar",
-    pytest.param("blue_mug", marks=pytest.mark.xfail(reason=HOLLOW, strict=True)),
-    pytest.param("white_bowl", marks=pytest.mark.xfail(reason=HOLLOW, strict=True)),
-    pytest.param("white_mug", marks=pytest.mark.xfail(reason=HOLLOW, strict=True)),
+    "blue_mug",
+    "white_bowl",
+    "white_mug",
 ]
 
 
