@@ -155,6 +155,79 @@ def _extents(xy: np.ndarray, yaw: float, trim: float) -> tuple[float, float, flo
     return float(u.min()), float(u.max()), float(v.min()), float(v.max())
 
 
+def _sphere_fit(p: np.ndarray) -> tuple[np.ndarray, float]:
+    """Algebraic least-squares sphere through (N, 3) points: centre (3,), radius."""
+    q0 = p.mean(axis=0)
+    q = p - q0
+    A = np.c_[2.0 * q, np.ones(len(q))]
+    sol = np.linalg.lstsq(A, (q * q).sum(axis=1), rcond=None)[0]
+    c = sol[:3]
+    return c + q0, float(np.sqrt(max(sol[3] + c @ c, 0.0)))
+
+
+def _angular_span(xy: np.ndarray, center: np.ndarray) -> float:
+    """Angle (radians) covered by (N, 2) points seen from ``center`` (2π minus the largest
+    empty gap)."""
+    a = np.sort(np.arctan2(xy[:, 1] - center[1], xy[:, 0] - center[0]))
+    gaps = np.diff(np.r_[a, a[0] + 2 * np.pi])
+    return float(2 * np.pi - gaps.max())
+
+
+def sphere_footprint(
+    points_table_m: np.ndarray,
+    top_m: float,
+    *,
+    max_residual: float = 0.07,
+    max_center_offset: float = 0.35,
+    max_height_diff: float = 0.25,
+    min_span_rad: float = np.radians(100.0),
+    max_radius_m: float = 0.15,
+) -> tuple[np.ndarray, float] | None:
+    """Centre and radius of a sphere resting on the table, or None when the points are not one.
+
+    One view sees the front half of a ball; its footprint's extents stop short at the back
+    and the sides (grazing points are lost to mixed pixels), so the rectangle's centre is
+    pulled ~14 mm towards the camera (simulated Kinect v2, 50 scenes). The visible half still
+    fixes the sphere: a least-squares sphere through the points above a quarter of the height
+    gives the centre. The points are taken as a sphere resting on the table when the median
+    radial residual is at most ``max_residual`` of the radius, the centre's height is within
+    ``max_center_offset`` radii of the radius, the diameter within ``max_height_diff`` of the
+    height, the points spread over at least ``min_span_rad`` around the centre in the table
+    plane and the radius is at most ``max_radius_m`` (no box or upright cylinder of the 50
+    simulated scenes passes; there ToF noise makes their faces fit a sphere with residuals
+    of 10 % of the radius and more). (A circle fit to an upright cylinder's wall was tried
+    too: on those scenes its centre was worse than the rectangle's, 4.8 vs 3.8 mm.)
+
+    Parameters
+    ----------
+    points_table_m : ndarray, (N, 3) float
+        The object's points, table frame, metres.
+    top_m : float
+        Its height.
+
+    Returns
+    -------
+    (center_xy (2,), radius) or None
+    """
+    pts = points_table_m
+    if len(pts) < 60 or top_m <= 0:
+        return None
+    upper = pts[pts[:, 2] >= 0.25 * top_m]
+    if len(upper) < 40:
+        return None
+    c3, rs = _sphere_fit(upper)
+    if not (
+        0 < rs <= max_radius_m
+        and abs(c3[2] - rs) <= max_center_offset * rs
+        and abs(2 * rs - top_m) <= max_height_diff * top_m
+    ):
+        return None
+    res = np.abs(np.linalg.norm(upper - c3, axis=1) - rs)
+    if np.median(res) > max_residual * rs or _angular_span(upper[:, :2], c3[:2]) < min_span_rad:
+        return None
+    return c3[:2], rs
+
+
 def fit_footprint(
     points_table_m: np.ndarray,
     *,
@@ -163,6 +236,7 @@ def fit_footprint(
     square_tol: float = 0.05,
     noise_sigma_m: float = 0.0,
     foot_share: float = 0.25,
+    complete_round: bool = True,
 ) -> Footprint:
     """Fit Rs, El and the box of one object's points.
 
@@ -183,6 +257,11 @@ def fit_footprint(
     foot_share : float
         Only points higher than this share of the height shape the footprint (vertical sides
         project onto it anyway; table noise at the object's foot does not).
+    complete_round : bool
+        A sphere resting on the table (see :func:`sphere_footprint`) gets the square
+        circumscribing its fitted circle (side = the larger of the fitted diameter and the
+        height; yaw 0: the side along table X) instead of its visible points' extents, so
+        that the hidden back half counts.
 
     Returns
     -------
@@ -204,6 +283,22 @@ def fit_footprint(
     # The footprint comes from the points above ``foot_share`` of the height: the lowest ones
     # include the table's own noise where it touches the object (it links to the object's
     # foot) and would widen the rectangle by a centimetre or more.
+    height = max(top, 0.0)
+    if complete_round:
+        rnd = sphere_footprint(pts, top)
+        if rnd is not None:
+            c_xy, r = rnd
+            # the fitted radius runs short of the true one by the mixed pixels at the
+            # silhouette; the height (the sphere's top) is the other estimate of the diameter
+            d = max(2.0 * r, height)
+            r = d / 2
+            return Footprint(
+                center_m=np.array([c_xy[0], c_xy[1], height / 2]),
+                yaw_rad=0.0,
+                size_m=np.array([d, d, height]),
+                corners_m=rectangle_corners(np.asarray(c_xy, dtype=np.float64), 0.0, d, d),
+                ellipse_semi_axes_m=np.array([SQRT2 * r, SQRT2 * r]),
+            )
     upper = pts[:, 2] >= foot_share * top
     xy = pts[upper, :2] if upper.sum() >= 3 else pts[:, :2]
     yaw = pca_yaw(xy) if method == "pca" else min_area_yaw(xy)

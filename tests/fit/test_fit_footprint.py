@@ -135,3 +135,35 @@ def test_bad_input_names_the_problem():
         fit_footprint(np.zeros((2, 3)))
     with pytest.raises(ValueError, match="method must be 'pca' or 'min-area', got 'obb'"):
         fit_footprint(np.zeros((5, 3)), method="obb")
+
+
+def sphere_front(center_xy, radius, *, view=(0.0, -1.0), elev_deg=45.0, n=3000, noise=0.0, rng=0):
+    """Points on the half of a ball resting on the table that a camera sees from ``view``
+    (horizontal direction towards the camera) at ``elev_deg`` above the horizon."""
+    g = np.random.default_rng(rng)
+    d = g.normal(size=(n * 3, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    e = np.radians(elev_deg)
+    to_cam = np.array([view[0] * np.cos(e), view[1] * np.cos(e), np.sin(e)])
+    d = d[d @ to_cam > 0.05][:n]
+    p = d * radius + np.array([*center_xy, radius])
+    return p + g.normal(0, noise, p.shape)
+
+
+def test_a_ball_seen_from_one_side_is_centred_on_its_fitted_sphere():
+    pts = sphere_front((0.4, -0.2), 0.04, noise=0.001, rng=3)
+    f = fit_footprint(pts, noise_sigma_m=0.001)
+    np.testing.assert_allclose(f.center_m[:2], (0.4, -0.2), atol=0.002)
+    np.testing.assert_allclose(f.size_m[:2], (0.08, 0.08), atol=0.004)
+    assert f.yaw_rad == 0.0
+    # the visible points' own rectangle is off towards the camera (-y) by about a centimetre
+    g = fit_footprint(pts, noise_sigma_m=0.001, complete_round=False)
+    assert g.center_m[1] - (-0.2) < -0.005
+
+
+def test_a_box_is_not_taken_for_a_sphere():
+    from ecgrasp.fit.footprint import sphere_footprint
+
+    for k, size in enumerate([(0.08, 0.08, 0.08), (0.12, 0.06, 0.09), (0.07, 0.07, 0.07)]):
+        pts = box_surface((0.0, 0.5), 0.3 * k, size, noise=0.002, rng=k)
+        assert sphere_footprint(pts, size[2]) is None
