@@ -219,6 +219,7 @@ def sparse_clusters(
     min_cell_points: int = 2,
     min_points: int = 40,
     min_median_height_m: float = 0.02,
+    min_taken_cell_points: int = 2,
 ) -> tuple[np.ndarray, int]:
     """Second pass for objects whose depth is too sparse and noisy to link pixel by pixel.
 
@@ -272,7 +273,10 @@ def sparse_clusters(
     if len(tk):
         ti = ((x[tk] - x0) / cell_m).astype(np.int64)
         tj = ((y[tk] - y0) / cell_m).astype(np.int64)
-        busy[tj, ti] = 1
+        # a cell is busy with at least ``min_taken_cell_points`` points of found objects: a
+        # stray pixel of the dark object linked to its neighbour does not block it
+        taken_counts = np.bincount(tj * nx + ti, minlength=nx * ny).reshape(ny, nx)
+        busy[taken_counts >= min_taken_cell_points] = 1
         busy = cv2.dilate(busy, np.ones((3, 3), np.uint8))
     k, comp = cv2.connectedComponents(occ, connectivity=8, ltype=cv2.CV_32S)
     if k <= 1:
@@ -458,4 +462,129 @@ def merge_rims(
     lut = np.zeros(n + 1, dtype=np.int32)
     lut[1:] = roots + 1
     merged, sizes = relabel_by_size(lut[labels], min_points=1)
+    return merged, len(sizes)
+
+
+def split_bridged(
+    labels: np.ndarray,
+    points_table: np.ndarray,
+    flying: np.ndarray,
+    *,
+    min_points: int,
+    min_gap_m: float = 0.008,
+    min_cover: float = 0.6,
+    min_share: float = 0.1,
+    **component_kw,
+) -> tuple[np.ndarray, int]:
+    """Cut clusters that are two objects joined by a chain of mixed ("flying") pixels.
+
+    A time-of-flight pixel straddling the rims of two objects a centimetre apart reads a
+    depth in between, and a chain of them links the two into one cluster. Dropping every
+    mixed pixel before clustering (``SegmentParams.drop_flying_pixels``) also cuts single
+    objects whose steep faces are seen almost edge-on. Here each cluster holding mixed pixels
+    is clustered again without them (:func:`grid_components`, same tolerances); it is cut only
+    when that gives parts of at least ``min_points`` points whose footprints (x, y in the
+    table plane) are at least ``min_gap_m`` apart: two objects standing apart on the table,
+    not two faces of one object, which touch in the table plane. Parts closer than that stay
+    together (a group); the parts must hold ``min_cover`` of the cluster's pixels and every
+    group ``min_share`` of them and twice ``min_points`` (on a noisy surface the mixed-pixel
+    test also fires inside one object and shreds it into specks that lie apart). Smaller parts
+    and the mixed pixels go to the nearest group in the image (within 3 pixels) or are
+    dropped.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Clusters 1..n (0 = none).
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    flying : ndarray, (H, W) bool
+        Mixed pixels (:func:`flying_pixels`).
+    min_points : int
+    **component_kw
+        Passed to :func:`grid_components` (``tolerance_m``, ``depth_m``, ``focal_px``, ...).
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        Clusters renumbered 1..k by decreasing size.
+    k : int
+    """
+    from scipy.spatial import cKDTree
+
+    n = int(labels.max()) if labels.size else 0
+    if n == 0:
+        return labels.astype(np.int32), 0
+    hit = np.bincount(labels[flying], minlength=n + 1)
+    out = labels.astype(np.int32).copy()
+    next_label = n + 1
+    changed = False
+    for k in np.flatnonzero(hit[1:]) + 1:
+        mine = labels == k
+        sub, m = grid_components(points_table, mine & ~flying, **component_kw)
+        if m < 2:
+            continue
+        sizes = np.bincount(sub.ravel(), minlength=m + 1)
+        big = [j for j in range(1, m + 1) if sizes[j] >= min_points]
+        if len(big) < 2:
+            continue
+        xy = [np.c_[points_table[..., 0][sub == j], points_table[..., 1][sub == j]] for j in big]
+        trees = [cKDTree(q) for q in xy]
+        parent = list(range(len(big)))
+
+        def root(i: int, parent: list[int] = parent) -> int:
+            while parent[i] != i:
+                i = parent[i]
+            return i
+
+        for a in range(len(big)):
+            for b in range(a + 1, len(big)):
+                d, _ = trees[a].query(xy[b], k=1, distance_upper_bound=min_gap_m)
+                if np.isfinite(d).any():
+                    ra, rb = root(a), root(b)
+                    if ra != rb:
+                        parent[max(ra, rb)] = min(ra, rb)
+        groups = sorted({root(i) for i in range(len(big))})
+        if len(groups) < 2:
+            continue
+        n_mine = int(mine.sum())
+        big_sizes = np.array([sizes[j] for j in big])
+        group_sizes = [
+            int(big_sizes[[root(i) == g for i in range(len(big))]].sum()) for g in groups
+        ]
+        # the parts must be most of the cluster (on a noisy surface the mixed-pixel test also
+        # fires inside one object and shreds it) and each group a sizeable share of it
+        if big_sizes.sum() < min_cover * n_mine or min(group_sizes) < max(
+            2 * min_points, min_share * n_mine
+        ):
+            continue
+        changed = True
+        # every pixel of the cluster goes to the group of the nearest big part in the image
+        import cv2
+
+        grp = np.zeros_like(sub)
+        for i, j in enumerate(big):
+            grp[sub == j] = groups.index(root(i)) + 1
+        rows, cols = np.nonzero(mine)
+        r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+        g = grp[r0:r1, c0:c1]
+        dist, idx = cv2.distanceTransformWithLabels(
+            (g == 0).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL
+        )
+        seed_vals = np.zeros(int(idx.max()) + 1, dtype=np.int32)
+        seed_vals[idx[g > 0]] = g[g > 0]
+        filled = seed_vals[idx]
+        filled[dist > 3] = 0  # mixed pixels farther than 3 px from any part: dropped
+        box_mine = mine[r0:r1, c0:c1]
+        new = np.where(box_mine, filled, 0)
+        region = out[r0:r1, c0:c1]
+        region[box_mine] = 0
+        for gi in range(1, len(groups) + 1):
+            lab = k if gi == 1 else next_label
+            if gi > 1:
+                next_label += 1
+            region[new == gi] = lab
+    if not changed:
+        return out, n
+    merged, sizes = relabel_by_size(out, min_points=1)
     return merged, len(sizes)

@@ -17,6 +17,7 @@ from ecgrasp.segment.cluster import (
     merge_rims,
     relabel_by_size,
     sparse_clusters,
+    split_bridged,
 )
 from ecgrasp.segment.detected import assign_detections
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
@@ -64,6 +65,9 @@ class SegmentParams:
     # drop mixed pixels between the two sides of a depth edge (they bridge 1 cm gaps); off:
     # it also removes steep faces and split 26 of 380 simulated objects (merges 4 -> 0)
     drop_flying_pixels: bool = False
+    # instead, a cluster holding mixed pixels is cut where dropping them leaves parts whose
+    # footprints stand at least this far apart (two objects); 0 disables it
+    split_bridged_gap_m: float = 0.008
 
 
 @dataclass
@@ -355,6 +359,20 @@ def segment_frame(
     )
     if p.merge_overlap > 0:
         rest, _ = merge_overlapping(rest, pts_table, min_overlap=p.merge_overlap)
+    if p.split_bridged_gap_m > 0 and not p.drop_flying_pixels and rest.any():
+        rest, _ = split_bridged(
+            rest,
+            pts_table,
+            flying_pixels(pts_cam[..., 2]) & (rest > 0),
+            min_points=p.min_cluster_points,
+            min_gap_m=p.split_bridged_gap_m,
+            tolerance_m=p.cluster_tolerance_m,
+            depth_m=pts_cam[..., 2],
+            focal_px=0.5 * (intrinsics.fx + intrinsics.fy),
+            spacing_factor=p.cluster_spacing_factor,
+            min_tolerance_m=p.cluster_tolerance_min_m,
+        )
+    # after the cut: the two halves of a hollow object stand apart, but on one rim
     if p.merge_rims:
         rest, _ = merge_rims(rest, pts_table)
     n_rest = int(rest.max()) if rest.size else 0
