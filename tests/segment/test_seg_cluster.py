@@ -4,7 +4,7 @@ import numpy as np
 from synth_scene import KINECT_SD, Thing, camera_pose, render_depth
 
 from ecgrasp.camera import back_project
-from ecgrasp.segment.cluster import grid_components, merge_rims, relabel_by_size
+from ecgrasp.segment.cluster import grid_components, merge_rims, relabel_by_size, split_bridged
 from ecgrasp.transforms import apply_transform
 
 
@@ -122,3 +122,33 @@ def test_merge_rims_keeps_two_solid_objects_apart():
     merged, k = merge_rims(labels, pts)
     assert k == 2
     assert len(np.unique(merged[0, : len(a)])) == 1 and merged[0, 0] != merged[0, -1]
+
+
+def _strip_scene(bridge_cols):
+    """Two flat 40 mm tops on a 2 mm pixel grid, joined by ``bridge_cols`` mixed pixels."""
+    h, wa = 12, 20
+    w = 2 * wa + bridge_cols
+    cols = np.arange(w, dtype=np.float32)
+    pts = np.zeros((h, w, 3), np.float32)
+    pts[..., 0] = cols[None, :] * 0.002
+    pts[..., 1] = np.arange(h, dtype=np.float32)[:, None] * 0.002
+    pts[..., 2] = 0.04
+    flying = np.zeros((h, w), bool)
+    flying[:, wa : wa + bridge_cols] = True
+    labels = np.ones((h, w), np.int32)
+    return labels, pts, flying
+
+
+def test_split_bridged_cuts_two_objects_joined_by_mixed_pixels():
+    labels, pts, flying = _strip_scene(6)  # 12 mm of mixed pixels between the tops
+    out, k = split_bridged(labels, pts, flying, min_points=40, tolerance_m=0.008)
+    assert k == 2
+    assert out[0, 0] != out[0, -1] and out[0, 0] > 0 and out[0, -1] > 0
+    assert (out[:, :20] == out[0, 0]).all() and (out[:, -20:] == out[0, -1]).all()
+
+
+def test_split_bridged_keeps_one_object_whose_parts_touch_in_the_table_plane():
+    labels, pts, flying = _strip_scene(2)  # 4 mm apart: less than the 8 mm gap
+    out, k = split_bridged(labels, pts, flying, min_points=40, tolerance_m=0.003)
+    assert k == 1
+    assert (out == 1).all()
