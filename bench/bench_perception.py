@@ -4,14 +4,17 @@
 2. Speed on the 9 real 640x480 ``uois`` frames, side by side with the straightforward Open3D
    pipeline (``segment_plane`` + ``cluster_dbscan`` + ``get_minimal_oriented_bounding_box``),
    with the ratio.
-3. Accuracy over N seeded random scenes of 8 objects with 1-3 cm gaps (ground truth from the
+3. Real 6dof-graspnet frames: IoU of each object's best cluster with its true mask (target
+   >= 0.85 in every frame).
+4. Accuracy over N seeded random scenes of 8 objects with 1-3 cm gaps (ground truth from the
    simulator's instance masks): objects found (no merge, split, miss), phantoms, centre, yaw
    and size errors.
 
 Timings exclude process start and file I/O (the arrays are in memory). The machine is shared:
 compare the two pipelines only within one run.
 
-Usage: .venv/bin/python bench/bench_perception.py [--scenes 50] [--repeats 15]
+Usage: .venv/bin/python bench/bench_perception.py [--scenes 50] [--first-seed 0] [--repeats 15]
+(scenes 0-49 are the ones the thresholds were tuned on; ``--first-seed 50`` gives held-out ones)
 Writes bench/results/perception.json.
 """
 
@@ -36,6 +39,7 @@ from ecgrasp.segment.segmenter import segment_frame  # noqa: E402
 from ecgrasp.stages.fit import fit_objects  # noqa: E402
 
 REAL = ROOT / ".." / "shared" / "realdata" / "uois"
+GRASPNET = ROOT / ".." / "shared" / "realdata" / "6dof-graspnet"
 
 
 def ours(depth, K, T_bc=None, rng=0):
@@ -84,6 +88,27 @@ def uois_frames():
     for i in range(9):
         d = np.load(REAL / f"image_{i:04d}.npy", allow_pickle=True).item()
         out.append((d["depth"].astype(np.float32) / 1000.0, K))
+    return out
+
+
+def graspnet_ious():
+    """{name: IoU of the best cluster with the object's true mask} over the 10 frames."""
+    out = {}
+    for path in sorted(GRASPNET.glob("*.npy")):
+        d = np.load(path, allow_pickle=True, encoding="latin1").item()
+        Km = d["intrinsics_matrix"]
+        K = CameraIntrinsics(640, 480, Km[0, 0], Km[1, 1], Km[0, 2], Km[1, 2])
+        pc = d["smoothed_object_pc"]
+        u = np.round(pc[:, 0] / pc[:, 2] * Km[0, 0] + Km[0, 2]).astype(int)
+        v = np.round(pc[:, 1] / pc[:, 2] * Km[1, 1] + Km[1, 2]).astype(int)
+        ok = (u >= 0) & (u < 640) & (v >= 0) & (v < 480)
+        truth = np.zeros((480, 640), bool)
+        truth[v[ok], u[ok]] = True
+        res = segment_frame(d["depth"], K, rng=0)
+        ious = [
+            ((res.labels == k) & truth).sum() / ((res.labels == k) | truth).sum() for k in res.ids
+        ]
+        out[path.stem] = round(float(max(ious, default=0.0)), 4)
     return out
 
 
@@ -157,6 +182,7 @@ def evaluate_scene(scene, frame, res, tab):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=50)
+    ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=15)
     args = ap.parse_args()
     from ecgrasp.simulate import random_layout, render_frame
@@ -230,10 +256,25 @@ def main() -> int:
         print(f"  {'med':>5} {mo:10.1f} {mu:10.1f} {mo / mu:6.1f}   (target ratio >= 10)")
         print(f"  {'cpu':>5} {co:10.1f} {cu:10.1f} {co / cu:6.1f}   (CPU ms, this process)")
 
-    # 3. accuracy over seeded random scenes
+    # 3. real 6dof-graspnet frames
+    if GRASPNET.is_dir():
+        ious = graspnet_ious()
+        results["graspnet_iou"] = {
+            "per_frame": ious,
+            "min": min(ious.values()),
+            "frames_ge_0.85": sum(v >= 0.85 for v in ious.values()),
+            "frames": len(ious),
+            "target_min": 0.85,
+        }
+        print("\n6dof-graspnet real frames: IoU of the object's cluster with its true mask")
+        for name, v in ious.items():
+            print(f"  {name:12} {v:6.3f}")
+        print(f"  {'min':12} {min(ious.values()):6.3f}   (target >= 0.85 in every frame)")
+
+    # 4. accuracy over seeded random scenes
     rows, phantoms, n_scenes = [], 0, 0
     t0 = time.perf_counter()
-    for seed in range(args.scenes):
+    for seed in range(args.first_seed, args.first_seed + args.scenes):
         sc = random_layout(8, rng=seed, gap_range_m=(0.01, 0.03))
         f = render_frame(sc, rng=seed)
         res, tab = ours(f.depth_m, f.intrinsics, f.T_base_from_camera, rng=seed)
@@ -256,6 +297,7 @@ def main() -> int:
     we, _ = med("width_err_m")
     results["accuracy_sim_8_objects"] = {
         "scenes": n_scenes,
+        "first_seed": args.first_seed,
         "objects_visible": n,
         **outcomes,
         "phantoms": phantoms,
@@ -267,13 +309,32 @@ def main() -> int:
         "width_err_mm_median": round(we * 1000, 2),
         "targets": {"found_rate": 0.98, "center_mm": 5, "yaw_deg": 3, "size_mm": 8},
         "seconds": round(time.perf_counter() - t0, 1),
+        "center_err_mm_median_by_shape": {
+            sh: round(
+                1000
+                * float(
+                    np.median(
+                        [
+                            r["center_err_m"]
+                            for r in rows
+                            if r["shape"] == sh and "center_err_m" in r
+                        ]
+                    )
+                ),
+                2,
+            )
+            for sh in sorted({r["shape"] for r in rows if "center_err_m" in r})
+        },
         "outcomes_by_shape": {
             s: {k: sum(1 for r in rows if r["shape"] == s and r["outcome"] == k) for k in outcomes}
             for s in sorted({r["shape"] for r in rows})
         },
     }
     a = results["accuracy_sim_8_objects"]
-    print(f"\naccuracy, {n_scenes} simulated scenes x 8 objects, gaps 1-3 cm ({n} visible objects)")
+    print(
+        f"\naccuracy, {n_scenes} simulated scenes (seeds {args.first_seed}-"
+        f"{args.first_seed + n_scenes - 1}) x 8 objects, gaps 1-3 cm ({n} visible objects)"
+    )
     print(
         f"  found {a['found']}  missed {a['missed']}  split {a['split']}  merged {a['merged']}"
         f"  phantoms {phantoms}   found rate {a['found_rate']:.3f} (target >= 0.98)"
@@ -285,10 +346,12 @@ def main() -> int:
     )
     print(f"  length error median  {a['length_err_mm_median']:6.2f} mm  (target <= 8)")
     print(f"  width error median   {a['width_err_mm_median']:6.2f} mm  (target <= 8)")
+    print(f"  centre error median by shape (mm): {a['center_err_mm_median_by_shape']}")
     print(f"  by shape: {a['outcomes_by_shape']}")
 
     results["objects"] = rows
-    out = ROOT / "bench" / "results" / "perception.json"
+    name = "perception.json" if args.first_seed == 0 else "perception_heldout.json"
+    out = ROOT / "bench" / "results" / name
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
     print(f"\nwrote {out.relative_to(ROOT)}")

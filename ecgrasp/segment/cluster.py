@@ -405,16 +405,25 @@ def merge_rims(
     order = pix[np.argsort(flat[pix], kind="stable")]
     bounds = np.searchsorted(flat[order], np.arange(1, n + 2))
     planar = [points_table[..., k].ravel() for k in range(3)]
-    boxes = np.zeros((n, 4))
-    tops = np.zeros(n)
-    idxs = []
-    for k in range(n):
-        idx = order[bounds[k] : bounds[k + 1]]
-        idxs.append(idx)
-        x, y, z = planar[0][idx], planar[1][idx], planar[2][idx]
-        boxes[k] = [x.min(), y.min(), x.max(), y.max()]
-        kq = len(z) - 1 - int(0.025 * len(z))
-        tops[k] = float(np.partition(z, kq)[kq])
+    xs, ys, zs = (c[order] for c in planar)
+    starts = bounds[:-1]
+    boxes = np.c_[
+        np.minimum.reduceat(xs, starts),
+        np.minimum.reduceat(ys, starts),
+        np.maximum.reduceat(xs, starts),
+        np.maximum.reduceat(ys, starts),
+    ].astype(np.float64)
+    tops = np.full(n, np.nan)
+
+    def top_of(k: int) -> float:
+        if np.isnan(tops[k]):
+            z = zs[bounds[k] : bounds[k + 1]]
+            kq = len(z) - 1 - int(0.025 * len(z))
+            tops[k] = float(np.partition(z, kq)[kq])
+        return float(tops[k])
+
+    idxs = [np.arange(bounds[k], bounds[k + 1]) for k in range(n)]
+    planar = [xs, ys, zs]
     parent = np.arange(n)
 
     def root(i: int) -> int:
@@ -428,9 +437,9 @@ def merge_rims(
             bi, bj = boxes[i], boxes[j]
             gx = max(bi[0] - bj[2], bj[0] - bi[2], 0.0)
             gy = max(bi[1] - bj[3], bj[1] - bi[3], 0.0)
-            if max(gx, gy) > max_gap_m or abs(tops[i] - tops[j]) > max_top_diff_m:
+            if max(gx, gy) > max_gap_m or abs(top_of(i) - top_of(j)) > max_top_diff_m:
                 continue
-            top = max(tops[i], tops[j])
+            top = max(top_of(i), top_of(j))
             lo = top - max(0.2 * top, rim_band_m)
             rims = []
             for k in (i, j):
@@ -517,17 +526,29 @@ def split_bridged(
         return labels.astype(np.int32), 0
     hit = np.bincount(labels[flying], minlength=n + 1)
     out = labels.astype(np.int32).copy()
+    if not hit[1:].any():
+        return out, n
+    # one clustering of every cluster's pixels without the mixed ones (links never cross
+    # clusters: different clusters were not linked before either, and fewer pixels link less)
+    sub_all, m_all = grid_components(points_table, (labels > 0) & ~flying, **component_kw)
+    if m_all <= n:
+        return out, n
+    sizes_all = np.bincount(sub_all.ravel(), minlength=m_all + 1)
+    sel = sub_all > 0
+    owner = np.zeros(m_all + 1, dtype=np.int64)
+    owner[sub_all[sel]] = labels[sel]
+    big_all = np.flatnonzero((sizes_all >= min_points) & (np.arange(m_all + 1) > 0))
+    n_big = np.bincount(owner[big_all], minlength=n + 1)
+    n_pix = np.bincount(labels.ravel(), minlength=n + 1)
     next_label = n + 1
     changed = False
-    for k in np.flatnonzero(hit[1:]) + 1:
+    for k in np.flatnonzero(n_big[1:] >= 2) + 1:
+        big = [int(j) for j in big_all[owner[big_all] == k]]
+        sizes = sizes_all
+        if sizes[big].sum() < min_cover * n_pix[k]:
+            continue
         mine = labels == k
-        sub, m = grid_components(points_table, mine & ~flying, **component_kw)
-        if m < 2:
-            continue
-        sizes = np.bincount(sub.ravel(), minlength=m + 1)
-        big = [j for j in range(1, m + 1) if sizes[j] >= min_points]
-        if len(big) < 2:
-            continue
+        sub = np.where(mine, sub_all, 0)
         xy = [np.c_[points_table[..., 0][sub == j], points_table[..., 1][sub == j]] for j in big]
         trees = [cKDTree(q) for q in xy]
         parent = list(range(len(big)))

@@ -359,22 +359,35 @@ def segment_frame(
     )
     if p.merge_overlap > 0:
         rest, _ = merge_overlapping(rest, pts_table, min_overlap=p.merge_overlap)
-    if p.split_bridged_gap_m > 0 and not p.drop_flying_pixels and rest.any():
-        rest, _ = split_bridged(
-            rest,
-            pts_table,
-            flying_pixels(pts_cam[..., 2]) & (rest > 0),
-            min_points=p.min_cluster_points,
-            min_gap_m=p.split_bridged_gap_m,
-            tolerance_m=p.cluster_tolerance_m,
-            depth_m=pts_cam[..., 2],
-            focal_px=0.5 * (intrinsics.fx + intrinsics.fy),
-            spacing_factor=p.cluster_spacing_factor,
-            min_tolerance_m=p.cluster_tolerance_min_m,
+    if rest.any() and (p.merge_rims or (p.split_bridged_gap_m > 0 and not p.drop_flying_pixels)):
+        # both work on the clusters' bounding box (1 pixel margin) only
+        rows = np.flatnonzero(rest.any(axis=1))
+        cols = np.flatnonzero(rest.any(axis=0))
+        box = (
+            slice(max(rows[0] - 1, 0), rows[-1] + 2),
+            slice(max(cols[0] - 1, 0), cols[-1] + 2),
         )
-    # after the cut: the two halves of a hollow object stand apart, but on one rim
-    if p.merge_rims:
-        rest, _ = merge_rims(rest, pts_table)
+        sub = rest[box]
+        pts_box = pts_table[box]
+        if p.split_bridged_gap_m > 0 and not p.drop_flying_pixels:
+            depth_box = pts_cam[..., 2][box]
+            sub, _ = split_bridged(
+                sub,
+                pts_box,
+                flying_pixels(depth_box) & (sub > 0),
+                min_points=p.min_cluster_points,
+                min_gap_m=p.split_bridged_gap_m,
+                tolerance_m=p.cluster_tolerance_m,
+                depth_m=depth_box,
+                focal_px=0.5 * (intrinsics.fx + intrinsics.fy),
+                spacing_factor=p.cluster_spacing_factor,
+                min_tolerance_m=p.cluster_tolerance_min_m,
+            )
+        # after the cut: the two halves of a hollow object stand apart, but on one rim
+        if p.merge_rims:
+            sub, _ = merge_rims(sub, pts_box)
+        rest = np.zeros_like(rest)
+        rest[box] = sub
     n_rest = int(rest.max()) if rest.size else 0
     if p.sparse_cell_m > 0:
         sparse, n_sparse = sparse_clusters(
