@@ -117,10 +117,23 @@ def _terminate_as_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt(f"signal {signum}")
 
 
+#: Set in a worker process by its first SIGTERM: jobs still queued to it do not start.
+_STOPPING = False
+
+
+def _worker_stop(signum: int, frame: Any) -> None:
+    # SystemExit unwinds the job (the atomic writer removes its temporary file) and ends an
+    # idle worker without a traceback; further SIGTERMs are ignored, as a process-group kill
+    # (timeout, systemd, Slurm) and the parent's terminate() both send one.
+    global _STOPPING
+    _STOPPING = True
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise SystemExit(128 + signum)
+
+
 def _worker_init() -> None:
-    # SIGTERM becomes KeyboardInterrupt so that the atomic writer removes its temporary file;
     # Ctrl-C is handled by the parent, which cancels the batch and terminates the workers.
-    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    signal.signal(signal.SIGTERM, _worker_stop)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -131,6 +144,8 @@ def run_job(job: BatchJob, settings: JobSettings) -> dict[str, Any]:
     from ecgrasp.stages.pipeline import run_pipeline
     from ecgrasp.stages.place import write_plan
 
+    if _STOPPING:
+        raise SystemExit(143)
     t0 = time.perf_counter()
     rec: dict[str, Any] = {"input": job.input, "output": job.output}
     try:
