@@ -483,6 +483,7 @@ def split_bridged(
     min_gap_m: float = 0.008,
     min_cover: float = 0.6,
     min_share: float = 0.1,
+    max_parts: int = 6,
     **component_kw,
 ) -> tuple[np.ndarray, int]:
     """Cut clusters that are two objects joined by a chain of mixed ("flying") pixels.
@@ -497,7 +498,9 @@ def split_bridged(
     not two faces of one object, which touch in the table plane. Parts closer than that stay
     together (a group); the parts must hold ``min_cover`` of the cluster's pixels and every
     group ``min_share`` of them and twice ``min_points`` (on a noisy surface the mixed-pixel
-    test also fires inside one object and shreds it into specks that lie apart). Smaller parts
+    test also fires inside one object and shreds it into specks that lie apart), and there must
+    be at most ``max_parts`` parts of ``min_points`` (a shredded cluster, not two objects and a
+    bridge; this also bounds the time on fine-grained real frames). Smaller parts
     and the mixed pixels go to the nearest group in the image (within 3 pixels) or are
     dropped.
 
@@ -530,7 +533,37 @@ def split_bridged(
         return out, n
     # one clustering of every cluster's pixels without the mixed ones (links never cross
     # clusters: different clusters were not linked before either, and fewer pixels link less)
-    sub_all, m_all = grid_components(points_table, (labels > 0) & ~flying, **component_kw)
+    # a cluster can only be cut when its parts (without the mixed pixels) can hold
+    # ``min_cover`` of it and two groups of ``2 min_points``: the others are not clustered again
+    n_pix = np.bincount(labels.ravel(), minlength=n + 1)
+    cand = (hit <= (1.0 - min_cover) * n_pix) & (n_pix >= 4 * min_points)
+    cand[0] = False
+    if not cand.any():
+        return out, n
+    # quick screen on the image grid: pixels at a depth step or next to another cluster left
+    # out (both at least as strict as the 3-D links), only clusters that fall into two parts
+    # of ``2 min_points`` there are clustered again with the 3-D tolerance
+    import cv2
+
+    k3 = np.ones((3, 3), np.uint8)
+    lab_f = labels.astype(np.float32)
+    z = np.nan_to_num(points_table[..., 2].astype(np.float32), nan=0.0)
+    tol = float(component_kw.get("tolerance_m", 0.008))
+    step = (cv2.dilate(z, k3) - cv2.erode(z, k3)) > 2 * tol
+    same = (cv2.dilate(lab_f, k3) == lab_f) & (
+        cv2.erode(np.where(labels > 0, lab_f, np.float32(n + 1)), k3) == lab_f
+    )
+    quick = cand[labels] & ~flying & same & ~step
+    mq, cq = cv2.connectedComponents(quick.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+    sq = np.bincount(cq.ravel(), minlength=mq)
+    oq = np.zeros(mq, dtype=np.int64)
+    oq[cq[quick]] = labels[quick]
+    bigq = np.flatnonzero(sq >= 2 * min_points)
+    bigq = bigq[bigq > 0]
+    cand &= np.bincount(oq[bigq], minlength=n + 1)[: n + 1] >= 2
+    if not cand.any():
+        return out, n
+    sub_all, m_all = grid_components(points_table, cand[labels] & ~flying, **component_kw)
     if m_all <= n:
         return out, n
     sizes_all = np.bincount(sub_all.ravel(), minlength=m_all + 1)
@@ -539,17 +572,21 @@ def split_bridged(
     owner[sub_all[sel]] = labels[sel]
     big_all = np.flatnonzero((sizes_all >= min_points) & (np.arange(m_all + 1) > 0))
     n_big = np.bincount(owner[big_all], minlength=n + 1)
-    n_pix = np.bincount(labels.ravel(), minlength=n + 1)
     next_label = n + 1
     changed = False
+    from scipy.ndimage import find_objects
+
+    slices = find_objects(labels.astype(np.int32))
     for k in np.flatnonzero(n_big[1:] >= 2) + 1:
         big = [int(j) for j in big_all[owner[big_all] == k]]
         sizes = sizes_all
-        if sizes[big].sum() < min_cover * n_pix[k]:
+        if len(big) > max_parts or sizes[big].sum() < min_cover * n_pix[k]:
             continue
-        mine = labels == k
-        sub = np.where(mine, sub_all, 0)
-        xy = [np.c_[points_table[..., 0][sub == j], points_table[..., 1][sub == j]] for j in big]
+        bs = slices[k - 1]
+        mine_box = labels[bs] == k
+        sub = np.where(mine_box, sub_all[bs], 0)
+        px, py = points_table[bs][..., 0], points_table[bs][..., 1]
+        xy = [np.c_[px[sub == j], py[sub == j]] for j in big]
         trees = [cKDTree(q) for q in xy]
         parent = list(range(len(big)))
 
@@ -568,11 +605,10 @@ def split_bridged(
         groups = sorted({root(i) for i in range(len(big))})
         if len(groups) < 2:
             continue
-        n_mine = int(mine.sum())
+        n_mine = int(n_pix[k])
         big_sizes = np.array([sizes[j] for j in big])
-        group_sizes = [
-            int(big_sizes[[root(i) == g for i in range(len(big))]].sum()) for g in groups
-        ]
+        roots = np.array([root(i) for i in range(len(big))])
+        group_sizes = [int(big_sizes[roots == g].sum()) for g in groups]
         # the parts must be most of the cluster (on a noisy surface the mixed-pixel test also
         # fires inside one object and shreds it) and each group a sizeable share of it
         if big_sizes.sum() < min_cover * n_mine or min(group_sizes) < max(
@@ -583,12 +619,9 @@ def split_bridged(
         # every pixel of the cluster goes to the group of the nearest big part in the image
         import cv2
 
-        grp = np.zeros_like(sub)
+        g = np.zeros_like(sub)
         for i, j in enumerate(big):
-            grp[sub == j] = groups.index(root(i)) + 1
-        rows, cols = np.nonzero(mine)
-        r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
-        g = grp[r0:r1, c0:c1]
+            g[sub == j] = groups.index(root(i)) + 1
         dist, idx = cv2.distanceTransformWithLabels(
             (g == 0).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL
         )
@@ -596,9 +629,9 @@ def split_bridged(
         seed_vals[idx[g > 0]] = g[g > 0]
         filled = seed_vals[idx]
         filled[dist > 3] = 0  # mixed pixels farther than 3 px from any part: dropped
-        box_mine = mine[r0:r1, c0:c1]
+        box_mine = mine_box
         new = np.where(box_mine, filled, 0)
-        region = out[r0:r1, c0:c1]
+        region = out[bs]
         region[box_mine] = 0
         for gi in range(1, len(groups) + 1):
             lab = k if gi == 1 else next_label
