@@ -14,7 +14,7 @@ otherwise. Wall times (medians over ``--repeats`` runs, each into a fresh output
 printed side by side with the ratio ``jobs 1 / jobs 2``, and written to
 ``bench/results/batch.json``.
 
-Run: ``.venv/bin/python bench/bench_batch.py [--repeats 2] [--detect]``.
+Run: ``.venv/bin/python bench/bench_batch.py [--repeats 2] [--detect] [--config FILE]``.
 """
 
 from __future__ import annotations
@@ -48,8 +48,10 @@ def make_dataset(d: Path, *, n_logs: int, frames: int) -> Path:
     return d
 
 
-def run_batch(data: Path, out: Path, *, jobs: int, detect: bool) -> dict:
+def run_batch(data: Path, out: Path, *, jobs: int, detect: bool, config: Path | None) -> dict:
     cmd = [ECGRASP, "place", str(data), "-o", str(out), "--json", "--jobs", str(jobs)]
+    if config is not None:
+        cmd += ["--config", str(config)]
     if not detect:
         cmd += ["--no-detect", "--target", "id:1"]
     t0 = time.perf_counter()
@@ -78,6 +80,7 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=5, help="frames per simulated log")
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--detect", action="store_true", help="run the SSD detector too")
+    ap.add_argument("--config", type=Path, default=None, help="TOML configuration for place")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "batch.json")
     args = ap.parse_args()
 
@@ -90,7 +93,7 @@ def main() -> int:
         for rep in range(args.repeats):
             for jobs in (1, 2):
                 out = Path(tmp) / f"plans_j{jobs}_r{rep}"
-                rec = run_batch(data, out, jobs=jobs, detect=args.detect)
+                rec = run_batch(data, out, jobs=jobs, detect=args.detect, config=args.config)
                 runs[jobs].append(rec)
                 print(
                     f"  jobs {jobs} repeat {rep + 1}: {rec['wall_s']:.1f} s, exit "
@@ -127,6 +130,7 @@ def main() -> int:
         "logs": args.logs,
         "frames_per_log": args.frames,
         "detector": args.detect,
+        "config": None if args.config is None else str(args.config),
         "repeats": args.repeats,
         "dataset_seconds": round(t_make, 1),
         "median_wall_s": {f"jobs_{j}": round(v, 2) for j, v in med.items()},

@@ -278,7 +278,7 @@ def _size_offsets(data: bytes) -> list[int]:
     offs = []
     for h, w in ((424, 512), (480, 640), (24, 32), (540, 960), (1080, 1920)):
         pat = np.array([h, w], "<u4").tobytes()
-        pat_be = np.array([h, w], ">u4").tobytes()  # ROS 1 is little-endian too; both tried
+        pat_be = np.array([h, w], ">u4").tobytes()  # is_bigendian images, rare
         for p in (pat, pat_be):
             start = 0
             while len(offs) < 64:
