@@ -152,3 +152,25 @@ def test_split_bridged_keeps_one_object_whose_parts_touch_in_the_table_plane():
     out, k = split_bridged(labels, pts, flying, min_points=40, tolerance_m=0.003)
     assert k == 1
     assert (out == 1).all()
+
+
+def test_sparse_pass_is_not_blocked_by_one_stray_pixel_of_another_object():
+    from ecgrasp.segment.cluster import sparse_clusters
+
+    rng = np.random.default_rng(4)
+    h, w = 30, 30
+    pts = np.zeros((h, w, 3), np.float32)
+    pts[..., :2] = rng.uniform(0.0, 0.06, (h, w, 2))  # a dark object's scattered returns
+    pts[..., 2] = rng.uniform(0.03, 0.06, (h, w))
+    leftover = np.ones((h, w), bool)
+    taken = np.zeros((h, w), bool)
+    leftover[15, 15] = False
+    taken[15, 15] = True  # one of its pixels linked to a neighbouring object
+    out, k = sparse_clusters(pts, leftover, taken, cell_m=0.01, min_points=40)
+    assert k == 1
+    assert (out[leftover] == 1).mean() > 0.95
+    # a real neighbour (many points in the same cells) still blocks it
+    taken[10:20, 10:20] = True
+    leftover[10:20, 10:20] = False
+    _, k2 = sparse_clusters(pts, leftover, taken, cell_m=0.01, min_points=40)
+    assert k2 == 0
