@@ -43,9 +43,10 @@ def detect(
         str,
         typer.Option(
             "--exclude",
-            help="Drop these classes (default: dining table, which is no object; '' keeps all).",
+            help="Drop these classes (default: dining table and bench, furniture that covers the "
+            "table; '' keeps all).",
         ),
-    ] = "dining table",
+    ] = "dining table,bench",
     score: Annotated[
         float, typer.Option("--score", min=0.0, max=1.0, help="Minimum detection score.")
     ] = 0.4,

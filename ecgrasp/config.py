@@ -43,9 +43,9 @@ class DetectParams:
 
     score: float = 0.4
     classes: str | None = None
-    # comma-separated class names dropped from the detections: a 'dining table' box covers the
-    # whole table and would swallow the points of every untrained object on it
-    exclude: str = "dining table"
+    # comma-separated class names dropped from the detections: a "dining table" or "bench" box
+    # covers the whole table and would swallow the points of every untrained object on it
+    exclude: str = "dining table,bench"
     roi: str = "table"
     backend: str = "torch"
     weights: str | None = None

@@ -29,7 +29,7 @@ from ecgrasp.io.atomic import check_output_path
 STAGE = "detect"
 # COCO classes dropped by default: the table itself is no object to move or grasp, and its box
 # (often the whole frame) would hand the segment stage every point left over.
-DEFAULT_EXCLUDE: tuple[str, ...] = ("dining table",)
+DEFAULT_EXCLUDE: tuple[str, ...] = ("dining table", "bench")
 ANNOTATION_TOPIC = "/ecgrasp/detect/annotations"
 
 _POINT2 = {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}}}
@@ -200,7 +200,7 @@ def run_detect(
     classes : sequence of str, optional
         Keep only these class names (default: all).
     exclude : sequence of str
-        Drop these class names (default ``("dining table",)``; applied after ``classes``).
+        Drop these class names (default ``("dining table", "bench")``; applied after ``classes``).
     score_threshold, iou_threshold : float
         Minimum score; per-class NMS IoU.
     roi : {"table", "full", "tiles"}
