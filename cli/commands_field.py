@@ -14,9 +14,7 @@ from cli.commands_place import (
     MuOpt,
     ResolutionOpt,
     TargetOpt,
-    WorkspaceOpt,
     params_from_options,
-    parse_workspace,
 )
 from cli.output import emit_json, say
 from cli.rerun_options import (
@@ -26,6 +24,7 @@ from cli.rerun_options import (
     check_rerun_options,
     emit_to_rerun,
 )
+from cli.workspace_option import WorkspaceOpt, parse_workspace
 
 
 def field(

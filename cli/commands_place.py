@@ -21,6 +21,7 @@ from cli.rerun_options import (
     check_rerun_options,
     emit_to_rerun,
 )
+from cli.workspace_option import WorkspaceOpt, parse_workspace
 
 EXIT_NOT_PLANNED = 3
 
@@ -40,21 +41,6 @@ class PlaceYaw(StrEnum):
 class Executor(StrEnum):
     process = "process"
     ray = "ray"
-
-
-def parse_workspace(value: str | None) -> tuple[float, float, float, float] | None:
-    """``XMIN,YMIN,XMAX,YMAX`` (metres, table frame) → a 4-tuple; BadParameter otherwise."""
-    if value is None:
-        return None
-    try:
-        parts = tuple(float(v) for v in value.split(","))
-    except ValueError:
-        raise typer.BadParameter(f"expected XMIN,YMIN,XMAX,YMAX in metres, got {value!r}") from None
-    if len(parts) != 4 or not (parts[2] > parts[0] and parts[3] > parts[1]):
-        raise typer.BadParameter(
-            f"expected XMIN,YMIN,XMAX,YMAX with XMAX > XMIN and YMAX > YMIN, got {value!r}"
-        )
-    return parts  # type: ignore[return-value]
 
 
 def check_target(value: str) -> str:
@@ -97,14 +83,6 @@ DtOpt = Annotated[
     ),
 ]
 MuOpt = Annotated[float, typer.Option("--mu", min=1e-9, help="μ, weight of the attractive field.")]
-WorkspaceOpt = Annotated[
-    str | None,
-    typer.Option(
-        "--workspace",
-        metavar="XMIN,YMIN,XMAX,YMAX",
-        help="Workspace in the table frame (m); default: the objects artifact's.",
-    ),
-]
 ResolutionOpt = Annotated[
     float, typer.Option("--resolution", min=1e-4, help="Grid step of the field/search (m).")
 ]
@@ -128,7 +106,7 @@ InputsArg = Annotated[
         help="Recorded logs (.mcap, rosbag2 directory, .bag), directories of logs, or an objects "
         "artifact from 'ecgrasp fit-ellipses' (or a segment artifact).",
         show_default=False,
-        metavar="INPUT...",
+        metavar="INPUT",
     ),
 ]
 

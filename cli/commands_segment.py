@@ -16,21 +16,7 @@ from cli.rerun_options import (
     check_rerun_options,
     emit_to_rerun,
 )
-
-
-def _workspace(spec: str | None) -> tuple[float, float, float, float] | None:
-    if spec is None:
-        return None
-    try:
-        vals = tuple(float(v) for v in spec.split(","))
-    except ValueError:
-        vals = ()
-    if len(vals) != 4 or not (vals[0] < vals[2] and vals[1] < vals[3]):
-        raise typer.BadParameter(
-            f"expected XMIN,YMIN,XMAX,YMAX in metres with XMIN<XMAX and YMIN<YMAX, got {spec!r}",
-            param_hint="--workspace",
-        )
-    return vals  # type: ignore[return-value]
+from cli.workspace_option import parse_workspace
 
 
 def segment(
@@ -110,7 +96,7 @@ def segment(
     params = SegmentParams(
         height_min_m=height_min,
         height_max_m=height_max,
-        workspace_m=_workspace(workspace),
+        workspace_m=parse_workspace(workspace),
         cluster_tolerance_m=cluster_tolerance,
         min_cluster_points=min_cluster_points,
         max_cluster_points=max_cluster_points,
