@@ -131,6 +131,13 @@ def relabel_by_size(
     return lut[labels], counts[order]
 
 
+def _argsort_labels(lab: np.ndarray, n: int) -> np.ndarray:
+    """Stable argsort of labels 1..n (a radix sort on 16 bits when n fits)."""
+    if n < 32767:
+        return np.argsort(lab.astype(np.int16), kind="stable")
+    return np.argsort(lab, kind="stable")
+
+
 def merge_overlapping(
     labels: np.ndarray,
     points_table: np.ndarray,
@@ -167,7 +174,7 @@ def merge_overlapping(
         return labels.astype(np.int32), n
     flat = labels.ravel()
     pix = np.flatnonzero(flat)
-    order = pix[np.argsort(flat[pix], kind="stable")]
+    order = pix[_argsort_labels(flat[pix], n)]
     lab_sorted = flat[order]
     bounds = np.searchsorted(lab_sorted, np.arange(1, n + 2))
     x = points_table[..., 0].ravel()
@@ -402,7 +409,7 @@ def merge_rims(
         return labels.astype(np.int32), n
     flat = labels.ravel()
     pix = np.flatnonzero(flat)
-    order = pix[np.argsort(flat[pix], kind="stable")]
+    order = pix[_argsort_labels(flat[pix], n)]
     bounds = np.searchsorted(flat[order], np.arange(1, n + 2))
     planar = [points_table[..., k].ravel() for k in range(3)]
     xs, ys, zs = (c[order] for c in planar)
@@ -432,39 +439,40 @@ def merge_rims(
             i = parent[i]
         return i
 
-    for i in range(n):
-        for j in range(i + 1, n):
-            bi, bj = boxes[i], boxes[j]
-            gx = max(bi[0] - bj[2], bj[0] - bi[2], 0.0)
-            gy = max(bi[1] - bj[3], bj[1] - bi[3], 0.0)
-            if max(gx, gy) > max_gap_m or abs(top_of(i) - top_of(j)) > max_top_diff_m:
-                continue
-            top = max(top_of(i), top_of(j))
-            lo = top - max(0.2 * top, rim_band_m)
-            rims = []
-            for k in (i, j):
-                idx = idxs[k]
-                hi = planar[2][idx] >= lo
-                rims.append(np.c_[planar[0][idx][hi], planar[1][idx][hi]].astype(np.float64))
-            if min(len(r) for r in rims) < 10:
-                continue
-            xy = np.concatenate(rims)
-            c, r = _circle_fit(xy)
-            if not radius_range_m[0] <= r <= radius_range_m[1]:
-                continue
-            share = float((np.abs(np.linalg.norm(xy - c, axis=1) - r) < 0.1 * r).mean())
-            if share < min_ring_share:
-                continue
-            # each cluster holds an arc of the rim (not a blob a circle passes through), and
-            # the two arcs face each other across the centre (front and back of the rim)
-            arcs = [_arc(q, c) for q in rims]
-            if min(a[0] for a in arcs) < min_arc_rad:
-                continue
-            apart = abs(np.angle(np.exp(1j * (arcs[0][1] - arcs[1][1]))))
-            if apart >= min_apart_rad:
-                ri, rj = root(i), root(j)
-                if ri != rj:
-                    parent[max(ri, rj)] = min(ri, rj)
+    # bounding-box gaps of all pairs at once; only close pairs are looked at
+    gx = np.maximum(boxes[:, None, 0] - boxes[None, :, 2], boxes[None, :, 0] - boxes[:, None, 2])
+    gy = np.maximum(boxes[:, None, 1] - boxes[None, :, 3], boxes[None, :, 1] - boxes[:, None, 3])
+    close = np.triu(np.maximum(gx, gy) <= max_gap_m, k=1)
+    for i, j in zip(*np.nonzero(close), strict=True):
+        i, j = int(i), int(j)
+        if abs(top_of(i) - top_of(j)) > max_top_diff_m:
+            continue
+        top = max(top_of(i), top_of(j))
+        lo = top - max(0.2 * top, rim_band_m)
+        rims = []
+        for k in (i, j):
+            idx = idxs[k]
+            hi = planar[2][idx] >= lo
+            rims.append(np.c_[planar[0][idx][hi], planar[1][idx][hi]].astype(np.float64))
+        if min(len(r) for r in rims) < 10:
+            continue
+        xy = np.concatenate(rims)
+        c, r = _circle_fit(xy)
+        if not radius_range_m[0] <= r <= radius_range_m[1]:
+            continue
+        share = float((np.abs(np.linalg.norm(xy - c, axis=1) - r) < 0.1 * r).mean())
+        if share < min_ring_share:
+            continue
+        # each cluster holds an arc of the rim (not a blob a circle passes through), and
+        # the two arcs face each other across the centre (front and back of the rim)
+        arcs = [_arc(q, c) for q in rims]
+        if min(a[0] for a in arcs) < min_arc_rad:
+            continue
+        apart = abs(np.angle(np.exp(1j * (arcs[0][1] - arcs[1][1]))))
+        if apart >= min_apart_rad:
+            ri, rj = root(i), root(j)
+            if ri != rj:
+                parent[max(ri, rj)] = min(ri, rj)
     roots = np.array([root(i) for i in range(n)])
     if len(np.unique(roots)) == n:
         return labels.astype(np.int32), n
