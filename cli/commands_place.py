@@ -411,14 +411,14 @@ def _place_from_artifact(
         fr = fit_frame(fr, rect=cfg["fit"].rect)
         artifacts.append(Artifact(stage="fit-ellipses", provenance=art.provenance, frames=[fr]))
     if not target:
-        objects = fr.tables.get("objects", {})
-        found = ", ".join(
-            f"id:{int(i)} {lab}"
-            for i, lab in zip(objects.get("id", []), objects.get("label", []), strict=False)
-        )
-        raise typer.BadParameter(
-            f"give --target LABEL, id:N or pixel:U,V (objects in {path.name}: {found or 'none'})",
-            param_hint="'--target'",
+        from ecgrasp.stages.pipeline import resolve_target
+
+        # an artifact saved by `place LOG --save-stages` keeps the log's scene record
+        target, _ = resolve_target(
+            fr,
+            cli_target=None,
+            config_target=None,
+            metadata=art.provenance.get("log_metadata") or {},
         )
     result = plan_record(
         fr,

@@ -250,6 +250,11 @@ def run_pipeline(
         "input": {"path": str(log_p), "size_bytes": _input_size(log_p)},
         "source_frames": [fr.log_time_ns],
         "pipeline": {"frames": used, "fused": len(used) > 1},
+        # the log's scene record (e.g. the simulator's target), so that planning again from a
+        # saved stage finds the same target without --target
+        "log_metadata": {SCENE_METADATA: metadata[SCENE_METADATA]}
+        if SCENE_METADATA in metadata
+        else {},
     }
     artifacts: dict[str, Artifact] = {}
     display: list[DisplayMessage] = []

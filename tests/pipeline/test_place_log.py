@@ -171,3 +171,11 @@ def test_a_label_the_detector_misses_is_found_by_the_logs_recorded_position(tmp_
     # a label that is not the log's target stays as given
     other = run_pipeline(SAMPLE, config=load_config(), target="cup", detect=False)
     assert other.plan["status"] == "target_not_found"
+
+
+def test_a_saved_objects_artifact_keeps_the_logs_target(tmp_path):
+    res = run_pipeline(SAMPLE, config=load_config(), detect=False, save_stages=tmp_path / "st")
+    out = tmp_path / "again.json"
+    r = CliRunner().invoke(app, ["place", str(tmp_path / "st" / "objects.mcap"), "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert json.loads(out.read_text())["target_id"] == res.plan["target_id"]
