@@ -62,34 +62,30 @@ def grid_components(
     cols = np.flatnonzero(mask.any(axis=0))
     r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
     m = np.ascontiguousarray(mask[r0:r1, c0:c1])
-    coords = [
-        np.ascontiguousarray(points[r0:r1, c0:c1, k], dtype=np.float32).ravel() for k in range(3)
-    ]
+    coords = [np.ascontiguousarray(points[r0:r1, c0:c1, k], dtype=np.float32) for k in range(3)]
     hh, ww = m.shape
-    node = np.full(hh * ww, -1, dtype=np.int32)
+    node = np.full((hh, ww), -1, dtype=np.int32)
     flat = np.flatnonzero(m.ravel())
-    node[flat] = np.arange(len(flat), dtype=np.int32)
+    node.ravel()[flat] = np.arange(len(flat), dtype=np.int32)
     tol2 = np.float32(tolerance_m**2)
     tol2_px = None
     if depth_m is not None and spacing_factor > 0:
-        z = np.ascontiguousarray(depth_m[r0:r1, c0:c1], dtype=np.float32).ravel()
+        z = np.ascontiguousarray(depth_m[r0:r1, c0:c1], dtype=np.float32)
         tol_px = np.clip(z * np.float32(spacing_factor / focal_px), min_tolerance_m, tolerance_m)
         tol2_px = (tol_px * tol_px).astype(np.float32)
     src, dst = [], []
+    # each offset compares two shifted views of the grid (slices, no gathers): pixel a and its
+    # neighbour b = a + (dy, dx) are linked when both are selected and closer than the tolerance
     for dy, dx in _OFFSETS:
         a = (slice(0, hh - dy), slice(max(0, -dx), ww - max(0, dx)))
         b = (slice(dy, hh), slice(max(0, dx), ww - max(0, -dx)))
-        ia = np.flatnonzero(m[a] & m[b])
-        wa = ww - abs(dx)
-        fa = (ia // wa) * ww + (ia % wa) + max(0, -dx)  # flat index of a in the box
-        fb = fa + dy * ww + dx
-        d2 = np.zeros(len(fa), dtype=np.float32)
+        d2 = np.zeros(m[a].shape, dtype=np.float32)
         for c in coords:
-            e = c[fa] - c[fb]
+            e = c[a] - c[b]
             d2 += e * e
-        near = d2 < (tol2 if tol2_px is None else tol2_px[fa])
-        src.append(node[fa[near]])
-        dst.append(node[fb[near]])
+        near = m[a] & m[b] & (d2 < (tol2 if tol2_px is None else tol2_px[a]))
+        src.append(node[a][near])
+        dst.append(node[b][near])
     s = np.concatenate(src)
     t = np.concatenate(dst)
     n_nodes = len(flat)
@@ -177,16 +173,33 @@ def merge_overlapping(
     order = pix[_argsort_labels(flat[pix], n)]
     lab_sorted = flat[order]
     bounds = np.searchsorted(lab_sorted, np.arange(1, n + 2))
-    x = points_table[..., 0].ravel()
-    y = points_table[..., 1].ravel()
-    hulls, areas, boxes = [], np.zeros(n), np.zeros((n, 4))
-    for k in range(n):
-        idx = order[bounds[k] : bounds[k + 1]]
-        xy = np.c_[x[idx], y[idx]].astype(np.float32) * np.float32(1000.0)  # mm
-        hull = cv2.convexHull(xy)
-        hulls.append(hull)
-        areas[k] = cv2.contourArea(hull)
-        boxes[k] = [*xy.min(axis=0), *xy.max(axis=0)]
+    # (x, y) in mm of every cluster's points, grouped by cluster
+    xs = points_table[..., 0].ravel()[order].astype(np.float32) * np.float32(1000.0)
+    ys = points_table[..., 1].ravel()[order].astype(np.float32) * np.float32(1000.0)
+    starts = bounds[:-1]
+    if np.any(bounds[1:] == starts):  # a label without pixels: reduceat needs non-empty runs
+        return labels.astype(np.int32), n
+    boxes = np.stack(
+        [
+            np.minimum.reduceat(xs, starts),
+            np.minimum.reduceat(ys, starts),
+            np.maximum.reduceat(xs, starts),
+            np.maximum.reduceat(ys, starts),
+        ],
+        axis=1,
+    )
+    # hulls only for the clusters whose boxes meet another's (the exact test needs them)
+    hulls: dict[int, np.ndarray] = {}
+    areas: dict[int, float] = {}
+
+    def hull_of(k: int) -> tuple[np.ndarray, float]:
+        if k not in hulls:
+            sl = slice(bounds[k], bounds[k + 1])
+            hull = cv2.convexHull(np.stack([xs[sl], ys[sl]], axis=1))
+            hulls[k] = hull
+            areas[k] = float(cv2.contourArea(hull))
+        return hulls[k], areas[k]
+
     parent = np.arange(n)
 
     def root(i: int) -> int:
@@ -200,10 +213,12 @@ def merge_overlapping(
             bi, bj = boxes[i], boxes[j]
             if bi[0] > bj[2] or bj[0] > bi[2] or bi[1] > bj[3] or bj[1] > bi[3]:
                 continue
-            small = min(areas[i], areas[j])
+            hi, ai = hull_of(i)
+            hj, aj = hull_of(j)
+            small = min(ai, aj)
             if small <= 0:
                 continue
-            inter, _ = cv2.intersectConvexConvex(hulls[i], hulls[j])
+            inter, _ = cv2.intersectConvexConvex(hi, hj)
             if inter >= min_overlap * small:
                 ri, rj = root(i), root(j)
                 if ri != rj:
