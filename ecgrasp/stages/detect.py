@@ -25,6 +25,7 @@ import numpy as np
 from ecgrasp.errors import ConfigError
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, DisplayMessage, write_artifact
 from ecgrasp.io.atomic import check_output_path
+from ecgrasp.io.provenance import input_record, tool_version
 
 STAGE = "detect"
 # COCO classes dropped by default: the table itself is no object to move or grasp, and its box
@@ -163,12 +164,6 @@ def resolve_class_ids(
     return class_ids
 
 
-def _input_size(p: Path) -> int:
-    if p.is_dir():
-        return sum(f.stat().st_size for f in p.rglob("*") if f.is_file())
-    return p.stat().st_size if p.exists() else 0
-
-
 def run_detect(
     log_path: str | os.PathLike,
     output: str | os.PathLike,
@@ -268,7 +263,7 @@ def run_detect(
                 on_frame(s)
     provenance = {
         "tool": "ecgrasp",
-        "version": _version(),
+        "version": tool_version(),
         "stage": STAGE,
         "parameters": {
             "classes": list(classes) if classes else None,
@@ -282,7 +277,7 @@ def run_detect(
             "frames": None if frames is None else list(frames),
             "seed": seed,
         },
-        "input": {"path": str(log_p), "size_bytes": _input_size(log_p)},
+        "input": input_record(log_p),
         "source_frames": [r.log_time_ns for r in records],
     }
     write_artifact(
@@ -369,12 +364,6 @@ def _frames(log: Any, wanted: set[int] | None) -> Iterator[Any]:
     for fr in log.frames():
         if wanted is None or fr.index in wanted:
             yield fr
-
-
-def _version() -> str:
-    from ecgrasp import __version__
-
-    return __version__
 
 
 def detections_summary(dets: Any) -> list[dict[str, Any]]:

@@ -20,6 +20,7 @@ from ecgrasp.errors import ArtifactError
 from ecgrasp.fit.footprint import fit_footprint
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_artifact
 from ecgrasp.io.atomic import check_output_path
+from ecgrasp.io.provenance import tool_version
 
 STAGE = "fit-ellipses"
 RECT_METHODS = ("pca", "min-area")
@@ -199,7 +200,7 @@ def run_fit(
     frames = [fit_frame(fr, rect=rect) for fr in art.frames]
     provenance = {
         "tool": "ecgrasp",
-        "version": _version(),
+        "version": tool_version(),
         "stage": STAGE,
         "parameters": {"rect": rect},
         "input": {"path": str(seg_p), "size_bytes": seg_p.stat().st_size},
@@ -226,9 +227,3 @@ def run_fit(
             for fr in frames
         ],
     }
-
-
-def _version() -> str:
-    from ecgrasp import __version__
-
-    return __version__

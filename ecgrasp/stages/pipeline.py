@@ -32,6 +32,7 @@ from ecgrasp.errors import ConfigError, EcgraspError, LogReadError
 from ecgrasp.fusion import fuse_depth, valid_fraction
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, DisplayMessage, write_artifact
 from ecgrasp.io.atomic import check_output_path
+from ecgrasp.io.provenance import input_record, tool_version
 
 #: A frame is "valid" for fusion when at least this share of its pixels has a depth reading.
 MIN_VALID_DEPTH_SHARE = 0.2
@@ -59,18 +60,6 @@ class PipelineResult:
     artifacts: dict[str, Artifact]
     display: list[DisplayMessage]
     target_source: str
-
-
-def _version() -> str:
-    from ecgrasp import __version__
-
-    return __version__
-
-
-def _input_size(p: Path) -> int:
-    if p.is_dir():
-        return sum(f.stat().st_size for f in p.rglob("*") if f.is_file())
-    return p.stat().st_size
 
 
 def select_frames(log: Any, *, frame: int | None, fuse: int) -> tuple[RGBDFrame, list[int]]:
@@ -246,8 +235,8 @@ def run_pipeline(
 
     provenance_base = {
         "tool": "ecgrasp",
-        "version": _version(),
-        "input": {"path": str(log_p), "size_bytes": _input_size(log_p)},
+        "version": tool_version(),
+        "input": input_record(log_p),
         "source_frames": [fr.log_time_ns],
         "pipeline": {"frames": used, "fused": len(used) > 1},
         # the log's scene record (e.g. the simulator's target), so that planning again from a
@@ -378,7 +367,7 @@ def run_pipeline(
         "warnings": warnings,
         "configuration": config.to_dict(),
     }
-    plan["input"] = {"path": str(log_p), "size_bytes": _input_size(log_p)}
+    plan["input"] = input_record(log_p)
     return PipelineResult(
         plan=plan, artifacts=artifacts, display=display, target_source=target_source
     )

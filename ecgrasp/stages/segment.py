@@ -26,6 +26,7 @@ import numpy as np
 from ecgrasp.errors import ArtifactError, ConfigError
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_artifact
 from ecgrasp.io.atomic import check_output_path
+from ecgrasp.io.provenance import input_record, tool_version
 from ecgrasp.segment.segmenter import SegmentParams, SegmentResult, segment_frame
 
 STAGE = "segment"
@@ -142,12 +143,6 @@ def _boxes_for(det: ArtifactFrame, width: int, height: int):
     return boxes, labels, scores
 
 
-def _input_size(p: Path) -> int:
-    if p.is_dir():
-        return sum(f.stat().st_size for f in p.rglob("*") if f.is_file())
-    return p.stat().st_size if p.exists() else 0
-
-
 def run_segment(
     log_path: str | os.PathLike,
     output: str | os.PathLike,
@@ -242,7 +237,7 @@ def run_segment(
         raise ConfigError(f"{log_p}: no frames to segment (the log has {info.frame_count})")
     provenance = {
         "tool": "ecgrasp",
-        "version": _version(),
+        "version": tool_version(),
         "stage": STAGE,
         "parameters": {
             **{k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(params).items()},
@@ -250,7 +245,7 @@ def run_segment(
             "frames": None if frames is None else list(frames),
             "detections": None if detections_path is None else str(detections_path),
         },
-        "input": {"path": str(log_p), "size_bytes": _input_size(log_p)},
+        "input": input_record(log_p),
         "source_frames": [r.log_time_ns for r in records],
     }
     write_artifact(
@@ -318,9 +313,3 @@ def segment_log_frame(
         "timings_ms": dict(res.timings_ms),
     }
     return record, summary
-
-
-def _version() -> str:
-    from ecgrasp import __version__
-
-    return __version__
