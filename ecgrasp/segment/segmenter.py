@@ -13,6 +13,7 @@ from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.segment.cluster import (
     flying_pixels,
     grid_components,
+    merge_fragments,
     merge_overlapping,
     merge_rims,
     relabel_by_size,
@@ -68,6 +69,11 @@ class SegmentParams:
     # instead, a cluster holding mixed pixels is cut where dropping them leaves parts whose
     # footprints stand at least this far apart (two objects); 0 disables it
     split_bridged_gap_m: float = 0.008
+    # a cluster showing at most this area (m^2, 25 cm^2) joins the larger cluster of the same
+    # height (tops within 5 mm) whose footprint comes within 11 mm (a flat top or a grazing
+    # face broken off by noise), where the point spacing z/f is at least 0.9 x
+    # cluster_tolerance_m / cluster_spacing_factor (the tolerance cap binds); 0 disables it
+    merge_fragments_area_m2: float = 2.5e-3
 
 
 @dataclass
@@ -359,7 +365,11 @@ def segment_frame(
     )
     if p.merge_overlap > 0:
         rest, _ = merge_overlapping(rest, pts_table, min_overlap=p.merge_overlap)
-    if rest.any() and (p.merge_rims or (p.split_bridged_gap_m > 0 and not p.drop_flying_pixels)):
+    if rest.any() and (
+        p.merge_rims
+        or p.merge_fragments_area_m2 > 0
+        or (p.split_bridged_gap_m > 0 and not p.drop_flying_pixels)
+    ):
         # both work on the clusters' bounding box (1 pixel margin) only
         rows = np.flatnonzero(rest.any(axis=1))
         cols = np.flatnonzero(rest.any(axis=0))
@@ -369,12 +379,14 @@ def segment_frame(
         )
         sub = rest[box]
         pts_box = pts_table[box]
+        depth_box = pts_cam[..., 2][box]
+        mixed_box = None
         if p.split_bridged_gap_m > 0 and not p.drop_flying_pixels:
-            depth_box = pts_cam[..., 2][box]
+            mixed_box = flying_pixels(depth_box)
             sub, _ = split_bridged(
                 sub,
                 pts_box,
-                flying_pixels(depth_box) & (sub > 0),
+                mixed_box & (sub > 0),
                 min_points=p.min_cluster_points,
                 min_gap_m=p.split_bridged_gap_m,
                 tolerance_m=p.cluster_tolerance_m,
@@ -386,6 +398,19 @@ def segment_frame(
         # after the cut: the two halves of a hollow object stand apart, but on one rim
         if p.merge_rims:
             sub, _ = merge_rims(sub, pts_box)
+        if p.merge_fragments_area_m2 > 0:
+            if mixed_box is None:
+                mixed_box = flying_pixels(depth_box)
+            sub, _ = merge_fragments(
+                sub,
+                pts_box,
+                mixed_box,
+                depth_box,
+                fx=intrinsics.fx,
+                fy=intrinsics.fy,
+                max_area_m2=p.merge_fragments_area_m2,
+                min_spacing_m=0.9 * p.cluster_tolerance_m / p.cluster_spacing_factor,
+            )
         rest = np.zeros_like(rest)
         rest[box] = sub
     n_rest = int(rest.max()) if rest.size else 0

@@ -174,3 +174,54 @@ def test_sparse_pass_is_not_blocked_by_one_stray_pixel_of_another_object():
     leftover[10:20, 10:20] = False
     _, k2 = sparse_clusters(pts, leftover, taken, cell_m=0.01, min_points=40)
     assert k2 == 0
+
+
+def _fragment_scene(*, frag_col0=32, frag_top=0.03, depth=1.2):
+    """A 20x30-pixel flat top (3 mm grid, 3 cm high) and a 6x5-pixel piece beside it."""
+    h, w = 24, 60
+    rows, cols = np.mgrid[0:h, 0:w].astype(np.float32)
+    pts = np.stack([cols * 0.003, rows * 0.003, np.full((h, w), 0.03, np.float32)], axis=-1)
+    labels = np.zeros((h, w), np.int32)
+    labels[0:20, 0:30] = 1
+    labels[0:6, frag_col0 : frag_col0 + 5] = 2
+    pts[..., 2][labels == 2] = frag_top
+    return labels, pts, np.zeros((h, w), bool), np.full((h, w), depth, np.float32)
+
+
+def test_merge_fragments_joins_a_small_piece_of_the_same_height_next_to_a_cluster():
+    from ecgrasp.segment.cluster import merge_fragments
+
+    labels, pts, mixed, depth = _fragment_scene()  # footprints 9 mm apart
+    out, k = merge_fragments(labels, pts, mixed, depth, fx=365.0, fy=365.0)
+    assert k == 1
+    assert (out[labels > 0] == 1).all() and (out[labels == 0] == 0).all()
+
+
+def test_merge_fragments_keeps_pieces_of_another_height_or_farther_away():
+    from ecgrasp.segment.cluster import merge_fragments
+
+    for kw in ({"frag_top": 0.04}, {"frag_col0": 35}):  # 1 cm higher; 18 mm away
+        labels, pts, mixed, depth = _fragment_scene(**kw)
+        out, k = merge_fragments(labels, pts, mixed, depth, fx=365.0, fy=365.0)
+        assert k == 2
+        np.testing.assert_array_equal(out, labels)
+
+
+def test_merge_fragments_leaves_fine_depth_images_alone():
+    from ecgrasp.segment.cluster import merge_fragments
+
+    # a VGA camera at 0.7 m: 1.1 mm point spacing, below min_spacing_m
+    labels, pts, mixed, depth = _fragment_scene(depth=0.7)
+    out, k = merge_fragments(labels, pts, mixed, depth, fx=615.0, fy=615.0)
+    assert k == 2
+    np.testing.assert_array_equal(out, labels)
+
+
+def test_merge_fragments_ignores_mixed_pixels_in_the_gap():
+    from ecgrasp.segment.cluster import merge_fragments
+
+    labels, pts, mixed, depth = _fragment_scene(frag_col0=35)  # 18 mm apart
+    labels[0:6, 30:35] = 2  # the fragment reaches the cluster only through mixed pixels
+    mixed[0:6, 30:35] = True
+    _out, k = merge_fragments(labels, pts, mixed, depth, fx=365.0, fy=365.0)
+    assert k == 2
