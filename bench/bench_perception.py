@@ -14,8 +14,10 @@ Timings exclude process start and file I/O (the arrays are in memory). The machi
 compare the two pipelines only within one run.
 
 Usage: .venv/bin/python bench/bench_perception.py [--scenes 50] [--first-seed 0] [--repeats 15]
-(scenes 0-49 are the ones the thresholds were tuned on; ``--first-seed 50`` gives held-out ones)
-Writes bench/results/perception.json.
+(scenes 0-49 are the ones the thresholds were tuned on; ``--first-seed 50`` gives held-out ones,
+also used to diagnose; ``--first-seed 100``: never looked at while tuning)
+Writes bench/results/perception.json (perception_heldout.json for --first-seed 50,
+perception_seeds<N>.json for other first seeds).
 """
 
 from __future__ import annotations
@@ -350,7 +352,9 @@ def main() -> int:
     print(f"  by shape: {a['outcomes_by_shape']}")
 
     results["objects"] = rows
-    name = "perception.json" if args.first_seed == 0 else "perception_heldout.json"
+    name = {0: "perception.json", 50: "perception_heldout.json"}.get(
+        args.first_seed, f"perception_seeds{args.first_seed}.json"
+    )
     out = ROOT / "bench" / "results" / name
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")

@@ -719,6 +719,12 @@ def merge_fragments(
     n = int(labels.max()) if labels.size else 0
     if n < 2:
         return labels, n
+    if min_spacing_m > 0:
+        # screen on every 4th pixel: a fragment's larger neighbour stands at its depth
+        lab4 = labels[::4, ::4]
+        z4 = np.asarray(depth_m)[::4, ::4][lab4 > 0]
+        if len(z4) == 0 or float(np.max(z4)) / np.sqrt(fx * fy) < 0.9 * min_spacing_m:
+            return labels, n
     counts = np.bincount(labels.ravel(), minlength=n + 1)
     counts[0] = 0
     max_points = max_area_m2 / min_spacing_m**2 if min_spacing_m > 0 else np.inf
@@ -750,6 +756,7 @@ def merge_fragments(
             info[k] = (p[~mixed[sl][m], :2], float(np.percentile(p[:, 2], 97.5)))
         return info[k]
 
+    trees: dict[int, cKDTree] = {}
     parent = np.arange(n + 1)
     for s in small:
         s = int(s)
@@ -777,7 +784,9 @@ def merge_fragments(
             xy_k, top_k = info_of(k)
             if len(xy_k) == 0 or not abs(top_k - top_s) <= max_top_diff_m:
                 continue
-            gap = float(cKDTree(xy_k).query(xy_s, distance_upper_bound=best_gap)[0].min())
+            if k not in trees:
+                trees[k] = cKDTree(xy_k)
+            gap = float(trees[k].query(xy_s, distance_upper_bound=best_gap)[0].min())
             if gap <= best_gap:
                 best, best_gap = k, gap
         if best:
