@@ -134,6 +134,27 @@ def _argsort_labels(lab: np.ndarray, n: int) -> np.ndarray:
     return np.argsort(lab, kind="stable")
 
 
+def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat pixel indices grouped by label: cluster k (1-based) is ``order[bounds[k-1]:bounds[k]]``.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Clusters 1..n (0 = none).
+
+    Returns
+    -------
+    order : ndarray, (M,) int
+        Indices into ``labels.ravel()`` of the labelled pixels, sorted by label (stable).
+    bounds : ndarray, (n + 1,) int
+        Start of each label's run in ``order`` (and its end).
+    """
+    flat = labels.ravel()
+    pix = np.flatnonzero(flat)
+    order = pix[_argsort_labels(flat[pix], n)]
+    return order, np.searchsorted(flat[order], np.arange(1, n + 2))
+
+
 def merge_overlapping(
     labels: np.ndarray,
     points_table: np.ndarray,
@@ -168,11 +189,7 @@ def merge_overlapping(
     n = int(labels.max()) if labels.size else 0
     if n < 2:
         return labels.astype(np.int32), n
-    flat = labels.ravel()
-    pix = np.flatnonzero(flat)
-    order = pix[_argsort_labels(flat[pix], n)]
-    lab_sorted = flat[order]
-    bounds = np.searchsorted(lab_sorted, np.arange(1, n + 2))
+    order, bounds = pixels_by_label(labels, n)
     # (x, y) in mm of every cluster's points, grouped by cluster
     xs = points_table[..., 0].ravel()[order].astype(np.float32) * np.float32(1000.0)
     ys = points_table[..., 1].ravel()[order].astype(np.float32) * np.float32(1000.0)
@@ -422,10 +439,7 @@ def merge_rims(
     n = int(labels.max()) if labels.size else 0
     if n < 2:
         return labels.astype(np.int32), n
-    flat = labels.ravel()
-    pix = np.flatnonzero(flat)
-    order = pix[_argsort_labels(flat[pix], n)]
-    bounds = np.searchsorted(flat[order], np.arange(1, n + 2))
+    order, bounds = pixels_by_label(labels, n)
     planar = [points_table[..., k].ravel() for k in range(3)]
     xs, ys, zs = (c[order] for c in planar)
     starts = bounds[:-1]
