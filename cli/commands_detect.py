@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from cli.output import emit_json, say, warn
+from cli.output import JsonOpt, OverwriteOpt, emit_json, say, warn
 from cli.reader_options import ColorTopicOpt, DepthTopicOpt, InfoTopicOpt
 from cli.rerun_options import (
     RerunFlag,
@@ -79,8 +79,8 @@ def detect(
     threads: Annotated[
         int | None, typer.Option("--threads", min=1, help="CPU threads of the backend.")
     ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    overwrite: OverwriteOpt = False,
+    json_out: JsonOpt = False,
     rerun: RerunFlag = False,
     rrd: RrdOption = None,
     rerun_url: RerunUrlOption = None,
@@ -166,8 +166,8 @@ def convert(
         ),
     ],
     output: Annotated[Path, typer.Option("-o", "--output", help="Weights file to write (.pt).")],
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    overwrite: OverwriteOpt = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """Convert the TF.js COCO SSDLite-MobileNetV2 into ecgrasp's torch weights.
 
@@ -195,8 +195,8 @@ def export(
     weights: Annotated[
         Path | None, typer.Option("--weights", help="Weights file (default: shipped COCO).")
     ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    overwrite: OverwriteOpt = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """Export the detector to ONNX (boxes + sigmoid scores), runnable with cv2.dnn.
 
@@ -245,8 +245,8 @@ def train(
     ] = False,
     seed: Annotated[int, typer.Option("--seed", help="Seed of split, batches, augmentation.")] = 0,
     threads: Annotated[int | None, typer.Option("--threads", min=1, help="CPU threads.")] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    overwrite: OverwriteOpt = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """Fine-tune the COCO detector on your own objects (new class list), report mAP@0.5.
 
@@ -311,7 +311,7 @@ def info(
     weights: Annotated[
         Path | None, typer.Option("--weights", help="Weights file (default: shipped COCO).")
     ] = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """Show a weights file: its classes, sha256 and origin.
 

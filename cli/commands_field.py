@@ -16,7 +16,7 @@ from cli.commands_place import (
     TargetOpt,
     params_from_options,
 )
-from cli.output import emit_json, say
+from cli.output import JsonOpt, OverwriteOpt, emit_json, say
 from cli.rerun_options import (
     RerunFlag,
     RerunUrlOption,
@@ -46,8 +46,8 @@ def field(
     ] = 0.085,
     workspace: WorkspaceOpt = None,
     frame: FrameOpt = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    overwrite: OverwriteOpt = False,
+    json_out: JsonOpt = False,
     rerun: RerunFlag = False,
     rrd: RrdOption = None,
     rerun_url: RerunUrlOption = None,

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from cli.output import emit_json, say
+from cli.output import JsonOpt, OverwriteOpt, emit_json, say
 from cli.rerun_options import (
     RerunFlag,
     RerunUrlOption,
@@ -36,8 +36,8 @@ def fit_ellipses(
             "minimum-area rectangle of the projected hull.",
         ),
     ] = Rect.pca,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    overwrite: OverwriteOpt = False,
+    json_out: JsonOpt = False,
     rerun: RerunFlag = False,
     rrd: RrdOption = None,
     rerun_url: RerunUrlOption = None,

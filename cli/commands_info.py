@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from cli.output import emit_json, say, warn
+from cli.output import JsonOpt, emit_json, say, warn
 from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 
 
@@ -57,7 +57,7 @@ def info(
         Path,
         typer.Argument(help="ROS 2 .mcap file, rosbag2 directory (metadata.yaml) or ROS 1 .bag."),
     ],
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    json_out: JsonOpt = False,
     color_topic: ColorTopicOpt = None,
     depth_topic: DepthTopicOpt = None,
     info_topic: InfoTopicOpt = None,

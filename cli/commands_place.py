@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from cli.output import emit_json, say
+from cli.output import OverwriteOpt, emit_json, say
 from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 from cli.rerun_options import (
     RerunFlag,
@@ -203,7 +203,7 @@ def place(
     seed: Annotated[
         int | None, typer.Option("--seed", help="Seed of RANSAC and the rsc sampling [0].")
     ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
+    overwrite: OverwriteOpt = False,
     json_out: Annotated[
         bool,
         typer.Option("--json", help="Print only the plan JSON (a batch: one JSON line per log)."),

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from cli.output import emit_json, say, warn
+from cli.output import JsonOpt, OverwriteOpt, emit_json, say, warn
 from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 from cli.rerun_options import (
     RerunFlag,
@@ -62,8 +62,8 @@ def segment(
         int | None,
         typer.Option("--max-cluster-points", min=1, help="Largest object, in points."),
     ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    overwrite: OverwriteOpt = False,
+    json_out: JsonOpt = False,
     rerun: RerunFlag = False,
     rrd: RrdOption = None,
     rerun_url: RerunUrlOption = None,

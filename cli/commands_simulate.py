@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from cli.output import emit_json, progress, say
+from cli.output import JsonOpt, OverwriteOpt, emit_json, progress, say
 
 
 class Resolution(StrEnum):
@@ -68,8 +68,8 @@ def simulate(
     scenes: Annotated[
         int, typer.Option("--scenes", min=1, max=100000, help="Scenes of --coco-dataset.")
     ] = 1,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the output.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    overwrite: OverwriteOpt = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """Simulate a Kinect v2 recording (iai_kinect2 topics) of objects on a table, with truth.
 

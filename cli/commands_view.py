@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from cli.output import emit_json, say, warn
+from cli.output import JsonOpt, emit_json, say, warn
 from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 from cli.rerun_options import RerunFlag, RerunUrlOption, RrdOption, check_rerun_options
 
@@ -39,7 +39,7 @@ def view(
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Replace an existing --rrd file.")
     ] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    json_out: JsonOpt = False,
     color_topic: ColorTopicOpt = None,
     depth_topic: DepthTopicOpt = None,
     info_topic: InfoTopicOpt = None,

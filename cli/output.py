@@ -5,9 +5,15 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Iterable, Iterator
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
+
+import typer
 
 T = TypeVar("T")
+
+#: ``--overwrite`` and ``--json``, the same on every command that writes or prints a result.
+OverwriteOpt = Annotated[bool, typer.Option("--overwrite", help="Replace the output.")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")]
 
 
 def _default(o: Any) -> Any:
