@@ -134,6 +134,41 @@ def _argsort_labels(lab: np.ndarray, n: int) -> np.ndarray:
     return np.argsort(lab, kind="stable")
 
 
+class UnionFind:
+    """Disjoint sets over 0..n-1 whose representative is always the smallest member."""
+
+    def __init__(self, n: int) -> None:
+        self.parent = np.arange(n)
+
+    def root(self, i: int) -> int:
+        parent = self.parent
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]  # path halving
+            i = parent[i]
+        return int(i)
+
+    def union(self, i: int, j: int) -> None:
+        ri, rj = self.root(i), self.root(j)
+        if ri != rj:
+            self.parent[max(ri, rj)] = min(ri, rj)
+
+    def roots(self) -> np.ndarray:
+        """(n,) int: each member's representative."""
+        return np.array([self.root(i) for i in range(len(self.parent))], dtype=np.int64)
+
+
+def merge_by_roots(labels: np.ndarray, roots: np.ndarray) -> tuple[np.ndarray, int]:
+    """Relabel clusters 1..n so that cluster i+1 takes the label of its group ``roots[i]``,
+    renumbered 1..k by decreasing size; unchanged (as int32) when every group is a singleton."""
+    n = len(roots)
+    if len(np.unique(roots)) == n:
+        return labels.astype(np.int32), n
+    lut = np.zeros(n + 1, dtype=np.int32)
+    lut[1:] = roots + 1
+    merged, sizes = relabel_by_size(lut[labels], min_points=1)
+    return merged, len(sizes)
+
+
 def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Flat pixel indices grouped by label: cluster k (1-based) is ``order[bounds[k-1]:bounds[k]]``.
 
@@ -217,13 +252,7 @@ def merge_overlapping(
             areas[k] = float(cv2.contourArea(hull))
         return hulls[k], areas[k]
 
-    parent = np.arange(n)
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
+    groups = UnionFind(n)
 
     for i in range(n):
         for j in range(i + 1, n):
@@ -237,16 +266,8 @@ def merge_overlapping(
                 continue
             inter, _ = cv2.intersectConvexConvex(hi, hj)
             if inter >= min_overlap * small:
-                ri, rj = root(i), root(j)
-                if ri != rj:
-                    parent[max(ri, rj)] = min(ri, rj)
-    roots = np.array([root(i) for i in range(n)])
-    if len(np.unique(roots)) == n:
-        return labels.astype(np.int32), n
-    lut = np.zeros(n + 1, dtype=np.int32)
-    lut[1:] = roots + 1
-    merged, sizes = relabel_by_size(lut[labels], min_points=1)
-    return merged, len(sizes)
+                groups.union(i, j)
+    return merge_by_roots(labels, groups.roots())
 
 
 def sparse_clusters(
@@ -460,13 +481,7 @@ def merge_rims(
 
     idxs = [np.arange(bounds[k], bounds[k + 1]) for k in range(n)]
     planar = [xs, ys, zs]
-    parent = np.arange(n)
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
+    groups = UnionFind(n)
 
     # bounding-box gaps of all pairs at once; only close pairs are looked at
     gx = np.maximum(boxes[:, None, 0] - boxes[None, :, 2], boxes[None, :, 0] - boxes[:, None, 2])
@@ -499,16 +514,8 @@ def merge_rims(
             continue
         apart = abs(np.angle(np.exp(1j * (arcs[0][1] - arcs[1][1]))))
         if apart >= min_apart_rad:
-            ri, rj = root(i), root(j)
-            if ri != rj:
-                parent[max(ri, rj)] = min(ri, rj)
-    roots = np.array([root(i) for i in range(n)])
-    if len(np.unique(roots)) == n:
-        return labels.astype(np.int32), n
-    lut = np.zeros(n + 1, dtype=np.int32)
-    lut[1:] = roots + 1
-    merged, sizes = relabel_by_size(lut[labels], min_points=1)
-    return merged, len(sizes)
+            groups.union(i, j)
+    return merge_by_roots(labels, groups.roots())
 
 
 def split_bridged(
@@ -625,26 +632,18 @@ def split_bridged(
         px, py = points_table[bs][..., 0], points_table[bs][..., 1]
         xy = [np.c_[px[sub == j], py[sub == j]] for j in big]
         trees = [cKDTree(q) for q in xy]
-        parent = list(range(len(big)))
-
-        def root(i: int, parent: list[int] = parent) -> int:
-            while parent[i] != i:
-                i = parent[i]
-            return i
-
+        parts = UnionFind(len(big))
         for a in range(len(big)):
             for b in range(a + 1, len(big)):
                 d, _ = trees[a].query(xy[b], k=1, distance_upper_bound=min_gap_m)
                 if np.isfinite(d).any():
-                    ra, rb = root(a), root(b)
-                    if ra != rb:
-                        parent[max(ra, rb)] = min(ra, rb)
-        groups = sorted({root(i) for i in range(len(big))})
+                    parts.union(a, b)
+        roots = parts.roots()
+        groups = sorted(set(roots.tolist()))
         if len(groups) < 2:
             continue
         n_mine = int(n_pix[k])
         big_sizes = np.array([sizes[j] for j in big])
-        roots = np.array([root(i) for i in range(len(big))])
         group_sizes = [int(big_sizes[roots == g].sum()) for g in groups]
         # the parts must be most of the cluster (on a noisy surface the mixed-pixel test also
         # fires inside one object and shreds it) and each group a sizeable share of it
@@ -658,7 +657,7 @@ def split_bridged(
 
         g = np.zeros_like(sub)
         for i, j in enumerate(big):
-            g[sub == j] = groups.index(root(i)) + 1
+            g[sub == j] = groups.index(int(roots[i])) + 1
         dist, idx = cv2.distanceTransformWithLabels(
             (g == 0).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL
         )
