@@ -17,7 +17,7 @@ from ecgrasp.io.ros_schemas import MSGDEFS
 from ecgrasp.transforms import matrix_to_quaternion
 
 # encoding -> (dtype, channels), the subset ecgrasp writes
-_WRITE_ENCODINGS: dict[str, tuple[str, int]] = {
+WRITE_ENCODINGS: dict[str, tuple[str, int]] = {
     "rgb8": ("u1", 3),
     "bgr8": ("u1", 3),
     "rgba8": ("u1", 4),
@@ -90,7 +90,7 @@ class Ros2McapWriter:
         self, topic: str, image: np.ndarray, *, encoding: str, t_ns: int, frame_id: str
     ) -> None:
         """``sensor_msgs/msg/Image`` from an (H, W) or (H, W, C) array, little-endian rows."""
-        dtype, channels = _WRITE_ENCODINGS[encoding]
+        dtype, channels = WRITE_ENCODINGS[encoding]
         arr = np.ascontiguousarray(image, dtype=np.dtype(dtype).newbyteorder("<"))
         h, w = arr.shape[:2]
         if (arr.shape[2] if arr.ndim == 3 else 1) != channels:

@@ -12,18 +12,8 @@ from typing import Any
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
+from ecgrasp.io.ros2_writer import WRITE_ENCODINGS
 from ecgrasp.transforms import matrix_to_quaternion
-
-LAYOUT = {  # encoding -> (dtype, channels)
-    "rgb8": ("u1", 3),
-    "bgr8": ("u1", 3),
-    "rgba8": ("u1", 4),
-    "bgra8": ("u1", 4),
-    "mono8": ("u1", 1),
-    "16UC1": ("u2", 1),
-    "mono16": ("u2", 1),
-    "32FC1": ("f4", 1),
-}
 
 SEC = 1_000_000_000
 T0 = 1_700_000_000 * SEC
@@ -81,7 +71,7 @@ def image_fields(
     height: int | None = None,
 ) -> dict[str, Any]:
     """``sensor_msgs/Image`` fields; ``pad`` bytes of row padding, optional big-endian rows."""
-    dtype = LAYOUT.get(encoding, ("u1", 0))[0]
+    dtype = WRITE_ENCODINGS.get(encoding, ("u1", 0))[0]
     arr = np.ascontiguousarray(
         array, dtype=np.dtype(dtype).newbyteorder(">" if big_endian else "<")
     )
