@@ -21,6 +21,7 @@ from ecgrasp.segment.cluster import (
     split_bridged,
 )
 from ecgrasp.segment.detected import assign_detections
+from ecgrasp.segment.occlusion import merge_occluded
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
 from ecgrasp.segment.table_frame import table_frame
@@ -74,6 +75,11 @@ class SegmentParams:
     # face broken off by noise), where the point spacing z/f is at least 0.9 x
     # cluster_tolerance_m / cluster_spacing_factor (the tolerance cap binds); 0 disables it
     merge_fragments_area_m2: float = 2.5e-3
+    # clusters of the same height (tops within 5 mm) are the parts of one object (split by a
+    # nearer occluder, or a top broken by noise) when the hull of their joint footprint, at
+    # the top height, is hidden or surface wherever the camera has a reading: at most this
+    # share of it seen through (the gap between two neighbours is); 0 disables it
+    merge_occluded_max_seen: float = 0.1
 
 
 @dataclass
@@ -413,6 +419,18 @@ def segment_frame(
             )
         rest = np.zeros_like(rest)
         rest[box] = sub
+    if p.merge_occluded_max_seen > 0 and rest.max() > 1:
+        rest, _ = merge_occluded(
+            rest,
+            pts_table,
+            pts_cam[..., 2],
+            T_camera_from_table=np.linalg.inv(T_tc),
+            fx=intrinsics.fx,
+            fy=intrinsics.fy,
+            cx=intrinsics.cx,
+            cy=intrinsics.cy,
+            max_seen_through=p.merge_occluded_max_seen,
+        )
     n_rest = int(rest.max()) if rest.size else 0
     if p.sparse_cell_m > 0:
         sparse, n_sparse = sparse_clusters(

@@ -1,0 +1,181 @@
+"""Rejoin the parts of one object that the camera sees apart (free-space consistency).
+
+An object standing behind a taller, nearer one shows the camera two parts, left and right of
+the occluder, that no link joins; a flat top broken by noise shows several. Joining every pair
+of same-height clusters would also join two neighbours standing a centimetre apart. What tells
+the two apart is what the camera saw where the joined object would be: one object's footprint
+is convex-ish and solid up to its top, so the space its hull fills at the top height must be
+hidden from the camera (behind a nearer surface) or on the surface itself, never space the
+camera looked through. Two neighbours leave a gap between them that the camera sees through
+(the table or a farther object shows there), and an occluder between two objects stands inside
+their joint hull.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecgrasp.segment.cluster import UnionFind, merge_by_roots, pixels_by_label
+
+
+def merge_occluded(
+    labels: np.ndarray,
+    points_table: np.ndarray,
+    depth_m: np.ndarray,
+    *,
+    T_camera_from_table: np.ndarray,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    max_top_diff_m: float = 0.005,
+    max_gap_m: float = 0.15,
+    max_size_m: float = 0.40,
+    cell_m: float = 0.004,
+    below_top_m: float = 0.005,
+    margin_m: float = 0.015,
+    max_seen_through: float = 0.1,
+    min_inside_points: int = 10,
+) -> tuple[np.ndarray, int]:
+    """Merge clusters that are the visible parts of one object.
+
+    Clusters ``i`` and ``j`` (tops, the 97.5th percentile of height, within
+    ``max_top_diff_m``; footprint boxes within ``max_gap_m``; joint extent at most
+    ``max_size_m``) merge when the convex hull of their joint footprint (shrunk by one cell),
+    sampled on a ``cell_m`` grid ``below_top_m`` under the lower top where it lies outside
+    both clusters' own hulls, is consistent with what the camera saw: of the samples that have
+    a depth reading, at most ``max_seen_through`` are "seen through" — the reading lies more
+    than ``margin_m`` beyond the sample, or more than ``margin_m`` before it on one of the two
+    clusters themselves (a taller neighbour in front hides the gap behind it; only a third
+    surface, the occluder, explains a hidden part of one object) — and fewer than
+    ``min_inside_points`` points of any other cluster stand inside the joint hull. On 150
+    simulated 8-object scenes the parts of one object had tops within 2 mm and at most 0.04
+    seen through; neighbours passing the height test at least 0.14.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Clusters 1..n (0 = none).
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    depth_m : ndarray, (H, W) float
+        Measured depth, metres (NaN = no reading), the image the labels index.
+    T_camera_from_table : ndarray, (4, 4)
+    fx, fy, cx, cy : float
+        Intrinsics of the depth image, pixels.
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        Merged clusters renumbered 1..k by decreasing size.
+    k : int
+    """
+    import cv2
+
+    n = int(labels.max()) if labels.size else 0
+    if n < 2:
+        return labels.astype(np.int32), n
+    order, bounds = pixels_by_label(labels, n)
+    xs = points_table[..., 0].ravel()[order].astype(np.float64)
+    ys = points_table[..., 1].ravel()[order].astype(np.float64)
+    zs = points_table[..., 2].ravel()[order].astype(np.float64)
+    starts = bounds[:-1]
+    if np.any(bounds[1:] == starts):
+        return labels.astype(np.int32), n
+    boxes = np.c_[
+        np.minimum.reduceat(xs, starts),
+        np.minimum.reduceat(ys, starts),
+        np.maximum.reduceat(xs, starts),
+        np.maximum.reduceat(ys, starts),
+    ]
+    tops = np.array(
+        [np.percentile(zs[bounds[k] : bounds[k + 1]], 97.5) for k in range(n)], dtype=np.float64
+    )
+    gx = np.maximum(boxes[:, None, 0] - boxes[None, :, 2], boxes[None, :, 0] - boxes[:, None, 2])
+    gy = np.maximum(boxes[:, None, 1] - boxes[None, :, 3], boxes[None, :, 1] - boxes[:, None, 3])
+    ex = np.maximum(boxes[:, None, 2], boxes[None, :, 2]) - np.minimum(
+        boxes[:, None, 0], boxes[None, :, 0]
+    )
+    ey = np.maximum(boxes[:, None, 3], boxes[None, :, 3]) - np.minimum(
+        boxes[:, None, 1], boxes[None, :, 1]
+    )
+    cand = (
+        (np.maximum(gx, gy) <= max_gap_m)
+        & (np.abs(tops[:, None] - tops[None, :]) <= max_top_diff_m)
+        & (np.hypot(ex, ey) <= max_size_m)
+    )
+    cand = np.triu(cand, k=1)
+    if not cand.any():
+        return labels.astype(np.int32), n
+    T = np.asarray(T_camera_from_table, dtype=np.float64)
+    R, t = T[:3, :3], T[:3, 3]
+    h, w = depth_m.shape
+    z_img = np.asarray(depth_m, dtype=np.float64)
+    xy_all = np.c_[xs, ys]
+    hulls: dict[int, np.ndarray] = {}
+
+    def hull_of(k: int) -> np.ndarray:
+        if k not in hulls:
+            hulls[k] = cv2.convexHull(xy_all[bounds[k] : bounds[k + 1]].astype(np.float32))
+        return hulls[k]
+
+    def raster(hull: np.ndarray, x0: float, y0: float, shape: tuple[int, int]) -> np.ndarray:
+        m = np.zeros(shape, np.uint8)
+        q = np.round((hull.reshape(-1, 2) - [x0, y0]) / cell_m).astype(np.int32)
+        cv2.fillConvexPoly(m, q, 1)
+        return m.astype(bool)
+
+    groups = UnionFind(n)
+    for i, j in zip(*np.nonzero(cand), strict=True):
+        i, j = int(i), int(j)
+        if groups.root(i) == groups.root(j):
+            continue
+        hi, hj = hull_of(i), hull_of(j)
+        joint = cv2.convexHull(np.concatenate([hi, hj]).reshape(-1, 2))
+        x0, y0 = joint.reshape(-1, 2).min(axis=0) - cell_m
+        x1, y1 = joint.reshape(-1, 2).max(axis=0) + cell_m
+        shape = (int((y1 - y0) / cell_m) + 2, int((x1 - x0) / cell_m) + 2)
+        m_joint = raster(joint, x0, y0, shape)
+        # shrink by one cell: the hull of noisy points reaches past the object's side
+        m_joint = cv2.erode(m_joint.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+        new = m_joint & ~raster(hi, x0, y0, shape) & ~raster(hj, x0, y0, shape)
+        n_new = int(new.sum())
+        # another cluster standing inside the joint hull: an occluder between two objects
+        # (objects do not interpenetrate)
+        near = ~((boxes[:, 0] > x1) | (boxes[:, 2] < x0) | (boxes[:, 1] > y1) | (boxes[:, 3] < y0))
+        near[[i, j]] = False
+        inside_other = False
+        for k in np.flatnonzero(near):
+            sl = slice(bounds[k], bounds[k + 1])
+            ci = ((xs[sl] - x0) / cell_m).astype(np.int64)
+            cj = ((ys[sl] - y0) / cell_m).astype(np.int64)
+            ok = (ci >= 0) & (ci < shape[1]) & (cj >= 0) & (cj < shape[0])
+            if m_joint[cj[ok], ci[ok]].sum() >= min_inside_points:
+                inside_other = True
+                break
+        seen = 0.0
+        if n_new:
+            jj, ii = np.nonzero(new)
+            top = min(tops[i], tops[j]) - below_top_m
+            q = np.c_[x0 + (ii + 0.5) * cell_m, y0 + (jj + 0.5) * cell_m, np.full(len(ii), top)]
+            pc = q @ R.T + t
+            u = np.round(fx * pc[:, 0] / pc[:, 2] + cx).astype(np.int64)
+            v = np.round(fy * pc[:, 1] / pc[:, 2] + cy).astype(np.int64)
+            ok = (pc[:, 2] > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+            d_obs = np.full(len(q), np.nan)
+            d_obs[ok] = z_img[v[ok], u[ok]]
+            has = np.isfinite(d_obs)
+            through = has & (d_obs > pc[:, 2] + margin_m)
+            # hidden behind one of the two parts themselves: a nearer, taller neighbour hides
+            # the gap behind it; only a third surface (the occluder) or the surface itself
+            # explains a hidden part of one object
+            lab_obs = np.zeros(len(q), dtype=np.int64)
+            lab_obs[ok] = labels[v[ok], u[ok]]
+            self_hidden = (
+                has & (d_obs < pc[:, 2] - margin_m) & ((lab_obs == i + 1) | (lab_obs == j + 1))
+            )
+            through |= self_hidden
+            seen = float(through.sum()) / max(int(has.sum()), 1)
+        if not inside_other and seen <= max_seen_through:
+            groups.union(i, j)
+    return merge_by_roots(labels, groups.roots())
