@@ -584,16 +584,20 @@ def split_bridged(
     cand[0] = False
     if not cand.any():
         return out, n
-    # quick screen on the image grid: pixels at a depth step or next to another cluster left
-    # out (both at least as strict as the 3-D links), only clusters that fall into two parts
-    # of ``2 min_points`` there are clustered again with the 3-D tolerance
+    # quick screen on the image grid: pixels at a step (any table-frame coordinate spans more
+    # than twice the tolerance over their 3x3 neighbourhood: a height step, or the horizontal
+    # gap between two objects of one height) or next to another cluster left out; only
+    # clusters that fall into two parts of ``2 min_points`` there are clustered again with the
+    # 3-D tolerance
     import cv2
 
     k3 = np.ones((3, 3), np.uint8)
     lab_f = labels.astype(np.float32)
-    z = np.nan_to_num(points_table[..., 2].astype(np.float32), nan=0.0)
     tol = float(component_kw.get("tolerance_m", 0.008))
-    step = (cv2.dilate(z, k3) - cv2.erode(z, k3)) > 2 * tol
+    step = np.zeros(labels.shape, dtype=bool)
+    for c in range(3):
+        v = np.nan_to_num(points_table[..., c].astype(np.float32), nan=0.0)
+        step |= (cv2.dilate(v, k3) - cv2.erode(v, k3)) > 2 * tol
     same = (cv2.dilate(lab_f, k3) == lab_f) & (
         cv2.erode(np.where(labels > 0, lab_f, np.float32(n + 1)), k3) == lab_f
     )

@@ -69,7 +69,7 @@ class SegmentParams:
     drop_flying_pixels: bool = False
     # instead, a cluster holding mixed pixels is cut where dropping them leaves parts whose
     # footprints stand at least this far apart (two objects); 0 disables it
-    split_bridged_gap_m: float = 0.008
+    split_bridged_gap_m: float = 0.006
     # a cluster showing at most this area (m^2, 25 cm^2) joins the larger cluster of the same
     # height (tops within 5 mm) whose footprint comes within 11 mm (a flat top or a grazing
     # face broken off by noise), where the point spacing z/f is at least 0.9 x
