@@ -528,6 +528,7 @@ def split_bridged(
     min_cover: float = 0.6,
     min_share: float = 0.1,
     max_parts: int = 6,
+    screen_max_spacing_m: float = 0.0024,
     **component_kw,
 ) -> tuple[np.ndarray, int]:
     """Cut clusters that are two objects joined by a chain of mixed ("flying") pixels.
@@ -546,7 +547,9 @@ def split_bridged(
     be at most ``max_parts`` parts of ``min_points`` (a shredded cluster, not two objects and a
     bridge; this also bounds the time on fine-grained real frames). Smaller parts
     and the mixed pixels go to the nearest group in the image (within 3 pixels) or are
-    dropped.
+    dropped. Clusters whose mean point spacing z/f is below ``screen_max_spacing_m`` (dense
+    clouds) are first screened on the image grid (cheap, but it misses objects of one height
+    bridged across a horizontal gap).
 
     Parameters
     ----------
@@ -584,31 +587,44 @@ def split_bridged(
     cand[0] = False
     if not cand.any():
         return out, n
-    # quick screen on the image grid: pixels at a step (any table-frame coordinate spans more
-    # than twice the tolerance over their 3x3 neighbourhood: a height step, or the horizontal
-    # gap between two objects of one height) or next to another cluster left out; only
-    # clusters that fall into two parts of ``2 min_points`` there are clustered again with the
-    # 3-D tolerance
+    # quick screen for dense clouds (fine point spacing: many pixels per object, so that
+    # clustering them again costs tens of milliseconds, and the uncapped link tolerance,
+    # three spacings, rarely lets mixed pixels bridge a centimetre) on the image grid:
+    # pixels at a height step or next to another cluster left out, only clusters that fall
+    # into two parts of ``2 min_points`` there are clustered again with the 3-D tolerance.
+    # It is a shortcut, not an exact test: two objects of one height bridged across a
+    # horizontal gap pass as one part, so coarse clusters (mean spacing z/f at least
+    # ``screen_max_spacing_m``) skip it
     import cv2
 
-    k3 = np.ones((3, 3), np.uint8)
-    lab_f = labels.astype(np.float32)
-    tol = float(component_kw.get("tolerance_m", 0.008))
-    step = np.zeros(labels.shape, dtype=bool)
-    for c in range(3):
-        v = np.nan_to_num(points_table[..., c].astype(np.float32), nan=0.0)
-        step |= (cv2.dilate(v, k3) - cv2.erode(v, k3)) > 2 * tol
-    same = (cv2.dilate(lab_f, k3) == lab_f) & (
-        cv2.erode(np.where(labels > 0, lab_f, np.float32(n + 1)), k3) == lab_f
-    )
-    quick = cand[labels] & ~flying & same & ~step
-    mq, cq = cv2.connectedComponents(quick.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
-    sq = np.bincount(cq.ravel(), minlength=mq)
-    oq = np.zeros(mq, dtype=np.int64)
-    oq[cq[quick]] = labels[quick]
-    bigq = np.flatnonzero(sq >= 2 * min_points)
-    bigq = bigq[bigq > 0]
-    cand &= np.bincount(oq[bigq], minlength=n + 1)[: n + 1] >= 2
+    depth = component_kw.get("depth_m")
+    focal = float(component_kw.get("focal_px", 1.0))
+    if depth is None:
+        screened = cand.copy()
+    else:
+        sel = labels > 0
+        z_sum = np.bincount(
+            labels[sel], weights=np.nan_to_num(depth[sel].astype(np.float64)), minlength=n + 1
+        )
+        spacing = z_sum / np.maximum(n_pix, 1) / focal
+        screened = cand & (spacing < screen_max_spacing_m)
+    if screened.any():
+        k3 = np.ones((3, 3), np.uint8)
+        lab_f = labels.astype(np.float32)
+        z = np.nan_to_num(points_table[..., 2].astype(np.float32), nan=0.0)
+        tol = float(component_kw.get("tolerance_m", 0.008))
+        step = (cv2.dilate(z, k3) - cv2.erode(z, k3)) > 2 * tol
+        same = (cv2.dilate(lab_f, k3) == lab_f) & (
+            cv2.erode(np.where(labels > 0, lab_f, np.float32(n + 1)), k3) == lab_f
+        )
+        quick = screened[labels] & ~flying & same & ~step
+        mq, cq = cv2.connectedComponents(quick.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+        sq = np.bincount(cq.ravel(), minlength=mq)
+        oq = np.zeros(mq, dtype=np.int64)
+        oq[cq[quick]] = labels[quick]
+        bigq = np.flatnonzero(sq >= 2 * min_points)
+        bigq = bigq[bigq > 0]
+        cand &= ~screened | (np.bincount(oq[bigq], minlength=n + 1)[: n + 1] >= 2)
     if not cand.any():
         return out, n
     sub_all, m_all = grid_components(points_table, cand[labels] & ~flying, **component_kw)
