@@ -28,6 +28,7 @@ def merge_occluded(
     fy: float,
     cx: float,
     cy: float,
+    origin_px: tuple[int, int] = (0, 0),
     max_top_diff_m: float = 0.005,
     max_gap_m: float = 0.15,
     max_size_m: float = 0.40,
@@ -54,15 +55,17 @@ def merge_occluded(
 
     Parameters
     ----------
-    labels : ndarray, (H, W) int
-        Clusters 1..n (0 = none).
-    points_table : ndarray, (H, W, 3) float
-        Organized cloud in the table frame, metres.
+    labels : ndarray, (h, w) int
+        Clusters 1..n (0 = none), on the whole image or a window of it.
+    points_table : ndarray, (h, w, 3) float
+        Organized cloud in the table frame, metres, on the same pixels.
     depth_m : ndarray, (H, W) float
-        Measured depth, metres (NaN = no reading), the image the labels index.
+        Measured depth of the whole image, metres (NaN = no reading).
     T_camera_from_table : ndarray, (4, 4)
     fx, fy, cx, cy : float
         Intrinsics of the depth image, pixels.
+    origin_px : (int, int)
+        (row, column) of the window's first pixel in the whole image.
 
     Returns
     -------
@@ -76,9 +79,7 @@ def merge_occluded(
     if n < 2:
         return labels.astype(np.int32), n
     order, bounds = pixels_by_label(labels, n)
-    xs = points_table[..., 0].ravel()[order].astype(np.float64)
-    ys = points_table[..., 1].ravel()[order].astype(np.float64)
-    zs = points_table[..., 2].ravel()[order].astype(np.float64)
+    xs, ys, zs = (points_table[..., c].ravel()[order] for c in range(3))
     starts = bounds[:-1]
     if np.any(bounds[1:] == starts):
         return labels.astype(np.int32), n
@@ -87,10 +88,12 @@ def merge_occluded(
         np.minimum.reduceat(ys, starts),
         np.maximum.reduceat(xs, starts),
         np.maximum.reduceat(ys, starts),
-    ]
-    tops = np.array(
-        [np.percentile(zs[bounds[k] : bounds[k + 1]], 97.5) for k in range(n)], dtype=np.float64
-    )
+    ].astype(np.float64)
+    tops = np.empty(n)
+    for k in range(n):
+        z = zs[bounds[k] : bounds[k + 1]]
+        kq = len(z) - 1 - int(0.025 * len(z))  # the 97.5th percentile (rank)
+        tops[k] = float(np.partition(z, kq)[kq])
     gx = np.maximum(boxes[:, None, 0] - boxes[None, :, 2], boxes[None, :, 0] - boxes[:, None, 2])
     gy = np.maximum(boxes[:, None, 1] - boxes[None, :, 3], boxes[None, :, 1] - boxes[:, None, 3])
     ex = np.maximum(boxes[:, None, 2], boxes[None, :, 2]) - np.minimum(
@@ -111,12 +114,12 @@ def merge_occluded(
     R, t = T[:3, :3], T[:3, 3]
     h, w = depth_m.shape
     z_img = np.asarray(depth_m, dtype=np.float64)
-    xy_all = np.c_[xs, ys]
+    xy_all = np.c_[xs, ys].astype(np.float32)
     hulls: dict[int, np.ndarray] = {}
 
     def hull_of(k: int) -> np.ndarray:
         if k not in hulls:
-            hulls[k] = cv2.convexHull(xy_all[bounds[k] : bounds[k + 1]].astype(np.float32))
+            hulls[k] = cv2.convexHull(xy_all[bounds[k] : bounds[k + 1]])
         return hulls[k]
 
     def raster(hull: np.ndarray, x0: float, y0: float, shape: tuple[int, int]) -> np.ndarray:
@@ -170,7 +173,9 @@ def merge_occluded(
             # the gap behind it; only a third surface (the occluder) or the surface itself
             # explains a hidden part of one object
             lab_obs = np.zeros(len(q), dtype=np.int64)
-            lab_obs[ok] = labels[v[ok], u[ok]]
+            vr, uc = v - origin_px[0], u - origin_px[1]
+            inw = ok & (vr >= 0) & (vr < labels.shape[0]) & (uc >= 0) & (uc < labels.shape[1])
+            lab_obs[inw] = labels[vr[inw], uc[inw]]
             self_hidden = (
                 has & (d_obs < pc[:, 2] - margin_m) & ((lab_obs == i + 1) | (lab_obs == j + 1))
             )

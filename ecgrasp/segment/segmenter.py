@@ -375,8 +375,9 @@ def segment_frame(
         p.merge_rims
         or p.merge_fragments_area_m2 > 0
         or (p.split_bridged_gap_m > 0 and not p.drop_flying_pixels)
+        or p.merge_occluded_max_seen > 0
     ):
-        # both work on the clusters' bounding box (1 pixel margin) only
+        # these steps work on the clusters' bounding box (1 pixel margin) only
         rows = np.flatnonzero(rest.any(axis=1))
         cols = np.flatnonzero(rest.any(axis=0))
         box = (
@@ -417,20 +418,21 @@ def segment_frame(
                 max_area_m2=p.merge_fragments_area_m2,
                 min_spacing_m=0.9 * p.cluster_tolerance_m / p.cluster_spacing_factor,
             )
+        if p.merge_occluded_max_seen > 0:
+            sub, _ = merge_occluded(
+                sub,
+                pts_box,
+                pts_cam[..., 2],
+                T_camera_from_table=np.linalg.inv(T_tc),
+                fx=intrinsics.fx,
+                fy=intrinsics.fy,
+                cx=intrinsics.cx,
+                cy=intrinsics.cy,
+                origin_px=(box[0].start, box[1].start),
+                max_seen_through=p.merge_occluded_max_seen,
+            )
         rest = np.zeros_like(rest)
         rest[box] = sub
-    if p.merge_occluded_max_seen > 0 and rest.max() > 1:
-        rest, _ = merge_occluded(
-            rest,
-            pts_table,
-            pts_cam[..., 2],
-            T_camera_from_table=np.linalg.inv(T_tc),
-            fx=intrinsics.fx,
-            fy=intrinsics.fy,
-            cx=intrinsics.cx,
-            cy=intrinsics.cy,
-            max_seen_through=p.merge_occluded_max_seen,
-        )
     n_rest = int(rest.max()) if rest.size else 0
     if p.sparse_cell_m > 0:
         sparse, n_sparse = sparse_clusters(
