@@ -5,15 +5,13 @@ closer than a tolerance; the clusters are the connected components of that graph
 . Working on the grid instead of a k-d tree makes it linear in the
 number of selected pixels, and it separates objects that touch in the image but not in space
 (a nearer object's edge in front of a farther one: a depth jump larger than the tolerance).
-(``scipy.sparse.csgraph.connected_components`` on the links; every array operation is
-vectorised over the image).
+(the components of the links are found by ``cv2.connectedComponents`` on a grid twice as
+fine; every array operation is vectorised over the image).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 # Right, down, down-right, down-left: with their opposites, the 8-neighbourhood.
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -55,46 +53,131 @@ def grid_components(
     """
     h, w = mask.shape
     out = np.zeros((h, w), dtype=np.int32)
-    if not mask.any():
-        return out, 0
-    # work on the bounding box of the selection only, one contiguous array per coordinate
     rows = np.flatnonzero(mask.any(axis=1))
-    cols = np.flatnonzero(mask.any(axis=0))
-    r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
-    m = np.ascontiguousarray(mask[r0:r1, c0:c1])
-    coords = [np.ascontiguousarray(points[r0:r1, c0:c1, k], dtype=np.float32) for k in range(3)]
+    if len(rows) == 0:
+        return out, 0
+    # work on the bounding box of the selection only (views: planar storage is contiguous
+    # along rows already)
+    r0, r1 = int(rows[0]), int(rows[-1]) + 1
+    cols = np.flatnonzero(mask[r0:r1].any(axis=0))
+    c0, c1 = int(cols[0]), int(cols[-1]) + 1
+    m = mask[r0:r1, c0:c1]
+    coords = []
+    for k in range(3):
+        c = points[r0:r1, c0:c1, k]
+        if c.dtype != np.float32 or c.strides[-1] != 4:
+            c = np.ascontiguousarray(c, dtype=np.float32)
+        coords.append(c)
     hh, ww = m.shape
-    node = np.full((hh, ww), -1, dtype=np.int32)
-    flat = np.flatnonzero(m.ravel())
-    node.ravel()[flat] = np.arange(len(flat), dtype=np.int32)
     tol2 = np.float32(tolerance_m**2)
     tol2_px = None
     if depth_m is not None and spacing_factor > 0:
-        z = np.ascontiguousarray(depth_m[r0:r1, c0:c1], dtype=np.float32)
-        tol_px = np.clip(z * np.float32(spacing_factor / focal_px), min_tolerance_m, tolerance_m)
-        tol2_px = (tol_px * tol_px).astype(np.float32)
-    src, dst = [], []
+        tol_px = np.multiply(
+            depth_m[r0:r1, c0:c1], np.float32(spacing_factor / focal_px), dtype=np.float32
+        )
+        np.maximum(tol_px, np.float32(min_tolerance_m), out=tol_px)
+        np.minimum(tol_px, np.float32(tolerance_m), out=tol_px)
+        tol2_px = np.multiply(tol_px, tol_px, out=tol_px)
     # each offset compares two shifted views of the grid (slices, no gathers): pixel a and its
     # neighbour b = a + (dy, dx) are linked when both are selected and closer than the tolerance
+    links = []
     for dy, dx in _OFFSETS:
         a = (slice(0, hh - dy), slice(max(0, -dx), ww - max(0, dx)))
         b = (slice(dy, hh), slice(max(0, dx), ww - max(0, -dx)))
-        d2 = np.zeros(m[a].shape, dtype=np.float32)
-        for c in coords:
-            e = c[a] - c[b]
-            d2 += e * e
-        near = m[a] & m[b] & (d2 < (tol2 if tol2_px is None else tol2_px[a]))
-        src.append(node[a][near])
-        dst.append(node[b][near])
-    s = np.concatenate(src)
-    t = np.concatenate(dst)
-    n_nodes = len(flat)
-    graph = csr_matrix((np.ones(len(s), dtype=np.int8), (s, t)), shape=(n_nodes, n_nodes))
-    n, comp = connected_components(graph, directed=False)
-    lab = np.zeros(hh * ww, dtype=np.int32)
-    lab[flat] = comp.astype(np.int32) + 1
-    out[r0:r1, c0:c1] = lab.reshape(hh, ww)
-    return out, int(n)
+        d2 = np.subtract(coords[0][a], coords[0][b])
+        np.multiply(d2, d2, out=d2)
+        e = np.empty_like(d2)
+        for c in coords[1:]:
+            np.subtract(c[a], c[b], out=e)
+            np.multiply(e, e, out=e)
+            d2 += e
+        near = np.less(d2, tol2 if tol2_px is None else tol2_px[a])
+        near &= m[a]
+        near &= m[b]
+        links.append(near)
+    labels_box, n = _link_components(m, *links)
+    out[r0:r1, c0:c1] = labels_box
+    return out, n
+
+
+def _link_components(
+    m: np.ndarray,
+    right: np.ndarray,
+    down: np.ndarray,
+    down_right: np.ndarray,
+    down_left: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    """Connected components of the pixels ``m`` (h, w) under the links to their right (h, w-1),
+    down (h-1, w), down-right and down-left (h-1, w-1) neighbours, numbered 1..n in the raster
+    order of their first pixel (as ``scipy.sparse.csgraph.connected_components`` on the pixels
+    in raster order numbers them)."""
+    import cv2
+
+    hh, ww = m.shape
+    # The components are the 8-connected ones of a grid twice as fine: pixel (i, j) on cell
+    # (2i, 2j), each right or down link on the cell between its two pixels (those cells touch
+    # only cells of their own two pixels), and the centre cell of a 2x2 block, which touches
+    # all four of its pixels, set when a diagonal link joins two of them and each other
+    # selected pixel of the block is linked to one of those two (then all are one component).
+    ok_a = right[:-1] | down[:, :-1]
+    ok_a |= ~m[:-1, :-1]
+    ok_b = right[:-1] | down[:, 1:]
+    ok_b |= ~m[:-1, 1:]
+    ok_c = down[:, :-1] | right[1:]
+    ok_c |= ~m[1:, :-1]
+    ok_d = down[:, 1:] | right[1:]
+    ok_d |= ~m[1:, 1:]
+    centre = down_right & ok_b
+    centre &= ok_c
+    other = down_left & ok_a
+    other &= ok_d
+    centre |= other
+    fine = np.zeros((2 * hh - 1, 2 * ww - 1), dtype=np.uint8)
+    fine[::2, ::2] = m
+    fine[::2, 1::2] = right
+    fine[1::2, ::2] = down
+    fine[1::2, 1::2] = centre
+    k, lab_fine = cv2.connectedComponents(fine, connectivity=8, ltype=cv2.CV_32S)
+    lab = np.ascontiguousarray(lab_fine[::2, ::2])
+    # the other diagonal links join those components
+    rest_dr = down_right & ~centre
+    rest_dl = down_left & ~centre
+    pa = np.concatenate([lab[:-1, :-1][rest_dr], lab[:-1, 1:][rest_dl]])
+    pb = np.concatenate([lab[1:, 1:][rest_dr], lab[1:, :-1][rest_dl]])
+    diff = pa != pb
+    seq = lab.ravel()[np.flatnonzero(m.ravel())]
+    root = None
+    if diff.any():
+        root = _join_labels(k, pa[diff], pb[diff])
+        seq = root[seq]
+    # number the components by their first pixel in raster order
+    first = np.full(k, len(seq), dtype=np.int64)
+    np.minimum.at(first, seq, np.arange(len(seq)))
+    used = np.flatnonzero(first < len(seq))
+    used = used[np.argsort(first[used], kind="stable")]
+    lut = np.zeros(k, dtype=np.int32)
+    lut[used] = np.arange(1, len(used) + 1, dtype=np.int32)
+    if root is not None:
+        lut = lut[root]
+    return lut[lab], len(used)
+
+
+def _join_labels(k: int, pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+    """(k,) representative (smallest member) of each label 0..k-1 once labels ``pa[i]`` and
+    ``pb[i]`` are joined."""
+    root = np.arange(k)
+    while True:
+        ra, rb = root[pa], root[pb]
+        diff = ra != rb
+        if not diff.any():
+            return root
+        ra, rb = ra[diff], rb[diff]
+        np.minimum.at(root, np.maximum(ra, rb), np.minimum(ra, rb))
+        while True:  # path compression: every label points at its root
+            nxt = root[root]
+            if np.array_equal(nxt, root):
+                break
+            root = nxt
 
 
 def relabel_by_size(

@@ -1,0 +1,74 @@
+"""The fast grid clustering gives exactly the labels of the plain graph formulation.
+
+Reference: every link of the 8-neighbourhood as an edge of a sparse graph, components by
+``scipy.sparse.csgraph.connected_components`` (numbered in the raster order of their first
+pixel), which is what ``grid_components`` computed before it went through a finer grid.
+"""
+
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ecgrasp.segment.cluster import grid_components
+
+OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
+
+
+def reference_components(points, mask, tolerance_m):
+    h, w = mask.shape
+    node = np.full((h, w), -1, dtype=np.int64)
+    flat = np.flatnonzero(mask.ravel())
+    node.ravel()[flat] = np.arange(len(flat))
+    src, dst = [], []
+    p = points.astype(np.float32)
+    for dy, dx in OFFSETS:
+        for i in range(h - dy):
+            for j in range(max(0, -dx), w - max(0, dx)):
+                a, b = (i, j), (i + dy, j + dx)
+                if mask[a] and mask[b]:
+                    e = p[a] - p[b]
+                    if float(np.float32(e @ e)) < np.float32(tolerance_m**2):
+                        src.append(node[a])
+                        dst.append(node[b])
+    g = csr_matrix((np.ones(len(src)), (src, dst)), shape=(len(flat), len(flat)))
+    n, comp = connected_components(g, directed=False)
+    out = np.zeros((h, w), dtype=np.int32)
+    out.ravel()[flat] = comp + 1
+    return out, n
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_random_grids_match_the_sparse_graph_components(seed):
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(1, 14, size=2)
+    # coarse depth levels: many links cut, diagonal-only links, crossing diagonals
+    pts = np.zeros((h, w, 3), np.float32)
+    pts[..., 0] = np.arange(w) * 0.002
+    pts[..., 1] = np.arange(h)[:, None] * 0.002
+    pts[..., 2] = rng.integers(0, 3, size=(h, w)) * 0.02 * rng.random()
+    mask = rng.random((h, w)) < rng.uniform(0.3, 1.0)
+    ref, n_ref = reference_components(pts, mask, 0.01)
+    got, n = grid_components(pts, mask, tolerance_m=0.01)
+    assert n == n_ref
+    np.testing.assert_array_equal(got, ref)
+
+
+def test_crossing_diagonals_stay_two_components():
+    # (0,0)-(1,1) near each other, (0,1)-(1,0) near each other, the two pairs 5 cm apart
+    pts = np.zeros((2, 2, 3), np.float32)
+    pts[0, 0] = pts[1, 1] = (0.0, 0.0, 0.0)
+    pts[0, 1] = pts[1, 0] = (0.0, 0.0, 0.05)
+    labels, n = grid_components(pts, np.ones((2, 2), bool), tolerance_m=0.01)
+    assert n == 2
+    assert labels.tolist() == [[1, 2], [2, 1]]
+
+
+def test_a_diagonal_link_does_not_pull_in_the_blocks_other_pixel():
+    # (0,0)-(1,1) linked diagonally; (0,1) is selected but far from both; (1,0) unselected
+    pts = np.zeros((2, 2, 3), np.float32)
+    pts[0, 1, 2] = 0.05
+    mask = np.array([[True, True], [False, True]])
+    labels, n = grid_components(pts, mask, tolerance_m=0.01)
+    assert n == 2
+    assert labels.tolist() == [[1, 2], [0, 1]]
