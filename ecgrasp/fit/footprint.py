@@ -102,7 +102,9 @@ def pca_yaw(xy_m: np.ndarray, *, cell_m: float = 0.003) -> float:
     cell_m : float
         Grid cell; about the point spacing (3 mm: Kinect v2 at 1 m).
     """
-    q = xy_m - xy_m.min(axis=0)
+    xy_m = np.asarray(xy_m)
+    # per-column minima (exact, and much faster than ``min(axis=0)`` on (N, 2))
+    q = xy_m - np.array([xy_m[:, 0].min(), xy_m[:, 1].min()])
     ij = (q / cell_m).astype(np.int64)
     nx, ny = int(ij[:, 0].max()) + 1, int(ij[:, 1].max()) + 1
     if nx * ny > 4_000_000:  # a huge, sparse cloud: the grid would not pay off
@@ -112,7 +114,10 @@ def pca_yaw(xy_m: np.ndarray, *, cell_m: float = 0.003) -> float:
     key = np.flatnonzero(occupied)
     if len(key) < 3:
         return _points_pca_yaw(xy_m)
-    cells = np.c_[key // ny, key % ny].astype(np.float64) * cell_m
+    cells = np.empty((len(key), 2))
+    cells[:, 0] = key // ny
+    cells[:, 1] = key % ny
+    cells *= cell_m
     return _points_pca_yaw(cells)
 
 
@@ -165,6 +170,73 @@ def _sphere_fit(p: np.ndarray) -> tuple[np.ndarray, float]:
     return c + q0, float(np.sqrt(max(sol[3] + c @ c, 0.0)))
 
 
+def _sphere_surely_rejected(
+    cols: tuple[np.ndarray, np.ndarray, np.ndarray],
+    top_m: float,
+    *,
+    max_center_offset: float,
+    max_height_diff: float,
+    max_radius_m: float,
+) -> bool:
+    """Whether the least-squares sphere through points (their x, y, z columns, (N,) each)
+    certainly fails the radius, centre-height and diameter tests of :func:`sphere_footprint`
+    (False: not certain).
+
+    Decided from the normal equations (dot products of the columns by ``einsum``, which does
+    not wake BLAS threads, and a 4x4 solve: several times cheaper than :func:`_sphere_fit`'s
+    ``lstsq``), only when they are well conditioned and every test fails by far more than a
+    bound on the difference between their solution and the least-squares one, so that the
+    decision is the exact fit's.
+    """
+    n = len(cols[0])
+    mu = np.array([c.sum() for c in cols]) / n
+    q = [c - m for c, m in zip(cols, mu, strict=True)]
+    b = q[0] * q[0]
+    b += q[1] * q[1]
+    b += q[2] * q[2]
+    # A = [2 q, 1] (n, 4), the sphere |p - c|^2 = r^2 as A (c - mu, r^2 - |c - mu|^2) = b
+    G = np.empty((4, 4))
+    h = np.empty(4)
+    for i in range(3):
+        for j in range(i, 3):
+            G[i, j] = G[j, i] = 4.0 * float(np.einsum("i,i->", q[i], q[j]))
+        G[i, 3] = G[3, i] = 2.0 * float(q[i].sum())
+        h[i] = 2.0 * float(np.einsum("i,i->", q[i], b))
+    G[3, 3] = n
+    h[3] = float(b.sum())
+    w = np.linalg.eigvalsh(G)
+    if not (np.isfinite(w).all() and w[0] > 0 and w[-1] <= 1e8 * w[0]):
+        return False
+    try:
+        sol = np.linalg.solve(G, h)
+    except np.linalg.LinAlgError:
+        return False
+    norm_x = float(np.linalg.norm(sol))
+    if not np.isfinite(norm_x) or norm_x == 0:
+        return False
+    # forward error of the normal equations with their residual term, kappa(A)^2 n eps
+    # (2 + |b| / (|A| |x|)), times 10 (that also covers lstsq's own, smaller, error)
+    kappa2 = float(w[-1] / w[0])
+    rel = 10.0 * kappa2 * n * np.finfo(np.float64).eps
+    rel *= 2.0 + float(np.sqrt(np.einsum("i,i->", b, b))) / (float(np.sqrt(w[-1])) * norm_x)
+    dc = rel * norm_x
+    if not dc < 1e-4:
+        return False
+    c = sol[:3]
+    r2 = float(sol[3] + c @ c)
+    e2 = dc + 2.0 * float(np.linalg.norm(c)) * dc + dc * dc
+    r0 = np.sqrt(max(r2, 0.0))
+    r_lo, r_hi = np.sqrt(max(r2 - e2, 0.0)), np.sqrt(max(r2 + e2, 0.0))
+    dr = max(r_hi - r0, r0 - r_lo)
+    cz = float(c[2] + mu[2])
+    return bool(
+        r_lo > max_radius_m
+        or r_hi <= 0.0
+        or abs(cz - r0) - dc - dr > max_center_offset * r_hi
+        or abs(2.0 * r0 - top_m) - 2.0 * dr > max_height_diff * top_m
+    )
+
+
 def _angular_span(xy: np.ndarray, center: np.ndarray) -> float:
     """Angle (radians) covered by (N, 2) points seen from ``center`` (2π minus the largest
     empty gap)."""
@@ -212,9 +284,18 @@ def sphere_footprint(
     pts = points_table_m
     if len(pts) < 60 or top_m <= 0:
         return None
-    upper = pts[pts[:, 2] >= 0.25 * top_m]
-    if len(upper) < 40:
+    sel = pts[:, 2] >= 0.25 * top_m
+    if np.count_nonzero(sel) < 40:
         return None
+    if _sphere_surely_rejected(
+        (np.compress(sel, pts[:, 0]), np.compress(sel, pts[:, 1]), np.compress(sel, pts[:, 2])),
+        top_m,
+        max_center_offset=max_center_offset,
+        max_height_diff=max_height_diff,
+        max_radius_m=max_radius_m,
+    ):
+        return None
+    upper = np.compress(sel, pts, axis=0)
     c3, rs = _sphere_fit(upper)
     if not (
         0 < rs <= max_radius_m
@@ -300,7 +381,7 @@ def fit_footprint(
                 ellipse_semi_axes_m=np.array([SQRT2 * r, SQRT2 * r]),
             )
     upper = pts[:, 2] >= foot_share * top
-    xy = pts[upper, :2] if upper.sum() >= 3 else pts[:, :2]
+    xy = np.compress(upper, pts[:, :2], axis=0) if upper.sum() >= 3 else pts[:, :2]
     yaw = pca_yaw(xy) if method == "pca" else min_area_yaw(xy)
     u0, u1, v0, v1 = _extents(xy, yaw, trim)
     length, width = float(u1 - u0), float(v1 - v0)

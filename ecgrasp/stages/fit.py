@@ -81,8 +81,12 @@ def fit_objects(
         return empty_objects_table()
     pts = np.asarray(points_table_m, dtype=np.float64)
     pid = np.asarray(point_object_id)
-    order = np.argsort(pid, kind="stable")
-    pid_sorted = pid[order]
+    if len(pid) and np.all(pid[:-1] <= pid[1:]):
+        order = None  # already grouped by id (segment_frame's order): slices, no gathers
+        pid_sorted = pid
+    else:
+        order = np.argsort(pid, kind="stable")
+        pid_sorted = pid[order]
     starts = np.searchsorted(pid_sorted, ids, side="left")
     ends = np.searchsorted(pid_sorted, ids, side="right")
     rows: list[int] = []
@@ -91,7 +95,8 @@ def fit_objects(
         if b - a < 3:
             continue
         rows.append(k)
-        fits.append(fit_footprint(pts[order[a:b]], method=rect, noise_sigma_m=noise_sigma_m))
+        obj = pts[a:b] if order is None else pts[order[a:b]]
+        fits.append(fit_footprint(obj, method=rect, noise_sigma_m=noise_sigma_m))
     if not rows:
         return empty_objects_table()
     sel = np.asarray(rows)
