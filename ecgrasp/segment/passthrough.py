@@ -83,24 +83,44 @@ def inside_polygon(xy_m: np.ndarray, polygon_m: np.ndarray, *, cell_m: float = 0
     -------
     ndarray, (...) bool
     """
-    import cv2
-
     xy = np.asarray(xy_m)
     if len(polygon_m) < 3:
         return np.zeros(xy.shape[:-1], dtype=bool)
+    flat = xy.reshape(-1, xy.shape[-1])
+    return _inside_polygon_xy(flat[:, 0], flat[:, 1], polygon_m, cell_m).reshape(xy.shape[:-1])
+
+
+def _inside_polygon_xy(
+    x: np.ndarray, y: np.ndarray, polygon_m: np.ndarray, cell_m: float
+) -> np.ndarray:
+    """:func:`inside_polygon` on (N,) coordinate arrays (polygon of at least 3 vertices)."""
+    import cv2
+
+    polygon_m = np.asarray(polygon_m)
     lo = polygon_m.min(axis=0)
     hi = polygon_m.max(axis=0)
     nx, ny = (np.ceil((hi - lo) / cell_m).astype(int) + 2).tolist()
     grid = np.zeros((ny, nx), dtype=np.uint8)
     verts = np.round((polygon_m - lo) / cell_m).astype(np.int32)
     cv2.fillPoly(grid, [verts.reshape(-1, 1, 2)], 1)
+    # the cell of each point, in the arithmetic of ``floor((xy - lo) / cell_m + 0.5)`` on
+    # (N, 2) arrays (float64 since ``lo`` is), one coordinate at a time
+    res_dtype = np.result_type(x.dtype, lo.dtype)
     with np.errstate(invalid="ignore"):
-        ij = np.floor((xy - lo) / cell_m + 0.5)
-        ok = np.isfinite(ij).all(axis=-1)
-        ok &= (ij[..., 0] >= 0) & (ij[..., 0] < nx) & (ij[..., 1] >= 0) & (ij[..., 1] < ny)
-    out = np.zeros(xy.shape[:-1], dtype=bool)
-    ii = ij[ok].astype(np.int64)
-    out[ok] = grid[ii[:, 1], ii[:, 0]].astype(bool)
+        fi = np.subtract(x, lo[0], dtype=res_dtype)
+        fi /= cell_m
+        fi += 0.5
+        np.floor(fi, out=fi)
+        fj = np.subtract(y, lo[1], dtype=res_dtype)
+        fj /= cell_m
+        fj += 0.5
+        np.floor(fj, out=fj)
+        ok = np.isfinite(fi) & np.isfinite(fj)
+        ok &= (fi >= 0) & (fi < nx) & (fj >= 0) & (fj < ny)
+    if ok.all():  # the usual case (the points passed the hull's bounding box): no masking
+        return grid[fj.astype(np.int64), fi.astype(np.int64)].view(bool)
+    out = np.zeros(len(x), dtype=bool)
+    out[ok] = grid[fj[ok].astype(np.int64), fi[ok].astype(np.int64)].astype(bool)
     return out
 
 
@@ -141,6 +161,12 @@ def passthrough_mask(
             x, y = xy[..., 0], xy[..., 1]
             keep &= (x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax)
     if polygon_m is not None:
-        sel = np.nonzero(keep)
-        keep[sel] = inside_polygon(points_table[sel][:, :2], polygon_m)
+        if len(polygon_m) < 3:
+            keep[:] = False
+        else:
+            # the kept pixels' x, y as (N,) arrays (contiguous planes of planar storage)
+            idx = np.flatnonzero(keep)
+            xs = points_table[..., 0].ravel().take(idx)
+            ys = points_table[..., 1].ravel().take(idx)
+            np.put(keep, idx, _inside_polygon_xy(xs, ys, polygon_m, 0.004))
     return keep
