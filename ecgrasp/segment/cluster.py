@@ -268,7 +268,7 @@ def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]
         Start of each label's run in ``order`` (and its end).
     """
     flat = labels.ravel()
-    pix = np.flatnonzero(flat)
+    pix = np.flatnonzero(flat != 0)  # (a bool array: 3-4x faster than on the labels)
     order = pix[_argsort_labels(flat[pix], n)]
     return order, np.searchsorted(flat[order], np.arange(1, n + 2))
 
@@ -458,23 +458,36 @@ def flying_pixels(depth_m: np.ndarray, *, edge_m: float = 0.015, share: float = 
     -------
     ndarray, (H, W) bool
     """
-    z = np.asarray(depth_m, dtype=np.float32)
+    z = np.ascontiguousarray(depth_m, dtype=np.float32)
     h, w = z.shape
     out = np.zeros((h, w), dtype=bool)
-    c = z[1:-1, 1:-1]
-    pairs = (
-        (z[1:-1, :-2], z[1:-1, 2:]),
-        (z[:-2, 1:-1], z[2:, 1:-1]),
-        (z[:-2, :-2], z[2:, 2:]),
-        (z[:-2, 2:], z[2:, :-2]),
-    )
+    if h < 3 or w < 3:
+        return out
+    zf = z.ravel()
+    # (row, column) offsets of the two neighbours along each direction
+    pairs = (((0, -1), (0, 1)), ((-1, 0), (1, 0)), ((-1, -1), (1, 1)), ((-1, 1), (1, -1)))
+    jump = np.empty((h - 2, w - 2), dtype=np.float32)
     with np.errstate(invalid="ignore"):
-        for a, b in pairs:
-            jump = np.abs(b - a)
-            lo = np.minimum(a, b)
-            hi = np.maximum(a, b)
-            margin = share * jump
-            out[1:-1, 1:-1] |= (jump > edge_m) & (c > lo + margin) & (c < hi - margin)
+        for (ra, ca), (rb, cb) in pairs:
+            a = z[1 + ra : h - 1 + ra, 1 + ca : w - 1 + ca]
+            b = z[1 + rb : h - 1 + rb, 1 + cb : w - 1 + cb]
+            np.subtract(b, a, out=jump)
+            np.abs(jump, out=jump)
+            # the rest only at the edges (few pixels), in the same float32 arithmetic
+            e = np.flatnonzero(jump > edge_m)
+            if len(e) == 0:
+                continue
+            r, col = np.divmod(e, w - 2)
+            pc = (r + 1) * w + (col + 1)
+            av = zf[pc + (ra * w + ca)]
+            bv = zf[pc + (rb * w + cb)]
+            cv = zf[pc]
+            je = jump.ravel()[e]
+            margin = share * je
+            lo = np.minimum(av, bv)
+            hi = np.maximum(av, bv)
+            hit = (cv > lo + margin) & (cv < hi - margin)
+            out.ravel()[pc[hit]] = True
     return out
 
 

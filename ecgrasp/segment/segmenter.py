@@ -458,12 +458,18 @@ def segment_frame(
 
     t0 = time.perf_counter()
     flat_labels = labels.ravel()
-    obj_pix = np.flatnonzero(flat_labels)
-    order_pix = obj_pix[np.argsort(flat_labels[obj_pix], kind="stable")]
+    obj_pix = np.flatnonzero(flat_labels != 0)
+    obj_lab = flat_labels[obj_pix]
+    # stable sort by id (a radix sort on 16 bits when the ids fit)
+    if next_id + n_rest < 32767:
+        order_pix = obj_pix[np.argsort(obj_lab.astype(np.int16), kind="stable")]
+    else:
+        order_pix = obj_pix[np.argsort(obj_lab, kind="stable")]
     point_object_id = flat_labels[order_pix].astype(np.int32)
-    planar = pts_table.transpose(2, 0, 1).reshape(3, -1)
-    points_obj = np.ascontiguousarray(planar[:, order_pix].T, dtype=np.float32)
-    counts = np.bincount(flat_labels, minlength=next_id + n_rest)[1:].astype(np.int32)
+    points_obj = np.empty((len(order_pix), 3), dtype=np.float32)
+    for k in range(3):
+        points_obj[:, k] = pts_table[..., k].ravel().take(order_pix)
+    counts = np.bincount(point_object_id, minlength=next_id + n_rest)[1:].astype(np.int32)
     timings["collect"] = _ms(t0)
     timings["total"] = _ms(t_all)
     return SegmentResult(

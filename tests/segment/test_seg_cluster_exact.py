@@ -72,3 +72,34 @@ def test_a_diagonal_link_does_not_pull_in_the_blocks_other_pixel():
     labels, n = grid_components(pts, mask, tolerance_m=0.01)
     assert n == 2
     assert labels.tolist() == [[1, 2], [0, 1]]
+
+
+def reference_flying_pixels(depth_m, edge_m=0.015, share=0.25):
+    z = np.asarray(depth_m, dtype=np.float32)
+    out = np.zeros(z.shape, dtype=bool)
+    c = z[1:-1, 1:-1]
+    pairs = (
+        (z[1:-1, :-2], z[1:-1, 2:]),
+        (z[:-2, 1:-1], z[2:, 1:-1]),
+        (z[:-2, :-2], z[2:, 2:]),
+        (z[:-2, 2:], z[2:, :-2]),
+    )
+    with np.errstate(invalid="ignore"):
+        for a, b in pairs:
+            jump = np.abs(b - a)
+            margin = share * jump
+            lo, hi = np.minimum(a, b), np.maximum(a, b)
+            out[1:-1, 1:-1] |= (jump > edge_m) & (c > lo + margin) & (c < hi - margin)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_flying_pixels_match_the_whole_image_formula(seed):
+    from ecgrasp.segment.cluster import flying_pixels
+
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(1, 40, size=2)
+    z = rng.choice([0.5, 0.52, 0.6], size=(h, w)) + rng.normal(0, 0.01, size=(h, w))
+    z[rng.random((h, w)) < 0.1] = np.nan
+    np.testing.assert_array_equal(flying_pixels(z), reference_flying_pixels(z))
+    assert flying_pixels(z).sum() == reference_flying_pixels(z).sum()
