@@ -258,13 +258,17 @@ def segment_frame(
     up = None
     if T_base_from_camera is not None:
         up = np.asarray(T_base_from_camera, dtype=np.float64)[:3, :3].T @ np.array([0, 0, 1.0])
-    flat_cam = pts_cam.reshape(-1, 3)
     # the plane fit sees at most 60 000 valid points (a random stride-free subsample); its
     # final refinement then uses their inliers
     if n_valid > 60000:
         valid_idx = valid_idx[rng.integers(0, n_valid, size=60000)]
+    # the subsample as a C-contiguous (n, 3) array, gathered plane by plane (3x faster than
+    # a row gather from the component-major storage)
+    sub_cam = np.empty((len(valid_idx), 3), dtype=np.float32)
+    for k in range(3):
+        sub_cam[:, k] = pts_cam[..., k].ravel().take(valid_idx)
     fit = fit_table_plane(
-        flat_cam[valid_idx],
+        sub_cam,
         pixel_index=valid_idx,
         image_shape=shape,
         threshold_m=p.plane_threshold_m,
