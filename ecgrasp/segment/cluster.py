@@ -464,26 +464,28 @@ def flying_pixels(depth_m: np.ndarray, *, edge_m: float = 0.015, share: float = 
     if h < 3 or w < 3:
         return out
     zf = z.ravel()
-    # (row, column) offsets of the two neighbours along each direction
-    pairs = (((0, -1), (0, 1)), ((-1, 0), (1, 0)), ((-1, -1), (1, 1)), ((-1, 1), (1, -1)))
-    jump = np.empty((h - 2, w - 2), dtype=np.float32)
+    n = h * w
+    # centre pixels as flat indices p in [w + 1, n - w - 1) (every neighbour p + o is in the
+    # image); those on the left and right borders are masked out
+    span = slice(w + 1, n - w - 1)
+    inner = np.zeros((h, w), dtype=bool)
+    inner[1:-1, 1:-1] = True
+    inner = inner.ravel()[span]
+    jump = np.empty(n - 2 * w - 2, dtype=np.float32)
     with np.errstate(invalid="ignore"):
-        for (ra, ca), (rb, cb) in pairs:
-            a = z[1 + ra : h - 1 + ra, 1 + ca : w - 1 + ca]
-            b = z[1 + rb : h - 1 + rb, 1 + cb : w - 1 + cb]
-            np.subtract(b, a, out=jump)
+        # the flat offsets of the two neighbours along each direction
+        for oa, ob in ((-1, 1), (-w, w), (-w - 1, w + 1), (-w + 1, w - 1)):
+            np.subtract(zf[w + 1 + ob : n - w - 1 + ob], zf[w + 1 + oa : n - w - 1 + oa], out=jump)
             np.abs(jump, out=jump)
             # the rest only at the edges (few pixels), in the same float32 arithmetic
-            e = np.flatnonzero(jump > edge_m)
+            edge = jump > edge_m
+            edge &= inner
+            e = np.flatnonzero(edge)
             if len(e) == 0:
                 continue
-            r, col = np.divmod(e, w - 2)
-            pc = (r + 1) * w + (col + 1)
-            av = zf[pc + (ra * w + ca)]
-            bv = zf[pc + (rb * w + cb)]
-            cv = zf[pc]
-            je = jump.ravel()[e]
-            margin = share * je
+            pc = e + (w + 1)
+            av, bv, cv = zf[pc + oa], zf[pc + ob], zf[pc]
+            margin = share * jump[e]
             lo = np.minimum(av, bv)
             hi = np.maximum(av, bv)
             hit = (cv > lo + margin) & (cv < hi - margin)
