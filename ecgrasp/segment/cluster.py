@@ -84,13 +84,7 @@ def grid_components(
     for dy, dx in _OFFSETS:
         a = (slice(0, hh - dy), slice(max(0, -dx), ww - max(0, dx)))
         b = (slice(dy, hh), slice(max(0, dx), ww - max(0, -dx)))
-        d2 = np.subtract(coords[0][a], coords[0][b])
-        np.multiply(d2, d2, out=d2)
-        e = np.empty_like(d2)
-        for c in coords[1:]:
-            np.subtract(c[a], c[b], out=e)
-            np.multiply(e, e, out=e)
-            d2 += e
+        d2 = _squared_distance(coords, a, b)
         near = np.less(d2, tol2 if tol2_px is None else tol2_px[a])
         near &= m[a]
         near &= m[b]
@@ -98,6 +92,23 @@ def grid_components(
     labels_box, n = _link_components(m, *links)
     out[r0:r1, c0:c1] = labels_box
     return out, n
+
+
+def _squared_distance(coords: list[np.ndarray], a: tuple, b: tuple) -> np.ndarray:
+    """float32 ``(dx*dx + dy*dy) + dz*dz`` between two shifted views ``a`` and ``b`` of the
+    (h, w) float32 coordinate planes (cv2's arithmetic: the same IEEE operations as numpy's,
+    in fewer passes)."""
+    if coords[0][a].size == 0:
+        return np.zeros(coords[0][a].shape, dtype=np.float32)
+    import cv2
+
+    d = cv2.subtract(coords[0][a], coords[0][b])
+    d2 = cv2.multiply(d, d)
+    for c in coords[1:]:
+        cv2.subtract(c[a], c[b], dst=d)
+        cv2.multiply(d, d, dst=d)
+        cv2.add(d2, d, dst=d2)
+    return d2
 
 
 def _link_components(
