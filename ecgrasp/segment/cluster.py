@@ -411,13 +411,18 @@ def sparse_clusters(
     y = points_table[..., 1].ravel()
     z = points_table[..., 2].ravel()
     tk = np.flatnonzero(taken.ravel())
-    all_x = np.concatenate([x[idx], x[tk]])
-    all_y = np.concatenate([y[idx], y[tk]])
-    x0, y0 = float(all_x.min()), float(all_y.min())
-    ci = ((x[idx] - x0) / cell_m).astype(np.int64)
-    cj = ((y[idx] - y0) / cell_m).astype(np.int64)
-    nx = int((all_x.max() - x0) / cell_m) + 1
-    ny = int((all_y.max() - y0) / cell_m) + 1
+    xl, yl = x[idx], y[idx]
+    xt, yt = x[tk], y[tk]
+    # the grid spans the leftover and the taken points (extremes of each, no concatenation)
+    x_lo, x_hi, y_lo, y_hi = xl.min(), xl.max(), yl.min(), yl.max()
+    if len(tk):
+        x_lo, x_hi = np.minimum(x_lo, xt.min()), np.maximum(x_hi, xt.max())
+        y_lo, y_hi = np.minimum(y_lo, yt.min()), np.maximum(y_hi, yt.max())
+    x0, y0 = float(x_lo), float(y_lo)
+    ci = ((xl - x0) / cell_m).astype(np.int64)
+    cj = ((yl - y0) / cell_m).astype(np.int64)
+    nx = int((x_hi - x0) / cell_m) + 1
+    ny = int((y_hi - y0) / cell_m) + 1
     if nx * ny > 25_000_000:
         return out, 0
     cell = cj * nx + ci
@@ -425,8 +430,8 @@ def sparse_clusters(
     occ = (counts >= min_cell_points).astype(np.uint8)
     busy = np.zeros((ny, nx), dtype=np.uint8)
     if len(tk):
-        ti = ((x[tk] - x0) / cell_m).astype(np.int64)
-        tj = ((y[tk] - y0) / cell_m).astype(np.int64)
+        ti = ((xt - x0) / cell_m).astype(np.int64)
+        tj = ((yt - y0) / cell_m).astype(np.int64)
         # a cell is busy with at least ``min_taken_cell_points`` points of found objects: a
         # stray pixel of the dark object linked to its neighbour does not block it
         taken_counts = np.bincount(tj * nx + ti, minlength=nx * ny).reshape(ny, nx)
@@ -435,15 +440,16 @@ def sparse_clusters(
     k, comp = cv2.connectedComponents(occ, connectivity=8, ltype=cv2.CV_32S)
     if k <= 1:
         return out, 0
-    pts_per = np.bincount(comp.ravel(), weights=counts.ravel(), minlength=k)
-    touching = np.bincount(comp.ravel(), weights=busy.ravel().astype(np.float64), minlength=k)
     # most of the points well above the table: the leftovers also hold the table's noise and
     # low clutter, which a real object's sparse returns are not
     point_comp = comp.ravel()[cell]
     high = z[idx] >= min_median_height_m
     high_per = np.bincount(point_comp, weights=high.astype(np.float64), minlength=k)
+    # points per group (the sum of its cells' counts)
     all_per = np.bincount(point_comp, minlength=k)
-    good = (pts_per >= min_points) & (touching == 0) & (high_per >= 0.5 * np.maximum(all_per, 1))
+    touching = np.zeros(k, dtype=bool)
+    touching[comp.ravel()[np.flatnonzero(busy.ravel())]] = True
+    good = (all_per >= min_points) & ~touching & (high_per >= 0.5 * np.maximum(all_per, 1))
     good[0] = False
     lut = np.zeros(k, dtype=np.int32)
     lut[good] = np.arange(1, int(good.sum()) + 1, dtype=np.int32)
