@@ -259,8 +259,16 @@ def merge_by_roots(labels: np.ndarray, roots: np.ndarray) -> tuple[np.ndarray, i
         return labels.astype(np.int32), n
     lut = np.zeros(n + 1, dtype=np.int32)
     lut[1:] = roots + 1
-    merged, sizes = relabel_by_size(lut[labels], min_points=1)
-    return merged, len(sizes)
+    # ``relabel_by_size(lut[labels], min_points=1)`` with one pass over the image: the group
+    # sizes are sums of the cluster sizes, the two lookups are composed
+    counts = np.bincount(labels.ravel(), minlength=n + 1)[: n + 1]
+    sizes = np.bincount(lut[1:], weights=counts[1:], minlength=n + 1).astype(np.int64)
+    sizes[0] = 0
+    order = np.flatnonzero(sizes >= 1)
+    order = order[np.argsort(-sizes[order], kind="stable")]
+    lut2 = np.zeros(n + 1, dtype=np.int32)
+    lut2[order] = np.arange(1, len(order) + 1, dtype=np.int32)
+    return lut2[lut][labels], len(order)
 
 
 def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
