@@ -356,19 +356,20 @@ def merge_overlapping(
 
     groups = UnionFind(n)
 
-    for i in range(n):
-        for j in range(i + 1, n):
-            bi, bj = boxes[i], boxes[j]
-            if bi[0] > bj[2] or bj[0] > bi[2] or bi[1] > bj[3] or bj[1] > bi[3]:
-                continue
-            hi, ai = hull_of(i)
-            hj, aj = hull_of(j)
-            small = min(ai, aj)
-            if small <= 0:
-                continue
-            inter, _ = cv2.intersectConvexConvex(hi, hj)
-            if inter >= min_overlap * small:
-                groups.union(i, j)
+    # the pairs (i < j, in row order) whose boxes meet, all tested at once
+    b = boxes
+    apart = (b[:, None, 0] > b[None, :, 2]) | (b[None, :, 0] > b[:, None, 2])
+    apart |= (b[:, None, 1] > b[None, :, 3]) | (b[None, :, 1] > b[:, None, 3])
+    for i, j in zip(*np.nonzero(np.triu(~apart, k=1)), strict=True):
+        i, j = int(i), int(j)
+        hi, ai = hull_of(i)
+        hj, aj = hull_of(j)
+        small = min(ai, aj)
+        if small <= 0:
+            continue
+        inter, _ = cv2.intersectConvexConvex(hi, hj)
+        if inter >= min_overlap * small:
+            groups.union(i, j)
     return merge_by_roots(labels, groups.roots())
 
 
