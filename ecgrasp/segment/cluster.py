@@ -603,8 +603,6 @@ def merge_rims(
             tops[k] = float(np.partition(z, kq)[kq])
         return float(tops[k])
 
-    idxs = [np.arange(bounds[k], bounds[k + 1]) for k in range(n)]
-    planar = [xs, ys, zs]
     groups = UnionFind(n)
 
     # bounding-box gaps of all pairs at once; only close pairs are looked at
@@ -619,9 +617,9 @@ def merge_rims(
         lo = top - max(0.2 * top, rim_band_m)
         rims = []
         for k in (i, j):
-            idx = idxs[k]
-            hi = planar[2][idx] >= lo
-            rims.append(np.c_[planar[0][idx][hi], planar[1][idx][hi]].astype(np.float64))
+            sl = slice(bounds[k], bounds[k + 1])
+            hi = zs[sl] >= lo
+            rims.append(np.stack([xs[sl][hi], ys[sl][hi]], axis=1).astype(np.float64))
         if min(len(r) for r in rims) < 10:
             continue
         xy = np.concatenate(rims)
