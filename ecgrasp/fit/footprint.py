@@ -284,11 +284,42 @@ def sphere_footprint(
     pts = points_table_m
     if len(pts) < 60 or top_m <= 0:
         return None
-    sel = pts[:, 2] >= 0.25 * top_m
+    return _sphere_on(
+        pts,
+        top_m,
+        pts[:, 2] >= 0.25 * top_m,
+        None,
+        max_residual=max_residual,
+        max_center_offset=max_center_offset,
+        max_height_diff=max_height_diff,
+        min_span_rad=min_span_rad,
+        max_radius_m=max_radius_m,
+    )
+
+
+def _upper_columns(pts: np.ndarray, sel: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The x, y, z columns (N,) of the selected rows of (M, 3) points."""
+    return np.compress(sel, pts[:, 0]), np.compress(sel, pts[:, 1]), np.compress(sel, pts[:, 2])
+
+
+def _sphere_on(
+    pts: np.ndarray,
+    top_m: float,
+    sel: np.ndarray,
+    cols: tuple[np.ndarray, ...] | None,
+    *,
+    max_residual: float = 0.07,
+    max_center_offset: float = 0.35,
+    max_height_diff: float = 0.25,
+    min_span_rad: float = np.radians(100.0),
+    max_radius_m: float = 0.15,
+) -> tuple[np.ndarray, float] | None:
+    """:func:`sphere_footprint` given its points above a quarter of the height (``sel``, and
+    their columns ``cols`` when already gathered)."""
     if np.count_nonzero(sel) < 40:
         return None
     if _sphere_surely_rejected(
-        (np.compress(sel, pts[:, 0]), np.compress(sel, pts[:, 1]), np.compress(sel, pts[:, 2])),
+        _upper_columns(pts, sel) if cols is None else cols,
         top_m,
         max_center_offset=max_center_offset,
         max_height_diff=max_height_diff,
@@ -365,8 +396,17 @@ def fit_footprint(
     # include the table's own noise where it touches the object (it links to the object's
     # foot) and would widen the rectangle by a centimetre or more.
     height = max(top, 0.0)
-    if complete_round:
-        rnd = sphere_footprint(pts, top)
+    upper = pts[:, 2] >= foot_share * top
+    n_upper = int(np.count_nonzero(upper))
+    cols = None  # x, y, z of the points above foot_share of the height, when gathered
+    if complete_round and len(pts) >= 60 and top > 0:
+        # the sphere test looks at the points above a quarter of the height: with the default
+        # foot_share, the footprint's points
+        shared = foot_share == 0.25
+        sel = upper if shared else pts[:, 2] >= 0.25 * top
+        if n_upper >= 40 and shared:
+            cols = _upper_columns(pts, upper)
+        rnd = _sphere_on(pts, top, sel, cols)
         if rnd is not None:
             c_xy, r = rnd
             # the fitted radius runs short of the true one by the mixed pixels at the
@@ -380,8 +420,12 @@ def fit_footprint(
                 corners_m=rectangle_corners(np.asarray(c_xy, dtype=np.float64), 0.0, d, d),
                 ellipse_semi_axes_m=np.array([SQRT2 * r, SQRT2 * r]),
             )
-    upper = pts[:, 2] >= foot_share * top
-    xy = np.compress(upper, pts[:, :2], axis=0) if upper.sum() >= 3 else pts[:, :2]
+    if n_upper < 3:
+        xy = pts[:, :2]
+    elif cols is not None:
+        xy = np.stack([cols[0], cols[1]], axis=1)
+    else:
+        xy = np.compress(upper, pts[:, :2], axis=0)
     yaw = pca_yaw(xy) if method == "pca" else min_area_yaw(xy)
     u0, u1, v0, v1 = _extents(xy, yaw, trim)
     length, width = float(u1 - u0), float(v1 - v0)
