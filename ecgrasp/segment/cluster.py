@@ -5,8 +5,8 @@ closer than a tolerance; the clusters are the connected components of that graph
 . Working on the grid instead of a k-d tree makes it linear in the
 number of selected pixels, and it separates objects that touch in the image but not in space
 (a nearer object's edge in front of a farther one: a depth jump larger than the tolerance).
-(the components of the links are found by ``cv2.connectedComponents`` on a grid twice as
-fine; every array operation is vectorised over the image).
+(the components of the links are found on the runs of linked pixels along the rows; every
+array operation is vectorised over the image).
 """
 
 from __future__ import annotations
@@ -121,56 +121,47 @@ def _link_components(
     """Connected components of the pixels ``m`` (h, w) under the links to their right (h, w-1),
     down (h-1, w), down-right and down-left (h-1, w-1) neighbours, numbered 1..n in the raster
     order of their first pixel (as ``scipy.sparse.csgraph.connected_components`` on the pixels
-    in raster order numbers them)."""
-    import cv2
+    in raster order numbers them).
 
+    The pixels joined by right links form runs along the rows; the other links join runs, and
+    the runs' components are found by :func:`_join_labels` (a few thousand runs instead of
+    the pixels).
+    """
     hh, ww = m.shape
-    # The components are the 8-connected ones of a grid twice as fine: pixel (i, j) on cell
-    # (2i, 2j), each right or down link on the cell between its two pixels (those cells touch
-    # only cells of their own two pixels), and the centre cell of a 2x2 block, which touches
-    # all four of its pixels, set when a diagonal link joins two of them and each other
-    # selected pixel of the block is linked to one of those two (then all are one component).
-    ok_a = right[:-1] | down[:, :-1]
-    ok_a |= ~m[:-1, :-1]
-    ok_b = right[:-1] | down[:, 1:]
-    ok_b |= ~m[:-1, 1:]
-    ok_c = down[:, :-1] | right[1:]
-    ok_c |= ~m[1:, :-1]
-    ok_d = down[:, 1:] | right[1:]
-    ok_d |= ~m[1:, 1:]
-    centre = down_right & ok_b
-    centre &= ok_c
-    other = down_left & ok_a
-    other &= ok_d
-    centre |= other
-    fine = np.zeros((2 * hh - 1, 2 * ww - 1), dtype=np.uint8)
-    fine[::2, ::2] = m
-    fine[::2, 1::2] = right
-    fine[1::2, ::2] = down
-    fine[1::2, 1::2] = centre
-    k, lab_fine = cv2.connectedComponents(fine, connectivity=8, ltype=cv2.CV_32S)
-    lab = np.ascontiguousarray(lab_fine[::2, ::2])
-    # the other diagonal links join those components
-    rest_dr = down_right & ~centre
-    rest_dl = down_left & ~centre
-    pa = np.concatenate([lab[:-1, :-1][rest_dr], lab[:-1, 1:][rest_dl]])
-    pb = np.concatenate([lab[1:, 1:][rest_dr], lab[1:, :-1][rest_dl]])
-    diff = pa != pb
-    seq = lab.ravel()[np.flatnonzero(m.ravel())]
-    root = None
-    if diff.any():
-        root = _join_labels(k, pa[diff], pb[diff])
-        seq = root[seq]
-    # number the components by their first pixel in raster order
-    first = np.full(k, len(seq), dtype=np.int64)
-    np.minimum.at(first, seq, np.arange(len(seq)))
-    used = np.flatnonzero(first < len(seq))
-    used = used[np.argsort(first[used], kind="stable")]
-    lut = np.zeros(k, dtype=np.int32)
-    lut[used] = np.arange(1, len(used) + 1, dtype=np.int32)
-    if root is not None:
-        lut = lut[root]
-    return lut[lab], len(used)
+    # runs: maximal chains of right links, numbered 1..R in raster order (0 off the selection)
+    start = m.copy()
+    start[:, 1:] &= ~right
+    run = np.cumsum(start.ravel(), dtype=np.int32).reshape(hh, ww)
+    n_runs = int(run[-1, -1]) if run.size else 0
+    if n_runs == 0:
+        return np.zeros((hh, ww), dtype=np.int32), 0
+    np.multiply(run, m, out=run)
+    pa, pb = [np.zeros(0, np.int32)], [np.zeros(0, np.int32)]
+    if hh > 1:
+        # a link whose left neighbour links the same two runs adds nothing: left out
+        top, bot = right[:-1], right[1:]
+        d = down.copy()
+        d[:, 1:] &= ~(down[:, :-1] & top & bot)
+        dr = down_right.copy()
+        dr[:, 1:] &= ~(down_right[:, :-1] & top[:, :-1] & bot[:, 1:])
+        dl = down_left.copy()
+        dl[:, 1:] &= ~(down_left[:, :-1] & top[:, 1:] & bot[:, :-1])
+        for a, b, link in (
+            (run[:-1, :], run[1:, :], d),
+            (run[:-1, :-1], run[1:, 1:], dr),
+            (run[:-1, 1:], run[1:, :-1], dl),
+        ):
+            pa.append(a[link])
+            pb.append(b[link])
+    pa, pb = np.concatenate(pa), np.concatenate(pb)
+    root = _join_labels(n_runs + 1, pa, pb) if len(pa) else np.arange(n_runs + 1)
+    # a component's representative is its smallest run: the raster order of the components'
+    # first pixels is the order of their representatives
+    reps = root[1:] == np.arange(1, n_runs + 1)
+    n = int(np.count_nonzero(reps))
+    rank = np.zeros(n_runs + 1, dtype=np.int32)
+    rank[1:][reps] = np.arange(1, n + 1, dtype=np.int32)
+    return rank[root][run], n
 
 
 def _join_labels(k: int, pa: np.ndarray, pb: np.ndarray) -> np.ndarray:

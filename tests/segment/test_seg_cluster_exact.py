@@ -2,7 +2,7 @@
 
 Reference: every link of the 8-neighbourhood as an edge of a sparse graph, components by
 ``scipy.sparse.csgraph.connected_components`` (numbered in the raster order of their first
-pixel), which is what ``grid_components`` computed before it went through a finer grid.
+pixel), which is what ``grid_components`` computed before it joined runs of pixels instead.
 """
 
 import numpy as np
