@@ -316,9 +316,11 @@ def _sphere_on(
 ) -> tuple[np.ndarray, float] | None:
     """:func:`sphere_footprint` given its points above a quarter of the height (``sel``, and
     their columns ``cols`` when already gathered)."""
-    if np.count_nonzero(sel) < 40:
+    n_sel = int(np.count_nonzero(sel))
+    if n_sel < 40:
         return None
-    if _sphere_surely_rejected(
+    # the screen costs ~60 us, lstsq as much on 500 points and 10x more on 10 000
+    if n_sel >= 500 and _sphere_surely_rejected(
         _upper_columns(pts, sel) if cols is None else cols,
         top_m,
         max_center_offset=max_center_offset,
