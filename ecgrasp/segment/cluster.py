@@ -5,15 +5,13 @@ closer than a tolerance; the clusters are the connected components of that graph
 . Working on the grid instead of a k-d tree makes it linear in the
 number of selected pixels, and it separates objects that touch in the image but not in space
 (a nearer object's edge in front of a farther one: a depth jump larger than the tolerance).
-(``scipy.sparse.csgraph.connected_components`` on the links; every array operation is
-vectorised over the image).
+(the components of the links are found on the runs of linked pixels along the rows; every
+array operation is vectorised over the image).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 # Right, down, down-right, down-left: with their opposites, the 8-neighbourhood.
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -55,46 +53,133 @@ def grid_components(
     """
     h, w = mask.shape
     out = np.zeros((h, w), dtype=np.int32)
-    if not mask.any():
-        return out, 0
-    # work on the bounding box of the selection only, one contiguous array per coordinate
     rows = np.flatnonzero(mask.any(axis=1))
-    cols = np.flatnonzero(mask.any(axis=0))
-    r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
-    m = np.ascontiguousarray(mask[r0:r1, c0:c1])
-    coords = [np.ascontiguousarray(points[r0:r1, c0:c1, k], dtype=np.float32) for k in range(3)]
+    if len(rows) == 0:
+        return out, 0
+    # work on the bounding box of the selection only (views: planar storage is contiguous
+    # along rows already)
+    r0, r1 = int(rows[0]), int(rows[-1]) + 1
+    cols = np.flatnonzero(mask[r0:r1].any(axis=0))
+    c0, c1 = int(cols[0]), int(cols[-1]) + 1
+    m = mask[r0:r1, c0:c1]
+    coords = []
+    for k in range(3):
+        c = points[r0:r1, c0:c1, k]
+        if c.dtype != np.float32 or c.strides[-1] != 4:
+            c = np.ascontiguousarray(c, dtype=np.float32)
+        coords.append(c)
     hh, ww = m.shape
-    node = np.full((hh, ww), -1, dtype=np.int32)
-    flat = np.flatnonzero(m.ravel())
-    node.ravel()[flat] = np.arange(len(flat), dtype=np.int32)
     tol2 = np.float32(tolerance_m**2)
     tol2_px = None
     if depth_m is not None and spacing_factor > 0:
-        z = np.ascontiguousarray(depth_m[r0:r1, c0:c1], dtype=np.float32)
-        tol_px = np.clip(z * np.float32(spacing_factor / focal_px), min_tolerance_m, tolerance_m)
-        tol2_px = (tol_px * tol_px).astype(np.float32)
-    src, dst = [], []
+        tol_px = np.multiply(
+            depth_m[r0:r1, c0:c1], np.float32(spacing_factor / focal_px), dtype=np.float32
+        )
+        np.maximum(tol_px, np.float32(min_tolerance_m), out=tol_px)
+        np.minimum(tol_px, np.float32(tolerance_m), out=tol_px)
+        tol2_px = np.multiply(tol_px, tol_px, out=tol_px)
     # each offset compares two shifted views of the grid (slices, no gathers): pixel a and its
     # neighbour b = a + (dy, dx) are linked when both are selected and closer than the tolerance
+    links = []
     for dy, dx in _OFFSETS:
         a = (slice(0, hh - dy), slice(max(0, -dx), ww - max(0, dx)))
         b = (slice(dy, hh), slice(max(0, dx), ww - max(0, -dx)))
-        d2 = np.zeros(m[a].shape, dtype=np.float32)
-        for c in coords:
-            e = c[a] - c[b]
-            d2 += e * e
-        near = m[a] & m[b] & (d2 < (tol2 if tol2_px is None else tol2_px[a]))
-        src.append(node[a][near])
-        dst.append(node[b][near])
-    s = np.concatenate(src)
-    t = np.concatenate(dst)
-    n_nodes = len(flat)
-    graph = csr_matrix((np.ones(len(s), dtype=np.int8), (s, t)), shape=(n_nodes, n_nodes))
-    n, comp = connected_components(graph, directed=False)
-    lab = np.zeros(hh * ww, dtype=np.int32)
-    lab[flat] = comp.astype(np.int32) + 1
-    out[r0:r1, c0:c1] = lab.reshape(hh, ww)
-    return out, int(n)
+        d2 = _squared_distance(coords, a, b)
+        near = np.less(d2, tol2 if tol2_px is None else tol2_px[a])
+        near &= m[a]
+        near &= m[b]
+        links.append(near)
+    labels_box, n = _link_components(m, *links)
+    out[r0:r1, c0:c1] = labels_box
+    return out, n
+
+
+def _squared_distance(coords: list[np.ndarray], a: tuple, b: tuple) -> np.ndarray:
+    """float32 ``(dx*dx + dy*dy) + dz*dz`` between two shifted views ``a`` and ``b`` of the
+    (h, w) float32 coordinate planes (cv2's arithmetic: the same IEEE operations as numpy's,
+    in fewer passes)."""
+    if coords[0][a].size == 0:
+        return np.zeros(coords[0][a].shape, dtype=np.float32)
+    import cv2
+
+    d = cv2.subtract(coords[0][a], coords[0][b])
+    d2 = cv2.multiply(d, d)
+    for c in coords[1:]:
+        cv2.subtract(c[a], c[b], dst=d)
+        cv2.multiply(d, d, dst=d)
+        cv2.add(d2, d, dst=d2)
+    return d2
+
+
+def _link_components(
+    m: np.ndarray,
+    right: np.ndarray,
+    down: np.ndarray,
+    down_right: np.ndarray,
+    down_left: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    """Connected components of the pixels ``m`` (h, w) under the links to their right (h, w-1),
+    down (h-1, w), down-right and down-left (h-1, w-1) neighbours, numbered 1..n in the raster
+    order of their first pixel (as ``scipy.sparse.csgraph.connected_components`` on the pixels
+    in raster order numbers them).
+
+    The pixels joined by right links form runs along the rows; the other links join runs, and
+    the runs' components are found by :func:`_join_labels` (a few thousand runs instead of
+    the pixels).
+    """
+    hh, ww = m.shape
+    # runs: maximal chains of right links, numbered 1..R in raster order (0 off the selection)
+    start = m.copy()
+    start[:, 1:] &= ~right
+    run = np.cumsum(start.ravel(), dtype=np.int32).reshape(hh, ww)
+    n_runs = int(run[-1, -1]) if run.size else 0
+    if n_runs == 0:
+        return np.zeros((hh, ww), dtype=np.int32), 0
+    np.multiply(run, m, out=run)
+    pa, pb = [np.zeros(0, np.int32)], [np.zeros(0, np.int32)]
+    if hh > 1:
+        # a link whose left neighbour links the same two runs adds nothing: left out
+        top, bot = right[:-1], right[1:]
+        d = down.copy()
+        d[:, 1:] &= ~(down[:, :-1] & top & bot)
+        dr = down_right.copy()
+        dr[:, 1:] &= ~(down_right[:, :-1] & top[:, :-1] & bot[:, 1:])
+        dl = down_left.copy()
+        dl[:, 1:] &= ~(down_left[:, :-1] & top[:, 1:] & bot[:, :-1])
+        for a, b, link in (
+            (run[:-1, :], run[1:, :], d),
+            (run[:-1, :-1], run[1:, 1:], dr),
+            (run[:-1, 1:], run[1:, :-1], dl),
+        ):
+            pa.append(a[link])
+            pb.append(b[link])
+    pa, pb = np.concatenate(pa), np.concatenate(pb)
+    root = _join_labels(n_runs + 1, pa, pb) if len(pa) else np.arange(n_runs + 1)
+    # a component's representative is its smallest run: the raster order of the components'
+    # first pixels is the order of their representatives
+    reps = root[1:] == np.arange(1, n_runs + 1)
+    n = int(np.count_nonzero(reps))
+    rank = np.zeros(n_runs + 1, dtype=np.int32)
+    rank[1:][reps] = np.arange(1, n + 1, dtype=np.int32)
+    return rank[root][run], n
+
+
+def _join_labels(k: int, pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+    """(k,) representative (smallest member) of each label 0..k-1 once labels ``pa[i]`` and
+    ``pb[i]`` are joined."""
+    root = np.arange(k)
+    while True:
+        ra, rb = root[pa], root[pb]
+        diff = ra != rb
+        if not diff.any():
+            return root
+        ra, rb = ra[diff], rb[diff]
+        np.minimum.at(root, np.maximum(ra, rb), np.minimum(ra, rb))
+        while True:  # path compression: every label points at its root
+            nxt = root[root]
+            if np.array_equal(nxt, root):
+                break
+            root = nxt
 
 
 def relabel_by_size(
@@ -165,8 +250,16 @@ def merge_by_roots(labels: np.ndarray, roots: np.ndarray) -> tuple[np.ndarray, i
         return labels.astype(np.int32), n
     lut = np.zeros(n + 1, dtype=np.int32)
     lut[1:] = roots + 1
-    merged, sizes = relabel_by_size(lut[labels], min_points=1)
-    return merged, len(sizes)
+    # ``relabel_by_size(lut[labels], min_points=1)`` with one pass over the image: the group
+    # sizes are sums of the cluster sizes, the two lookups are composed
+    counts = np.bincount(labels.ravel(), minlength=n + 1)[: n + 1]
+    sizes = np.bincount(lut[1:], weights=counts[1:], minlength=n + 1).astype(np.int64)
+    sizes[0] = 0
+    order = np.flatnonzero(sizes >= 1)
+    order = order[np.argsort(-sizes[order], kind="stable")]
+    lut2 = np.zeros(n + 1, dtype=np.int32)
+    lut2[order] = np.arange(1, len(order) + 1, dtype=np.int32)
+    return lut2[lut][labels], len(order)
 
 
 def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -185,7 +278,7 @@ def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]
         Start of each label's run in ``order`` (and its end).
     """
     flat = labels.ravel()
-    pix = np.flatnonzero(flat)
+    pix = np.flatnonzero(flat != 0)  # (a bool array: 3-4x faster than on the labels)
     order = pix[_argsort_labels(flat[pix], n)]
     return order, np.searchsorted(flat[order], np.arange(1, n + 2))
 
@@ -254,19 +347,20 @@ def merge_overlapping(
 
     groups = UnionFind(n)
 
-    for i in range(n):
-        for j in range(i + 1, n):
-            bi, bj = boxes[i], boxes[j]
-            if bi[0] > bj[2] or bj[0] > bi[2] or bi[1] > bj[3] or bj[1] > bi[3]:
-                continue
-            hi, ai = hull_of(i)
-            hj, aj = hull_of(j)
-            small = min(ai, aj)
-            if small <= 0:
-                continue
-            inter, _ = cv2.intersectConvexConvex(hi, hj)
-            if inter >= min_overlap * small:
-                groups.union(i, j)
+    # the pairs (i < j, in row order) whose boxes meet, all tested at once
+    b = boxes
+    apart = (b[:, None, 0] > b[None, :, 2]) | (b[None, :, 0] > b[:, None, 2])
+    apart |= (b[:, None, 1] > b[None, :, 3]) | (b[None, :, 1] > b[:, None, 3])
+    for i, j in zip(*np.nonzero(np.triu(~apart, k=1)), strict=True):
+        i, j = int(i), int(j)
+        hi, ai = hull_of(i)
+        hj, aj = hull_of(j)
+        small = min(ai, aj)
+        if small <= 0:
+            continue
+        inter, _ = cv2.intersectConvexConvex(hi, hj)
+        if inter >= min_overlap * small:
+            groups.union(i, j)
     return merge_by_roots(labels, groups.roots())
 
 
@@ -317,13 +411,18 @@ def sparse_clusters(
     y = points_table[..., 1].ravel()
     z = points_table[..., 2].ravel()
     tk = np.flatnonzero(taken.ravel())
-    all_x = np.concatenate([x[idx], x[tk]])
-    all_y = np.concatenate([y[idx], y[tk]])
-    x0, y0 = float(all_x.min()), float(all_y.min())
-    ci = ((x[idx] - x0) / cell_m).astype(np.int64)
-    cj = ((y[idx] - y0) / cell_m).astype(np.int64)
-    nx = int((all_x.max() - x0) / cell_m) + 1
-    ny = int((all_y.max() - y0) / cell_m) + 1
+    xl, yl = x[idx], y[idx]
+    xt, yt = x[tk], y[tk]
+    # the grid spans the leftover and the taken points (extremes of each, no concatenation)
+    x_lo, x_hi, y_lo, y_hi = xl.min(), xl.max(), yl.min(), yl.max()
+    if len(tk):
+        x_lo, x_hi = np.minimum(x_lo, xt.min()), np.maximum(x_hi, xt.max())
+        y_lo, y_hi = np.minimum(y_lo, yt.min()), np.maximum(y_hi, yt.max())
+    x0, y0 = float(x_lo), float(y_lo)
+    ci = ((xl - x0) / cell_m).astype(np.int64)
+    cj = ((yl - y0) / cell_m).astype(np.int64)
+    nx = int((x_hi - x0) / cell_m) + 1
+    ny = int((y_hi - y0) / cell_m) + 1
     if nx * ny > 25_000_000:
         return out, 0
     cell = cj * nx + ci
@@ -331,8 +430,8 @@ def sparse_clusters(
     occ = (counts >= min_cell_points).astype(np.uint8)
     busy = np.zeros((ny, nx), dtype=np.uint8)
     if len(tk):
-        ti = ((x[tk] - x0) / cell_m).astype(np.int64)
-        tj = ((y[tk] - y0) / cell_m).astype(np.int64)
+        ti = ((xt - x0) / cell_m).astype(np.int64)
+        tj = ((yt - y0) / cell_m).astype(np.int64)
         # a cell is busy with at least ``min_taken_cell_points`` points of found objects: a
         # stray pixel of the dark object linked to its neighbour does not block it
         taken_counts = np.bincount(tj * nx + ti, minlength=nx * ny).reshape(ny, nx)
@@ -341,15 +440,16 @@ def sparse_clusters(
     k, comp = cv2.connectedComponents(occ, connectivity=8, ltype=cv2.CV_32S)
     if k <= 1:
         return out, 0
-    pts_per = np.bincount(comp.ravel(), weights=counts.ravel(), minlength=k)
-    touching = np.bincount(comp.ravel(), weights=busy.ravel().astype(np.float64), minlength=k)
     # most of the points well above the table: the leftovers also hold the table's noise and
     # low clutter, which a real object's sparse returns are not
     point_comp = comp.ravel()[cell]
     high = z[idx] >= min_median_height_m
     high_per = np.bincount(point_comp, weights=high.astype(np.float64), minlength=k)
+    # points per group (the sum of its cells' counts)
     all_per = np.bincount(point_comp, minlength=k)
-    good = (pts_per >= min_points) & (touching == 0) & (high_per >= 0.5 * np.maximum(all_per, 1))
+    touching = np.zeros(k, dtype=bool)
+    touching[comp.ravel()[np.flatnonzero(busy.ravel())]] = True
+    good = (all_per >= min_points) & ~touching & (high_per >= 0.5 * np.maximum(all_per, 1))
     good[0] = False
     lut = np.zeros(k, dtype=np.int32)
     lut[good] = np.arange(1, int(good.sum()) + 1, dtype=np.int32)
@@ -375,23 +475,38 @@ def flying_pixels(depth_m: np.ndarray, *, edge_m: float = 0.015, share: float = 
     -------
     ndarray, (H, W) bool
     """
-    z = np.asarray(depth_m, dtype=np.float32)
+    z = np.ascontiguousarray(depth_m, dtype=np.float32)
     h, w = z.shape
     out = np.zeros((h, w), dtype=bool)
-    c = z[1:-1, 1:-1]
-    pairs = (
-        (z[1:-1, :-2], z[1:-1, 2:]),
-        (z[:-2, 1:-1], z[2:, 1:-1]),
-        (z[:-2, :-2], z[2:, 2:]),
-        (z[:-2, 2:], z[2:, :-2]),
-    )
+    if h < 3 or w < 3:
+        return out
+    zf = z.ravel()
+    n = h * w
+    # centre pixels as flat indices p in [w + 1, n - w - 1) (every neighbour p + o is in the
+    # image); those on the left and right borders are masked out
+    span = slice(w + 1, n - w - 1)
+    inner = np.zeros((h, w), dtype=bool)
+    inner[1:-1, 1:-1] = True
+    inner = inner.ravel()[span]
+    jump = np.empty(n - 2 * w - 2, dtype=np.float32)
     with np.errstate(invalid="ignore"):
-        for a, b in pairs:
-            jump = np.abs(b - a)
-            lo = np.minimum(a, b)
-            hi = np.maximum(a, b)
-            margin = share * jump
-            out[1:-1, 1:-1] |= (jump > edge_m) & (c > lo + margin) & (c < hi - margin)
+        # the flat offsets of the two neighbours along each direction
+        for oa, ob in ((-1, 1), (-w, w), (-w - 1, w + 1), (-w + 1, w - 1)):
+            np.subtract(zf[w + 1 + ob : n - w - 1 + ob], zf[w + 1 + oa : n - w - 1 + oa], out=jump)
+            np.abs(jump, out=jump)
+            # the rest only at the edges (few pixels), in the same float32 arithmetic
+            edge = jump > edge_m
+            edge &= inner
+            e = np.flatnonzero(edge)
+            if len(e) == 0:
+                continue
+            pc = e + (w + 1)
+            av, bv, cv = zf[pc + oa], zf[pc + ob], zf[pc]
+            margin = share * jump[e]
+            lo = np.minimum(av, bv)
+            hi = np.maximum(av, bv)
+            hit = (cv > lo + margin) & (cv < hi - margin)
+            out.ravel()[pc[hit]] = True
     return out
 
 
@@ -479,8 +594,6 @@ def merge_rims(
             tops[k] = float(np.partition(z, kq)[kq])
         return float(tops[k])
 
-    idxs = [np.arange(bounds[k], bounds[k + 1]) for k in range(n)]
-    planar = [xs, ys, zs]
     groups = UnionFind(n)
 
     # bounding-box gaps of all pairs at once; only close pairs are looked at
@@ -495,9 +608,9 @@ def merge_rims(
         lo = top - max(0.2 * top, rim_band_m)
         rims = []
         for k in (i, j):
-            idx = idxs[k]
-            hi = planar[2][idx] >= lo
-            rims.append(np.c_[planar[0][idx][hi], planar[1][idx][hi]].astype(np.float64))
+            sl = slice(bounds[k], bounds[k + 1])
+            hi = zs[sl] >= lo
+            rims.append(np.stack([xs[sl][hi], ys[sl][hi]], axis=1).astype(np.float64))
         if min(len(r) for r in rims) < 10:
             continue
         xy = np.concatenate(rims)

@@ -264,13 +264,17 @@ def segment_frame(
     up = None
     if T_base_from_camera is not None:
         up = np.asarray(T_base_from_camera, dtype=np.float64)[:3, :3].T @ np.array([0, 0, 1.0])
-    flat_cam = pts_cam.reshape(-1, 3)
     # the plane fit sees at most 60 000 valid points (a random stride-free subsample); its
     # final refinement then uses their inliers
     if n_valid > 60000:
         valid_idx = valid_idx[rng.integers(0, n_valid, size=60000)]
+    # the subsample as a C-contiguous (n, 3) array, gathered plane by plane (3x faster than
+    # a row gather from the component-major storage)
+    sub_cam = np.empty((len(valid_idx), 3), dtype=np.float32)
+    for k in range(3):
+        sub_cam[:, k] = pts_cam[..., k].ravel().take(valid_idx)
     fit = fit_table_plane(
-        flat_cam[valid_idx],
+        sub_cam,
         pixel_index=valid_idx,
         image_shape=shape,
         threshold_m=p.plane_threshold_m,
@@ -478,12 +482,18 @@ def segment_frame(
 
     t0 = time.perf_counter()
     flat_labels = labels.ravel()
-    obj_pix = np.flatnonzero(flat_labels)
-    order_pix = obj_pix[np.argsort(flat_labels[obj_pix], kind="stable")]
+    obj_pix = np.flatnonzero(flat_labels != 0)
+    obj_lab = flat_labels[obj_pix]
+    # stable sort by id (a radix sort on 16 bits when the ids fit)
+    if next_id + n_rest < 32767:
+        order_pix = obj_pix[np.argsort(obj_lab.astype(np.int16), kind="stable")]
+    else:
+        order_pix = obj_pix[np.argsort(obj_lab, kind="stable")]
     point_object_id = flat_labels[order_pix].astype(np.int32)
-    planar = pts_table.transpose(2, 0, 1).reshape(3, -1)
-    points_obj = np.ascontiguousarray(planar[:, order_pix].T, dtype=np.float32)
-    counts = np.bincount(flat_labels, minlength=next_id + n_rest)[1:].astype(np.int32)
+    points_obj = np.empty((len(order_pix), 3), dtype=np.float32)
+    for k in range(3):
+        points_obj[:, k] = pts_table[..., k].ravel().take(order_pix)
+    counts = np.bincount(point_object_id, minlength=next_id + n_rest)[1:].astype(np.int32)
     timings["collect"] = _ms(t0)
     timings["total"] = _ms(t_all)
     return SegmentResult(
