@@ -36,7 +36,8 @@ def merge_occluded(
     below_top_m: float = 0.005,
     margin_m: float = 0.015,
     max_seen_through: float = 0.1,
-    min_inside_points: int = 10,
+    min_inside_area_m2: float = 2e-4,
+    max_hull_points: int = 4000,
 ) -> tuple[np.ndarray, int]:
     """Merge clusters that are the visible parts of one object.
 
@@ -48,8 +49,8 @@ def merge_occluded(
     a depth reading, at most ``max_seen_through`` are "seen through" — the reading lies more
     than ``margin_m`` beyond the sample, or more than ``margin_m`` before it on one of the two
     clusters themselves (a taller neighbour in front hides the gap behind it; only a third
-    surface, the occluder, explains a hidden part of one object) — and fewer than
-    ``min_inside_points`` points of any other cluster stand inside the joint hull. On 150
+    surface, the occluder, explains a hidden part of one object) — and no other cluster's
+    footprint hull overlaps the joint hull by ``min_inside_area_m2`` or more. On 150
     simulated 8-object scenes the parts of one object had tops within 2 mm and at most 0.04
     seen through; neighbours passing the height test at least 0.14.
 
@@ -113,13 +114,19 @@ def merge_occluded(
     T = np.asarray(T_camera_from_table, dtype=np.float64)
     R, t = T[:3, :3], T[:3, 3]
     h, w = depth_m.shape
-    z_img = np.asarray(depth_m, dtype=np.float64)
+    z_img = np.asarray(depth_m)
     xy_all = np.c_[xs, ys].astype(np.float32)
     hulls: dict[int, np.ndarray] = {}
 
     def hull_of(k: int) -> np.ndarray:
+        # of at most ~max_hull_points points (every s-th pixel of a large cluster: its hull
+        # lies within a point spacing or two of the full one, well inside the one-cell erosion)
         if k not in hulls:
-            hulls[k] = cv2.convexHull(xy_all[bounds[k] : bounds[k + 1]])
+            m = int(bounds[k + 1] - bounds[k])
+            stride = max(1, -(-m // max_hull_points))
+            hulls[k] = cv2.convexHull(
+                np.ascontiguousarray(xy_all[bounds[k] : bounds[k + 1] : stride])
+            )
         return hulls[k]
 
     def raster(hull: np.ndarray, x0: float, y0: float, shape: tuple[int, int]) -> np.ndarray:
@@ -137,25 +144,21 @@ def merge_occluded(
         joint = cv2.convexHull(np.concatenate([hi, hj]).reshape(-1, 2))
         x0, y0 = joint.reshape(-1, 2).min(axis=0) - cell_m
         x1, y1 = joint.reshape(-1, 2).max(axis=0) + cell_m
+        # another cluster standing inside the joint hull: an occluder between two objects
+        # (objects do not interpenetrate)
+        near = ~((boxes[:, 0] > x1) | (boxes[:, 2] < x0) | (boxes[:, 1] > y1) | (boxes[:, 3] < y0))
+        near[[i, j]] = False
+        if any(
+            cv2.intersectConvexConvex(joint, hull_of(int(k)))[0] >= min_inside_area_m2
+            for k in np.flatnonzero(near)
+        ):
+            continue
         shape = (int((y1 - y0) / cell_m) + 2, int((x1 - x0) / cell_m) + 2)
         m_joint = raster(joint, x0, y0, shape)
         # shrink by one cell: the hull of noisy points reaches past the object's side
         m_joint = cv2.erode(m_joint.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
         new = m_joint & ~raster(hi, x0, y0, shape) & ~raster(hj, x0, y0, shape)
         n_new = int(new.sum())
-        # another cluster standing inside the joint hull: an occluder between two objects
-        # (objects do not interpenetrate)
-        near = ~((boxes[:, 0] > x1) | (boxes[:, 2] < x0) | (boxes[:, 1] > y1) | (boxes[:, 3] < y0))
-        near[[i, j]] = False
-        inside_other = False
-        for k in np.flatnonzero(near):
-            sl = slice(bounds[k], bounds[k + 1])
-            ci = ((xs[sl] - x0) / cell_m).astype(np.int64)
-            cj = ((ys[sl] - y0) / cell_m).astype(np.int64)
-            ok = (ci >= 0) & (ci < shape[1]) & (cj >= 0) & (cj < shape[0])
-            if m_joint[cj[ok], ci[ok]].sum() >= min_inside_points:
-                inside_other = True
-                break
         seen = 0.0
         if n_new:
             jj, ii = np.nonzero(new)
@@ -181,6 +184,6 @@ def merge_occluded(
             )
             through |= self_hidden
             seen = float(through.sum()) / max(int(has.sum()), 1)
-        if not inside_other and seen <= max_seen_through:
+        if seen <= max_seen_through:
             groups.union(i, j)
     return merge_by_roots(labels, groups.roots())
