@@ -38,21 +38,26 @@ def merge_occluded(
     max_seen_through: float = 0.1,
     min_inside_area_m2: float = 2e-4,
     max_hull_points: int = 4000,
+    min_observed: float = 0.5,
+    min_anchor_points: int = 160,
 ) -> tuple[np.ndarray, int]:
     """Merge clusters that are the visible parts of one object.
 
     Clusters ``i`` and ``j`` (tops, the 97.5th percentile of height, within
     ``max_top_diff_m``; footprint boxes within ``max_gap_m``; joint extent at most
-    ``max_size_m``) merge when the convex hull of their joint footprint (shrunk by one cell),
-    sampled on a ``cell_m`` grid ``below_top_m`` under the lower top where it lies outside
-    both clusters' own hulls, is consistent with what the camera saw: of the samples that have
-    a depth reading, at most ``max_seen_through`` are "seen through" — the reading lies more
-    than ``margin_m`` beyond the sample, or more than ``margin_m`` before it on one of the two
+    ``max_size_m``; the larger of at least ``min_anchor_points`` pixels) merge when the convex
+    hull of their joint footprint (shrunk by one cell), sampled on a ``cell_m`` grid
+    ``below_top_m`` under the lower top where it lies outside both clusters' own hulls, is
+    consistent with what the camera saw. A sample counts where it has a depth reading and the
+    table behind it along its ray lies more than ``2 margin_m`` farther (else a reading cannot
+    tell solid from free); at least ``min_observed`` of the samples must count, and of those
+    at most ``max_seen_through`` may be "seen through" — the reading lies more than
+    ``margin_m`` beyond the sample, or more than ``margin_m`` before it on one of the two
     clusters themselves (a taller neighbour in front hides the gap behind it; only a third
-    surface, the occluder, explains a hidden part of one object) — and no other cluster's
-    footprint hull overlaps the joint hull by ``min_inside_area_m2`` or more. On 150
-    simulated 8-object scenes the parts of one object had tops within 2 mm and at most 0.04
-    seen through; neighbours passing the height test at least 0.14.
+    surface, the occluder, explains a hidden part of one object). No other cluster's footprint
+    hull may overlap the joint hull by ``min_inside_area_m2`` or more. On 150 simulated
+    8-object scenes the parts of one object had tops within 2 mm and at most 0.04 seen
+    through; neighbours passing the height test at least 0.14.
 
     Parameters
     ----------
@@ -108,11 +113,16 @@ def merge_occluded(
         & (np.abs(tops[:, None] - tops[None, :]) <= max_top_diff_m)
         & (np.hypot(ex, ey) <= max_size_m)
     )
+    # one of the two must be an object on its own (two specks of clutter or mixed pixels
+    # joined are not one)
+    size = np.diff(bounds)
+    cand &= np.maximum(size[:, None], size[None, :]) >= min_anchor_points
     cand = np.triu(cand, k=1)
     if not cand.any():
         return labels.astype(np.int32), n
     T = np.asarray(T_camera_from_table, dtype=np.float64)
     R, t = T[:3, :3], T[:3, 3]
+    cam_height = float(-(R.T @ t)[2])  # the camera centre's height above the table
     h, w = depth_m.shape
     z_img = np.asarray(depth_m)
     xy_all = np.c_[xs, ys].astype(np.float32)
@@ -170,7 +180,11 @@ def merge_occluded(
             ok = (pc[:, 2] > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
             d_obs = np.full(len(q), np.nan)
             d_obs[ok] = z_img[v[ok], u[ok]]
-            has = np.isfinite(d_obs)
+            # a reading tells solid from free only where the table behind the sample (along
+            # its ray) lies more than twice the margin beyond it: not for samples a few
+            # millimetres above the table (low clutter, noise blobs)
+            table_depth = pc[:, 2] * cam_height / max(cam_height - top, 1e-6)
+            has = np.isfinite(d_obs) & (table_depth - pc[:, 2] > 2 * margin_m)
             through = has & (d_obs > pc[:, 2] + margin_m)
             # hidden behind one of the two parts themselves: a nearer, taller neighbour hides
             # the gap behind it; only a third surface (the occluder) or the surface itself
@@ -183,7 +197,10 @@ def merge_occluded(
                 has & (d_obs < pc[:, 2] - margin_m) & ((lab_obs == i + 1) | (lab_obs == j + 1))
             )
             through |= self_hidden
-            seen = float(through.sum()) / max(int(has.sum()), 1)
+            # no readings is no evidence (a far background out of range, a sample too low
+            # to tell from the table): at least ``min_observed`` of the samples must count
+            n_has = int(has.sum())
+            seen = float(through.sum()) / n_has if n_has >= min_observed * n_new else 1.0
         if seen <= max_seen_through:
             groups.union(i, j)
     return merge_by_roots(labels, groups.roots())
