@@ -44,8 +44,8 @@ REAL = ROOT / ".." / "shared" / "realdata" / "uois"
 GRASPNET = ROOT / ".." / "shared" / "realdata" / "6dof-graspnet"
 
 
-def ours(depth, K, T_bc=None, rng=0):
-    res = segment_frame(depth, K, T_base_from_camera=T_bc, rng=rng)
+def ours(depth, K, T_bc=None, rng=0, rgb=None):
+    res = segment_frame(depth, K, T_base_from_camera=T_bc, rng=rng, rgb=rgb)
     tab = fit_objects(
         res.points_table_m,
         res.point_object_id,
@@ -89,11 +89,11 @@ def uois_frames():
     out = []
     for i in range(9):
         d = np.load(REAL / f"image_{i:04d}.npy", allow_pickle=True).item()
-        out.append((d["depth"].astype(np.float32) / 1000.0, K))
+        out.append((d["depth"].astype(np.float32) / 1000.0, K, d["rgb"]))
     return out
 
 
-def graspnet_ious():
+def graspnet_ious(use_rgb=True):
     """{name: IoU of the best cluster with the object's true mask} over the 10 frames."""
     out = {}
     for path in sorted(GRASPNET.glob("*.npy")):
@@ -106,7 +106,7 @@ def graspnet_ious():
         ok = (u >= 0) & (u < 640) & (v >= 0) & (v < 480)
         truth = np.zeros((480, 640), bool)
         truth[v[ok], u[ok]] = True
-        res = segment_frame(d["depth"], K, rng=0)
+        res = segment_frame(d["depth"], K, rng=0, rgb=d["image"] if use_rgb else None)
         ious = [
             ((res.labels == k) & truth).sum() / ((res.labels == k) | truth).sum() for k in res.ids
         ]
@@ -186,6 +186,11 @@ def main() -> int:
     ap.add_argument("--scenes", type=int, default=50)
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument(
+        "--depth-only",
+        action="store_true",
+        help="segment without the colour images (no split of touching objects)",
+    )
     args = ap.parse_args()
     from ecgrasp.simulate import random_layout, render_frame
 
@@ -229,9 +234,12 @@ def main() -> int:
         o3d_ms, our_ms, o3d_cpu, our_cpu = [], [], [], []
         import open3d  # noqa: F401  (import outside the timing)
 
-        for depth, K in frames:
-            ours(depth, K)  # warm
-            w, c = median_ms(lambda d=depth, k=K: ours(d, k), max(3, args.repeats // 3))
+        for depth, K, rgb in frames:
+            rgb = None if args.depth_only else rgb
+            ours(depth, K, rgb=rgb)  # warm
+            w, c = median_ms(
+                lambda d=depth, k=K, c=rgb: ours(d, k, rgb=c), max(3, args.repeats // 3)
+            )
             our_ms.append(w)
             our_cpu.append(c)
             w, c = median_ms(lambda d=depth, k=K: open3d_pipeline(d, k), 1)
@@ -260,7 +268,7 @@ def main() -> int:
 
     # 3. real 6dof-graspnet frames
     if GRASPNET.is_dir():
-        ious = graspnet_ious()
+        ious = graspnet_ious(use_rgb=not args.depth_only)
         results["graspnet_iou"] = {
             "per_frame": ious,
             "min": min(ious.values()),
@@ -279,7 +287,13 @@ def main() -> int:
     for seed in range(args.first_seed, args.first_seed + args.scenes):
         sc = random_layout(8, rng=seed, gap_range_m=(0.01, 0.03))
         f = render_frame(sc, rng=seed)
-        res, tab = ours(f.depth_m, f.intrinsics, f.T_base_from_camera, rng=seed)
+        res, tab = ours(
+            f.depth_m,
+            f.intrinsics,
+            f.T_base_from_camera,
+            rng=seed,
+            rgb=None if args.depth_only else f.color_rgb,
+        )
         r, p = evaluate_scene(sc, f, res, tab)
         rows += r
         phantoms += p
@@ -355,6 +369,9 @@ def main() -> int:
     name = {0: "perception.json", 50: "perception_heldout.json"}.get(
         args.first_seed, f"perception_seeds{args.first_seed}.json"
     )
+    if args.depth_only:
+        name = name.replace(".json", "_depth_only.json")
+    results["colour_images_used"] = not args.depth_only
     out = ROOT / "bench" / "results" / name
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")

@@ -24,6 +24,7 @@ from ecgrasp.segment.detected import assign_detections
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
 from ecgrasp.segment.table_frame import table_frame
+from ecgrasp.segment.touching import split_touching
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,10 @@ class SegmentParams:
     # face broken off by noise), where the point spacing z/f is at least 0.9 x
     # cluster_tolerance_m / cluster_spacing_factor (the tolerance cap binds); 0 disables it
     merge_fragments_area_m2: float = 2.5e-3
+    # with a registered colour image (``rgb``): a cluster is cut along concave creases into
+    # parts of different colours of at least this seen area (touching or stacked objects,
+    # see ecgrasp/segment/touching.py); 0 disables it
+    split_touching_area_m2: float = 1e-3
 
 
 @dataclass
@@ -214,6 +219,7 @@ def segment_frame(
     box_scores: np.ndarray | None = None,
     params: SegmentParams | None = None,
     rng: np.random.Generator | int | None = None,
+    rgb: np.ndarray | None = None,
 ) -> SegmentResult:
     """Segment one depth frame into the table and the objects standing on it.
 
@@ -231,6 +237,9 @@ def segment_frame(
     params : SegmentParams, optional
     rng : Generator, int or None
         Seeds the RANSAC.
+    rgb : ndarray, (H, W, 3) uint8, optional
+        Colour image registered to the depth image (RGB order): touching objects are split
+        along concave creases between parts of different colours (``split_touching_area_m2``).
 
     Returns
     -------
@@ -238,6 +247,11 @@ def segment_frame(
         ``status="failed"`` (no valid depth, no plane) is a value, not an exception.
     """
     p = params or SegmentParams()
+    if rgb is not None and np.shape(rgb)[:2] != np.shape(depth_m):
+        raise ValueError(
+            f"the colour image is {np.shape(rgb)[1]}x{np.shape(rgb)[0]} but the depth image "
+            f"{np.shape(depth_m)[1]}x{np.shape(depth_m)[0]}: pass a registered colour image"
+        )
     rng = np.random.default_rng(rng)
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
@@ -365,8 +379,10 @@ def segment_frame(
     )
     if p.merge_overlap > 0:
         rest, _ = merge_overlapping(rest, pts_table, min_overlap=p.merge_overlap)
+    touching = rgb is not None and p.split_touching_area_m2 > 0
     if rest.any() and (
-        p.merge_rims
+        touching
+        or p.merge_rims
         or p.merge_fragments_area_m2 > 0
         or (p.split_bridged_gap_m > 0 and not p.drop_flying_pixels)
     ):
@@ -410,6 +426,16 @@ def segment_frame(
                 fy=intrinsics.fy,
                 max_area_m2=p.merge_fragments_area_m2,
                 min_spacing_m=0.9 * p.cluster_tolerance_m / p.cluster_spacing_factor,
+            )
+        if touching:
+            sub, _ = split_touching(
+                sub,
+                pts_box,
+                depth_box,
+                np.asarray(rgb)[box],
+                fx=intrinsics.fx,
+                fy=intrinsics.fy,
+                min_part_area_m2=p.split_touching_area_m2,
             )
         rest = np.zeros_like(rest)
         rest[box] = sub

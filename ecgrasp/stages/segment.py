@@ -281,6 +281,10 @@ def segment_log_frame(
     if detections is not None:
         boxes, labels, scores = _boxes_for(detections, w, h)
         n_det = len(boxes)
+    # the colour image is registered to the depth image (RGBDFrame); it splits touching objects
+    rgb = getattr(fr, "color_rgb", None)
+    if rgb is not None and np.shape(rgb)[:2] != (h, w):
+        rgb = None
     t0 = time.perf_counter()
     res = segment_frame(
         fr.depth_m,
@@ -291,6 +295,7 @@ def segment_log_frame(
         box_scores=scores,
         params=params,
         rng=seed + fr.index,
+        rgb=rgb,
     )
     res.timings_ms["stage_total"] = round((time.perf_counter() - t0) * 1000, 3)
     record = result_to_frame(

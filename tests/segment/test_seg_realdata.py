@@ -22,19 +22,25 @@ pytestmark = pytest.mark.skipif(not REAL.is_dir(), reason="../shared/realdata no
 BIG = 1500  # pixels: every object in these VGA frames is bigger; noise blobs are smaller
 
 
-def uois(i):
+def uois(i, *, rgb=False):
     cp = json.loads((REAL / "uois" / "camera_params.json").read_text())
     K = CameraIntrinsics(640, 480, cp["fx"], cp["fy"], cp["x_offset"], cp["y_offset"])
     d = np.load(REAL / "uois" / f"image_{i:04d}.npy", allow_pickle=True).item()
+    if rgb:
+        return d["depth"].astype(np.float32) / 1000.0, K, d["rgb"]
     return d["depth"].astype(np.float32) / 1000.0, K
 
 
-def pcl(i):
+def pcl(i, *, rgb=False):
     import cv2
 
     p = sorted(glob.glob(str(REAL / "pcl-grabber" / "*_depth.tiff")))[i]
     depth = cv2.imread(p, cv2.IMREAD_UNCHANGED).astype(np.float32) / 1000.0
-    return depth, CameraIntrinsics(640, 480, 525.0, 525.0, 320.0, 240.0)
+    K = CameraIntrinsics(640, 480, 525.0, 525.0, 320.0, 240.0)
+    if rgb:
+        bgr = cv2.imread(p.replace("_depth.tiff", "_rgb.tiff"), cv2.IMREAD_UNCHANGED)
+        return depth, K, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+    return depth, K
 
 
 # frame -> camera's distance from the table plane (m), checked on the overlays
@@ -93,10 +99,97 @@ def test_uois_table_found(i):
         assert int((res.point_counts >= BIG).sum()) == len(anchors)  # nothing split
 
 
+# With the colour image, touching objects of different colours are split at their concave
+# crease (ecgrasp/segment/touching.py). Per frame: (u, v) of every object standing on the
+# table that comes out as exactly one cluster of its own, with, where the split made it so,
+# its image box (x0, y0, x1, y1) checked by eye, which holds 95 % of the cluster's pixels; and
+# the count of big clusters where every object on the table is right (frames 0, 1, 5).
+# What is still wrong (checked on the overlays; docs/perception.md):
+#   2: cheez-it + drill, tomato can + spam (the can stands on it) and teal bowl + the can in
+#      it are one cluster each; the drill's battery is cut off the drill (a crease and a
+#      colour change, as between two objects)
+#   3: tomato can + spam and bowl + can merged, the drill's battery cut off as in 2 (the
+#      cheez-it box, the mug and the bottle now stand apart)
+#   4: the 4 objects are right; a chair behind the table is a fifth big cluster
+#   6: R2-D2 tin + the eraser box + the red box they lie on, and the big box + the green
+#      marker touching it, are one cluster each; the black marker lying flat reads 3-6 mm
+#      above the table (under the height threshold)
+#   7: the white marker lying flat reads 2-5 mm high (missed)
+#   8: the small yellow block behind the bottle (~4 cm^2 seen) stays with the bottle
+UOIS_COLOUR = {
+    0: (UOIS_ANCHORS[0], 10),
+    1: (UOIS_ANCHORS[1], 10),
+    2: ([(190, 130), (480, 130), (470, 245)], None),  # mustard, dark mug, white bowl
+    3: (
+        [
+            (260, 60, (204, 3, 325, 137)),  # cheez-it, the drill leaning on it
+            (190, 130, (154, 77, 230, 201)),  # mustard
+            (490, 120, (439, 78, 520, 168)),  # dark mug, touching the drill
+            (545, 110, (506, 25, 626, 210)),  # bottle, touching the mug
+            (465, 255, (400, 215, 526, 311)),  # white bowl
+        ],
+        None,
+    ),
+    4: ([(240, 150), (425, 175), (245, 300), (470, 280)], None),  # wipes, cashews, block, cup
+    5: (UOIS_ANCHORS[5], 3),
+    6: (
+        [
+            (150, 120, (99, 63, 196, 187)),  # wipes
+            (85, 215, (33, 184, 126, 265)),  # coffee bag
+            (362, 300, (328, 259, 402, 345)),  # mug with a marker in it
+            (530, 380, (487, 348, 569, 429)),  # front pink cup
+            (368, 175, (310, 127, 395, 206)),  # back pink cup, touching the yellow block
+            (420, 200, (392, 151, 467, 234)),  # yellow block, touching the big box
+        ],
+        None,
+    ),
+    7: ([(95, 265), (225, 135), (355, 90), (468, 185)], None),  # block, mug, cup, marker
+    8: (
+        [
+            (255, 290, (202, 184, 308, 394)),  # wipes
+            (145, 270, (115, 236, 181, 306)),  # pink cup
+            (355, 130, (327, 64, 386, 203)),  # bottle
+            (325, 250, (308, 207, 366, 287)),  # green mug
+            (385, 225, (344, 188, 419, 265)),  # orange mug
+            (435, 165, (406, 133, 475, 224)),  # R2-D2 tin
+            (505, 175, (474, 153, 532, 205)),  # red box
+            (472, 215, (457, 185, 479, 245)),  # white marker, standing
+            (395, 300, (378, 264, 407, 339)),  # blue marker, standing
+        ],
+        None,
+    ),
+}
+
+
+@pytest.mark.parametrize("i", range(9))
+def test_uois_touching_objects_split_with_the_colour_image(i):
+    depth, K, rgb = uois(i, rgb=True)
+    res = segment_frame(depth, K, rng=0, rgb=rgb)
+    assert res.status == "ok"
+    assert res.plane_camera[3] == pytest.approx(UOIS_TABLE_D[i], abs=0.01)
+    anchors, n_big = UOIS_COLOUR[i]
+    got = [_label_at(res.labels, a[0], a[1]) for a in anchors]
+    assert all(g > 0 for g in got), got
+    assert len(set(got)) == len(anchors), got  # no two of them merged
+    for a, k in zip(anchors, got, strict=True):
+        if len(a) == 3:
+            x0, y0, x1, y1 = a[2]
+            ys, xs = np.nonzero(res.labels == k)
+            inside = (xs >= x0 - 8) & (xs <= x1 + 8) & (ys >= y0 - 8) & (ys <= y1 + 8)
+            assert inside.mean() >= 0.95, (a, inside.mean())
+    if n_big is not None:
+        assert int((res.point_counts >= BIG).sum()) == n_big  # nothing split
+
+
+@pytest.mark.parametrize("colour", [False, True])
 @pytest.mark.parametrize("i", range(3))
-def test_pcl_grabber_laptop_and_box_are_one_object_each(i):
-    depth, K = pcl(i)
-    res = segment_frame(depth, K, rng=0)
+def test_pcl_grabber_laptop_and_box_are_one_object_each(i, colour):
+    if colour:
+        depth, K, rgb = pcl(i, rgb=True)
+        res = segment_frame(depth, K, rng=0, rgb=rgb)
+    else:
+        depth, K = pcl(i)
+        res = segment_frame(depth, K, rng=0)
     assert res.status == "ok"
     assert res.plane_camera[3] == pytest.approx(PCL_TABLE_D[i], abs=0.01)
     laptop = _label_at(res.labels, 250, 225)
@@ -141,5 +234,11 @@ def test_graspnet_object_cluster_matches_its_true_mask(name):
     truth[v[ok], u[ok]] = True
     res = segment_frame(d["depth"], K, rng=0)
     assert res.status == "ok"
+    res_rgb = segment_frame(d["depth"], K, rng=0, rgb=d["image"])
+    ious_rgb = [
+        ((res_rgb.labels == k) & truth).sum() / ((res_rgb.labels == k) | truth).sum()
+        for k in res_rgb.ids
+    ]
+    assert max(ious_rgb) >= 0.85  # with the colour image (touching split) too
     ious = [((res.labels == k) & truth).sum() / ((res.labels == k) | truth).sum() for k in res.ids]
     assert max(ious) >= 0.85

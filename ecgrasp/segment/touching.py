@@ -1,0 +1,417 @@
+"""Split a cluster of touching objects where they meet: a concave crease between two colours.
+
+Two objects that touch (a can standing on a box, an eraser lying on a food box, a mug against a
+bottle) are one Euclidean cluster: their surfaces are linked where they meet. Where they meet,
+the surface seen by the camera has a *concave* crease (local convexity, as in LCCP: two objects
+meet at a concave edge, one object's faces at convex edges). One object has concave creases too
+(the inside of a cup, mug or bowl, a handle's root), so the parts a crease cuts out are kept
+apart only when they differ in colour (and the inside of a container stays with it):
+
+1. **Creases.** With the inverse depth ``q = 1/z`` (affine in the pixel on a plane), the middle
+   pixel of three ``a - s, a, a + s`` along one of four image directions lies behind the chord
+   of the outer two by ``z^2 (mean(q_{a-s}, q_{a+s}) - q_a)``; more than ``crease_m`` (3 mm)
+   and more than ``noise_sigmas`` (4) robust standard deviations of that sag over the cluster
+   (a time-of-flight cloud at 1 m sags by millimetres from noise alone) is a crease. ``s``
+   spans ``baseline_m`` (8 mm) at the cluster's mean depth; a smooth bowl of 8 cm radius sags
+   0.1 mm over that baseline, two faces meeting at 90 degrees 3-4 mm. The depth is first
+   averaged over 3x3 cells of the cluster, on a grid subsampled so that ``s`` is 4 cells or
+   more (4x fewer pixels at 0.6 m, same geometry).
+2. **Cores.** The crease pixels and the cluster's outside are grown by ``close_m`` (8 mm: a
+   crease is rarely seen along its whole length; the cluster's own border also cuts thin
+   necks); the 4-connected rest are the cores. Cores showing at least ``min_part_area_m2`` of
+   surface (sum of (z/fx)(z/fy), 10 cm^2) seed the parts; every other pixel of the cluster goes
+   to the nearest seed in the image.
+3. **One object's parts join again:** adjacent parts whose mean CIELAB chroma (a*, b*) differ
+   by less than ``part_color`` (15: shading changes lightness, not chroma), and adjacent parts
+   whose footprints (convex hulls in the table plane) overlap by ``rim_overlap`` (25 %, as
+   ``merge_overlapping``) of the smaller one with tops (97.5th percentile of the height)
+   within ``rim_top_m`` (1 cm): the outside and the inside of a cup, mug or bowl, whose
+   tops are both its rim. An object standing on another rises above it and stays apart.
+
+A cluster left with one part is unchanged. Needs the colour image registered to the depth
+image: without colour the step is not run (depth alone cut mugs and drills at their handles
+in the real ``uois`` frames).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+# the four image directions (with their opposites, the 8-neighbourhood)
+_DIRS = ((0, 1), (1, 0), (1, 1), (1, -1))
+
+
+def _triples(h: int, w: int, dy: int, dx: int):
+    """Slices (before, centre, after) of the pixel triples ``a - d, a, a + d``."""
+    ay, ax = abs(dy), abs(dx)
+    c = (slice(ay, h - ay), slice(ax, w - ax))
+    a = (slice(0, h - 2 * ay), slice(ax - dx, w - ax - dx))
+    b = (slice(2 * ay, h), slice(ax + dx, w - ax + dx))
+    return a, c, b
+
+
+def crease_pixels(
+    depth_m: np.ndarray, step_px: int, *, crease_m: float, noise_sigmas: float = 0.0
+) -> np.ndarray:
+    """Pixels at the bottom of a concave crease.
+
+    Parameters
+    ----------
+    depth_m : ndarray, (H, W) float32
+        Depth (metres) of one cluster, NaN outside it.
+    step_px : int
+        Pixel step ``s`` of the triples ``a - s, a, a + s``.
+    crease_m : float
+        How far behind the chord of its two neighbours a pixel must lie (metres).
+    noise_sigmas : float
+        And at least this many robust standard deviations (1.4826 x the median absolute
+        deviation) of that distance over the cluster's triples: on a noisy cloud (a
+        time-of-flight camera at 1 m) the noise alone sags by millimetres, and its noise is
+        correlated over a few pixels (the sag between neighbouring pixels misses it). On a
+        small curved object the spread of its shape raises the threshold too (fewer cuts).
+
+    Returns
+    -------
+    ndarray, (H, W) bool
+    """
+    h, w = depth_m.shape
+    out = np.zeros((h, w), dtype=bool)
+    if h <= 2 * step_px and w <= 2 * step_px:
+        return out
+    sags = []
+    with np.errstate(invalid="ignore", divide="ignore"):
+        q = np.float32(1.0) / depth_m
+        z2 = depth_m * depth_m
+        for dy, dx in _DIRS:
+            if (dy and h <= 2 * step_px) or (dx and w <= 2 * step_px):
+                continue
+            a, c, b = _triples(h, w, dy * step_px, dx * step_px)
+            sags.append((c, (np.float32(0.5) * (q[a] + q[b]) - q[c]) * z2[c]))
+    thr = crease_m
+    if noise_sigmas > 0:
+        v = np.concatenate([sag[np.isfinite(sag)] for _, sag in sags])
+        if len(v) >= 20:
+            mad = float(np.median(np.abs(v - np.median(v))))
+            thr = max(thr, noise_sigmas * 1.4826 * mad)
+    with np.errstate(invalid="ignore"):
+        for c, sag in sags:
+            out[c] |= sag > thr  # NaN (outside the cluster) is False
+    return out
+
+
+def split_touching(
+    labels: np.ndarray,
+    points_table: np.ndarray,
+    depth_m: np.ndarray,
+    rgb: np.ndarray,
+    *,
+    fx: float,
+    fy: float,
+    min_part_area_m2: float = 1e-3,
+    baseline_m: float = 0.008,
+    crease_m: float = 0.003,
+    noise_sigmas: float = 4.0,
+    close_m: float = 0.008,
+    part_color: float = 15.0,
+    rim_overlap: float = 0.25,
+    rim_top_m: float = 0.01,
+) -> tuple[np.ndarray, int]:
+    """Split clusters of touching objects along concave creases between parts of two colours.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Clusters 1..n, 0 = none.
+    points_table : ndarray, (H, W, 3) float
+        The organized cloud in the table frame (metres, z = height above the table).
+    depth_m : ndarray, (H, W) float
+        Depth (metres; NaN or 0 = none) of the same pixels.
+    rgb : ndarray, (H, W, 3) uint8
+        Colour image registered to the depth image (RGB order).
+    fx, fy : float
+        Focal lengths (pixels): the pixel step, the closing radius and the areas follow the
+        depth.
+    min_part_area_m2 : float
+        Smallest seen area of a part's core; a cluster is split only into parts this large
+        (10 cm^2: a lying marker seen from 0.7 m).
+    baseline_m, crease_m, noise_sigmas, close_m, part_color, rim_overlap, rim_top_m
+        See the module docstring (metres; robust standard deviations; CIELAB chroma
+        distance; share of a footprint).
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        Clusters renumbered 1..k by decreasing size (the input, as int32, when nothing was
+        split).
+    k : int
+    """
+    from scipy.ndimage import find_objects
+
+    from ecgrasp.segment.cluster import relabel_by_size
+
+    labels = np.asarray(labels)
+    n = int(labels.max()) if labels.size else 0
+    out = labels.astype(np.int32)
+    if n == 0:
+        return out, 0
+    depth_m = np.asarray(depth_m, dtype=np.float32)
+    f = 0.5 * (fx + fy)
+    inv_ff = 1.0 / (fx * fy)
+    # a cluster of fewer pixels than two parts would need at 2 m cannot split
+    count = np.bincount(out.ravel(), minlength=n + 1)
+    min_px = 2 * min_part_area_m2 / (4.0 * inv_ff)
+    cand = np.flatnonzero(count[1:] >= min_px) + 1
+    if not len(cand):
+        return out, n
+    boxes = find_objects(out)
+    h, w = out.shape
+    next_label = n + 1
+    split_any = False
+    for k in cand:
+        tight = boxes[k - 1]
+        zk = depth_m[tight][labels[tight] == k]
+        if float(np.dot(zk, zk)) * inv_ff < 2 * min_part_area_m2:
+            continue
+        z_mean = float(zk.mean())
+        step = baseline_m * f / z_mean  # pixels
+        sub = max(1, int(step // 4))  # subsampling: the step is 4+ cells
+        step_c = max(2, round(step / sub))
+        r_c = max(1, round(close_m * f / z_mean / sub))
+        pad = (r_c + 2) * sub
+        r0, c0 = max(tight[0].start - pad, 0), max(tight[1].start - pad, 0)
+        r1, c1 = min(tight[0].stop + pad, h), min(tight[1].stop + pad, w)
+        box = (slice(r0, r1), slice(c0, c1))
+        mine = labels[box] == k
+        cells, n_parts = _cores(
+            mine,
+            np.where(mine, depth_m[box], np.float32(0)),
+            sub,
+            step_c,
+            r_c,
+            inv_ff=inv_ff,
+            crease_m=crease_m,
+            noise_sigmas=noise_sigmas,
+            min_part_area_m2=min_part_area_m2,
+        )
+        if n_parts < 2:
+            continue
+        cells = _join_parts(
+            cells,
+            n_parts,
+            *_cell_colour_points(mine, rgb[box], points_table[box], sub),
+            part_color=part_color,
+            rim_overlap=rim_overlap,
+            rim_top_m=rim_top_m,
+        )
+        n_parts = int(cells.max())
+        if n_parts < 2:
+            continue
+        # back on the pixel grid: each pixel takes its cell's part
+        up = np.repeat(np.repeat(cells, sub, axis=0), sub, axis=1)
+        parts = np.where(mine, up[: r1 - r0, : c1 - c0], 0)
+        sub_out = out[box]
+        for j in range(2, n_parts + 1):
+            sub_out[parts == j] = next_label
+            next_label += 1
+        split_any = True
+    if not split_any:
+        return out, n
+    out, kept = relabel_by_size(out, min_points=1)
+    return out, len(kept)
+
+
+def _cores(
+    mine: np.ndarray,
+    depth: np.ndarray,
+    sub: int,
+    step_c: int,
+    r_c: int,
+    *,
+    inv_ff: float,
+    crease_m: float,
+    noise_sigmas: float,
+    min_part_area_m2: float,
+) -> tuple[np.ndarray, int]:
+    """Steps 1-2 for one cluster on the grid of ``sub`` x ``sub`` cells.
+
+    Parameters
+    ----------
+    mine : ndarray, (H, W) bool
+        The cluster's pixels.
+    depth : ndarray, (H, W) float32
+        Their depth (metres), 0 elsewhere.
+
+    Returns
+    -------
+    parts : ndarray, (ceil(H / sub), ceil(W / sub)) int32
+        Each cell holding a pixel of the cluster: its part 1..k (the nearest big core).
+    k : int
+        Number of parts (1 when the cluster does not split).
+    """
+    mine, depth = _pad_to(mine, sub), _pad_to(depth, sub)
+    hh, ww = mine.shape[0] // sub, mine.shape[1] // sub
+    if sub > 1:
+        zs = depth.reshape(hh, sub, ww, sub).sum(axis=(1, 3))
+        cnt = mine.reshape(hh, sub, ww, sub).sum(axis=(1, 3), dtype=np.float32)
+        area_c = (depth * depth).reshape(hh, sub, ww, sub).sum(axis=(1, 3))
+    else:
+        zs, cnt, area_c = depth, mine.astype(np.float32), depth * depth
+    cell = cnt > 0
+    # 3x3 mean of the cluster's depth over the cells, NaN outside the cluster
+    num = cv2.boxFilter(zs, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+    den = cv2.boxFilter(cnt, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+    zm = np.where(cell, num / np.maximum(den, np.float32(1e-6)), np.float32(np.nan))
+    bnd = crease_pixels(zm, step_c, crease_m=crease_m, noise_sigmas=noise_sigmas)
+    if not bnd.any():
+        return cell.astype(np.int32), 1
+    grown = cv2.dilate(
+        (bnd | ~cell).astype(np.uint8),
+        np.ones((2 * r_c + 1, 2 * r_c + 1), np.uint8),
+        borderType=cv2.BORDER_CONSTANT,
+        borderValue=1,
+    )
+    core = (cell & (grown == 0)).astype(np.uint8)
+    n_core, core_lab = cv2.connectedComponents(core, connectivity=4)
+    if n_core < 3:
+        return cell.astype(np.int32), 1
+    core_area = np.bincount(core_lab.ravel(), weights=area_c.ravel(), minlength=n_core)
+    core_area *= inv_ff
+    big = np.flatnonzero(core_area[1:] >= min_part_area_m2) + 1
+    if len(big) < 2:
+        return cell.astype(np.int32), 1
+    lut = np.zeros(n_core, dtype=np.int32)
+    lut[big] = np.arange(1, len(big) + 1, dtype=np.int32)
+    return _grow(lut[core_lab], cell), len(big)
+
+
+def _cell_colour_points(
+    mine: np.ndarray, rgb: np.ndarray, points_table: np.ndarray, sub: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Mean CIELAB colour (8-bit encoding) of each cell's cluster pixels, and the table-frame
+    point of its middle pixel (NaN where that pixel is not the cluster's)."""
+    m8 = _pad_to(mine.astype(np.uint8), sub)
+    hh, ww = m8.shape[0] // sub, m8.shape[1] // sub
+    rgb_m = _pad_to(rgb * mine[..., None], sub).astype(np.float32)
+    if sub > 1:
+        rgb_sum = rgb_m.reshape(hh, sub, ww, sub, 3).sum(axis=(1, 3))
+        cnt = m8.reshape(hh, sub, ww, sub).sum(axis=(1, 3), dtype=np.float32)
+    else:
+        rgb_sum, cnt = rgb_m, m8.astype(np.float32)
+    rgb_c = rgb_sum / np.maximum(cnt, np.float32(1))[..., None]
+    lab_c = cv2.cvtColor(np.clip(rgb_c + 0.5, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB)
+    o = sub // 2
+    pts_c = _pad_to(points_table, sub)[o::sub, o::sub]
+    pts_c = np.where(m8[o::sub, o::sub, None] > 0, pts_c, np.float32(np.nan))
+    return lab_c, pts_c
+
+
+def _pad_to(a: np.ndarray, sub: int, value=0) -> np.ndarray:
+    """``a`` padded at the bottom and right to multiples of ``sub`` rows and columns."""
+    ph, pw = -a.shape[0] % sub, -a.shape[1] % sub
+    if not (ph or pw):
+        return a
+    pad = ((0, ph), (0, pw)) + ((0, 0),) * (a.ndim - 2)
+    return np.pad(a, pad, constant_values=value)
+
+
+def _grow(seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Every pixel of ``mask`` takes the label of its nearest seed pixel (image distance)."""
+    free = (seeds == 0).astype(np.uint8)
+    _, idx = cv2.distanceTransformWithLabels(free, cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL)
+    # DIST_LABEL_PIXEL numbers the zero (seed) pixels 1.. in raster order
+    seed_vals = seeds.ravel()[free.ravel() == 0]
+    lut = np.zeros(len(seed_vals) + 1, dtype=np.int32)
+    lut[1:] = seed_vals
+    return np.where(mask, lut[idx], 0)
+
+
+def _join_parts(
+    parts: np.ndarray,
+    n: int,
+    lab: np.ndarray,
+    points_table: np.ndarray,
+    *,
+    part_color: float,
+    rim_overlap: float,
+    rim_top_m: float,
+    cell_m: float = 0.005,
+) -> np.ndarray:
+    """Step 3: join adjacent parts of one colour, and adjacent parts whose footprints overlap
+    by ``rim_overlap`` of the smaller one with tops within ``rim_top_m`` (the inside and the
+    outside of a container; footprints rasterised on ``cell_m`` cells). Returns parts 1..k."""
+    flat = parts.ravel()
+    sel = flat > 0
+    pid = flat[sel] - 1
+    cnt = np.bincount(pid, minlength=n).astype(np.float64)
+    chroma = (
+        np.stack(
+            [
+                np.bincount(pid, weights=lab[..., c].ravel()[sel].astype(np.float64), minlength=n)
+                for c in (1, 2)
+            ],
+            1,
+        )
+        / np.maximum(cnt, 1)[:, None]
+    )
+    pairs = []
+    for a, b in ((parts[:, :-1], parts[:, 1:]), (parts[:-1, :], parts[1:, :])):
+        m = (a != b) & (a > 0) & (b > 0)
+        if m.any():
+            pairs.append(np.minimum(a[m], b[m]) * (n + 1) + np.maximum(a[m], b[m]))
+    if not pairs:
+        return parts
+    code = np.unique(np.concatenate(pairs))
+    uniq = np.stack([code // (n + 1), code % (n + 1)], 1) - 1
+    join = np.linalg.norm(chroma[uniq[:, 0]] - chroma[uniq[:, 1]], axis=1) < part_color
+    if rim_overlap <= 1 and not join.all():
+        # at most ~4000 points (every k-th cell) for the footprints and tops
+        every = max(1, len(pid) // 4000)
+        pts = points_table.reshape(-1, 3)[sel][::every]
+        ok = np.isfinite(pts).all(axis=1)
+        pts, pid_ok = pts[ok], pid[::every][ok]
+        cells = np.floor((pts[:, :2] - pts[:, :2].min(axis=0)) / cell_m).astype(np.int32)
+        gh, gw = int(cells[:, 1].max()) + 1, int(cells[:, 0].max()) + 1
+        srt = np.argsort(pid_ok, kind="stable")
+        bnds = np.searchsorted(pid_ok[srt], np.arange(n + 1))
+        tops = np.array(
+            [
+                np.percentile(pts[srt[bnds[i] : bnds[i + 1]], 2], 97.5)
+                if bnds[i + 1] > bnds[i]
+                else -np.inf
+                for i in range(n)
+            ]
+        )
+        foot = {}
+        for e in np.flatnonzero(~join):
+            i, j = uniq[e]
+            if abs(tops[i] - tops[j]) > rim_top_m:
+                continue
+            for q in (i, j):
+                if q not in foot:
+                    grid = np.zeros((gh, gw), np.uint8)
+                    c = cells[srt[bnds[q] : bnds[q + 1]]]
+                    grid[c[:, 1], c[:, 0]] = 1
+                    occ = cv2.findNonZero(grid)
+                    if occ is not None and len(occ) >= 3:
+                        cv2.fillConvexPoly(grid, cv2.convexHull(occ), 1)
+                    foot[q] = grid.astype(bool)
+            inter = np.count_nonzero(foot[i] & foot[j])
+            smaller = min(np.count_nonzero(foot[i]), np.count_nonzero(foot[j]))
+            if smaller and inter >= rim_overlap * smaller:
+                join[e] = True
+    root = np.arange(n)
+
+    def find(i: int) -> int:
+        while root[i] != i:
+            i = root[i]
+        return i
+
+    for i, j in uniq[join]:
+        ri, rj = find(i), find(j)
+        root[max(ri, rj)] = min(ri, rj)
+    roots = np.array([find(i) for i in range(n)])
+    _, dense = np.unique(roots, return_inverse=True)
+    lut = np.zeros(n + 1, dtype=np.int32)
+    lut[1:] = dense + 1
+    return lut[parts]
