@@ -87,10 +87,17 @@ def crease_pixels(
             if (dy and h <= 2 * step_px) or (dx and w <= 2 * step_px):
                 continue
             a, c, b = _triples(h, w, dy * step_px, dx * step_px)
-            sags.append((c, (np.float32(0.5) * (q[a] + q[b]) - q[c]) * z2[c]))
+            sag = np.add(q[a], q[b])
+            sag *= np.float32(0.5)
+            sag -= q[c]
+            sag *= z2[c]
+            sags.append((c, sag))
     thr = crease_m
     if noise_sigmas > 0:
-        v = np.concatenate([sag[np.isfinite(sag)] for _, sag in sags])
+        # the median absolute deviation of (at most ~4000 of) the sags
+        every = max(1, sags[0][1].size // 1000)
+        v = np.concatenate([sag.ravel()[::every] for _, sag in sags])
+        v = v[np.isfinite(v)]
         if len(v) >= 20:
             mad = float(np.median(np.abs(v - np.median(v))))
             thr = max(thr, noise_sigmas * 1.4826 * mad)
@@ -142,13 +149,11 @@ def split_touching(
     Returns
     -------
     labels : ndarray, (H, W) int32
-        Clusters renumbered 1..k by decreasing size (the input, as int32, when nothing was
-        split).
+        Clusters 1..k: a split cluster keeps its label for its first part, the other parts
+        take n+1..k (the input, as int32, when nothing was split).
     k : int
     """
     from scipy.ndimage import find_objects
-
-    from ecgrasp.segment.cluster import relabel_by_size
 
     labels = np.asarray(labels)
     n = int(labels.max()) if labels.size else 0
@@ -158,18 +163,23 @@ def split_touching(
     depth_m = np.asarray(depth_m, dtype=np.float32)
     f = 0.5 * (fx + fy)
     inv_ff = 1.0 / (fx * fy)
-    # a cluster of fewer pixels than two parts would need at 2 m cannot split
-    count = np.bincount(out.ravel(), minlength=n + 1)
+    # screened on every 2nd row and column: a cluster of fewer pixels than two parts would
+    # need at 2 m cannot split
+    coarse = np.ascontiguousarray(out[::2, ::2])
+    count = 4 * np.bincount(coarse.ravel(), minlength=n + 1)
     min_px = 2 * min_part_area_m2 / (4.0 * inv_ff)
     cand = np.flatnonzero(count[1:] >= min_px) + 1
     if not len(cand):
         return out, n
-    boxes = find_objects(out)
+    boxes = find_objects(coarse, max_label=n)
     h, w = out.shape
     next_label = n + 1
-    split_any = False
     for k in cand:
-        tight = boxes[k - 1]
+        cb = boxes[k - 1]
+        tight = (
+            slice(max(2 * cb[0].start - 1, 0), min(2 * cb[0].stop + 1, h)),
+            slice(max(2 * cb[1].start - 1, 0), min(2 * cb[1].stop + 1, w)),
+        )
         zk = depth_m[tight][labels[tight] == k]
         if float(np.dot(zk, zk)) * inv_ff < 2 * min_part_area_m2:
             continue
@@ -214,11 +224,7 @@ def split_touching(
         for j in range(2, n_parts + 1):
             sub_out[parts == j] = next_label
             next_label += 1
-        split_any = True
-    if not split_any:
-        return out, n
-    out, kept = relabel_by_size(out, min_points=1)
-    return out, len(kept)
+    return out, next_label - 1
 
 
 def _cores(
@@ -250,13 +256,9 @@ def _cores(
         Number of parts (1 when the cluster does not split).
     """
     mine, depth = _pad_to(mine, sub), _pad_to(depth, sub)
-    hh, ww = mine.shape[0] // sub, mine.shape[1] // sub
-    if sub > 1:
-        zs = depth.reshape(hh, sub, ww, sub).sum(axis=(1, 3))
-        cnt = mine.reshape(hh, sub, ww, sub).sum(axis=(1, 3), dtype=np.float32)
-        area_c = (depth * depth).reshape(hh, sub, ww, sub).sum(axis=(1, 3))
-    else:
-        zs, cnt, area_c = depth, mine.astype(np.float32), depth * depth
+    cnt = _cell_mean(mine.astype(np.float32), sub)
+    zs = _cell_mean(depth, sub)
+    area_c = _cell_mean(depth * depth, sub)
     cell = cnt > 0
     # 3x3 mean of the cluster's depth over the cells, NaN outside the cluster
     num = cv2.boxFilter(zs, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
@@ -276,7 +278,7 @@ def _cores(
     if n_core < 3:
         return cell.astype(np.int32), 1
     core_area = np.bincount(core_lab.ravel(), weights=area_c.ravel(), minlength=n_core)
-    core_area *= inv_ff
+    core_area *= inv_ff * sub * sub
     big = np.flatnonzero(core_area[1:] >= min_part_area_m2) + 1
     if len(big) < 2:
         return cell.astype(np.int32), 1
@@ -294,16 +296,25 @@ def _cell_colour_points(
     hh, ww = m8.shape[0] // sub, m8.shape[1] // sub
     rgb_m = _pad_to(rgb * mine[..., None], sub).astype(np.float32)
     if sub > 1:
-        rgb_sum = rgb_m.reshape(hh, sub, ww, sub, 3).sum(axis=(1, 3))
-        cnt = m8.reshape(hh, sub, ww, sub).sum(axis=(1, 3), dtype=np.float32)
+        # INTER_AREA at a whole factor: the mean over each cell
+        rgb_c = cv2.resize(rgb_m, (ww, hh), interpolation=cv2.INTER_AREA)
+        frac = cv2.resize(m8.astype(np.float32), (ww, hh), interpolation=cv2.INTER_AREA)
+        rgb_c /= np.maximum(frac, np.float32(1e-6))[..., None]
     else:
-        rgb_sum, cnt = rgb_m, m8.astype(np.float32)
-    rgb_c = rgb_sum / np.maximum(cnt, np.float32(1))[..., None]
+        rgb_c = rgb_m
     lab_c = cv2.cvtColor(np.clip(rgb_c + 0.5, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB)
     o = sub // 2
     pts_c = _pad_to(points_table, sub)[o::sub, o::sub]
     pts_c = np.where(m8[o::sub, o::sub, None] > 0, pts_c, np.float32(np.nan))
     return lab_c, pts_c
+
+
+def _cell_mean(a: np.ndarray, sub: int) -> np.ndarray:
+    """Mean of each ``sub`` x ``sub`` cell of a float32 image whose sides are multiples of
+    ``sub`` (``cv2.INTER_AREA`` at a whole factor)."""
+    if sub == 1:
+        return a
+    return cv2.resize(a, (a.shape[1] // sub, a.shape[0] // sub), interpolation=cv2.INTER_AREA)
 
 
 def _pad_to(a: np.ndarray, sub: int, value=0) -> np.ndarray:
