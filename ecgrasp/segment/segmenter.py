@@ -428,6 +428,7 @@ def segment_frame(
                 min_spacing_m=0.9 * p.cluster_tolerance_m / p.cluster_spacing_factor,
             )
         if touching:
+            t_touch = time.perf_counter()
             sub, _ = split_touching(
                 sub,
                 pts_box,
@@ -437,6 +438,7 @@ def segment_frame(
                 fy=intrinsics.fy,
                 min_part_area_m2=p.split_touching_area_m2,
             )
+            timings["touching"] = _ms(t_touch)
         rest = np.zeros_like(rest)
         rest[box] = sub
     n_rest = int(rest.max()) if rest.size else 0

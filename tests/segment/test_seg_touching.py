@@ -186,8 +186,10 @@ def test_segment_frame_splits_only_with_a_colour_image_and_the_option_on():
     noisy, rgb, _, _, _ = _scene(TOUCHING, [RED, BLUE])
     depth = noisy.copy()
     big = lambda res: int((res.point_counts >= 1500).sum())  # noqa: E731
-    assert big(segment_frame(depth, VGA, rng=0)) == 1
-    assert big(segment_frame(depth, VGA, rng=0, rgb=rgb)) == 2
+    res = segment_frame(depth, VGA, rng=0)
+    assert big(res) == 1 and "touching" not in res.timings_ms
+    res = segment_frame(depth, VGA, rng=0, rgb=rgb)
+    assert big(res) == 2 and res.timings_ms["touching"] >= 0
     off = SegmentParams(split_touching_area_m2=0)
     assert big(segment_frame(depth, VGA, rng=0, rgb=rgb, params=off)) == 1
 
