@@ -35,7 +35,6 @@ in the real ``uois`` frames).
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 # the four image directions (with their opposites, the 8-neighbourhood)
@@ -255,6 +254,8 @@ def _cores(
     k : int
         Number of parts (1 when the cluster does not split).
     """
+    import cv2
+
     mine, depth = _pad_to(mine, sub), _pad_to(depth, sub)
     cnt = _cell_mean(mine.astype(np.float32), sub)
     zs = _cell_mean(depth, sub)
@@ -292,6 +293,8 @@ def _cell_colour_points(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Mean CIELAB colour (8-bit encoding) of each cell's cluster pixels, and the table-frame
     point of its middle pixel (NaN where that pixel is not the cluster's)."""
+    import cv2
+
     m8 = _pad_to(mine.astype(np.uint8), sub)
     hh, ww = m8.shape[0] // sub, m8.shape[1] // sub
     rgb_m = _pad_to(rgb * mine[..., None], sub).astype(np.float32)
@@ -312,6 +315,8 @@ def _cell_colour_points(
 def _cell_mean(a: np.ndarray, sub: int) -> np.ndarray:
     """Mean of each ``sub`` x ``sub`` cell of a float32 image whose sides are multiples of
     ``sub`` (``cv2.INTER_AREA`` at a whole factor)."""
+    import cv2
+
     if sub == 1:
         return a
     return cv2.resize(a, (a.shape[1] // sub, a.shape[0] // sub), interpolation=cv2.INTER_AREA)
@@ -328,6 +333,8 @@ def _pad_to(a: np.ndarray, sub: int, value=0) -> np.ndarray:
 
 def _grow(seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """Every pixel of ``mask`` takes the label of its nearest seed pixel (image distance)."""
+    import cv2
+
     free = (seeds == 0).astype(np.uint8)
     _, idx = cv2.distanceTransformWithLabels(free, cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL)
     # DIST_LABEL_PIXEL numbers the zero (seed) pixels 1.. in raster order
@@ -351,6 +358,8 @@ def _join_parts(
     """Step 3: join adjacent parts of one colour, and adjacent parts whose footprints overlap
     by ``rim_overlap`` of the smaller one with tops within ``rim_top_m`` (the inside and the
     outside of a container; footprints rasterised on ``cell_m`` cells). Returns parts 1..k."""
+    import cv2
+
     flat = parts.ravel()
     sel = flat > 0
     pid = flat[sel] - 1
