@@ -22,7 +22,8 @@ apart only when they differ in colour (and the inside of a container stays with 
    surface (sum of (z/fx)(z/fy), 10 cm^2) seed the parts; every other pixel of the cluster goes
    to the nearest seed in the image.
 3. **One object's parts join again:** adjacent parts whose mean CIELAB chroma (a*, b*) differ
-   by less than ``part_color`` (15: shading changes lightness, not chroma), and adjacent parts
+   by less than ``part_color`` (15; lightness, which shading changes most, is left out: a
+   shaded face of a saturated colour still loses some chroma), and adjacent parts
    whose footprints (convex hulls in the table plane) overlap by ``rim_overlap`` (25 %, as
    ``merge_overlapping``) of the smaller one with tops (97.5th percentile of the height)
    within ``rim_top_m`` (1 cm): the outside and the inside of a cup, mug or bowl, whose
