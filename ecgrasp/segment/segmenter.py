@@ -25,6 +25,7 @@ from ecgrasp.segment.occlusion import merge_occluded
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
 from ecgrasp.segment.table_frame import table_frame
+from ecgrasp.segment.touching import split_touching
 
 
 @dataclass(frozen=True)
@@ -80,6 +81,10 @@ class SegmentParams:
     # the top height, is hidden or surface wherever the camera has a reading: at most this
     # share of it seen through (the gap between two neighbours is); 0 disables it
     merge_occluded_max_seen: float = 0.1
+    # with a registered colour image (``rgb``): a cluster is cut along concave creases into
+    # parts of different colours of at least this seen area (touching or stacked objects,
+    # see ecgrasp/segment/touching.py); 0 disables it
+    split_touching_area_m2: float = 1e-3
 
 
 @dataclass
@@ -220,6 +225,7 @@ def segment_frame(
     box_scores: np.ndarray | None = None,
     params: SegmentParams | None = None,
     rng: np.random.Generator | int | None = None,
+    rgb: np.ndarray | None = None,
 ) -> SegmentResult:
     """Segment one depth frame into the table and the objects standing on it.
 
@@ -237,6 +243,9 @@ def segment_frame(
     params : SegmentParams, optional
     rng : Generator, int or None
         Seeds the RANSAC.
+    rgb : ndarray, (H, W, 3) uint8, optional
+        Colour image registered to the depth image (RGB order): touching objects are split
+        along concave creases between parts of different colours (``split_touching_area_m2``).
 
     Returns
     -------
@@ -244,6 +253,11 @@ def segment_frame(
         ``status="failed"`` (no valid depth, no plane) is a value, not an exception.
     """
     p = params or SegmentParams()
+    if rgb is not None and np.shape(rgb)[:2] != np.shape(depth_m):
+        raise ValueError(
+            f"the colour image is {np.shape(rgb)[1]}x{np.shape(rgb)[0]} but the depth image "
+            f"{np.shape(depth_m)[1]}x{np.shape(depth_m)[0]}: pass a registered colour image"
+        )
     rng = np.random.default_rng(rng)
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
@@ -375,8 +389,10 @@ def segment_frame(
     )
     if p.merge_overlap > 0:
         rest, _ = merge_overlapping(rest, pts_table, min_overlap=p.merge_overlap)
+    touching = rgb is not None and p.split_touching_area_m2 > 0
     if rest.any() and (
-        p.merge_rims
+        touching
+        or p.merge_rims
         or p.merge_fragments_area_m2 > 0
         or (p.split_bridged_gap_m > 0 and not p.drop_flying_pixels)
         or p.merge_occluded_max_seen > 0
@@ -435,6 +451,18 @@ def segment_frame(
                 origin_px=(box[0].start, box[1].start),
                 max_seen_through=p.merge_occluded_max_seen,
             )
+        if touching:
+            t_touch = time.perf_counter()
+            sub, _ = split_touching(
+                sub,
+                pts_box,
+                depth_box,
+                np.asarray(rgb)[box],
+                fx=intrinsics.fx,
+                fy=intrinsics.fy,
+                min_part_area_m2=p.split_touching_area_m2,
+            )
+            timings["touching"] = _ms(t_touch)
         rest = np.zeros_like(rest)
         rest[box] = sub
     n_rest = int(rest.max()) if rest.size else 0
