@@ -11,6 +11,8 @@ array operation is vectorised over the image).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 # Right, down, down-right, down-left: with their opposites, the 8-neighbourhood.
@@ -283,6 +285,68 @@ def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]
     return order, np.searchsorted(flat[order], np.arange(1, n + 2))
 
 
+class LabelRuns(NamedTuple):
+    """Every cluster's points grouped by cluster (:func:`label_runs`)."""
+
+    bounds: np.ndarray  # (n + 1,) int: cluster k (0-based) is run bounds[k]:bounds[k + 1]
+    x: np.ndarray  # (M,) float32, table frame, metres, grouped by cluster
+    y: np.ndarray
+    z: np.ndarray
+    boxes: np.ndarray  # (n, 4) float64: xmin, ymin, xmax, ymax of each cluster
+
+    def top(self, k: int) -> float:
+        """97.5th percentile (by rank) of cluster k's heights, metres."""
+        z = self.z[self.bounds[k] : self.bounds[k + 1]]
+        kq = len(z) - 1 - int(0.025 * len(z))
+        return float(np.partition(z, kq)[kq])
+
+    def hull_mm(self, k: int, *, max_points: int = 4000) -> np.ndarray:
+        """Convex hull of cluster k's (x, y) in millimetres ((K, 1, 2) float32, for cv2; of
+        every s-th point of a cluster larger than ``max_points``: it lies within a point
+        spacing or two of the full one)."""
+        import cv2
+
+        sl = slice(self.bounds[k], self.bounds[k + 1], max(1, -(-self.size(k) // max_points)))
+        xy = np.stack([self.x[sl], self.y[sl]], axis=1) * np.float32(1000.0)
+        return cv2.convexHull(xy)
+
+    def size(self, k: int) -> int:
+        return int(self.bounds[k + 1] - self.bounds[k])
+
+
+def label_runs(labels: np.ndarray, points_table: np.ndarray) -> LabelRuns | None:
+    """The points of clusters 1..n grouped by cluster, with their boxes in the table plane.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Clusters 1..n (0 = none).
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+
+    Returns
+    -------
+    LabelRuns or None
+        None when there are fewer than two clusters or a label has no pixels (nothing to
+        merge).
+    """
+    n = int(labels.max()) if labels.size else 0
+    if n < 2:
+        return None
+    order, bounds = pixels_by_label(labels, n)
+    starts = bounds[:-1]
+    if np.any(bounds[1:] == starts):  # a label without pixels: reduceat needs non-empty runs
+        return None
+    x, y, z = (points_table[..., c].ravel()[order].astype(np.float32) for c in range(3))
+    boxes = np.c_[
+        np.minimum.reduceat(x, starts),
+        np.minimum.reduceat(y, starts),
+        np.maximum.reduceat(x, starts),
+        np.maximum.reduceat(y, starts),
+    ].astype(np.float64)
+    return LabelRuns(bounds, x, y, z, boxes)
+
+
 def merge_overlapping(
     labels: np.ndarray,
     points_table: np.ndarray,
@@ -314,41 +378,23 @@ def merge_overlapping(
     """
     import cv2
 
-    n = int(labels.max()) if labels.size else 0
-    if n < 2:
-        return labels.astype(np.int32), n
-    order, bounds = pixels_by_label(labels, n)
-    # (x, y) in mm of every cluster's points, grouped by cluster
-    xs = points_table[..., 0].ravel()[order].astype(np.float32) * np.float32(1000.0)
-    ys = points_table[..., 1].ravel()[order].astype(np.float32) * np.float32(1000.0)
-    starts = bounds[:-1]
-    if np.any(bounds[1:] == starts):  # a label without pixels: reduceat needs non-empty runs
-        return labels.astype(np.int32), n
-    boxes = np.stack(
-        [
-            np.minimum.reduceat(xs, starts),
-            np.minimum.reduceat(ys, starts),
-            np.maximum.reduceat(xs, starts),
-            np.maximum.reduceat(ys, starts),
-        ],
-        axis=1,
-    )
+    runs = label_runs(labels, points_table)
+    if runs is None:
+        return labels.astype(np.int32), int(labels.max()) if labels.size else 0
+    n = len(runs.boxes)
     # hulls only for the clusters whose boxes meet another's (the exact test needs them)
-    hulls: dict[int, np.ndarray] = {}
-    areas: dict[int, float] = {}
+    hulls: dict[int, tuple[np.ndarray, float]] = {}
 
     def hull_of(k: int) -> tuple[np.ndarray, float]:
         if k not in hulls:
-            sl = slice(bounds[k], bounds[k + 1])
-            hull = cv2.convexHull(np.stack([xs[sl], ys[sl]], axis=1))
-            hulls[k] = hull
-            areas[k] = float(cv2.contourArea(hull))
-        return hulls[k], areas[k]
+            hull = runs.hull_mm(k)
+            hulls[k] = (hull, float(cv2.contourArea(hull)))
+        return hulls[k]
 
     groups = UnionFind(n)
 
     # the pairs (i < j, in row order) whose boxes meet, all tested at once
-    b = boxes
+    b = runs.boxes
     apart = (b[:, None, 0] > b[None, :, 2]) | (b[None, :, 0] > b[:, None, 2])
     apart |= (b[:, None, 1] > b[None, :, 3]) | (b[None, :, 1] > b[:, None, 3])
     for i, j in zip(*np.nonzero(np.triu(~apart, k=1)), strict=True):
@@ -575,23 +621,15 @@ def merge_rims(
     n = int(labels.max()) if labels.size else 0
     if n < 2:
         return labels.astype(np.int32), n
-    order, bounds = pixels_by_label(labels, n)
-    planar = [points_table[..., k].ravel() for k in range(3)]
-    xs, ys, zs = (c[order] for c in planar)
-    starts = bounds[:-1]
-    boxes = np.c_[
-        np.minimum.reduceat(xs, starts),
-        np.minimum.reduceat(ys, starts),
-        np.maximum.reduceat(xs, starts),
-        np.maximum.reduceat(ys, starts),
-    ].astype(np.float64)
+    runs = label_runs(labels, points_table)
+    if runs is None:
+        return labels.astype(np.int32), n
+    bounds, xs, ys, zs, boxes = runs.bounds, runs.x, runs.y, runs.z, runs.boxes
     tops = np.full(n, np.nan)
 
     def top_of(k: int) -> float:
         if np.isnan(tops[k]):
-            z = zs[bounds[k] : bounds[k + 1]]
-            kq = len(z) - 1 - int(0.025 * len(z))
-            tops[k] = float(np.partition(z, kq)[kq])
+            tops[k] = runs.top(k)
         return float(tops[k])
 
     groups = UnionFind(n)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.segment.cluster import UnionFind, merge_by_roots, pixels_by_label
+from ecgrasp.segment.cluster import UnionFind, label_runs, merge_by_roots
 
 
 def merge_occluded(
@@ -81,25 +81,12 @@ def merge_occluded(
     """
     import cv2
 
-    n = int(labels.max()) if labels.size else 0
-    if n < 2:
-        return labels.astype(np.int32), n
-    order, bounds = pixels_by_label(labels, n)
-    xs, ys, zs = (points_table[..., c].ravel()[order] for c in range(3))
-    starts = bounds[:-1]
-    if np.any(bounds[1:] == starts):
-        return labels.astype(np.int32), n
-    boxes = np.c_[
-        np.minimum.reduceat(xs, starts),
-        np.minimum.reduceat(ys, starts),
-        np.maximum.reduceat(xs, starts),
-        np.maximum.reduceat(ys, starts),
-    ].astype(np.float64)
-    tops = np.empty(n)
-    for k in range(n):
-        z = zs[bounds[k] : bounds[k + 1]]
-        kq = len(z) - 1 - int(0.025 * len(z))  # the 97.5th percentile (rank)
-        tops[k] = float(np.partition(z, kq)[kq])
+    runs = label_runs(labels, points_table)
+    if runs is None:
+        return labels.astype(np.int32), int(labels.max()) if labels.size else 0
+    bounds, boxes = runs.bounds, runs.boxes
+    n = len(boxes)
+    tops = np.array([runs.top(k) for k in range(n)])
     gx = np.maximum(boxes[:, None, 0] - boxes[None, :, 2], boxes[None, :, 0] - boxes[:, None, 2])
     gy = np.maximum(boxes[:, None, 1] - boxes[None, :, 3], boxes[None, :, 1] - boxes[:, None, 3])
     ex = np.maximum(boxes[:, None, 2], boxes[None, :, 2]) - np.minimum(
@@ -125,18 +112,12 @@ def merge_occluded(
     cam_height = float(-(R.T @ t)[2])  # the camera centre's height above the table
     h, w = depth_m.shape
     z_img = np.asarray(depth_m)
-    xy_all = np.c_[xs, ys].astype(np.float32)
     hulls: dict[int, np.ndarray] = {}
 
     def hull_of(k: int) -> np.ndarray:
-        # of at most ~max_hull_points points (every s-th pixel of a large cluster: its hull
-        # lies within a point spacing or two of the full one, well inside the one-cell erosion)
+        """(K, 1, 2) float32 hull of cluster k in metres."""
         if k not in hulls:
-            m = int(bounds[k + 1] - bounds[k])
-            stride = max(1, -(-m // max_hull_points))
-            hulls[k] = cv2.convexHull(
-                np.ascontiguousarray(xy_all[bounds[k] : bounds[k + 1] : stride])
-            )
+            hulls[k] = runs.hull_mm(k, max_points=max_hull_points) * np.float32(0.001)
         return hulls[k]
 
     def raster(hull: np.ndarray, x0: float, y0: float, shape: tuple[int, int]) -> np.ndarray:
