@@ -14,8 +14,9 @@ Timings exclude process start and file I/O (the arrays are in memory). The machi
 compare the two pipelines only within one run.
 
 Usage: .venv/bin/python bench/bench_perception.py [--scenes 50] [--first-seed 0] [--repeats 15]
-(scenes 0-49 are the ones the thresholds were tuned on; ``--first-seed 50`` gives held-out ones,
-also used to diagnose; ``--first-seed 100``: never looked at while tuning)
+[--depth-only]
+(scenes 0-149, ``--first-seed`` 0, 50 and 100, were all used to tune and diagnose the
+clustering; ``--first-seed 150`` gives scenes no step was tuned or looked at on)
 Writes bench/results/perception.json (perception_heldout.json for --first-seed 50,
 perception_seeds<N>.json for other first seeds).
 """
@@ -231,40 +232,59 @@ def main() -> int:
     # 2. real uois frames vs Open3D
     if REAL.is_dir():
         frames = uois_frames()
-        o3d_ms, our_ms, o3d_cpu, our_cpu = [], [], [], []
+        o3d_ms, our_ms, o3d_cpu, our_cpu, d_ms, d_cpu = [], [], [], [], [], []
         import open3d  # noqa: F401  (import outside the timing)
 
+        reps = max(3, args.repeats // 3)
         for depth, K, rgb in frames:
             rgb = None if args.depth_only else rgb
             ours(depth, K, rgb=rgb)  # warm
-            w, c = median_ms(
-                lambda d=depth, k=K, c=rgb: ours(d, k, rgb=c), max(3, args.repeats // 3)
-            )
+            w, c = median_ms(lambda d=depth, k=K, c=rgb: ours(d, k, rgb=c), reps)
             our_ms.append(w)
             our_cpu.append(c)
-            w, c = median_ms(lambda d=depth, k=K: open3d_pipeline(d, k), 1)
+            # the same without the colour image (what Open3D's pipeline sees)
+            w, c = median_ms(lambda d=depth, k=K: ours(d, k), reps)
+            d_ms.append(w)
+            d_cpu.append(c)
+            w, c = median_ms(lambda d=depth, k=K: open3d_pipeline(d, k), 3)
             o3d_ms.append(w)
             o3d_cpu.append(c)
-        mo, mu = statistics.median(o3d_ms), statistics.median(our_ms)
-        co, cu = statistics.median(o3d_cpu), statistics.median(our_cpu)
+        mo, mu, md = (statistics.median(v) for v in (o3d_ms, our_ms, d_ms))
+        co, cu, cd = (statistics.median(v) for v in (o3d_cpu, our_cpu, d_cpu))
         results["uois_640x480"] = {
             "frames": len(frames),
+            "colour": not args.depth_only,
             "open3d_ms_per_frame": [round(v, 1) for v in o3d_ms],
             "ecgrasp_ms_per_frame": [round(v, 2) for v in our_ms],
+            "ecgrasp_depth_only_ms_per_frame": [round(v, 2) for v in d_ms],
             "open3d_ms_median": round(mo, 1),
             "ecgrasp_ms_median": round(mu, 2),
+            "ecgrasp_depth_only_ms_median": round(md, 2),
             "speedup_median": round(mo / mu, 1),
+            "speedup_depth_only_median": round(mo / md, 1),
             "open3d_cpu_ms_median": round(co, 1),
             "ecgrasp_cpu_ms_median": round(cu, 2),
+            "ecgrasp_depth_only_cpu_ms_median": round(cd, 2),
             "cpu_speedup_median": round(co / cu, 1),
+            "cpu_speedup_depth_only_median": round(co / cd, 1),
             "target_speedup": 10.0,
         }
-        print("\nspeed, 9 real uois frames 640x480 (wall ms; median over frames)")
-        print(f"  {'frame':>5} {'open3d':>10} {'ecgrasp':>10} {'ratio':>6}")
-        for i, (a, b) in enumerate(zip(o3d_ms, our_ms, strict=True)):
-            print(f"  {i:5d} {a:10.1f} {b:10.1f} {a / b:6.1f}")
-        print(f"  {'med':>5} {mo:10.1f} {mu:10.1f} {mo / mu:6.1f}   (target ratio >= 10)")
-        print(f"  {'cpu':>5} {co:10.1f} {cu:10.1f} {co / cu:6.1f}   (CPU ms, this process)")
+        label = "depth" if args.depth_only else "colour"
+        print("\nspeed, 9 real uois frames 640x480 (wall ms, median of repeats; Open3D: 3 repeats)")
+        print(
+            f"  {'frame':>5} {'open3d':>10} {'ecgrasp':>10} {'ratio':>6}"
+            f" {'depth only':>11} {'ratio':>6}"
+        )
+        for i, (a, b, c) in enumerate(zip(o3d_ms, our_ms, d_ms, strict=True)):
+            print(f"  {i:5d} {a:10.1f} {b:10.1f} {a / b:6.1f} {c:11.1f} {a / c:6.1f}")
+        print(
+            f"  {'med':>5} {mo:10.1f} {mu:10.1f} {mo / mu:6.1f} {md:11.1f} {mo / md:6.1f}"
+            f"   (ecgrasp with {label}; target ratio >= 10)"
+        )
+        print(
+            f"  {'cpu':>5} {co:10.1f} {cu:10.1f} {co / cu:6.1f} {cd:11.1f} {co / cd:6.1f}"
+            "   (CPU ms, this process)"
+        )
 
     # 3. real 6dof-graspnet frames
     if GRASPNET.is_dir():
