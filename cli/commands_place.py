@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from cli.output import OverwriteOpt, emit_json, say
+from cli.output import OverwriteOpt, emit_json, say, warn
 from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 from cli.rerun_options import (
     RerunFlag,
@@ -288,6 +288,8 @@ def place(
         )
     except TargetMissingError as err:
         raise typer.BadParameter(str(err), param_hint="'--target'") from None
+    for w in plan.get("pipeline", {}).get("warnings", []):
+        warn(w)
     if json_out:
         emit_json(plan)
     else:

@@ -120,6 +120,9 @@ class SegmentResult:
         workspace was given.
     height_min_m : float
         The height threshold used (``height_min_m``, raised on noisy tables).
+    clipped_ids : ndarray, (K,) int32
+        Objects cut by ``height_max_m``: they reach it and readings above it stand next to
+        their pixels (the object goes on above the cap; its height is the cap).
     timings_ms : dict of str to float
     """
 
@@ -142,6 +145,7 @@ class SegmentResult:
     plane_rms_m: float = float("nan")
     table_hull_table_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     height_min_m: float = float("nan")
+    clipped_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
     timings_ms: dict[str, float] = field(default_factory=dict)
 
     def points_of(self, object_id: int) -> np.ndarray:
@@ -209,6 +213,40 @@ def _transform_planar(T: np.ndarray, pts: np.ndarray) -> np.ndarray:
         out[k] += z * R[k, 2]
         out[k] += t[k]
     return out.transpose(1, 2, 0)
+
+
+def _clipped_objects(
+    labels: np.ndarray,
+    pts_table: np.ndarray,
+    valid: np.ndarray,
+    height_max_m: float,
+    *,
+    cell_m: float = 0.01,
+    min_points: int = 3,
+) -> np.ndarray:
+    """(K,) int32 ids of the objects that ``height_max_m`` cuts: at least ``min_points``
+    readings above the cap stand over the object's footprint (on ``cell_m`` cells of the
+    table plane holding its points): the object goes on upwards. A taller neighbour's
+    readings stand over its own footprint."""
+    z = pts_table[..., 2]
+    with np.errstate(invalid="ignore"):
+        above = valid & (z > height_max_m) & (labels == 0)
+    if not above.any() or not labels.any():
+        return np.zeros(0, np.int32)
+    obj = labels > 0
+    xo, yo = pts_table[..., 0][obj], pts_table[..., 1][obj]
+    x0, y0 = float(xo.min()), float(yo.min())
+    nx = int((float(xo.max()) - x0) / cell_m) + 1
+    ny = int((float(yo.max()) - y0) / cell_m) + 1
+    grid = np.zeros((ny, nx), dtype=np.int32)
+    grid[((yo - y0) / cell_m).astype(np.int64), ((xo - x0) / cell_m).astype(np.int64)] = labels[obj]
+    xa = (pts_table[..., 0][above] - x0) / cell_m
+    ya = (pts_table[..., 1][above] - y0) / cell_m
+    inside = (xa >= 0) & (xa < nx) & (ya >= 0) & (ya < ny)
+    hits = grid[ya[inside].astype(np.int64), xa[inside].astype(np.int64)]
+    counts = np.bincount(hits, minlength=int(labels.max()) + 1)
+    counts[0] = 0
+    return np.flatnonzero(counts >= min_points).astype(np.int32)
 
 
 def _ms(t0: float) -> float:
@@ -522,6 +560,7 @@ def segment_frame(
     for k in range(3):
         points_obj[:, k] = pts_table[..., k].ravel().take(order_pix)
     counts = np.bincount(point_object_id, minlength=next_id + n_rest)[1:].astype(np.int32)
+    clipped = _clipped_objects(labels, pts_table, valid, p.height_max_m)
     timings["collect"] = _ms(t0)
     timings["total"] = _ms(t_all)
     return SegmentResult(
@@ -544,5 +583,6 @@ def segment_frame(
         plane_rms_m=fit.rms_m,
         table_hull_table_m=hull,
         height_min_m=float(height_min),
+        clipped_ids=clipped,
         timings_ms=timings,
     )

@@ -196,7 +196,7 @@ def run_pipeline(
     from ecgrasp.io.log_reader import open_log
     from ecgrasp.stages.fit import fit_frame
     from ecgrasp.stages.place import plan_record
-    from ecgrasp.stages.segment import segment_log_frame
+    from ecgrasp.stages.segment import clipped_warning, segment_log_frame
 
     recs = build_records(config)
     reader, det_p, seg_p, fit_p, planner, pipe = (
@@ -286,9 +286,11 @@ def run_pipeline(
         timings["detect"] = (time.perf_counter() - t0) * 1000
 
     t0 = time.perf_counter()
-    seg_record, _ = segment_log_frame(
+    seg_record, seg_summary = segment_log_frame(
         fr, det_record, params=seg_p, seed=pipe.seed, source_log=str(log_p)
     )
+    if (w := clipped_warning(seg_summary, seg_p.height_max_m)) is not None:
+        warnings.append(w)
     artifacts["segment"] = Artifact(
         stage="segment",
         provenance={

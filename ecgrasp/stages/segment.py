@@ -227,6 +227,9 @@ def run_segment(
             records.append(record)
             summary_frames.append(s)
         warnings = list(log.warnings)
+    warnings += [
+        w for s in summary_frames if (w := clipped_warning(s, params.height_max_m)) is not None
+    ]
     if missing_det:
         warnings.append(
             f"{detections_path} has no detections for frame(s) "
@@ -315,6 +318,20 @@ def segment_log_frame(
         "objects": len(res.ids),
         "detected": int(np.sum(res.sources == "detected")),
         "clustered": int(np.sum(res.sources == "clustered")),
+        "clipped_ids": [int(k) for k in res.clipped_ids],
         "timings_ms": dict(res.timings_ms),
     }
     return record, summary
+
+
+def clipped_warning(summary: dict, height_max_m: float) -> str | None:
+    """The warning for a frame whose objects ``segment.height_max_m`` cuts, or None."""
+    ids = summary.get("clipped_ids") or []
+    if not ids:
+        return None
+    return (
+        f"frame {summary['index']}: object(s) {', '.join(str(k) for k in ids)} go on above "
+        f"segment.height_max_m ({height_max_m:g} m) and are cut there (their height reads "
+        "as the cap): raise it (`ecgrasp segment --height-max`, or height_max_m in the "
+        "config's [segment] section)"
+    )

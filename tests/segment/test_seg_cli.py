@@ -246,3 +246,15 @@ def test_segment_a_real_rosbag2(tmp_path):
     assert r.returncode == 0, r.stderr
     f = json.loads(r.stdout)["per_frame"][0]
     assert f["status"] == "ok" and f["objects"] >= 10
+
+
+def test_segment_warns_about_objects_cut_by_height_max(log, seg, tmp_path):
+    _, summary = seg
+    assert not any("height_max_m" in w for w in summary["warnings"])  # 0.40 m cuts nothing
+    r = run("segment", str(log), "-o", str(tmp_path / "s.npz"), "--height-max", "0.10",
+            "--min-cluster-points", "20")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if "segment.height_max_m (0.1 m)" in ln]
+    # frames 0 and 1 (the same view): the 12 cm cylinder goes on above the 10 cm cap
+    assert [ln.split(":")[1].strip() for ln in lines] == ["frame 0", "frame 1"]
+    assert all("object(s) " in ln and "are cut there" in ln for ln in lines)

@@ -155,3 +155,17 @@ def test_same_seed_same_result():
     a = segment_frame(depth, KINECT_SD, rng=3)
     b = segment_frame(depth, KINECT_SD, rng=3)
     assert np.array_equal(a.labels, b.labels) and np.array_equal(a.plane_camera, b.plane_camera)
+
+
+def test_objects_cut_by_height_max_are_reported():
+    depth, T_tc = _scene()
+    res = segment_frame(depth, KINECT_SD, rng=0)
+    assert len(res.ids) == 8 and len(res.clipped_ids) == 0  # nothing reaches 0.40 m
+    cut = segment_frame(depth, KINECT_SD, rng=0, params=SegmentParams(height_max_m=0.11))
+    # the 12 and 15 cm objects go on above an 11 cm cap; the others (4-10 cm) do not
+    owners = _truth_match(cut, T_tc, EIGHT)
+    tall = {int(cut.ids[m[0]]) for t, m in zip(EIGHT, owners, strict=True) if t.size[2] > 0.11}
+    assert len(tall) == 2
+    assert set(cut.clipped_ids.tolist()) == tall
+    for k in tall:
+        assert cut.points_of(k)[:, 2].max() <= 0.11
