@@ -150,6 +150,9 @@ def merge_occluded(
         m_joint = cv2.erode(m_joint.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
         new = m_joint & ~raster(hi, x0, y0, shape) & ~raster(hj, x0, y0, shape)
         n_new = int(new.sum())
+        # a joint hull that adds no cell to the two clusters' own (footprints touching or
+        # overlapping less than merge_overlapping needs) has nothing the camera could have
+        # seen through: one object
         seen = 0.0
         if n_new:
             jj, ii = np.nonzero(new)
