@@ -121,8 +121,8 @@ class SegmentResult:
     height_min_m : float
         The height threshold used (``height_min_m``, raised on noisy tables).
     clipped_ids : ndarray, (K,) int32
-        Objects cut by ``height_max_m``: they reach it and readings above it stand next to
-        their pixels (the object goes on above the cap; its height is the cap).
+        Objects cut by ``height_max_m``: readings above the cap stand over their footprint
+        (the object goes on above the cap; its height reads as the cap).
     timings_ms : dict of str to float
     """
 
