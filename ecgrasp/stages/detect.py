@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from ecgrasp.errors import ConfigError
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, DisplayMessage, write_artifact
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import input_record, tool_version
+from ecgrasp.stages.frame_selection import frames_in, wanted_frames
 
 STAGE = "detect"
 # COCO classes dropped by default: the table itself is no object to move or grasp, and its box
@@ -238,15 +239,8 @@ def run_detect(
         log_p, color_topic=color_topic, depth_topic=depth_topic, info_topic=info_topic
     ) as log:
         info = log.describe()
-        wanted = None if frames is None else set(frames)
-        if wanted is not None:
-            beyond = sorted(k for k in wanted if k >= info.frame_count)
-            if beyond:
-                raise ConfigError(
-                    f"--frames asks for frame {beyond[0]} but {log_p} has {info.frame_count} "
-                    f"frames (0-{info.frame_count - 1})"
-                )
-        for fr in _frames(log, wanted):
+        wanted = wanted_frames(frames, info.frame_count, log_path=log_p)
+        for fr in frames_in(log, wanted):
             record, message, s = detect_frame(
                 detector,
                 fr,
@@ -358,12 +352,6 @@ def detect_frame(
         "timings_ms": meta["timings_ms"],
     }
     return record, message, summary
-
-
-def _frames(log: Any, wanted: set[int] | None) -> Iterator[Any]:
-    for fr in log.frames():
-        if wanted is None or fr.index in wanted:
-            yield fr
 
 
 def detections_summary(dets: Any) -> list[dict[str, Any]]:

@@ -28,6 +28,7 @@ from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_ar
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import input_record, tool_version
 from ecgrasp.segment.segmenter import SegmentParams, SegmentResult, segment_frame
+from ecgrasp.stages.frame_selection import frames_in, wanted_frames
 
 STAGE = "segment"
 
@@ -203,17 +204,8 @@ def run_segment(
         intrinsics=intrinsics,
     ) as log:
         info = log.describe()
-        wanted = None if frames is None else set(frames)
-        if wanted is not None:
-            beyond = sorted(k for k in wanted if k >= info.frame_count)
-            if beyond:
-                raise ConfigError(
-                    f"--frames asks for frame {beyond[0]} but {log_p} has {info.frame_count} "
-                    f"frames (0-{info.frame_count - 1})"
-                )
-        for fr in log.frames():
-            if wanted is not None and fr.index not in wanted:
-                continue
+        wanted = wanted_frames(frames, info.frame_count, log_path=log_p)
+        for fr in frames_in(log, wanted):
             det = dets.get(fr.index) if dets is not None else None
             if dets is not None and det is None:
                 missing_det.append(fr.index)
