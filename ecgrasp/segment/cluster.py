@@ -313,6 +313,14 @@ class LabelRuns(NamedTuple):
     def size(self, k: int) -> int:
         return int(self.bounds[k + 1] - self.bounds[k])
 
+    def box_gaps(self) -> np.ndarray:
+        """(n, n) float64: gap between every two clusters' boxes (the larger of the x and y
+        gaps; negative where they overlap), metres."""
+        b = self.boxes
+        gx = np.maximum(b[:, None, 0] - b[None, :, 2], b[None, :, 0] - b[:, None, 2])
+        gy = np.maximum(b[:, None, 1] - b[None, :, 3], b[None, :, 1] - b[:, None, 3])
+        return np.maximum(gx, gy)
+
 
 def label_runs(labels: np.ndarray, points_table: np.ndarray) -> LabelRuns | None:
     """The points of clusters 1..n grouped by cluster, with their boxes in the table plane.
@@ -624,7 +632,7 @@ def merge_rims(
     runs = label_runs(labels, points_table)
     if runs is None:
         return labels.astype(np.int32), n
-    bounds, xs, ys, zs, boxes = runs.bounds, runs.x, runs.y, runs.z, runs.boxes
+    bounds, xs, ys, zs = runs.bounds, runs.x, runs.y, runs.z
     tops = np.full(n, np.nan)
 
     def top_of(k: int) -> float:
@@ -635,9 +643,7 @@ def merge_rims(
     groups = UnionFind(n)
 
     # bounding-box gaps of all pairs at once; only close pairs are looked at
-    gx = np.maximum(boxes[:, None, 0] - boxes[None, :, 2], boxes[None, :, 0] - boxes[:, None, 2])
-    gy = np.maximum(boxes[:, None, 1] - boxes[None, :, 3], boxes[None, :, 1] - boxes[:, None, 3])
-    close = np.triu(np.maximum(gx, gy) <= max_gap_m, k=1)
+    close = np.triu(runs.box_gaps() <= max_gap_m, k=1)
     for i, j in zip(*np.nonzero(close), strict=True):
         i, j = int(i), int(j)
         if abs(top_of(i) - top_of(j)) > max_top_diff_m:

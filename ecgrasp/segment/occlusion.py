@@ -87,8 +87,6 @@ def merge_occluded(
     bounds, boxes = runs.bounds, runs.boxes
     n = len(boxes)
     tops = np.array([runs.top(k) for k in range(n)])
-    gx = np.maximum(boxes[:, None, 0] - boxes[None, :, 2], boxes[None, :, 0] - boxes[:, None, 2])
-    gy = np.maximum(boxes[:, None, 1] - boxes[None, :, 3], boxes[None, :, 1] - boxes[:, None, 3])
     ex = np.maximum(boxes[:, None, 2], boxes[None, :, 2]) - np.minimum(
         boxes[:, None, 0], boxes[None, :, 0]
     )
@@ -96,7 +94,7 @@ def merge_occluded(
         boxes[:, None, 1], boxes[None, :, 1]
     )
     cand = (
-        (np.maximum(gx, gy) <= max_gap_m)
+        (runs.box_gaps() <= max_gap_m)
         & (np.abs(tops[:, None] - tops[None, :]) <= max_top_diff_m)
         & (np.hypot(ex, ey) <= max_size_m)
     )
