@@ -16,6 +16,7 @@ from ecgrasp.segment.cluster import (
     merge_fragments,
     merge_overlapping,
     merge_rims,
+    pixels_by_label,
     relabel_by_size,
     sparse_clusters,
     split_bridged,
@@ -548,13 +549,7 @@ def segment_frame(
 
     t0 = time.perf_counter()
     flat_labels = labels.ravel()
-    obj_pix = np.flatnonzero(flat_labels != 0)
-    obj_lab = flat_labels[obj_pix]
-    # stable sort by id (a radix sort on 16 bits when the ids fit)
-    if next_id + n_rest < 32767:
-        order_pix = obj_pix[np.argsort(obj_lab.astype(np.int16), kind="stable")]
-    else:
-        order_pix = obj_pix[np.argsort(obj_lab, kind="stable")]
+    order_pix, _ = pixels_by_label(labels, next_id + n_rest - 1)
     point_object_id = flat_labels[order_pix].astype(np.int32)
     points_obj = np.empty((len(order_pix), 3), dtype=np.float32)
     for k in range(3):
