@@ -33,12 +33,20 @@ def table_extent(
 
 
 def table_hull(
-    points_table: np.ndarray, table_mask: np.ndarray, *, stride: int = 4, open_px: int = 5
+    points_table: np.ndarray,
+    table_mask: np.ndarray,
+    *,
+    stride: int = 4,
+    open_px: int = 5,
+    min_share: float = 0.2,
 ) -> np.ndarray:
     """The table's extent as the convex hull of its inlier points, in the table frame.
 
     The inlier mask is first opened (``open_px`` square) so that thin strips and stray pixels
-    that happen to lie on the plane (a far floor line, a shelf edge) do not widen it.
+    that happen to lie on the plane (a far floor line, a shelf edge) do not widen it. The table
+    is one surface: only the opened mask's 8-connected pieces of at least ``min_share`` of the
+    largest one's pixels count, so another table, a chair seat or a floor patch that happens to
+    be coplanar (an office, where furniture has one height) does not widen it either.
 
     Parameters
     ----------
@@ -48,6 +56,10 @@ def table_hull(
         Pixels on the table plane.
     stride : int
         Every ``stride``-th pixel in each direction feeds the hull.
+    open_px : int
+        Side of the opening's square (pixels); 1 or less: no opening.
+    min_share : float
+        Smallest piece kept, as a share of the largest (0 keeps all).
 
     Returns
     -------
@@ -59,6 +71,13 @@ def table_hull(
     m = table_mask.astype(np.uint8)
     if open_px > 1:
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((open_px, open_px), np.uint8))
+    if min_share > 0:
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+        if n > 2:
+            area = stats[1:, cv2.CC_STAT_AREA]
+            keep = np.zeros(n, dtype=np.uint8)
+            keep[1:] = area >= min_share * area.max()
+            m = keep[lab]
     sub = m[::stride, ::stride].astype(bool)
     xy = points_table[::stride, ::stride, :2][sub].astype(np.float32)
     if len(xy) < 3:

@@ -242,3 +242,12 @@ def test_graspnet_object_cluster_matches_its_true_mask(name):
     assert max(ious_rgb) >= 0.85  # with the colour image (touching split) too
     ious = [((res.labels == k) & truth).sum() / ((res.labels == k) | truth).sum() for k in res.ids]
     assert max(ious) >= 0.85
+
+
+def test_uois_objects_on_the_tables_in_the_back_are_not_on_the_table():
+    # frame 8: the office's other tables (rows 0-60) are coplanar with the table; they are
+    # not part of its extent, so the clutter on them is no object
+    depth, K, rgb = uois(8, rgb=True)
+    res = segment_frame(depth, K, rng=0, rgb=rgb)
+    rows = [np.nonzero(res.labels == k)[0] for k in res.ids]
+    assert min(r.max() for r in rows) >= 100
