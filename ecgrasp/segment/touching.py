@@ -28,6 +28,15 @@ apart only when they differ in colour (and the inside of a container stays with 
    ``merge_overlapping``) of the smaller one with tops (97.5th percentile of the height)
    within ``rim_top_m`` (1 cm): the outside and the inside of a cup, mug or bowl, whose
    tops are both its rim. An object standing on another rises above it and stays apart.
+4. **An object standing inside another stays apart** although of a like colour: a part whose
+   top lies ``inside_rise_m`` (1.5 cm) above the parts it was joined to by colour, with its
+   highest points (within 1 cm of its top) a median ``inside_depth_m`` (3 cm) inside the
+   convex hull of their footprints, is a can standing in a bowl, not the bowl's inside (which
+   rises only to the rim, on the hull's border: a mug's inside lies outside the hull of its
+   front wall). The parts it separates in the image (the bowl's halves either side of the
+   can) join again when of one colour, and its cells standing 1 cm or more outside the
+   footprint of its top (the bowl's front wall below the can, whose foot it hides) go back to
+   the bowl.
 
 A cluster left with one part is unchanged. Needs the colour image registered to the depth
 image: without colour the step is not run (depth alone cut mugs and drills at their handles
@@ -123,6 +132,8 @@ def split_touching(
     part_color: float = 15.0,
     rim_overlap: float = 0.25,
     rim_top_m: float = 0.01,
+    inside_rise_m: float = 0.015,
+    inside_depth_m: float = 0.03,
 ) -> tuple[np.ndarray, int]:
     """Split clusters of touching objects along concave creases between parts of two colours.
 
@@ -145,6 +156,8 @@ def split_touching(
     baseline_m, crease_m, noise_sigmas, close_m, part_color, rim_overlap, rim_top_m
         See the module docstring (metres; robust standard deviations; CIELAB chroma
         distance; share of a footprint).
+    inside_rise_m, inside_depth_m
+        Step 4 (metres; 0 rise disables it).
 
     Returns
     -------
@@ -213,6 +226,8 @@ def split_touching(
             part_color=part_color,
             rim_overlap=rim_overlap,
             rim_top_m=rim_top_m,
+            inside_rise_m=inside_rise_m,
+            inside_depth_m=inside_depth_m,
         )
         n_parts = int(cells.max())
         if n_parts < 2:
@@ -354,6 +369,8 @@ def _join_parts(
     part_color: float,
     rim_overlap: float,
     rim_top_m: float,
+    inside_rise_m: float = 0.0,
+    inside_depth_m: float = 0.03,
     cell_m: float = 0.005,
 ) -> np.ndarray:
     """Step 3: join adjacent parts of one colour, and adjacent parts whose footprints overlap
@@ -385,7 +402,7 @@ def _join_parts(
     code = np.unique(np.concatenate(pairs))
     uniq = np.stack([code // (n + 1), code % (n + 1)], 1) - 1
     join = np.linalg.norm(chroma[uniq[:, 0]] - chroma[uniq[:, 1]], axis=1) < part_color
-    if rim_overlap <= 1 and not join.all():
+    if (rim_overlap <= 1 and not join.all()) or (inside_rise_m > 0 and join.any()):
         # at most ~4000 points (every k-th cell) for the footprints and tops
         every = max(1, len(pid) // 4000)
         pts = points_table.reshape(-1, 3)[sel][::every]
@@ -403,6 +420,7 @@ def _join_parts(
                 for i in range(n)
             ]
         )
+    if rim_overlap <= 1 and not join.all():
         foot = {}
         for e in np.flatnonzero(~join):
             i, j = uniq[e]
@@ -421,6 +439,21 @@ def _join_parts(
             smaller = min(np.count_nonzero(foot[i]), np.count_nonzero(foot[j]))
             if smaller and inter >= rim_overlap * smaller:
                 join[e] = True
+    extra = np.zeros((0, 2), dtype=np.int64)
+    if inside_rise_m > 0 and join.any() and len(pts) >= 3:
+        join, extra, cut, top_hulls = _keep_inner_objects_apart(
+            join,
+            uniq,
+            tops,
+            pts,
+            pid_ok,
+            chroma,
+            rise_m=inside_rise_m,
+            depth_m=inside_depth_m,
+            part_color=part_color,
+        )
+        if cut:
+            parts = _give_back_outside(parts, points_table, cut, top_hulls, margin_m=0.01)
     root = np.arange(n)
 
     def find(i: int) -> int:
@@ -428,7 +461,7 @@ def _join_parts(
             i = root[i]
         return i
 
-    for i, j in uniq[join]:
+    for i, j in np.concatenate([uniq[join], extra]):
         ri, rj = find(i), find(j)
         root[max(ri, rj)] = min(ri, rj)
     roots = np.array([find(i) for i in range(n)])
@@ -436,3 +469,146 @@ def _join_parts(
     lut = np.zeros(n + 1, dtype=np.int32)
     lut[1:] = dense + 1
     return lut[parts]
+
+
+def _keep_inner_objects_apart(
+    join: np.ndarray,
+    pairs: np.ndarray,
+    tops_m: np.ndarray,
+    points_m: np.ndarray,
+    pid: np.ndarray,
+    chroma: np.ndarray,
+    *,
+    rise_m: float,
+    depth_m: float,
+    part_color: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Undo the colour join of a part that stands inside the others (a can in a bowl).
+
+    A part whose top lies ``rise_m`` above the top of a neighbour it was joined to, with its
+    highest points (within 1 cm of its top) a median ``depth_m`` or more inside the convex
+    hull of the whole cluster's footprint, stands inside or on the rest: the inside of a
+    container rises only to the container's own rim, on the hull's border. The neighbours
+    that such a part separates in the image (the two halves of a bowl either side of a can)
+    join again when they are of one colour.
+
+    Parameters
+    ----------
+    join : ndarray, (P,) bool
+        Whether each adjacent pair joins.
+    pairs : ndarray, (P, 2) int
+        The pairs' parts (0-based).
+    tops_m : ndarray, (n,) float
+        Each part's top (97.5th percentile of its height, metres).
+    points_m, pid : ndarray, (M, 3) float and (M,) int
+        Sampled points of the cluster in the table frame (metres) and their part.
+    chroma : ndarray, (n, 2) float
+        Each part's mean CIELAB chroma.
+
+    Returns
+    -------
+    join : ndarray, (P,) bool
+    extra : ndarray, (E, 2) int
+        Pairs of parts to join that are not adjacent in the image.
+    """
+    import cv2
+
+    # each part's colour-joined neighbours that it rises above
+    lower: dict[int, list[tuple[int, int]]] = {}
+    for e in np.flatnonzero(join):
+        for i, j in (pairs[e], pairs[e][::-1]):
+            if tops_m[i] - tops_m[j] >= rise_m:
+                lower.setdefault(int(i), []).append((int(j), int(e)))
+    join = join.copy()
+    cut: dict[int, list[int]] = {}
+    top_hulls: dict[int, np.ndarray] = {}
+    for i, around in lower.items():
+        rest = points_m[np.isin(pid, [j for j, _ in around]), :2]
+        top = points_m[pid == i]
+        top = top[top[:, 2] >= tops_m[i] - 0.01]
+        if len(rest) < 3 or not len(top):
+            continue
+        d = _inside_depth(cv2.convexHull(rest.astype(np.float32)), top[:, :2])
+        if float(np.median(d)) >= depth_m:
+            join[[e for _, e in around]] = False
+            cut[i] = [j for j, _ in around]
+            top_hulls[i] = cv2.convexHull(top[:, :2].astype(np.float32))
+    extra = []
+    for around in cut.values():
+        for a in range(len(around)):
+            for b in range(a + 1, len(around)):
+                i, j = around[a], around[b]
+                if np.linalg.norm(chroma[i] - chroma[j]) < part_color:
+                    extra.append((i, j))
+    return join, np.asarray(extra, dtype=np.int64).reshape(-1, 2), cut, top_hulls
+
+
+def _give_back_outside(
+    parts: np.ndarray,
+    points_table: np.ndarray,
+    cut: dict[int, list[int]],
+    top_hulls: dict[int, np.ndarray],
+    *,
+    margin_m: float,
+    cell_m: float = 0.002,
+) -> np.ndarray:
+    """Cells of an inner object's part whose point stands ``margin_m`` or more outside the
+    footprint of its top (the hull of its highest points) belong to the object around it:
+    the front wall of a bowl, seen below the can standing in it, has no crease to the can
+    (the can's foot is hidden behind the wall). They go to the first part the inner one was
+    cut from (distances on a grid of ``cell_m`` cells). ``parts`` holds parts 1..n; ``cut``
+    and ``top_hulls`` are 0-based."""
+    import cv2
+
+    parts = parts.copy()
+    for i, hull in top_hulls.items():
+        rr, cc = np.nonzero(parts == i + 1)
+        xy = points_table[rr, cc, :2]
+        ok = np.isfinite(xy).all(axis=1)
+        if not ok.any():
+            continue
+        # the distance outside the hull on a grid of cell_m cells (cv2's distance transform)
+        lo = np.minimum(xy[ok].min(axis=0), hull.reshape(-1, 2).min(axis=0))
+        ij = np.zeros((len(rr), 2), dtype=np.int64)
+        ij[ok] = np.floor((xy[ok] - lo) / cell_m)
+        hv = np.round((hull.reshape(-1, 2) - lo) / cell_m).astype(np.int32)
+        gw = int(max(ij[ok, 0].max(), hv[:, 0].max())) + 2
+        gh = int(max(ij[ok, 1].max(), hv[:, 1].max())) + 2
+        grid = np.ones((gh, gw), np.uint8)
+        cv2.fillConvexPoly(grid, hv, 0)
+        dist = cv2.distanceTransform(grid, cv2.DIST_L2, 3) * cell_m
+        out = np.zeros(len(rr), dtype=bool)
+        out[ok] = dist[ij[ok, 1], ij[ok, 0]] >= margin_m
+        parts[rr[out], cc[out]] = cut[i][0] + 1
+    return parts
+
+
+def _inside_depth(hull: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """How deep (metres) points lie inside a convex polygon: the distance to its border inside
+    (exact), minus the largest distance past one of its edges outside (at most the true
+    distance: a point beyond a corner counts as nearer).
+
+    Parameters
+    ----------
+    hull : ndarray, (K, 1, 2) or (K, 2) float
+        The polygon's vertices in order (``cv2.convexHull``).
+    xy : ndarray, (M, 2) float
+
+    Returns
+    -------
+    ndarray, (M,) float64
+    """
+    v = np.asarray(hull, dtype=np.float64).reshape(-1, 2)
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if len(v) < 3:
+        return np.full(len(xy), -np.inf)
+    edge = np.roll(v, -1, axis=0) - v
+    length = np.hypot(edge[:, 0], edge[:, 1])
+    keep = length > 0
+    v, edge, length = v[keep], edge[keep], length[keep]
+    # the normal on the polygon's inner side, whichever way its vertices turn
+    normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1) / length[:, None]
+    area2 = np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
+    if area2 < 0:
+        normal = -normal
+    return ((xy[:, None, :] - v[None]) * normal[None]).sum(axis=2).min(axis=1)

@@ -119,9 +119,20 @@ def test_uois_table_found(i):
 UOIS_COLOUR = {
     0: (UOIS_ANCHORS[0], 10),
     1: (UOIS_ANCHORS[1], 10),
-    2: ([(190, 130), (480, 130), (470, 245)], None),  # mustard, dark mug, white bowl
+    2: (
+        [
+            (190, 130),  # mustard
+            (480, 130),  # dark mug
+            (470, 245),  # white bowl
+            (310, 200, (290, 172, 334, 244)),  # can standing in the teal bowl
+            (265, 215, (248, 160, 378, 266)),  # teal bowl, both sides of the can
+        ],
+        None,
+    ),
     3: (
         [
+            (310, 200, (290, 172, 334, 244)),  # can standing in the teal bowl
+            (265, 215, (248, 160, 378, 266)),  # teal bowl, both sides of the can
             (260, 60, (204, 3, 325, 137)),  # cheez-it, the drill leaning on it
             (190, 130, (154, 77, 230, 201)),  # mustard
             (490, 120, (439, 78, 520, 168)),  # dark mug, touching the drill
@@ -251,3 +262,15 @@ def test_uois_objects_on_the_tables_in_the_back_are_not_on_the_table():
     res = segment_frame(depth, K, rng=0, rgb=rgb)
     rows = [np.nonzero(res.labels == k)[0] for k in res.ids]
     assert min(r.max() for r in rows) >= 100
+
+
+@pytest.mark.parametrize("i", [2, 3])
+def test_uois_the_can_in_the_bowl_is_apart_from_the_bowl_and_the_bowl_one_object(i):
+    depth, K, rgb = uois(i, rgb=True)
+    res = segment_frame(depth, K, rng=0, rgb=rgb)
+    can = _label_at(res.labels, 310, 200)
+    left, right, front = (
+        _label_at(res.labels, u, v) for u, v in [(265, 215), (360, 215), (312, 255)]
+    )
+    assert can > 0 and left > 0
+    assert left == right == front != can

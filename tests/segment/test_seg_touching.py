@@ -199,3 +199,28 @@ def test_segment_frame_refuses_a_colour_image_of_another_size():
     rgb = np.zeros((24, 32, 3), np.uint8)
     with pytest.raises(ValueError, match="colour image is 32x24 but the depth image 64x48"):
         segment_frame(depth, CameraIntrinsics(64, 48, 60.0, 60.0, 32.0, 24.0), rgb=rgb)
+
+
+TEAL, DARK_TEAL = (40, 150, 150), (50, 110, 105)
+
+
+def test_a_can_standing_in_a_bowl_of_a_like_colour_is_split_from_it():
+    # the can rises 2 cm above the rim, its top in the middle of the bowl's footprint: it
+    # stands inside the bowl, not its inside; the bowl's two halves either side of it, and
+    # its front wall below it, stay the bowl
+    geo = dict(center_xy=(0.0, 0.0), r_out=0.09, r_in=0.085, height=0.08, floor=0.01)
+    can = Thing("cylinder", (0.0, 0.0), (0.066, 0.066, 0.10))
+    noisy, rgb, pts, lab, which = _scene(
+        [can], [DARK_TEAL], cup={"geometry": geo, "outside": TEAL, "inside": TEAL}
+    )
+    assert lab.max() == 1
+    _, n_merged = split_touching(
+        lab, pts, np.nan_to_num(noisy), rgb, fx=VGA.fx, fy=VGA.fy, inside_rise_m=0
+    )
+    assert n_merged == 1  # one colour to the colour test
+    out, n = _split(noisy, rgb, pts, lab)
+    assert n == 2
+    for k in (1, 2):
+        share, _ = _purity(out, which, k)
+        assert share > 0.95, share
+    assert {_purity(out, which, k)[1] for k in (1, 2)} == {1, 2}
