@@ -23,7 +23,9 @@ apart only when they differ in colour (and the inside of a container stays with 
    to the nearest seed in the image.
 3. **One object's parts join again:** adjacent parts whose mean CIELAB chroma (a*, b*) differ
    by less than ``part_color`` (15; lightness, which shading changes most, is left out: a
-   shaded face of a saturated colour still loses some chroma), and adjacent parts
+   shaded face of a saturated colour still loses some chroma), or the median chroma of their
+   saturated cells (chroma ``hue_sat`` = 12 or more, a quarter of the part's cells at least:
+   a drill's orange shell with its black grip against its orange battery), and adjacent parts
    whose footprints (convex hulls in the table plane) overlap by ``rim_overlap`` (25 %, as
    ``merge_overlapping``) of the smaller one with tops (97.5th percentile of the height)
    within ``rim_top_m`` (1 cm): the outside and the inside of a cup, mug or bowl, whose
@@ -37,6 +39,11 @@ apart only when they differ in colour (and the inside of a container stays with 
    can) join again when of one colour, and its cells standing 1 cm or more outside the
    footprint of its top (the bowl's front wall below the can, whose foot it hides) go back to
    the bowl.
+5. **Two objects side by side stay apart** although of a like colour: adjacent parts that both
+   reach down to the table (their 2nd-percentile height within ``foot_m``, 1.5 cm) with tops
+   ``apart_rise_m`` (5 cm) or more apart (a cereal box and the drill lying at its foot). One
+   object's concave parts lean on each other: a handle, a cup's inside or a tool's body does
+   not reach the table beside its base.
 
 A cluster left with one part is unchanged. Needs the colour image registered to the depth
 image: without colour the step is not run (depth alone cut mugs and drills at their handles
@@ -134,6 +141,8 @@ def split_touching(
     rim_top_m: float = 0.01,
     inside_rise_m: float = 0.015,
     inside_depth_m: float = 0.03,
+    hue_sat: float = 12.0,
+    apart_rise_m: float = 0.05,
 ) -> tuple[np.ndarray, int]:
     """Split clusters of touching objects along concave creases between parts of two colours.
 
@@ -158,6 +167,9 @@ def split_touching(
         distance; share of a footprint).
     inside_rise_m, inside_depth_m
         Step 4 (metres; 0 rise disables it).
+    hue_sat, apart_rise_m
+        Step 3's saturation (CIELAB chroma; 0 leaves the mean only) and step 5's rise
+        (metres; 0 disables it).
 
     Returns
     -------
@@ -228,6 +240,8 @@ def split_touching(
             rim_top_m=rim_top_m,
             inside_rise_m=inside_rise_m,
             inside_depth_m=inside_depth_m,
+            hue_sat=hue_sat,
+            apart_rise_m=apart_rise_m,
         )
         n_parts = int(cells.max())
         if n_parts < 2:
@@ -371,6 +385,9 @@ def _join_parts(
     rim_top_m: float,
     inside_rise_m: float = 0.0,
     inside_depth_m: float = 0.03,
+    hue_sat: float = 0.0,
+    apart_rise_m: float = 0.0,
+    foot_m: float = 0.015,
     cell_m: float = 0.005,
 ) -> np.ndarray:
     """Step 3: join adjacent parts of one colour, and adjacent parts whose footprints overlap
@@ -402,7 +419,19 @@ def _join_parts(
     code = np.unique(np.concatenate(pairs))
     uniq = np.stack([code // (n + 1), code % (n + 1)], 1) - 1
     join = np.linalg.norm(chroma[uniq[:, 0]] - chroma[uniq[:, 1]], axis=1) < part_color
-    if (rim_overlap <= 1 and not join.all()) or (inside_rise_m > 0 and join.any()):
+    if hue_sat > 0:
+        # the median chroma of the saturated cells: a multi-coloured part (a drill's orange
+        # shell with its black grip) has its mean pulled towards grey by the grey cells
+        ab = lab[..., 1:].reshape(-1, 2)[sel].astype(np.float64) - 128.0
+        sat = np.hypot(ab[:, 0], ab[:, 1]) >= hue_sat
+        med = np.full((n, 2), np.nan)
+        for q in np.unique(pid[sat]):
+            on = sat & (pid == q)
+            if on.sum() >= 0.25 * cnt[q]:
+                med[q] = np.median(ab[on], axis=0)
+        with np.errstate(invalid="ignore"):
+            join |= np.linalg.norm(med[uniq[:, 0]] - med[uniq[:, 1]], axis=1) < part_color
+    if (rim_overlap <= 1 and not join.all()) or ((inside_rise_m or apart_rise_m) and join.any()):
         # at most ~4000 points (every k-th cell) for the footprints and tops
         every = max(1, len(pid) // 4000)
         pts = points_table.reshape(-1, 3)[sel][::every]
@@ -412,14 +441,22 @@ def _join_parts(
         gh, gw = int(cells[:, 1].max()) + 1, int(cells[:, 0].max()) + 1
         srt = np.argsort(pid_ok, kind="stable")
         bnds = np.searchsorted(pid_ok[srt], np.arange(n + 1))
-        tops = np.array(
+        tops, lows = np.array(
             [
-                np.percentile(pts[srt[bnds[i] : bnds[i + 1]], 2], 97.5)
+                np.percentile(pts[srt[bnds[i] : bnds[i + 1]], 2], [97.5, 2.0])
                 if bnds[i + 1] > bnds[i]
-                else -np.inf
+                else (-np.inf, np.inf)
                 for i in range(n)
             ]
-        )
+        ).T.reshape(2, n)
+    if apart_rise_m > 0 and join.any():
+        # two parts that both stand on the table (their lowest points at its surface) with
+        # tops far apart are two objects side by side, whatever their colours (a box and a
+        # drill lying at its foot); one object's parts lean on each other (a handle, a cup's
+        # inside, a drill on its battery do not reach down to the table)
+        lo_i, lo_j = lows[uniq[:, 0]], lows[uniq[:, 1]]
+        rise = np.abs(tops[uniq[:, 0]] - tops[uniq[:, 1]])
+        join &= ~((lo_i <= foot_m) & (lo_j <= foot_m) & (rise >= apart_rise_m))
     if rim_overlap <= 1 and not join.all():
         foot = {}
         for e in np.flatnonzero(~join):

@@ -126,6 +126,8 @@ UOIS_COLOUR = {
             (470, 245),  # white bowl
             (310, 200, (290, 172, 334, 244)),  # can standing in the teal bowl
             (265, 215, (248, 160, 378, 266)),  # teal bowl, both sides of the can
+            (260, 60, (192, 0, 335, 145)),  # cheez-it, the drill lying at its foot
+            (385, 120, (322, 98, 440, 204)),  # drill with its battery
         ],
         None,
     ),
@@ -134,6 +136,7 @@ UOIS_COLOUR = {
             (310, 200, (290, 172, 334, 244)),  # can standing in the teal bowl
             (265, 215, (248, 160, 378, 266)),  # teal bowl, both sides of the can
             (260, 60, (204, 3, 325, 137)),  # cheez-it, the drill leaning on it
+            (385, 120, (322, 98, 440, 204)),  # drill with its battery
             (190, 130, (154, 77, 230, 201)),  # mustard
             (490, 120, (439, 78, 520, 168)),  # dark mug, touching the drill
             (545, 110, (506, 25, 626, 210)),  # bottle, touching the mug
@@ -274,3 +277,13 @@ def test_uois_the_can_in_the_bowl_is_apart_from_the_bowl_and_the_bowl_one_object
     )
     assert can > 0 and left > 0
     assert left == right == front != can
+
+
+@pytest.mark.parametrize("i", [2, 3])
+def test_uois_the_drill_and_its_battery_are_one_object(i):
+    # the orange shell with its black grip and the orange battery meet in a crease, and the
+    # mean colours differ (the grip's grey); the saturated colours are one
+    depth, K, rgb = uois(i, rgb=True)
+    res = segment_frame(depth, K, rng=0, rgb=rgb)
+    body, battery = _label_at(res.labels, 385, 120), _label_at(res.labels, 400, 180)
+    assert body > 0 and body == battery

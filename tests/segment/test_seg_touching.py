@@ -224,3 +224,26 @@ def test_a_can_standing_in_a_bowl_of_a_like_colour_is_split_from_it():
         share, _ = _purity(out, which, k)
         assert share > 0.95, share
     assert {_purity(out, which, k)[1] for k in (1, 2)} == {1, 2}
+
+
+@pytest.mark.parametrize("top_b, joined", [(0.16, False), (0.055, True)])
+def test_two_parts_both_standing_on_the_table_join_only_when_of_like_height(top_b, joined):
+    # two adjacent parts of one colour whose lowest points are on the table: 5 cm and 16 cm
+    # tops are a box and the low object lying at its foot; 5 and 5.5 cm one object
+    from ecgrasp.segment.touching import _join_parts
+
+    parts = np.zeros((20, 40), np.int32)
+    parts[:, :20], parts[:, 20:] = 1, 2
+    lab = np.full((20, 40, 3), 128, np.uint8)
+    lab[..., 1:] = (170, 160)  # one orange
+    rows, cols = np.mgrid[0:20, 0:40]
+    x, y = cols * 0.005, rows * 0.005
+    top = np.where(parts == 1, 0.05, top_b)
+    z = top * (1 - rows / 19)  # each part from the table (last row) up to its top
+    pts = np.stack([x, y, z], axis=-1).astype(np.float32)
+    out = _join_parts(
+        parts, 2, lab, pts, part_color=15.0, rim_overlap=0.25, rim_top_m=0.01, apart_rise_m=0.05
+    )
+    assert bool(out.max() == 1) == joined
+    plain = _join_parts(parts, 2, lab, pts, part_color=15.0, rim_overlap=0.25, rim_top_m=0.01)
+    assert plain.max() == 1  # without the rule the colour joins them
