@@ -374,6 +374,44 @@ def _grow(seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.where(mask, lut[idx], 0)
 
 
+def part_chroma(
+    lab: np.ndarray, pid: np.ndarray, n: int, *, hue_sat: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each part's mean CIELAB chroma, and the median chroma of its saturated pixels.
+
+    The median of the saturated pixels (chroma ``hue_sat`` or more) stands for a
+    multi-coloured part whose mean the grey pixels pull towards grey (a drill's orange shell
+    with its black grip); it is NaN for a part with fewer than a quarter of its pixels
+    saturated (or when ``hue_sat`` is 0).
+
+    Parameters
+    ----------
+    lab : ndarray, (M, 3) uint8
+        CIELAB colours (OpenCV's 8-bit encoding: a*, b* offset by 128) of the pixels.
+    pid : ndarray, (M,) int
+        Each pixel's part, 0..n-1.
+    n : int
+    hue_sat : float
+
+    Returns
+    -------
+    mean, median : ndarray, (n, 2) float64
+        (a*, b*); a part without pixels has mean 0.
+    """
+    ab = lab[:, 1:].astype(np.float64) - 128.0
+    cnt = np.bincount(pid, minlength=n).astype(np.float64)
+    mean = np.stack([np.bincount(pid, weights=ab[:, c], minlength=n) for c in (0, 1)], 1)
+    mean /= np.maximum(cnt, 1)[:, None]
+    med = np.full((n, 2), np.nan)
+    if hue_sat > 0:
+        sat = np.hypot(ab[:, 0], ab[:, 1]) >= hue_sat
+        for q in np.unique(pid[sat]):
+            on = sat & (pid == q)
+            if on.sum() >= 0.25 * cnt[q]:
+                med[q] = np.median(ab[on], axis=0)
+    return mean, med
+
+
 def _join_parts(
     parts: np.ndarray,
     n: int,
@@ -398,17 +436,7 @@ def _join_parts(
     flat = parts.ravel()
     sel = flat > 0
     pid = flat[sel] - 1
-    cnt = np.bincount(pid, minlength=n).astype(np.float64)
-    chroma = (
-        np.stack(
-            [
-                np.bincount(pid, weights=lab[..., c].ravel()[sel].astype(np.float64), minlength=n)
-                for c in (1, 2)
-            ],
-            1,
-        )
-        / np.maximum(cnt, 1)[:, None]
-    )
+    chroma, med = part_chroma(lab.reshape(-1, 3)[sel], pid, n, hue_sat=hue_sat)
     pairs = []
     for a, b in ((parts[:, :-1], parts[:, 1:]), (parts[:-1, :], parts[1:, :])):
         m = (a != b) & (a > 0) & (b > 0)
@@ -420,15 +448,6 @@ def _join_parts(
     uniq = np.stack([code // (n + 1), code % (n + 1)], 1) - 1
     join = np.linalg.norm(chroma[uniq[:, 0]] - chroma[uniq[:, 1]], axis=1) < part_color
     if hue_sat > 0:
-        # the median chroma of the saturated cells: a multi-coloured part (a drill's orange
-        # shell with its black grip) has its mean pulled towards grey by the grey cells
-        ab = lab[..., 1:].reshape(-1, 2)[sel].astype(np.float64) - 128.0
-        sat = np.hypot(ab[:, 0], ab[:, 1]) >= hue_sat
-        med = np.full((n, 2), np.nan)
-        for q in np.unique(pid[sat]):
-            on = sat & (pid == q)
-            if on.sum() >= 0.25 * cnt[q]:
-                med[q] = np.median(ab[on], axis=0)
         with np.errstate(invalid="ignore"):
             join |= np.linalg.norm(med[uniq[:, 0]] - med[uniq[:, 1]], axis=1) < part_color
     if (rim_overlap <= 1 and not join.all()) or ((inside_rise_m or apart_rise_m) and join.any()):
