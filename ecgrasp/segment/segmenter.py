@@ -25,6 +25,7 @@ from ecgrasp.segment.detected import assign_detections
 from ecgrasp.segment.occlusion import merge_occluded
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
+from ecgrasp.segment.stacked import split_stacked
 from ecgrasp.segment.table_frame import table_frame
 from ecgrasp.segment.touching import split_touching
 
@@ -86,6 +87,10 @@ class SegmentParams:
     # parts of different colours of at least this seen area (touching or stacked objects,
     # see ecgrasp/segment/touching.py); 0 disables it
     split_touching_area_m2: float = 1e-3
+    # with the colour image: objects standing on a horizontal face at least this large (seen
+    # area) of another object's cluster are split off (see ecgrasp/segment/stacked.py); 0
+    # disables it
+    split_stacked_face_m2: float = 2e-4
 
 
 @dataclass
@@ -429,8 +434,10 @@ def segment_frame(
     if p.merge_overlap > 0:
         rest, _ = merge_overlapping(rest, pts_table, min_overlap=p.merge_overlap)
     touching = rgb is not None and p.split_touching_area_m2 > 0
+    stacked = rgb is not None and p.split_stacked_face_m2 > 0
     if rest.any() and (
         touching
+        or stacked
         or p.merge_rims
         or p.merge_fragments_area_m2 > 0
         or (p.split_bridged_gap_m > 0 and not p.drop_flying_pixels)
@@ -502,6 +509,18 @@ def segment_frame(
                 min_part_area_m2=p.split_touching_area_m2,
             )
             timings["touching"] = _ms(t_touch)
+        if stacked:
+            t_stack = time.perf_counter()
+            sub, _ = split_stacked(
+                sub,
+                pts_box,
+                depth_box,
+                np.asarray(rgb)[box],
+                fx=intrinsics.fx,
+                fy=intrinsics.fy,
+                min_face_area_m2=p.split_stacked_face_m2,
+            )
+            timings["stacked"] = _ms(t_stack)
         rest = np.zeros_like(rest)
         rest[box] = sub
     n_rest = int(rest.max()) if rest.size else 0

@@ -584,7 +584,7 @@ def _keep_inner_objects_apart(
         top = top[top[:, 2] >= tops_m[i] - 0.01]
         if len(rest) < 3 or not len(top):
             continue
-        d = _inside_depth(cv2.convexHull(rest.astype(np.float32)), top[:, :2])
+        d = inside_depth(cv2.convexHull(rest.astype(np.float32)), top[:, :2])
         if float(np.median(d)) >= depth_m:
             join[[e for _, e in around]] = False
             cut[i] = [j for j, _ in around]
@@ -639,7 +639,7 @@ def _give_back_outside(
     return parts
 
 
-def _inside_depth(hull: np.ndarray, xy: np.ndarray) -> np.ndarray:
+def inside_depth(hull: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """How deep (metres) points lie inside a convex polygon: the distance to its border inside
     (exact), minus the largest distance past one of its edges outside (at most the true
     distance: a point beyond a corner counts as nearer).
@@ -667,4 +667,9 @@ def _inside_depth(hull: np.ndarray, xy: np.ndarray) -> np.ndarray:
     area2 = np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
     if area2 < 0:
         normal = -normal
-    return ((xy[:, None, :] - v[None]) * normal[None]).sum(axis=2).min(axis=1)
+    # one edge at a time: no (M, K) temporaries
+    out = np.full(len(xy), np.inf)
+    px, py = xy[:, 0], xy[:, 1]
+    for (vx, vy), (nx, ny) in zip(v, normal, strict=True):
+        np.minimum(out, (px - vx) * nx + (py - vy) * ny, out=out)
+    return out

@@ -128,8 +128,10 @@ UOIS_COLOUR = {
             (265, 215, (248, 160, 378, 266)),  # teal bowl, both sides of the can
             (260, 60, (192, 0, 335, 145)),  # cheez-it, the drill lying at its foot
             (385, 120, (322, 98, 440, 204)),  # drill with its battery
+            (145, 170, (98, 128, 192, 242)),  # soup can standing on the spam
+            (150, 265, (104, 216, 204, 302)),  # spam
         ],
-        None,
+        9,  # every object of frame 2, nothing split
     ),
     3: (
         [
@@ -137,6 +139,8 @@ UOIS_COLOUR = {
             (265, 215, (248, 160, 378, 266)),  # teal bowl, both sides of the can
             (260, 60, (204, 3, 325, 137)),  # cheez-it, the drill leaning on it
             (385, 120, (322, 98, 440, 204)),  # drill with its battery
+            (145, 170, (98, 128, 192, 242)),  # soup can standing on the spam
+            (150, 265, (104, 216, 204, 302)),  # spam
             (190, 130, (154, 77, 230, 201)),  # mustard
             (490, 120, (439, 78, 520, 168)),  # dark mug, touching the drill
             (545, 110, (506, 25, 626, 210)),  # bottle, touching the mug
@@ -144,7 +148,7 @@ UOIS_COLOUR = {
         ],
         None,
     ),
-    4: ([(240, 150), (425, 175), (245, 300), (470, 280)], None),  # wipes, cashews, block, cup
+    4: ([(240, 150), (425, 175), (245, 300), (470, 280)], 4),  # wipes, cashews, block, cup
     5: (UOIS_ANCHORS[5], 3),
     6: (
         [
@@ -154,6 +158,7 @@ UOIS_COLOUR = {
             (530, 380, (487, 348, 569, 429)),  # front pink cup
             (368, 175, (310, 127, 395, 206)),  # back pink cup, touching the yellow block
             (420, 200, (392, 151, 467, 234)),  # yellow block, touching the big box
+            (275, 240, (216, 144, 341, 279)),  # red box, the R2-D2 tin and the eraser on it
         ],
         None,
     ),

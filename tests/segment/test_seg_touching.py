@@ -190,7 +190,7 @@ def test_segment_frame_splits_only_with_a_colour_image_and_the_option_on():
     assert big(res) == 1 and "touching" not in res.timings_ms
     res = segment_frame(depth, VGA, rng=0, rgb=rgb)
     assert big(res) == 2 and res.timings_ms["touching"] >= 0
-    off = SegmentParams(split_touching_area_m2=0)
+    off = SegmentParams(split_touching_area_m2=0, split_stacked_face_m2=0)
     assert big(segment_frame(depth, VGA, rng=0, rgb=rgb, params=off)) == 1
 
 

@@ -1,0 +1,227 @@
+"""Split an object standing on another (a can on a box) at the face that supports it.
+
+An object standing on another one touches it along the lower one's top face, and the two are
+one Euclidean cluster. Seen from above at a slant, the can's front often continues the box's
+front with no concave crease between them (``split_touching`` finds none), but the box's top
+face shows beside the can. So, with the registered colour image:
+
+1. **The supporting face.** The cluster's pixels whose surface normal is vertical (``|n_z|`` ≥
+   ``face_normal_z``, 0.95; the normal from the cross product of the table-frame points 2
+   pixels either side) and that lie at least ``min_face_height_m`` (2 cm) above the table and
+   as far below the cluster's top form horizontal faces. Their seen area (sum of
+   (z/fx)(z/fy)) in 1 cm height windows (stepped by 5 mm) from the table up: the lowest window
+   of at least ``min_face_area_m2`` (2 cm^2) is the face, at height ``h_f`` (the window's
+   middle).
+2. **The objects on it** are the cluster's pixels more than 1 cm above ``h_f``, in 8-connected
+   pieces of at least ``min_part_area_m2`` (10 cm^2) of seen area. A piece stands on the face
+   when:
+   - at least ``support_share`` (60 %) of its points lie over the face (within 1.5 cm of the
+     convex hull of the cluster's points within 1 cm of ``h_f``): it is carried by it;
+   - at least ``face_around`` (30 %) of those face points lie 1 cm or more outside the
+     piece's own footprint (its convex hull): the face shows around it. A lid is no object on
+     its box: the box's rim under it lies inside the lid's footprint (11-18 % outside in the
+     real frames, 41-43 % for a can on a box and a tin on a box);
+   - its colour differs from the rest of the cluster by ``part_color`` (15) or more: the
+     median CIELAB chroma of the saturated pixels when both have them, else the mean
+     (:func:`ecgrasp.segment.touching.part_chroma`); one object's parts above and below a
+     face of its own (a drill lying on its side, a block's studs) share their colours.
+3. A piece that stands on the face becomes an object, with the pixels of the rest that rise
+   3 mm or more above ``h_f`` inside its footprint (its foot, below the cut).
+
+A cluster is split at its lowest face only. Needs the colour image registered to the depth
+image: without colour the step is not run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def split_stacked(
+    labels: np.ndarray,
+    points_table: np.ndarray,
+    depth_m: np.ndarray,
+    rgb: np.ndarray,
+    *,
+    fx: float,
+    fy: float,
+    min_face_area_m2: float = 2e-4,
+    min_face_height_m: float = 0.02,
+    min_part_area_m2: float = 1e-3,
+    face_normal_z: float = 0.95,
+    support_share: float = 0.6,
+    face_around: float = 0.3,
+    part_color: float = 15.0,
+    hue_sat: float = 12.0,
+) -> tuple[np.ndarray, int]:
+    """Split off the objects standing on a horizontal face of another object's cluster.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Clusters 1..n, 0 = none.
+    points_table : ndarray, (H, W, 3) float
+        The organized cloud in the table frame (metres, z = height above the table).
+    depth_m : ndarray, (H, W) float
+        Depth (metres; NaN or 0 = none) of the same pixels.
+    rgb : ndarray, (H, W, 3) uint8
+        Colour image registered to the depth image (RGB order).
+    fx, fy : float
+        Focal lengths (pixels), for the seen areas.
+    min_face_area_m2, min_face_height_m, min_part_area_m2, face_normal_z, support_share,
+    face_around, part_color, hue_sat
+        See the module docstring (m^2; metres; |n_z|; shares; CIELAB chroma).
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        Clusters 1..k: a split cluster keeps its label for the lower object, the objects on
+        it take n+1..k.
+    k : int
+    """
+    from scipy.ndimage import find_objects
+
+    out = np.asarray(labels).astype(np.int32)
+    n = int(out.max()) if out.size else 0
+    if n == 0:
+        return out, 0
+    depth = np.asarray(depth_m, dtype=np.float32)
+    inv_ff = np.float32(1.0 / (fx * fy))
+    sel = out > 0
+    z_sel = depth[sel]
+    seen = np.bincount(out[sel], weights=z_sel * z_sel, minlength=n + 1) * inv_ff
+    next_label = n + 1
+    for k, box in enumerate(find_objects(out, max_label=n), start=1):
+        # a cluster too small for two objects of min_part_area_m2 is not looked at
+        if box is None or seen[k] < 2 * min_part_area_m2:
+            continue
+        mine = out[box] == k
+        z = np.where(mine, depth[box], np.float32(0))
+        pieces = _objects_on_face(
+            mine,
+            points_table[box],
+            z * z * inv_ff,
+            rgb[box],
+            min_face_area_m2=min_face_area_m2,
+            min_face_height_m=min_face_height_m,
+            min_part_area_m2=min_part_area_m2,
+            face_normal_z=face_normal_z,
+            support_share=support_share,
+            face_around=face_around,
+            part_color=part_color,
+            hue_sat=hue_sat,
+        )
+        sub = out[box]
+        for piece in pieces:
+            sub[piece] = next_label
+            next_label += 1
+    return out, next_label - 1
+
+
+def _normal_z(points: np.ndarray) -> np.ndarray:
+    """|n_z| of the surface normal at each pixel, from the points 1 pixel either side (NaN
+    where a neighbour is missing)."""
+    h, w, _ = points.shape
+    dx = np.full((h, w, 3), np.nan, np.float32)
+    dy = np.full((h, w, 3), np.nan, np.float32)
+    dx[:, 1:-1] = points[:, 2:] - points[:, :-2]
+    dy[1:-1] = points[2:] - points[:-2]
+    cz = dx[..., 0] * dy[..., 1] - dx[..., 1] * dy[..., 0]
+    cx = dx[..., 1] * dy[..., 2] - dx[..., 2] * dy[..., 1]
+    cy = dx[..., 2] * dy[..., 0] - dx[..., 0] * dy[..., 2]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.abs(cz) / np.sqrt(cx * cx + cy * cy + cz * cz)
+
+
+def _objects_on_face(
+    mine: np.ndarray,
+    points: np.ndarray,
+    area_px: np.ndarray,
+    rgb: np.ndarray,
+    *,
+    min_face_area_m2: float,
+    min_face_height_m: float,
+    min_part_area_m2: float,
+    face_normal_z: float,
+    support_share: float,
+    face_around: float,
+    part_color: float,
+    hue_sat: float,
+) -> list[np.ndarray]:
+    """Steps 1-3 for one cluster (in its bounding box): the masks of the objects on its face."""
+    import cv2
+
+    from ecgrasp.segment.touching import inside_depth, part_chroma
+
+    pts = points
+    z = pts[..., 2]
+    ok = mine & np.isfinite(z)
+    if ok.sum() < 20:
+        return []
+    top = float(np.percentile(_thin(z[ok], 4000), 97.5))
+    # the faces on every 2nd row and column (normals from the points 2 pixels either side)
+    ok2 = ok[::2, ::2]
+    pts2 = np.where(ok2[..., None], pts[::2, ::2], np.float32(np.nan)).astype(np.float32)
+    z2 = pts2[..., 2]
+    with np.errstate(invalid="ignore"):
+        flat = ok2 & (_normal_z(pts2) >= face_normal_z)
+        flat &= (z2 >= min_face_height_m) & (z2 <= top - min_face_height_m)
+    if not flat.any():
+        return []
+    # seen area of the horizontal pixels in 5 mm bins; 1 cm windows of two bins
+    edges = np.arange(min_face_height_m, top - min_face_height_m + 0.005, 0.005)
+    if len(edges) < 3:
+        return []
+    hist, _ = np.histogram(z2[flat], bins=edges, weights=4 * area_px[::2, ::2][flat])
+    window = hist[:-1] + hist[1:]
+    cand = np.flatnonzero(window >= min_face_area_m2)
+    if not len(cand):
+        return []
+    h_f = float(edges[cand[0] + 1])
+    with np.errstate(invalid="ignore"):
+        upper = ok & (z > h_f + 0.01)
+        lower = ok & ~upper
+        face_xy = pts[lower & (np.abs(z - h_f) < 0.01)][:, :2]
+    if len(face_xy) < 3 or not upper.any():
+        return []
+    face_xy = _thin(face_xy)
+    face_hull = cv2.convexHull(np.ascontiguousarray(face_xy, dtype=np.float32))
+    n_c, comp = cv2.connectedComponents(upper.astype(np.uint8), connectivity=8)
+    lab = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2LAB)
+    pieces = []
+    for c in range(1, n_c):
+        piece = comp == c
+        if float(area_px[piece].sum()) < min_part_area_m2:
+            continue
+        xy = _thin(pts[piece][:, :2])
+        if (inside_depth(face_hull, xy) >= -0.015).mean() < support_share:
+            continue
+        hull = cv2.convexHull(np.ascontiguousarray(xy, dtype=np.float32))
+        if (inside_depth(hull, face_xy) <= -0.01).mean() < face_around:
+            continue
+        both = lower | piece
+        every = max(1, int(both.sum()) // 4000)
+        mean, med = part_chroma(
+            lab[both][::every], piece[both][::every].astype(np.int64), 2, hue_sat=hue_sat
+        )
+        if np.isfinite(med).all():
+            apart = np.linalg.norm(med[0] - med[1])
+        else:
+            apart = np.linalg.norm(mean[0] - mean[1])
+        if apart < part_color:
+            continue
+        # its foot below the cut: the rest's pixels rising above the face inside its footprint
+        with np.errstate(invalid="ignore"):
+            foot = lower & (z >= h_f + 0.003)
+        if foot.any():
+            rr, cc = np.nonzero(foot)
+            inside = inside_depth(hull, pts[rr, cc, :2]) >= 0
+            piece = piece.copy()
+            piece[rr[inside], cc[inside]] = True
+        pieces.append(piece)
+    return pieces
+
+
+def _thin(xy: np.ndarray, most: int = 1500) -> np.ndarray:
+    """Every k-th of the points, at most about ``most`` of them (shares, hulls, the top)."""
+    return xy[:: max(1, len(xy) // most)]
