@@ -28,8 +28,11 @@ face shows beside the can. So, with the registered colour image:
 3. A piece that stands on the face becomes an object, with the pixels of the rest that rise
    3 mm or more above ``h_f`` inside its footprint (its foot, below the cut).
 
-A cluster is split at its lowest face only. Needs the colour image registered to the depth
-image: without colour the step is not run.
+Objects side by side on the face and touching (a tin and an eraser lying on a box) come out
+as one piece; the test runs once more inside each piece, for a face ``min_face_height_m``
+above the first (the eraser's top, which the tin rises above), the foot counted from the first
+face. Needs the colour image registered to the depth image: without colour the step is not
+run.
 """
 
 from __future__ import annotations
@@ -97,11 +100,7 @@ def split_stacked(
             continue
         mine = out[box] == k
         z = np.where(mine, depth[box], np.float32(0))
-        pieces = _objects_on_face(
-            mine,
-            points_table[box],
-            z * z * inv_ff,
-            rgb[box],
+        opts = dict(
             min_face_area_m2=min_face_area_m2,
             min_face_height_m=min_face_height_m,
             min_part_area_m2=min_part_area_m2,
@@ -111,8 +110,19 @@ def split_stacked(
             part_color=part_color,
             hue_sat=hue_sat,
         )
-        sub = out[box]
+        args = (points_table[box], z * z * inv_ff, rgb[box])
+        pieces, h_f = _objects_on_face(mine, *args, **opts)
+        # objects side by side on the face (a tin and an eraser lying on a box) are one piece;
+        # one more cut inside each piece parts them when one rises above the other's top, its
+        # foot counted from the first face
+        found = []
         for piece in pieces:
+            inner, _ = _objects_on_face(piece, *args, foot_from_m=h_f, **opts)
+            for q in inner:
+                piece &= ~q
+            found += [piece, *inner]
+        sub = out[box]
+        for piece in found:
             sub[piece] = next_label
             next_label += 1
     return out, next_label - 1
@@ -147,8 +157,11 @@ def _objects_on_face(
     face_around: float,
     part_color: float,
     hue_sat: float,
-) -> list[np.ndarray]:
-    """Steps 1-3 for one cluster (in its bounding box): the masks of the objects on its face."""
+    foot_from_m: float | None = None,
+) -> tuple[list[np.ndarray], float]:
+    """Steps 1-3 for one cluster (in its bounding box): the masks of the objects on its face
+    and the face's height ``h_f`` (NaN when there is none). An object's foot is counted from
+    ``foot_from_m`` (default ``h_f``)."""
     import cv2
 
     from ecgrasp.segment.touching import inside_depth, part_chroma
@@ -157,33 +170,35 @@ def _objects_on_face(
     z = pts[..., 2]
     ok = mine & np.isfinite(z)
     if ok.sum() < 20:
-        return []
+        return [], float("nan")
     top = float(np.percentile(_thin(z[ok], 4000), 97.5))
+    # the face lies min_face_height_m above the table, or above the face that carries this
+    lowest = min_face_height_m + (0.0 if foot_from_m is None else foot_from_m)
     # the faces on every 2nd row and column (normals from the points 2 pixels either side)
     ok2 = ok[::2, ::2]
     pts2 = np.where(ok2[..., None], pts[::2, ::2], np.float32(np.nan)).astype(np.float32)
     z2 = pts2[..., 2]
     with np.errstate(invalid="ignore"):
         flat = ok2 & (_normal_z(pts2) >= face_normal_z)
-        flat &= (z2 >= min_face_height_m) & (z2 <= top - min_face_height_m)
+        flat &= (z2 >= lowest) & (z2 <= top - min_face_height_m)
     if not flat.any():
-        return []
+        return [], float("nan")
     # seen area of the horizontal pixels in 5 mm bins; 1 cm windows of two bins
-    edges = np.arange(min_face_height_m, top - min_face_height_m + 0.005, 0.005)
+    edges = np.arange(lowest, top - min_face_height_m + 0.005, 0.005)
     if len(edges) < 3:
-        return []
+        return [], float("nan")
     hist, _ = np.histogram(z2[flat], bins=edges, weights=4 * area_px[::2, ::2][flat])
     window = hist[:-1] + hist[1:]
     cand = np.flatnonzero(window >= min_face_area_m2)
     if not len(cand):
-        return []
+        return [], float("nan")
     h_f = float(edges[cand[0] + 1])
     with np.errstate(invalid="ignore"):
         upper = ok & (z > h_f + 0.01)
         lower = ok & ~upper
         face_xy = pts[lower & (np.abs(z - h_f) < 0.01)][:, :2]
     if len(face_xy) < 3 or not upper.any():
-        return []
+        return [], float("nan")
     face_xy = _thin(face_xy)
     face_hull = cv2.convexHull(np.ascontiguousarray(face_xy, dtype=np.float32))
     n_c, comp = cv2.connectedComponents(upper.astype(np.uint8), connectivity=8)
@@ -212,14 +227,14 @@ def _objects_on_face(
             continue
         # its foot below the cut: the rest's pixels rising above the face inside its footprint
         with np.errstate(invalid="ignore"):
-            foot = lower & (z >= h_f + 0.003)
+            foot = lower & (z >= (h_f if foot_from_m is None else foot_from_m) + 0.003)
         if foot.any():
             rr, cc = np.nonzero(foot)
             inside = inside_depth(hull, pts[rr, cc, :2]) >= 0
             piece = piece.copy()
             piece[rr[inside], cc[inside]] = True
         pieces.append(piece)
-    return pieces
+    return pieces, h_f
 
 
 def _thin(xy: np.ndarray, most: int = 1500) -> np.ndarray:

@@ -159,6 +159,8 @@ UOIS_COLOUR = {
             (368, 175, (310, 127, 395, 206)),  # back pink cup, touching the yellow block
             (420, 200, (392, 151, 467, 234)),  # yellow block, touching the big box
             (275, 240, (216, 144, 341, 279)),  # red box, the R2-D2 tin and the eraser on it
+            (258, 110, (210, 65, 300, 185)),  # R2-D2 tin, standing on the red box
+            (280, 195, (228, 170, 325, 222)),  # eraser box, lying on the red box
         ],
         None,
     ),

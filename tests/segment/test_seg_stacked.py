@@ -68,3 +68,19 @@ def test_segment_frame_splits_stacked_objects_only_with_colour_and_the_option_on
     assert n_on == 2 and "stacked" in timings
     assert count(SegmentParams(split_touching_area_m2=0), colour=False)[0] == 1
     assert count(SegmentParams(split_touching_area_m2=0, split_stacked_face_m2=0))[0] == 1
+
+
+def test_a_tin_and_an_eraser_side_by_side_on_a_box_are_two_objects():
+    # touching each other on the box's top: one piece above the box's face, parted again at
+    # the eraser's own top, which the tin rises above
+    base = Thing("box", (0.0, 0.0), (0.20, 0.12, 0.06))
+    tin = Thing("cylinder", (-0.04, 0.02), (0.06, 0.06, 0.20))
+    eraser = Thing("box", (0.03, 0.0), (0.08, 0.05, 0.09))
+    out, n, which = _split([base, tin, eraser], [BLUE, RED, (40, 170, 60)])
+    assert n == 3
+    seen = set()
+    for k in (1, 2, 3):
+        share, thing = _purity(out, which, k)
+        assert share > 0.9, share
+        seen.add(thing)
+    assert seen == {1, 2, 3}
