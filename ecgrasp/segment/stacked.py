@@ -93,6 +93,16 @@ def split_stacked(
     sel = out > 0
     z_sel = depth[sel]
     seen = np.bincount(out[sel], weights=z_sel * z_sel, minlength=n + 1) * inv_ff
+    opts = dict(
+        min_face_area_m2=min_face_area_m2,
+        min_face_height_m=min_face_height_m,
+        min_part_area_m2=min_part_area_m2,
+        face_normal_z=face_normal_z,
+        support_share=support_share,
+        face_around=face_around,
+        part_color=part_color,
+        hue_sat=hue_sat,
+    )
     next_label = n + 1
     for k, box in enumerate(find_objects(out, max_label=n), start=1):
         # a cluster too small for two objects of min_part_area_m2 is not looked at
@@ -100,16 +110,6 @@ def split_stacked(
             continue
         mine = out[box] == k
         z = np.where(mine, depth[box], np.float32(0))
-        opts = dict(
-            min_face_area_m2=min_face_area_m2,
-            min_face_height_m=min_face_height_m,
-            min_part_area_m2=min_part_area_m2,
-            face_normal_z=face_normal_z,
-            support_share=support_share,
-            face_around=face_around,
-            part_color=part_color,
-            hue_sat=hue_sat,
-        )
         args = (points_table[box], z * z * inv_ff, rgb[box])
         pieces, h_f = _objects_on_face(mine, *args, **opts)
         # objects side by side on the face (a tin and an eraser lying on a box) are one piece;
