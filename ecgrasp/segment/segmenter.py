@@ -22,6 +22,7 @@ from ecgrasp.segment.cluster import (
     split_bridged,
 )
 from ecgrasp.segment.detected import assign_detections
+from ecgrasp.segment.flat import flat_objects
 from ecgrasp.segment.occlusion import merge_occluded
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
@@ -86,6 +87,11 @@ class SegmentParams:
     # parts of different colours of at least this seen area (touching or stacked objects,
     # see ecgrasp/segment/touching.py); 0 disables it
     split_touching_area_m2: float = 1e-3
+    # with a registered colour image: thin objects lying flat (a marker reads 2-6 mm high, under
+    # the height threshold) are found where a group of free pixels near the table differs
+    # from the table in colour and stands above the table around it (ecgrasp/segment/flat.py),
+    # showing at least this seen area (m^2); 0 disables it
+    flat_min_area_m2: float = 5e-4
 
 
 @dataclass
@@ -537,6 +543,22 @@ def segment_frame(
         lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
         rest = lut[rest]
         n_rest = int(ok.sum())
+    if rgb is not None and p.flat_min_area_m2 > 0:
+        t_flat = time.perf_counter()
+        flat, n_flat = flat_objects(
+            pts_table,
+            pts_cam[..., 2],
+            np.maximum(labels, rest),
+            np.asarray(rgb),
+            fx=intrinsics.fx,
+            fy=intrinsics.fy,
+            height_min_m=height_min,
+            min_area_m2=p.flat_min_area_m2,
+        )
+        if n_flat:
+            rest[flat > 0] = flat[flat > 0] + n_rest
+            n_rest += n_flat
+        timings["flat"] = _ms(t_flat)
     sel = rest > 0
     labels[sel] = rest[sel] + (next_id - 1)
     for k in range(n_rest):

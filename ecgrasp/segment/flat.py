@@ -1,0 +1,262 @@
+"""Thin objects lying flat on the table (a marker, a pen): found by height and colour together.
+
+A marker 1.5 cm thick lying on the table reads only 2-6 mm above the fitted plane in a
+structured-light / stereo depth image at 0.7-1 m (the sensor's smoothing flattens anything a
+few pixels wide), which is inside the pass-through's lower bound (``height_min_m``, raised to a
+few plane RMS on noisy tables): most of its pixels are dropped as table. Height alone cannot
+tell it from the table's own noise (blobs of +-3 mm, 1-3 cm wide), colour alone cannot tell it
+from a shadow, wood grain or a printed pattern. A pixel is a candidate only where both stand
+out, and a group of candidates is an object only where its height also stands out against the
+table around it:
+
+1. **Grid.** Every other pixel of every other row (the colour as 2x2 means), within the
+   bounding box of the table's pixels: 4x fewer pixels; a marker is still 4 cells wide at 1 m.
+2. **The table's own models**, from its cells (neither occupied nor ``height_min_m`` off the
+   plane): the local table height and colour, as box means over ``window_px`` cells of table
+   cells only (the plane is fitted globally; the table warps and the depth drifts by
+   millimetres over it), and the robust noise (1.4826 MAD over the table) of the rise
+   ``r = h_3x3 - local height`` and of each colour channel's residual (YCrCb: luma and two
+   colour differences).
+3. **Candidates:** free cells at table level (``-height_min_m < h < max_height_m``) with
+   enough table around, whose rise exceeds ``rise_sigmas`` of its noise and whose colour
+   differs from the local table colour by more than ``colour_sigmas`` (diagonal Mahalanobis
+   distance over the three channels).
+4. **Objects:** 8-connected groups of candidates of at least ``min_samples`` cells and
+   ``min_area_m2`` of seen surface (sum of (z/fx)(z/fy)) whose median height is at most
+   ``max_height_m`` and stands above a ring of table around them (2-8 cells away): above
+   its median by ``min_rise_m`` and ``rise_noise_sigmas`` of the rise noise, and above the
+   higher of its two halves across the group's long axis by ``min_side_rise_m`` and
+   ``side_noise_sigmas`` (a step between two levels of the floor rises above one side
+   only); whose ring lies on the table (at most ``max_off_table`` of it without a reading
+   or off the table level: no table edges); and with at most ``max_near_share`` of their
+   cells within ``near_m`` of an object already found or of readings too high to lie flat
+   (the feet of standing objects, where the depth smears a wall into the table, read a few
+   millimetres high and differ in colour too). Each object is grown into the
+   colour-distinct table-level cells next to it (the rise is blurred, and the depth is not
+   exactly registered to the colour) and returned at full resolution.
+
+Without a colour image the pass is not run (height alone gives phantoms on noisy tables).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
+    """1.4826 x the median absolute deviation of ``x`` (1-D), on a regular subsample."""
+    if len(x) > max_samples:
+        x = x[:: len(x) // max_samples + 1]
+    if len(x) == 0:
+        return float("nan")
+    med = np.median(x)
+    return 1.4826 * float(np.median(np.abs(x - med)))
+
+
+def flat_objects(
+    points_table_m: np.ndarray,
+    depth_m: np.ndarray,
+    occupied: np.ndarray,
+    rgb: np.ndarray,
+    *,
+    fx: float,
+    fy: float,
+    height_min_m: float,
+    min_area_m2: float = 5e-4,
+    min_samples: int = 25,
+    max_height_m: float = 0.015,
+    colour_sigmas: float = 7.0,
+    rise_sigmas: float = 1.0,
+    min_rise_m: float = 0.003,
+    rise_noise_sigmas: float = 2.5,
+    min_side_rise_m: float = 0.0025,
+    side_noise_sigmas: float = 1.5,
+    near_m: float = 0.01,
+    max_near_share: float = 0.15,
+    max_off_table: float = 0.2,
+    window_px: int = 21,
+) -> tuple[np.ndarray, int]:
+    """Thin objects lying on the table that the pass-through dropped as table.
+
+    Parameters
+    ----------
+    points_table_m : ndarray, (H, W, 3) float32
+        Organized cloud in the table frame (z = height above the table), metres; NaN = none.
+    depth_m : ndarray, (H, W) float32
+        Depth of each pixel (camera z), metres; NaN = none.
+    occupied : ndarray, (H, W) bool or int
+        Nonzero: pixels of the objects already found (never taken; groups near them are left
+        out), e.g. a label image.
+    rgb : ndarray, (H, W, 3) uint8
+        Colour image registered to the depth image (RGB order).
+    fx, fy : float
+        Focal lengths (pixels).
+    height_min_m : float
+        The pass-through's lower height bound (the table's pixels lie below it).
+    min_area_m2, min_samples, max_height_m, colour_sigmas, rise_sigmas, min_rise_m,
+    rise_noise_sigmas, min_side_rise_m, side_noise_sigmas, near_m, max_near_share,
+    max_off_table, window_px
+        See the module docstring (metres, m^2; ``min_samples`` and ``window_px`` (odd) in
+        cells of 2x2 pixels).
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        0 = none, k = the k-th flat object (1..n), only on free pixels with a reading.
+    n : int
+    """
+    H, W = occupied.shape
+    out = np.zeros((H, W), dtype=np.int32)
+    h2_, w2_ = H // 2, W // 2
+    if h2_ < window_px or w2_ < window_px:
+        return out, 0
+    # every other pixel of every other row (a view: no full-resolution arithmetic)
+    h2 = np.ascontiguousarray(points_table_m[: 2 * h2_ : 2, : 2 * w2_ : 2, 2])
+    v2 = np.isfinite(h2)
+    h2[~v2] = 0.0
+    # an object one pixel wide may fall between the samples: grow the occupied cells by one
+    occ2 = cv2.dilate(
+        (occupied[: 2 * h2_ : 2, : 2 * w2_ : 2] != 0).view(np.uint8),
+        np.ones((3, 3), np.uint8),
+    ).view(bool)
+    free = v2 & ~occ2
+    table = free & (np.abs(h2) < height_min_m)
+    rows = np.flatnonzero(table.any(axis=1))
+    cols = np.flatnonzero(table.any(axis=0))
+    if len(rows) < window_px or len(cols) < window_px:
+        return out, 0
+    # from here on, the table's bounding box only
+    oy, ox = int(rows[0]), int(cols[0])
+    box = (slice(oy, int(rows[-1]) + 1), slice(ox, int(cols[-1]) + 1))
+    h2, v2, occ2, free, table = h2[box], v2[box], occ2[box], free[box], table[box]
+    # the depth of the samples, read where needed
+    d2 = depth_m[2 * oy : 2 * (oy + h2.shape[0]) : 2, 2 * ox : 2 * (ox + h2.shape[1]) : 2]
+    h2_, w2_ = h2.shape
+    if table.sum() < 100:
+        return out, 0
+    small = cv2.resize(
+        rgb[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_)],
+        (w2_, h2_),
+        interpolation=cv2.INTER_AREA,
+    )  # 2x2 means
+    # luma and two colour differences (linear, 10x cheaper than CIELAB)
+    ycc = cv2.cvtColor(small, cv2.COLOR_RGB2YCrCb)
+    tu = table.view(np.uint8)
+    # the table's local height and colour: box means over its own pixels
+    k2 = (window_px, window_px)
+    num_h = cv2.boxFilter(h2 * tu, -1, k2, normalize=False)
+    num_c = cv2.boxFilter(cv2.bitwise_and(ycc, ycc, mask=tu), cv2.CV_32F, k2, normalize=False)
+    den = cv2.boxFilter(tu, cv2.CV_32F, k2, normalize=False)
+    inv = 1.0 / np.maximum(den, np.float32(1e-6))
+    ff = free.view(np.uint8).astype(np.float32)
+    hs = cv2.boxFilter(h2 * ff, -1, (3, 3), normalize=False)
+    hs /= np.maximum(cv2.boxFilter(ff, -1, (3, 3), normalize=False), np.float32(1e-6))
+    rise = hs - num_h * inv
+    t_idx = np.flatnonzero(table)
+    t_idx = t_idx[:: len(t_idx) // 2000 + 1]  # a regular subsample for the noise estimates
+    sig_r = _robust_sigma(rise.ravel()[t_idx])
+    # free pixels at table level: the table, and anything lying flat on it
+    low = free & (h2 < max_height_m) & (h2 > -height_min_m)
+    cand = low & (den >= 0.3 * window_px**2) & (rise > rise_sigmas * sig_r)
+    c_idx = np.flatnonzero(cand)
+    if len(c_idx) == 0:
+        return out, 0
+    num_f, inv_f, ycc_f = num_c.reshape(-1, 3), inv.ravel(), ycc.reshape(-1, 3)
+
+    def colour_residual(idx: np.ndarray) -> np.ndarray:
+        return ycc_f[idx] - num_f[idx] * inv_f[idx, None]
+
+    res_t = colour_residual(t_idx)
+    mad = np.median(np.abs(res_t - np.median(res_t, axis=0)), axis=0)
+    inv_sig = 1.0 / np.maximum(1.4826 * mad, 1.0)
+    thr2 = np.float32(colour_sigmas**2)
+
+    def distinct(idx: np.ndarray) -> np.ndarray:
+        return ((colour_residual(idx) * inv_sig) ** 2).sum(axis=1) > thr2
+
+    s_idx = c_idx[distinct(c_idx)]
+    seeds = np.zeros((h2_, w2_), dtype=np.uint8)
+    seeds.ravel()[s_idx] = 1
+    n, comp = cv2.connectedComponents(seeds, connectivity=8)  # (5x faster without stats)
+    if n <= 1:
+        return out, 0
+    # seen area: a sample stands for 2x2 pixels, 4 (z/fx)(z/fy)
+    sy, sx = np.divmod(s_idx, w2_)
+    s_lab = comp.ravel()[s_idx]
+    area = np.bincount(s_lab, weights=d2[sy, sx] ** 2, minlength=n)
+    count = np.bincount(s_lab, minlength=n)
+    big = np.flatnonzero((area[1:] * (4.0 / (fx * fy)) >= min_area_m2) & (count[1:] >= min_samples))
+    big += 1
+    if len(big) == 0:
+        return out, 0
+    # what stands above the table: the objects found, and readings too high to lie flat that
+    # no object took (a wall, an object's part the clustering dropped)
+    above = (occ2 | (v2 & (h2 >= max_height_m))).view(np.uint8)
+    k_in, k_out = np.ones((5, 5), np.uint8), np.ones((17, 17), np.uint8)
+    min_rise = max(min_rise_m, rise_noise_sigmas * sig_r)
+    min_side_rise = max(min_side_rise_m, side_noise_sigmas * sig_r)
+    boxes = []
+    m = 8
+    for k in big:
+        in_k = s_lab == k
+        ky, kx = sy[in_k], sx[in_k]
+        y0, y1 = max(int(ky.min()) - m, 0), min(int(ky.max()) + 1 + m, h2_)
+        x0, x1 = max(int(kx.min()) - m, 0), min(int(kx.max()) + 1 + m, w2_)
+        win = (slice(y0, y1), slice(x0, x1))
+        sel = (comp[win] == k).view(np.uint8)
+        sb = sel.view(bool)
+        inner = cv2.dilate(sel, k_in).view(bool)
+        ring = cv2.dilate(sel, k_out).view(bool) & ~inner
+        ring_table = ring & table[win] & ~seeds[win].view(bool)
+        n_ring = int(ring.sum())
+        if ring_table.sum() < 20 or n_ring == 0:
+            continue
+        on_table = ring & (low[win] | occ2[win])
+        if 1.0 - on_table.sum() / n_ring > max_off_table:
+            continue  # a table edge: the ring falls off the plane
+        hb = h2[win]
+        h_obj = float(np.median(hb[sb]))
+        if h_obj > max_height_m:
+            continue
+        # the table on either side of the group's long axis: an object rises above both, a
+        # step between two levels of the table (a carpet's edge) above one only
+        ys, xs = np.nonzero(sb)
+        ry, rx = np.nonzero(ring_table)
+        cy, cx = ys.mean(), xs.mean()
+        cov = np.cov(np.stack([xs - cx, ys - cy])) if len(xs) > 2 else np.eye(2)
+        _, vec = np.linalg.eigh(cov)
+        side = (rx - cx) * vec[0, 0] + (ry - cy) * vec[1, 0] > 0
+        if side.all() or not side.any():
+            continue
+        hr = hb[ry, rx]
+        ring_top = max(float(np.median(hr[side])), float(np.median(hr[~side])))
+        if h_obj - float(np.median(hr)) < min_rise or h_obj - ring_top < min_side_rise:
+            continue
+        # (within near_m at the group's median depth; the window has m >= r cells of margin)
+        r = int(min(near_m * 0.5 * (fx + fy) / (2.0 * float(np.median(d2[win][sb]))), m))
+        near = cv2.dilate(
+            above[win], cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)
+        )
+        if float(np.mean(near.view(bool)[sb])) > max_near_share:
+            continue
+        # grown into the colour-distinct table-level pixels next to it
+        gy, gx = np.nonzero(inner & low[win] & ~sb)
+        g_idx = (gy + y0) * w2_ + (gx + x0)
+        grown = sb.copy()
+        grown[gy, gx] = distinct(g_idx)
+        boxes.append((win, grown))
+    if not boxes:
+        return out, 0
+    n_found = 0
+    for (rows_w, cols_w), mask in boxes:
+        full = np.repeat(np.repeat(mask, 2, axis=0), 2, axis=1)
+        fy0, fx0 = 2 * (rows_w.start + oy), 2 * (cols_w.start + ox)
+        win = (slice(fy0, fy0 + full.shape[0]), slice(fx0, fx0 + full.shape[1]))
+        full = full[: H - fy0, : W - fx0]
+        full &= np.isfinite(points_table_m[..., 2][win]) & (occupied[win] == 0) & (out[win] == 0)
+        if not full.any():
+            continue
+        n_found += 1
+        out[win][full] = n_found
+    return out, n_found
