@@ -34,8 +34,16 @@ table around it:
    millimetres high and differ in colour too). Each object is grown into the
    colour-distinct table-level cells next to it (the rise is blurred, and the depth is not
    exactly registered to the colour) and returned at full resolution.
+5. **Peeling** (with ``clusters`` and ``peel_outside_m`` > 0): a flat object touching a
+   taller one (a marker at a box's foot) is linked to it by the clustering. A cluster's
+   cells below ``max_height_m`` lying more than ``peel_outside_m`` outside the convex hull,
+   in the table plane, of its taller cells (at least ``peel_tall_share`` of it), thick (a
+   core survives a 3x3 erosion; the smear of a standing object's silhouette does not), on
+   the table (table cells in at least 30 % of a ring around the core; the low floor of a
+   bowl has none), of at least ``min_samples`` cells and ``min_area_m2``, and mostly
+   colour-distinct from the table become an object of their own.
 
-Without a colour image the pass is not run (height alone gives phantoms on noisy tables).
+Without a colour image the pass is not run: the colour test is part of every decision.
 """
 
 from __future__ import annotations
@@ -54,63 +62,28 @@ def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
     return 1.4826 * float(np.median(np.abs(x - med)))
 
 
-def flat_objects(
-    points_table_m: np.ndarray,
-    depth_m: np.ndarray,
-    occupied: np.ndarray,
-    rgb: np.ndarray,
-    *,
-    fx: float,
-    fy: float,
-    height_min_m: float,
-    min_area_m2: float = 5e-4,
-    min_samples: int = 25,
-    max_height_m: float = 0.015,
-    colour_sigmas: float = 7.0,
-    rise_sigmas: float = 1.0,
-    min_rise_m: float = 0.003,
-    rise_noise_sigmas: float = 2.5,
-    min_side_rise_m: float = 0.0025,
-    side_noise_sigmas: float = 1.5,
-    near_m: float = 0.01,
-    max_near_share: float = 0.15,
-    max_off_table: float = 0.2,
-    window_px: int = 21,
-) -> tuple[np.ndarray, int]:
-    """Thin objects lying on the table that the pass-through dropped as table.
+class _Cells:
+    """The sampled grid (every other pixel of every other row, within the table's bounding
+    box) with the table's local models; ``oy, ox`` = the box's first cell."""
 
-    Parameters
-    ----------
-    points_table_m : ndarray, (H, W, 3) float32
-        Organized cloud in the table frame (z = height above the table), metres; NaN = none.
-    depth_m : ndarray, (H, W) float32
-        Depth of each pixel (camera z), metres; NaN = none.
-    occupied : ndarray, (H, W) bool or int
-        Nonzero: pixels of the objects already found (never taken; groups near them are left
-        out), e.g. a label image.
-    rgb : ndarray, (H, W, 3) uint8
-        Colour image registered to the depth image (RGB order).
-    fx, fy : float
-        Focal lengths (pixels).
-    height_min_m : float
-        The pass-through's lower height bound (the table's pixels lie below it).
-    min_area_m2, min_samples, max_height_m, colour_sigmas, rise_sigmas, min_rise_m,
-    rise_noise_sigmas, min_side_rise_m, side_noise_sigmas, near_m, max_near_share,
-    max_off_table, window_px
-        See the module docstring (metres, m^2; ``min_samples`` and ``window_px`` (odd) in
-        cells of 2x2 pixels).
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
 
-    Returns
-    -------
-    labels : ndarray, (H, W) int32
-        0 = none, k = the k-th flat object (1..n), only on free pixels with a reading.
-    n : int
-    """
+    def colour_residual(self, idx: np.ndarray) -> np.ndarray:
+        """(K, 3) colour minus the local table colour at flat cell indices ``idx``."""
+        return self.ycc_f[idx] - self.num_f[idx] * self.inv_f[idx, None]
+
+    def distinct(self, idx: np.ndarray) -> np.ndarray:
+        """(K,) bool: the colour at ``idx`` differs from the table's by > colour_sigmas."""
+        return ((self.colour_residual(idx) * self.inv_sig) ** 2).sum(axis=1) > self.thr2
+
+
+def _cells(points_table_m, depth_m, occupied, rgb, *, height_min_m, colour_sigmas, window_px):
+    """The grid and the table's models (:class:`_Cells`), or None (too little table)."""
     H, W = occupied.shape
-    out = np.zeros((H, W), dtype=np.int32)
     h2_, w2_ = H // 2, W // 2
     if h2_ < window_px or w2_ < window_px:
-        return out, 0
+        return None
     # every other pixel of every other row (a view: no full-resolution arithmetic)
     h2 = np.ascontiguousarray(points_table_m[: 2 * h2_ : 2, : 2 * w2_ : 2, 2])
     v2 = np.isfinite(h2)
@@ -125,16 +98,16 @@ def flat_objects(
     rows = np.flatnonzero(table.any(axis=1))
     cols = np.flatnonzero(table.any(axis=0))
     if len(rows) < window_px or len(cols) < window_px:
-        return out, 0
+        return None
     # from here on, the table's bounding box only
     oy, ox = int(rows[0]), int(cols[0])
     box = (slice(oy, int(rows[-1]) + 1), slice(ox, int(cols[-1]) + 1))
     h2, v2, occ2, free, table = h2[box], v2[box], occ2[box], free[box], table[box]
-    # the depth of the samples, read where needed
-    d2 = depth_m[2 * oy : 2 * (oy + h2.shape[0]) : 2, 2 * ox : 2 * (ox + h2.shape[1]) : 2]
     h2_, w2_ = h2.shape
     if table.sum() < 100:
-        return out, 0
+        return None
+    # the depth of the samples, read where needed
+    d2 = depth_m[2 * oy : 2 * (oy + h2_) : 2, 2 * ox : 2 * (ox + w2_) : 2]
     small = cv2.resize(
         rgb[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_)],
         (w2_, h2_),
@@ -143,7 +116,7 @@ def flat_objects(
     # luma and two colour differences (linear, 10x cheaper than CIELAB)
     ycc = cv2.cvtColor(small, cv2.COLOR_RGB2YCrCb)
     tu = table.view(np.uint8)
-    # the table's local height and colour: box means over its own pixels
+    # the table's local height and colour: box means over its own cells
     k2 = (window_px, window_px)
     num_h = cv2.boxFilter(h2 * tu, -1, k2, normalize=False)
     num_c = cv2.boxFilter(cv2.bitwise_and(ycc, ycc, mask=tu), cv2.CV_32F, k2, normalize=False)
@@ -155,48 +128,207 @@ def flat_objects(
     rise = hs - num_h * inv
     t_idx = np.flatnonzero(table)
     t_idx = t_idx[:: len(t_idx) // 2000 + 1]  # a regular subsample for the noise estimates
-    sig_r = _robust_sigma(rise.ravel()[t_idx])
-    # free pixels at table level: the table, and anything lying flat on it
-    low = free & (h2 < max_height_m) & (h2 > -height_min_m)
-    cand = low & (den >= 0.3 * window_px**2) & (rise > rise_sigmas * sig_r)
+    z_t = d2.ravel()[t_idx] if d2.flags.c_contiguous else d2[np.divmod(t_idx, w2_)]
+    c = _Cells(
+        h2=h2,
+        v2=v2,
+        occ2=occ2,
+        free=free,
+        table=table,
+        d2=d2,
+        den=den,
+        rise=rise,
+        oy=oy,
+        ox=ox,
+        z_far=float(np.percentile(z_t, 95)),
+        shape=(h2_, w2_),
+        sig_r=_robust_sigma(rise.ravel()[t_idx]),
+        num_f=num_c.reshape(-1, 3),
+        inv_f=inv.ravel(),
+        ycc_f=ycc.reshape(-1, 3),
+        thr2=np.float32(colour_sigmas**2),
+        inv_sig=np.ones(3, np.float32),
+    )
+    res_t = c.colour_residual(t_idx)
+    mad = np.median(np.abs(res_t - np.median(res_t, axis=0)), axis=0)
+    c.inv_sig = 1.0 / np.maximum(1.4826 * mad, 1.0)
+    return c
+
+
+def _peeled_parts(
+    c,
+    points_table_m,
+    clusters,
+    *,
+    fx,
+    fy,
+    max_height_m,
+    min_area_m2,
+    min_samples,
+    outside_m,
+    tall_share,
+):
+    """Flat parts of clusters lying on the table outside the footprint of the cluster's tall
+    part: a marker touching a box, linked to it by the clustering. (cells, cluster id) list."""
+    h2_, w2_ = c.shape
+    oy, ox = c.oy, c.ox
+    r2 = np.ascontiguousarray(clusters[2 * oy : 2 * (oy + h2_) : 2, 2 * ox : 2 * (ox + w2_) : 2])
+    on = r2 > 0
+    if not on.any():
+        return []
+    low = on & (c.h2 < max_height_m)
+    # a flat part is thick: a core of it survives a 3x3 erosion (the smear of a standing
+    # object's silhouette into the table, a few cells wide, does not)
+    core = cv2.erode(low.view(np.uint8), np.ones((3, 3), np.uint8)).view(bool)
+    # ... and lies away from every tall part in the image too (a quick bound, with a margin,
+    # before the footprint test): half of outside_m at the cell's depth
+    r = max(int(0.5 * outside_m * 0.5 * (fx + fy) / (2.0 * c.z_far)), 1)
+    core &= ~cv2.dilate(
+        (on & ~low).view(np.uint8),
+        cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)),
+    ).view(bool)
+    n = int(r2.max())
+    n_core = np.bincount(r2[core], minlength=n + 1)
+    if n_core[1:].max(initial=0) < min_samples // 2:
+        return []
+    n_low = np.bincount(r2[low], minlength=n + 1)
+    n_all = np.bincount(r2[on], minlength=n + 1)
+    ok = (
+        (n_core >= min_samples // 2)
+        & (n_low >= min_samples)
+        & (n_all - n_low >= tall_share * n_all)
+    )
+    ok[0] = False
+    if not ok.any():
+        return []
+    # ... and lies on the table: table cells around most of it (the floor of a bowl, low,
+    # thick and away from the bowl's tall walls in the image, has none)
+    core &= ok[r2]
+    n_g, groups = cv2.connectedComponents(core.view(np.uint8), connectivity=8)
+    gy, gx = np.nonzero(core)
+    g_lab = groups[gy, gx]
+    ok[:] = False
+    k_ring = np.ones((7, 7), np.uint8)
+    for j in np.flatnonzero(np.bincount(g_lab, minlength=n_g) >= min_samples // 2):
+        if j == 0:
+            continue
+        jy, jx = gy[g_lab == j], gx[g_lab == j]
+        y0, y1 = max(int(jy.min()) - 4, 0), min(int(jy.max()) + 5, h2_)
+        x0, x1 = max(int(jx.min()) - 4, 0), min(int(jx.max()) + 5, w2_)
+        sel = (groups[y0:y1, x0:x1] == j).view(np.uint8)
+        ring = cv2.dilate(sel, k_ring).view(bool) & ~on[y0:y1, x0:x1]
+        if ring.any() and c.table[y0:y1, x0:x1][ring].mean() >= 0.3:
+            ok[int(np.bincount(r2[jy, jx]).argmax())] = True
+    if not ok.any():
+        return []
+    idx = np.flatnonzero(ok[r2])  # the cells of those clusters
+    iy, ix = np.divmod(idx, w2_)
+    lab = r2[iy, ix]
+    is_low = low[iy, ix]
+    X = points_table_m[..., 0][2 * (iy + oy), 2 * (ix + ox)].astype(np.float64)
+    Y = points_table_m[..., 1][2 * (iy + oy), 2 * (ix + ox)].astype(np.float64)
+    marked = np.zeros((h2_, w2_), np.uint8)
+    owner = np.zeros((h2_, w2_), np.int32)
+    for k in np.flatnonzero(ok):
+        mk = lab == k
+        tk, lk = mk & ~is_low, mk & is_low
+        tall = np.stack([X[tk], Y[tk]], axis=1).astype(np.float32)
+        # all the tall cells: a subsample loses the extreme points
+        hull = cv2.convexHull(tall).reshape(-1, 2).astype(np.float64)
+        if len(hull) < 3:
+            continue
+        # outward unit normals of the hull's edges; a point's largest signed distance to the
+        # edges' lines is > 0 outside and at most its distance to the hull
+        e = np.roll(hull, -1, axis=0) - hull
+        nrm = np.stack([e[:, 1], -e[:, 0]], axis=1)
+        nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+        if (((hull.mean(axis=0) - hull) * nrm).sum(axis=1) > 0).any():
+            nrm = -nrm
+        offs = (hull * nrm).sum(axis=1)
+        out = (X[lk, None] * nrm[:, 0] + Y[lk, None] * nrm[:, 1] - offs).max(axis=1)
+        far = out > outside_m
+        fy_, fx_ = iy[lk][far], ix[lk][far]
+        marked[fy_, fx_] = 1
+        owner[fy_, fx_] = k
+    if not marked.any():
+        return []
+    n_c, comp = cv2.connectedComponents(marked, connectivity=8)
+    core = cv2.erode(marked, np.ones((3, 3), np.uint8))
+    my, mx = np.nonzero(marked)
+    m_lab = comp[my, mx]
+    order = np.argsort(m_lab, kind="stable")
+    bounds = np.searchsorted(m_lab[order], np.arange(1, n_c + 1))
+    parts = []
+    for j in range(1, n_c):
+        sel = order[bounds[j - 1] : bounds[j]]
+        ys, xs = my[sel], mx[sel]
+        if (
+            len(ys) < min_samples
+            or float((c.d2[ys, xs] ** 2).sum()) * 4.0 / (fx * fy) < min_area_m2
+        ):
+            continue
+        if int(core[ys, xs].sum()) < min_samples // 2:
+            continue
+        # an object, not the table: its colour differs from the table's
+        if c.distinct(ys * w2_ + xs).mean() < 0.5:
+            continue
+        k = int(np.bincount(owner[ys, xs]).argmax())
+        y0, x0 = int(ys.min()), int(xs.min())
+        mask = np.zeros((int(ys.max()) + 1 - y0, int(xs.max()) + 1 - x0), dtype=bool)
+        mask[ys - y0, xs - x0] = True
+        parts.append(((slice(y0, y0 + mask.shape[0]), slice(x0, x0 + mask.shape[1])), mask, k))
+    return parts
+
+
+def _flat_groups(
+    c,
+    *,
+    fx,
+    fy,
+    height_min_m,
+    min_area_m2,
+    min_samples,
+    max_height_m,
+    rise_sigmas,
+    min_rise_m,
+    rise_noise_sigmas,
+    min_side_rise_m,
+    side_noise_sigmas,
+    near_m,
+    max_near_share,
+    max_off_table,
+    window_px,
+):
+    """Groups of free table-level cells standing out in height and colour: (cells, 0) list."""
+    h2, v2, occ2, table, d2 = c.h2, c.v2, c.occ2, c.table, c.d2
+    h2_, w2_ = c.shape
+    # free cells at table level: the table, and anything lying flat on it
+    low = c.free & (h2 < max_height_m) & (h2 > -height_min_m)
+    cand = low & (c.den >= 0.3 * window_px**2) & (c.rise > rise_sigmas * c.sig_r)
     c_idx = np.flatnonzero(cand)
     if len(c_idx) == 0:
-        return out, 0
-    num_f, inv_f, ycc_f = num_c.reshape(-1, 3), inv.ravel(), ycc.reshape(-1, 3)
-
-    def colour_residual(idx: np.ndarray) -> np.ndarray:
-        return ycc_f[idx] - num_f[idx] * inv_f[idx, None]
-
-    res_t = colour_residual(t_idx)
-    mad = np.median(np.abs(res_t - np.median(res_t, axis=0)), axis=0)
-    inv_sig = 1.0 / np.maximum(1.4826 * mad, 1.0)
-    thr2 = np.float32(colour_sigmas**2)
-
-    def distinct(idx: np.ndarray) -> np.ndarray:
-        return ((colour_residual(idx) * inv_sig) ** 2).sum(axis=1) > thr2
-
-    s_idx = c_idx[distinct(c_idx)]
+        return []
+    s_idx = c_idx[c.distinct(c_idx)]
     seeds = np.zeros((h2_, w2_), dtype=np.uint8)
     seeds.ravel()[s_idx] = 1
     n, comp = cv2.connectedComponents(seeds, connectivity=8)  # (5x faster without stats)
     if n <= 1:
-        return out, 0
+        return []
     # seen area: a sample stands for 2x2 pixels, 4 (z/fx)(z/fy)
     sy, sx = np.divmod(s_idx, w2_)
     s_lab = comp.ravel()[s_idx]
-    area = np.bincount(s_lab, weights=d2[sy, sx] ** 2, minlength=n)
+    area = np.bincount(s_lab, weights=d2[sy, sx] ** 2, minlength=n) * (4.0 / (fx * fy))
     count = np.bincount(s_lab, minlength=n)
-    big = np.flatnonzero((area[1:] * (4.0 / (fx * fy)) >= min_area_m2) & (count[1:] >= min_samples))
-    big += 1
+    big = np.flatnonzero((area[1:] >= min_area_m2) & (count[1:] >= min_samples)) + 1
     if len(big) == 0:
-        return out, 0
+        return []
     # what stands above the table: the objects found, and readings too high to lie flat that
     # no object took (a wall, an object's part the clustering dropped)
     above = (occ2 | (v2 & (h2 >= max_height_m))).view(np.uint8)
     k_in, k_out = np.ones((5, 5), np.uint8), np.ones((17, 17), np.uint8)
-    min_rise = max(min_rise_m, rise_noise_sigmas * sig_r)
-    min_side_rise = max(min_side_rise_m, side_noise_sigmas * sig_r)
-    boxes = []
+    min_rise = max(min_rise_m, rise_noise_sigmas * c.sig_r)
+    min_side_rise = max(min_side_rise_m, side_noise_sigmas * c.sig_r)
+    groups = []
     m = 8
     for k in big:
         in_k = s_lab == k
@@ -240,21 +372,132 @@ def flat_objects(
         )
         if float(np.mean(near.view(bool)[sb])) > max_near_share:
             continue
-        # grown into the colour-distinct table-level pixels next to it
+        # grown into the colour-distinct table-level cells next to it
         gy, gx = np.nonzero(inner & low[win] & ~sb)
-        g_idx = (gy + y0) * w2_ + (gx + x0)
         grown = sb.copy()
-        grown[gy, gx] = distinct(g_idx)
-        boxes.append((win, grown))
-    if not boxes:
+        grown[gy, gx] = c.distinct((gy + y0) * w2_ + (gx + x0))
+        groups.append((win, grown, 0))
+    return groups
+
+
+def flat_objects(
+    points_table_m: np.ndarray,
+    depth_m: np.ndarray,
+    occupied: np.ndarray,
+    rgb: np.ndarray,
+    *,
+    fx: float,
+    fy: float,
+    height_min_m: float,
+    clusters: np.ndarray | None = None,
+    min_area_m2: float = 5e-4,
+    min_samples: int = 25,
+    max_height_m: float = 0.015,
+    colour_sigmas: float = 7.0,
+    rise_sigmas: float = 1.0,
+    min_rise_m: float = 0.003,
+    rise_noise_sigmas: float = 2.5,
+    min_side_rise_m: float = 0.0025,
+    side_noise_sigmas: float = 1.5,
+    near_m: float = 0.01,
+    max_near_share: float = 0.15,
+    max_off_table: float = 0.2,
+    window_px: int = 21,
+    peel_outside_m: float = 0.015,
+    peel_tall_share: float = 0.5,
+) -> tuple[np.ndarray, int]:
+    """Thin objects lying on the table that the pass-through dropped as table, or that the
+    clustering joined to a taller object they touch.
+
+    Parameters
+    ----------
+    points_table_m : ndarray, (H, W, 3) float32
+        Organized cloud in the table frame (z = height above the table), metres; NaN = none.
+    depth_m : ndarray, (H, W) float32
+        Depth of each pixel (camera z), metres; NaN = none.
+    occupied : ndarray, (H, W) bool or int
+        Nonzero: pixels of the objects already found (never taken, except peeled parts of
+        ``clusters``; groups near them are left out), e.g. a label image.
+    rgb : ndarray, (H, W, 3) uint8
+        Colour image registered to the depth image (RGB order).
+    fx, fy : float
+        Focal lengths (pixels).
+    height_min_m : float
+        The pass-through's lower height bound (the table's pixels lie below it).
+    clusters : ndarray, (H, W) int, optional
+        Label image of the clustered objects (0 = none): a flat part of one lying outside the
+        footprint of its part taller than ``max_height_m`` (by ``peel_outside_m``; the tall
+        part at least ``peel_tall_share`` of it), thick, colour-distinct from the table and of
+        at least ``min_samples`` cells and ``min_area_m2`` is returned as an object of its own
+        (its pixels leave the cluster). None or ``peel_outside_m`` 0: no peeling.
+    min_area_m2, min_samples, max_height_m, colour_sigmas, rise_sigmas, min_rise_m,
+    rise_noise_sigmas, min_side_rise_m, side_noise_sigmas, near_m, max_near_share,
+    max_off_table, window_px
+        See the module docstring (metres, m^2; ``min_samples`` and ``window_px`` (odd) in
+        cells of 2x2 pixels).
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        0 = none, k = the k-th object found (1..n): the flat groups, then the peeled parts.
+    n : int
+    """
+    H, W = occupied.shape
+    out = np.zeros((H, W), dtype=np.int32)
+    c = _cells(
+        points_table_m,
+        depth_m,
+        occupied,
+        rgb,
+        height_min_m=height_min_m,
+        colour_sigmas=colour_sigmas,
+        window_px=window_px,
+    )
+    if c is None:
         return out, 0
+    parts = _flat_groups(
+        c,
+        fx=fx,
+        fy=fy,
+        height_min_m=height_min_m,
+        min_area_m2=min_area_m2,
+        min_samples=min_samples,
+        max_height_m=max_height_m,
+        rise_sigmas=rise_sigmas,
+        min_rise_m=min_rise_m,
+        rise_noise_sigmas=rise_noise_sigmas,
+        min_side_rise_m=min_side_rise_m,
+        side_noise_sigmas=side_noise_sigmas,
+        near_m=near_m,
+        max_near_share=max_near_share,
+        max_off_table=max_off_table,
+        window_px=window_px,
+    )
+    if clusters is not None and peel_outside_m > 0:
+        parts += _peeled_parts(
+            c,
+            points_table_m,
+            clusters,
+            fx=fx,
+            fy=fy,
+            max_height_m=max_height_m,
+            min_area_m2=min_area_m2,
+            min_samples=min_samples,
+            outside_m=peel_outside_m,
+            tall_share=peel_tall_share,
+        )
     n_found = 0
-    for (rows_w, cols_w), mask in boxes:
+    z = points_table_m[..., 2]
+    for (rows_w, cols_w), mask, k in parts:
         full = np.repeat(np.repeat(mask, 2, axis=0), 2, axis=1)
-        fy0, fx0 = 2 * (rows_w.start + oy), 2 * (cols_w.start + ox)
+        fy0, fx0 = 2 * (rows_w.start + c.oy), 2 * (cols_w.start + c.ox)
         win = (slice(fy0, fy0 + full.shape[0]), slice(fx0, fx0 + full.shape[1]))
-        full = full[: H - fy0, : W - fx0]
-        full &= np.isfinite(points_table_m[..., 2][win]) & (occupied[win] == 0) & (out[win] == 0)
+        full = full[: H - fy0, : W - fx0] & (out[win] == 0)
+        if k == 0:  # a flat group: free pixels with a reading
+            full &= np.isfinite(z[win]) & (occupied[win] == 0)
+        else:  # a peeled part: its cluster's low pixels
+            with np.errstate(invalid="ignore"):
+                full &= (clusters[win] == k) & (z[win] < max_height_m)
         if not full.any():
             continue
         n_found += 1

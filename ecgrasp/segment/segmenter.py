@@ -92,6 +92,10 @@ class SegmentParams:
     # from the table in colour and stands above the table around it (ecgrasp/segment/flat.py),
     # showing at least this seen area (m^2); 0 disables it
     flat_min_area_m2: float = 5e-4
+    # ... and a flat part of a clustered object lying at least this far (m) outside the
+    # footprint of its part above 1.5 cm (a marker touching a box) is cut off as an object of
+    # its own; 0 disables it (off: it costs another 1-2.5 ms per uois frame)
+    flat_peel_m: float = 0.0
 
 
 @dataclass
@@ -553,6 +557,8 @@ def segment_frame(
             fx=intrinsics.fx,
             fy=intrinsics.fy,
             height_min_m=height_min,
+            clusters=rest,
+            peel_outside_m=p.flat_peel_m,
             min_area_m2=p.flat_min_area_m2,
         )
         if n_flat:

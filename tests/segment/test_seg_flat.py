@@ -208,3 +208,34 @@ def test_pcl_grabber_frames_get_no_flat_object(i):
 def test_graspnet_frames_get_no_flat_object(name):
     _, new = _new_objects(*_graspnet(name))
     assert new == []
+
+
+PEEL = SegmentParams(flat_peel_m=0.015)
+GREEN_MARKER_BOX = (556, 246, 624, 332)  # uois frame 6: the green marker at the big box's foot
+
+
+@real
+@pytest.mark.parametrize("i", range(9))
+def test_uois_peel_cuts_the_green_marker_off_the_big_box_and_nothing_else(i):
+    depth, K, rgb = _uois(i)
+    base = segment_frame(depth, K, rng=0, rgb=rgb)
+    res = segment_frame(depth, K, rng=0, rgb=rgb, params=PEEL)
+    n = len(base.ids)
+    assert np.array_equal(res.ids[:n], base.ids)
+    new = [int(k) for k in res.ids[n:]]
+    if i != 6:
+        assert new == [] and np.array_equal(res.labels, base.labels)
+        return
+    assert len(new) == 1
+    xs, ys = _object_pixels(res, new[0])
+    x0, y0, x1, y1 = GREEN_MARKER_BOX
+    assert ((xs >= x0) & (xs <= x1) & (ys >= y0) & (ys <= y1)).all()
+    assert len(xs) >= 500
+    # its pixels came from one cluster (the big box), which stays, minus them
+    donors = np.unique(base.labels[ys, xs])
+    assert len(donors) == 1 and donors[0] > 0
+    box = int(donors[0])
+    assert (res.labels == box).sum() == (base.labels == box).sum() - len(xs)
+    assert res.labels[231, 511] == box  # the big box itself
+    moved = base.labels != res.labels
+    assert (res.labels[moved] == new[0]).all()
