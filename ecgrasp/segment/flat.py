@@ -51,6 +51,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from ecgrasp.segment.passthrough import passthrough_mask
+
 
 def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
     """1.4826 x the median absolute deviation of ``x`` (1-D), on a regular subsample."""
@@ -405,6 +407,9 @@ def flat_objects(
     window_px: int = 21,
     peel_outside_m: float = 0.015,
     peel_tall_share: float = 0.5,
+    workspace_m: np.ndarray | None = None,
+    xy_m: np.ndarray | None = None,
+    polygon_m: np.ndarray | None = None,
 ) -> tuple[np.ndarray, int]:
     """Thin objects lying on the table that the pass-through dropped as table, or that the
     clustering joined to a taller object they touch.
@@ -435,6 +440,10 @@ def flat_objects(
     max_off_table, window_px
         See the module docstring (metres, m^2; ``min_samples`` and ``window_px`` (odd) in
         cells of 2x2 pixels).
+    workspace_m, xy_m, polygon_m
+        The pass-through's workspace (see
+        :func:`ecgrasp.segment.passthrough.passthrough_mask`): objects keep only their pixels
+        inside it.
 
     Returns
     -------
@@ -498,6 +507,15 @@ def flat_objects(
         else:  # a peeled part: its cluster's low pixels
             with np.errstate(invalid="ignore"):
                 full &= (clusters[win] == k) & (z[win] < max_height_m)
+        if workspace_m is not None or polygon_m is not None:
+            full &= passthrough_mask(
+                points_table_m[win],
+                height_min_m=-np.inf,
+                height_max_m=np.inf,
+                workspace_m=workspace_m,
+                xy_m=None if xy_m is None else xy_m[win],
+                polygon_m=polygon_m,
+            )
         if not full.any():
             continue
         n_found += 1

@@ -560,6 +560,9 @@ def segment_frame(
             clusters=rest,
             peel_outside_m=p.flat_peel_m,
             min_area_m2=p.flat_min_area_m2,
+            workspace_m=ws_test,
+            xy_m=xy_ws,
+            polygon_m=hull if len(hull) >= 3 else None,
         )
         if n_flat:
             rest[flat > 0] = flat[flat > 0] + n_rest

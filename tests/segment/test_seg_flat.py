@@ -94,6 +94,16 @@ def test_a_marker_the_colour_of_the_table_is_not_found():
     assert len(res.ids) == 0
 
 
+def test_a_marker_outside_the_workspace_is_not_an_object():
+    depth, rgb, _ = _table_scene(marker=(0.05, 0.2, 0.12, 0.0075))
+    res = segment_frame(depth, VGA, rng=0, rgb=rgb)
+    tx, ty = res.points_of(int(res.ids[0]))[:, :2].mean(axis=0)  # table frame
+    around = SegmentParams(workspace_m=(tx - 0.2, ty - 0.2, tx + 0.2, ty + 0.2))
+    beside = SegmentParams(workspace_m=(tx + 0.1, ty - 0.2, tx + 0.5, ty + 0.2))
+    assert len(segment_frame(depth, VGA, rng=0, rgb=rgb, params=around).ids) == 1
+    assert len(segment_frame(depth, VGA, rng=0, rgb=rgb, params=beside).ids) == 0
+
+
 @pytest.mark.parametrize("rng", [0, 1, 2])
 def test_a_plain_noisy_table_gives_nothing(rng):
     depth, rgb, _ = _table_scene(rng=rng)
