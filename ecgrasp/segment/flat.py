@@ -129,7 +129,7 @@ def _cells(points_table_m, depth_m, occupied, rgb, *, height_min_m, colour_sigma
     hs /= np.maximum(cv2.boxFilter(ff, -1, (3, 3), normalize=False), np.float32(1e-6))
     rise = hs - num_h * inv
     t_idx = np.flatnonzero(table)
-    t_idx = t_idx[:: len(t_idx) // 2000 + 1]  # a regular subsample for the noise estimates
+    t_idx = t_idx[:: len(t_idx) // 1500 + 1]  # a regular subsample for the noise estimates
     z_t = d2.ravel()[t_idx] if d2.flags.c_contiguous else d2[np.divmod(t_idx, w2_)]
     c = _Cells(
         h2=h2,
@@ -151,8 +151,8 @@ def _cells(points_table_m, depth_m, occupied, rgb, *, height_min_m, colour_sigma
         thr2=np.float32(colour_sigmas**2),
         inv_sig=np.ones(3, np.float32),
     )
-    res_t = c.colour_residual(t_idx)
-    mad = np.median(np.abs(res_t - np.median(res_t, axis=0)), axis=0)
+    res_t = np.ascontiguousarray(c.colour_residual(t_idx).T)  # (3, K): rows contiguous
+    mad = np.median(np.abs(res_t - np.median(res_t, axis=1)[:, None]), axis=1)
     c.inv_sig = 1.0 / np.maximum(1.4826 * mad, 1.0)
     return c
 

@@ -552,7 +552,7 @@ def segment_frame(
         flat, n_flat = flat_objects(
             pts_table,
             pts_cam[..., 2],
-            np.maximum(labels, rest),
+            rest if next_id == 1 else np.maximum(labels, rest),  # (no detections: rest)
             np.asarray(rgb),
             fx=intrinsics.fx,
             fy=intrinsics.fy,
