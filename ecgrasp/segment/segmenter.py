@@ -22,6 +22,7 @@ from ecgrasp.segment.cluster import (
     split_bridged,
 )
 from ecgrasp.segment.detected import assign_detections
+from ecgrasp.segment.flat import flat_objects
 from ecgrasp.segment.occlusion import merge_occluded
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
@@ -91,6 +92,15 @@ class SegmentParams:
     # area) of another object's cluster are split off (see ecgrasp/segment/stacked.py); 0
     # disables it
     split_stacked_face_m2: float = 2e-4
+    # with a registered colour image: thin objects lying flat (a marker reads 2-6 mm high, under
+    # the height threshold) are found where a group of free pixels near the table differs
+    # from the table in colour and stands above the table around it (ecgrasp/segment/flat.py),
+    # showing at least this seen area (m^2); 0 disables it
+    flat_min_area_m2: float = 5e-4
+    # ... and a flat part of a clustered object lying at least this far (m) outside the
+    # footprint of its part above 1.5 cm (a marker touching a box) is cut off as an object of
+    # its own; 0 disables it (off: it costs another 1-2.5 ms per uois frame)
+    flat_peel_m: float = 0.0
 
 
 @dataclass
@@ -556,6 +566,27 @@ def segment_frame(
         lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
         rest = lut[rest]
         n_rest = int(ok.sum())
+    if rgb is not None and p.flat_min_area_m2 > 0:
+        t_flat = time.perf_counter()
+        flat, n_flat = flat_objects(
+            pts_table,
+            pts_cam[..., 2],
+            rest if next_id == 1 else np.maximum(labels, rest),  # (no detections: rest)
+            np.asarray(rgb),
+            fx=intrinsics.fx,
+            fy=intrinsics.fy,
+            height_min_m=height_min,
+            clusters=rest,
+            peel_outside_m=p.flat_peel_m,
+            min_area_m2=p.flat_min_area_m2,
+            workspace_m=ws_test,
+            xy_m=xy_ws,
+            polygon_m=hull if len(hull) >= 3 else None,
+        )
+        if n_flat:
+            rest[flat > 0] = flat[flat > 0] + n_rest
+            n_rest += n_flat
+        timings["flat"] = _ms(t_flat)
     sel = rest > 0
     labels[sel] = rest[sel] + (next_id - 1)
     for k in range(n_rest):
