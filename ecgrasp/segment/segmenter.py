@@ -99,8 +99,8 @@ class SegmentParams:
     flat_min_area_m2: float = 5e-4
     # ... and a flat part of a clustered object lying at least this far (m) outside the
     # footprint of its part above 1.5 cm (a marker touching a box) is cut off as an object of
-    # its own; 0 disables it (off: it costs another 1-2.5 ms per uois frame)
-    flat_peel_m: float = 0.0
+    # its own (1-2.5 ms more per uois frame); 0 disables it
+    flat_peel_m: float = 0.015
 
 
 @dataclass

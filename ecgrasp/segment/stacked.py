@@ -109,8 +109,7 @@ def split_stacked(
         if box is None or seen[k] < 2 * min_part_area_m2:
             continue
         mine = out[box] == k
-        z = np.where(mine, depth[box], np.float32(0))
-        args = (points_table[box], z * z * inv_ff, rgb[box])
+        args = (points_table[box], depth[box], rgb[box], float(inv_ff))
         pieces, h_f = _objects_on_face(mine, *args, **opts)
         # objects side by side on the face (a tin and an eraser lying on a box) are one piece;
         # one more cut inside each piece parts them when one rises above the other's top, its
@@ -146,8 +145,9 @@ def _normal_z(points: np.ndarray) -> np.ndarray:
 def _objects_on_face(
     mine: np.ndarray,
     points: np.ndarray,
-    area_px: np.ndarray,
+    depth: np.ndarray,
     rgb: np.ndarray,
+    inv_ff: float,
     *,
     min_face_area_m2: float,
     min_face_height_m: float,
@@ -167,31 +167,38 @@ def _objects_on_face(
     from ecgrasp.segment.touching import inside_depth, part_chroma
 
     pts = points
-    z = pts[..., 2]
-    ok = mine & np.isfinite(z)
-    if ok.sum() < 20:
+    # the faces on every 2nd row and column (normals from the points 2 pixels either side);
+    # the full grid only once there is a face
+    pts2 = pts[::2, ::2]
+    ok2 = mine[::2, ::2] & np.isfinite(pts2[..., 2])
+    if ok2.sum() < 10:
         return [], float("nan")
-    top = float(np.percentile(_thin(z[ok], 4000), 97.5))
+    pts2 = np.where(ok2[..., None], pts2, np.float32(np.nan)).astype(np.float32)
+    z2 = pts2[..., 2]
+    top = float(np.percentile(_thin(z2[ok2], 4000), 97.5))
     # the face lies min_face_height_m above the table, or above the face that carries this
     lowest = min_face_height_m + (0.0 if foot_from_m is None else foot_from_m)
-    # the faces on every 2nd row and column (normals from the points 2 pixels either side)
-    ok2 = ok[::2, ::2]
-    pts2 = np.where(ok2[..., None], pts[::2, ::2], np.float32(np.nan)).astype(np.float32)
-    z2 = pts2[..., 2]
+    if top - min_face_height_m - lowest < 0.01:
+        return [], float("nan")
     with np.errstate(invalid="ignore"):
-        flat = ok2 & (_normal_z(pts2) >= face_normal_z)
-        flat &= (z2 >= lowest) & (z2 <= top - min_face_height_m)
+        flat = ok2 & (z2 >= lowest) & (z2 <= top - min_face_height_m)
+        if not flat.any():
+            return [], float("nan")
+        flat &= _normal_z(pts2) >= face_normal_z
     if not flat.any():
         return [], float("nan")
     # seen area of the horizontal pixels in 5 mm bins; 1 cm windows of two bins
     edges = np.arange(lowest, top - min_face_height_m + 0.005, 0.005)
     if len(edges) < 3:
         return [], float("nan")
-    hist, _ = np.histogram(z2[flat], bins=edges, weights=4 * area_px[::2, ::2][flat])
+    d2 = depth[::2, ::2][flat]
+    hist, _ = np.histogram(z2[flat], bins=edges, weights=4 * inv_ff * d2 * d2)
     window = hist[:-1] + hist[1:]
     cand = np.flatnonzero(window >= min_face_area_m2)
     if not len(cand):
         return [], float("nan")
+    z = pts[..., 2]
+    ok = mine & np.isfinite(z)
     h_f = float(edges[cand[0] + 1])
     with np.errstate(invalid="ignore"):
         upper = ok & (z > h_f + 0.01)
@@ -206,7 +213,8 @@ def _objects_on_face(
     pieces = []
     for c in range(1, n_c):
         piece = comp == c
-        if float(area_px[piece].sum()) < min_part_area_m2:
+        d_piece = depth[piece]
+        if float(np.dot(d_piece, d_piece)) * inv_ff < min_part_area_m2:
             continue
         xy = _thin(pts[piece][:, :2])
         if (inside_depth(face_hull, xy) >= -0.015).mean() < support_share:

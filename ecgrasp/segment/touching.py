@@ -405,10 +405,16 @@ def part_chroma(
     med = np.full((n, 2), np.nan)
     if hue_sat > 0:
         sat = np.hypot(ab[:, 0], ab[:, 1]) >= hue_sat
-        for q in np.unique(pid[sat]):
-            on = sat & (pid == q)
-            if on.sum() >= 0.25 * cnt[q]:
-                med[q] = np.median(ab[on], axis=0)
+        n_sat = np.bincount(pid[sat], minlength=n)
+        # the medians on every k-th saturated pixel (at most ~8000 in all)
+        s_ab, s_pid = ab[sat], pid[sat]
+        every = max(1, len(s_pid) // 8000)
+        s_ab, s_pid = s_ab[::every], s_pid[::every]
+        order = np.argsort(s_pid, kind="stable")
+        bounds = np.searchsorted(s_pid[order], np.arange(n + 1))
+        for q in np.flatnonzero((n_sat >= 0.25 * cnt) & (n_sat > 0)):
+            if bounds[q + 1] > bounds[q]:
+                med[q] = np.median(s_ab[order[bounds[q] : bounds[q + 1]]], axis=0)
     return mean, med
 
 

@@ -18,6 +18,7 @@ from ecgrasp.segment.segmenter import SegmentParams, segment_frame
 VGA = CameraIntrinsics(width=640, height=480, fx=615.0, fy=615.0, cx=319.5, cy=239.5)
 TABLE_RGB = (200, 160, 120)
 OFF = SegmentParams(flat_min_area_m2=0)
+NO_PEEL = SegmentParams(flat_peel_m=0)  # the flat pass without the peel
 
 
 def _table_scene(*, marker=None, patch=None, rng=0):
@@ -159,7 +160,7 @@ def _graspnet(name):
 
 def _new_objects(depth, K, rgb):
     """The objects the flat pass adds; the others must be the same as with the pass off."""
-    on = segment_frame(depth, K, rng=0, rgb=rgb)
+    on = segment_frame(depth, K, rng=0, rgb=rgb, params=NO_PEEL)
     off = segment_frame(depth, K, rng=0, rgb=rgb, params=OFF)
     assert on.status == off.status == "ok"
     n_off = len(off.ids)
@@ -220,7 +221,7 @@ def test_graspnet_frames_get_no_flat_object(name):
     assert new == []
 
 
-PEEL = SegmentParams(flat_peel_m=0.015)
+PEEL = SegmentParams()  # the default peels (flat_peel_m 1.5 cm)
 GREEN_MARKER_BOX = (556, 246, 624, 332)  # uois frame 6: the green marker at the big box's foot
 
 
@@ -228,7 +229,7 @@ GREEN_MARKER_BOX = (556, 246, 624, 332)  # uois frame 6: the green marker at the
 @pytest.mark.parametrize("i", range(9))
 def test_uois_peel_cuts_the_green_marker_off_the_big_box_and_nothing_else(i):
     depth, K, rgb = _uois(i)
-    base = segment_frame(depth, K, rng=0, rgb=rgb)
+    base = segment_frame(depth, K, rng=0, rgb=rgb, params=NO_PEEL)
     res = segment_frame(depth, K, rng=0, rgb=rgb, params=PEEL)
     n = len(base.ids)
     assert np.array_equal(res.ids[:n], base.ids)

@@ -99,23 +99,16 @@ def test_uois_table_found(i):
         assert int((res.point_counts >= BIG).sum()) == len(anchors)  # nothing split
 
 
-# With the colour image, touching objects of different colours are split at their concave
-# crease (ecgrasp/segment/touching.py). Per frame: (u, v) of every object standing on the
-# table that comes out as exactly one cluster of its own, with, where the split made it so,
-# its image box (x0, y0, x1, y1) checked by eye, which holds 95 % of the cluster's pixels; and
-# the count of big clusters where every object on the table is right (frames 0, 1, 5).
+# With the colour image: touching objects split at their concave crease (touching.py), objects
+# standing on or in another split off (stacked.py, touching.py), markers lying flat found
+# (flat.py). Per frame: (u, v) of every object standing on the table that comes out as exactly
+# one cluster of its own, with, where a split made it so, its image box (x0, y0, x1, y1)
+# checked by eye, which holds 95 % of the cluster's pixels; and the count of big clusters
+# where every object on the table is right.
 # What is still wrong (checked on the overlays; docs/perception.md):
-#   2: cheez-it + drill, tomato can + spam (the can stands on it) and teal bowl + the can in
-#      it are one cluster each; the drill's battery is cut off the drill (a crease and a
-#      colour change, as between two objects)
-#   3: tomato can + spam and bowl + can merged, the drill's battery cut off as in 2 (the
-#      cheez-it box, the mug and the bottle now stand apart)
-#   4: the 4 objects are right; a chair behind the table is a fifth big cluster
-#   6: R2-D2 tin + the eraser box + the red box they lie on, and the big box + the green
-#      marker touching it, are one cluster each; the black marker lying flat reads 3-6 mm
-#      above the table (under the height threshold)
-#   7: the white marker lying flat reads 2-5 mm high (missed)
-#   8: the small yellow block behind the bottle (~4 cm^2 seen) stays with the bottle
+#   3: all 10 objects are right, but a hand behind the far edge (top left) is an 11th big one
+#   8: the small yellow block behind the bottle (~250 pixels seen, half of them without depth)
+#      is not found
 UOIS_COLOUR = {
     0: (UOIS_ANCHORS[0], 10),
     1: (UOIS_ANCHORS[1], 10),
@@ -161,10 +154,21 @@ UOIS_COLOUR = {
             (275, 240, (216, 144, 341, 279)),  # red box, the R2-D2 tin and the eraser on it
             (258, 110, (210, 65, 300, 185)),  # R2-D2 tin, standing on the red box
             (280, 195, (228, 170, 325, 222)),  # eraser box, lying on the red box
+            (160, 215, (125, 182, 200, 248)),  # black-capped marker lying flat
+            (590, 290, (556, 246, 624, 332)),  # green marker lying at the big box's foot
         ],
-        None,
+        10,  # all 12 objects right: 10 big clusters and the two markers (under BIG)
     ),
-    7: ([(95, 265), (225, 135), (355, 90), (468, 185)], None),  # block, mug, cup, marker
+    7: (
+        [
+            (95, 265),  # block
+            (225, 135),  # mug
+            (355, 90),  # cup
+            (468, 185),  # marker, standing
+            (395, 150, (352, 134, 446, 172)),  # marker lying flat
+        ],
+        4,  # all 5 objects right: 4 big clusters and the lying marker (under BIG)
+    ),
     8: (
         [
             (255, 290, (202, 184, 308, 394)),  # wipes
