@@ -71,6 +71,10 @@ def table_hull(
     m = table_mask.astype(np.uint8)
     if open_px > 1:
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((open_px, open_px), np.uint8))
+    # the pieces on every 2nd row and column (4x cheaper; a piece joined by a strip under
+    # 2 pixels wide counts apart), the hull on every stride-th
+    half = max(1, stride // 2)
+    m = np.ascontiguousarray(m[::half, ::half])
     if min_share > 0:
         n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
         if n > 2:
@@ -78,8 +82,13 @@ def table_hull(
             keep = np.zeros(n, dtype=np.uint8)
             keep[1:] = area >= min_share * area.max()
             m = keep[lab]
-    sub = m[::stride, ::stride].astype(bool)
-    xy = points_table[::stride, ::stride, :2][sub].astype(np.float32)
+    step = max(1, stride // half)
+    sub = np.ascontiguousarray(m[::step, ::step])
+    # the mask's border pixels only: an inner pixel is no hull vertex (the image of the
+    # table plane is a homography of it)
+    inner = cv2.erode(sub, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    border = sub.astype(bool) & ~inner.astype(bool)
+    xy = points_table[:: half * step, :: half * step, :2][border].astype(np.float32)
     if len(xy) < 3:
         return np.zeros((0, 2))
     hull = cv2.convexHull(xy, clockwise=False).reshape(-1, 2).astype(np.float64)
