@@ -19,8 +19,8 @@ face shows beside the can. So, with the registered colour image:
      convex hull of the cluster's points within 1 cm of ``h_f``): it is carried by it;
    - at least ``face_around`` (30 %) of those face points lie 1 cm or more outside the
      piece's own footprint (its convex hull): the face shows around it. A lid is no object on
-     its box: the box's rim under it lies inside the lid's footprint (11-18 % outside in the
-     real frames, 41-43 % for a can on a box and a tin on a box);
+     its box: the box's rim under it lies inside the lid's footprint (18 % outside for the red
+     lid of ``uois`` frame 5, 41-43 % for a can on a box and a tin on a box);
    - its colour differs from the rest of the cluster by ``part_color`` (15) or more: the
      median CIELAB chroma of the saturated pixels when both have them, else the mean
      (:func:`ecgrasp.segment.touching.part_chroma`); one object's parts above and below a
