@@ -208,11 +208,18 @@ def _objects_on_face(
         return [], float("nan")
     face_xy = _thin(face_xy)
     face_hull = cv2.convexHull(np.ascontiguousarray(face_xy, dtype=np.float32))
-    n_c, comp = cv2.connectedComponents(upper.astype(np.uint8), connectivity=8)
-    lab = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2LAB)
+    _, comp, stats, _ = cv2.connectedComponentsWithStats(upper.astype(np.uint8), connectivity=8)
+    # a piece of fewer pixels than min_part_area_m2 at the cluster's farthest depth is too small
+    z_far = float(np.nanmax(np.where(ok, depth, np.nan)))
+    min_px = min_part_area_m2 / (inv_ff * z_far * z_far)
+    lab = None
     pieces = []
-    for c in range(1, n_c):
-        piece = comp == c
+    for c in np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= min_px) + 1:
+        x0, y0 = stats[c, cv2.CC_STAT_LEFT], stats[c, cv2.CC_STAT_TOP]
+        bw, bh = stats[c, cv2.CC_STAT_WIDTH], stats[c, cv2.CC_STAT_HEIGHT]
+        piece = np.zeros_like(upper)
+        win = (slice(y0, y0 + bh), slice(x0, x0 + bw))
+        piece[win] = comp[win] == c
         d_piece = depth[piece]
         if float(np.dot(d_piece, d_piece)) * inv_ff < min_part_area_m2:
             continue
@@ -222,6 +229,8 @@ def _objects_on_face(
         hull = cv2.convexHull(np.ascontiguousarray(xy, dtype=np.float32))
         if (inside_depth(hull, face_xy) <= -0.01).mean() < face_around:
             continue
+        if lab is None:
+            lab = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2LAB)
         both = lower | piece
         every = max(1, int(both.sum()) // 4000)
         mean, med = part_chroma(
@@ -236,10 +245,16 @@ def _objects_on_face(
         # its foot below the cut: the rest's pixels rising above the face inside its footprint
         with np.errstate(invalid="ignore"):
             foot = lower & (z >= (h_f if foot_from_m is None else foot_from_m) + 0.003)
+            # only those inside the hull's bounding box (in x, y) can be inside it
+            (hx0, hy0), (hx1, hy1) = (
+                hull.reshape(-1, 2).min(axis=0),
+                hull.reshape(-1, 2).max(axis=0),
+            )
+            foot &= (pts[..., 0] >= hx0) & (pts[..., 0] <= hx1)
+            foot &= (pts[..., 1] >= hy0) & (pts[..., 1] <= hy1)
         if foot.any():
             rr, cc = np.nonzero(foot)
             inside = inside_depth(hull, pts[rr, cc, :2]) >= 0
-            piece = piece.copy()
             piece[rr[inside], cc[inside]] = True
         pieces.append(piece)
     return pieces, h_f

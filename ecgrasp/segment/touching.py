@@ -398,23 +398,27 @@ def part_chroma(
     mean, median : ndarray, (n, 2) float64
         (a*, b*); a part without pixels has mean 0.
     """
-    ab = lab[:, 1:].astype(np.float64) - 128.0
     cnt = np.bincount(pid, minlength=n).astype(np.float64)
-    mean = np.stack([np.bincount(pid, weights=ab[:, c], minlength=n) for c in (0, 1)], 1)
-    mean /= np.maximum(cnt, 1)[:, None]
+    mean = np.stack(
+        [np.bincount(pid, weights=lab[:, c].astype(np.float64), minlength=n) for c in (1, 2)], 1
+    )
+    mean = mean / np.maximum(cnt, 1)[:, None] - 128.0 * (cnt > 0)[:, None]
     med = np.full((n, 2), np.nan)
     if hue_sat > 0:
+        # the saturated pixels' medians on every k-th pixel (at most ~16000 in all)
+        every = max(1, len(pid) // 16000)
+        ab = lab[::every, 1:].astype(np.float32) - np.float32(128.0)
+        t_pid = pid[::every]
         sat = np.hypot(ab[:, 0], ab[:, 1]) >= hue_sat
-        n_sat = np.bincount(pid[sat], minlength=n)
-        # the medians on every k-th saturated pixel (at most ~8000 in all)
-        s_ab, s_pid = ab[sat], pid[sat]
-        every = max(1, len(s_pid) // 8000)
-        s_ab, s_pid = s_ab[::every], s_pid[::every]
+        t_cnt = np.bincount(t_pid, minlength=n)
+        s_ab, s_pid = ab[sat], t_pid[sat]
+        n_sat = np.bincount(s_pid, minlength=n)
         order = np.argsort(s_pid, kind="stable")
         bounds = np.searchsorted(s_pid[order], np.arange(n + 1))
-        for q in np.flatnonzero((n_sat >= 0.25 * cnt) & (n_sat > 0)):
-            if bounds[q + 1] > bounds[q]:
-                med[q] = np.median(s_ab[order[bounds[q] : bounds[q + 1]]], axis=0)
+        for q in np.flatnonzero((n_sat >= 0.25 * t_cnt) & (n_sat > 0)):
+            # (every k-th of at most ~2000 of them: chroma comes in whole 8-bit steps)
+            mine = order[bounds[q] : bounds[q + 1]]
+            med[q] = np.median(s_ab[mine[:: max(1, len(mine) // 2000)]], axis=0)
     return mean, med
 
 
@@ -673,9 +677,10 @@ def inside_depth(hull: np.ndarray, xy: np.ndarray) -> np.ndarray:
     area2 = np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
     if area2 < 0:
         normal = -normal
-    # one edge at a time: no (M, K) temporaries
-    out = np.full(len(xy), np.inf)
-    px, py = xy[:, 0], xy[:, 1]
-    for (vx, vy), (nx, ny) in zip(v, normal, strict=True):
-        np.minimum(out, (px - vx) * nx + (py - vy) * ny, out=out)
+    # (M, K) signed distances in chunks of at most ~1e6 (no large temporaries)
+    offset = (v * normal).sum(axis=1)
+    out = np.empty(len(xy))
+    rows = max(1, 1_000_000 // len(v))
+    for a in range(0, len(xy), rows):
+        out[a : a + rows] = (xy[a : a + rows] @ normal.T - offset).min(axis=1)
     return out
