@@ -48,7 +48,6 @@ Without a colour image the pass is not run: the colour test is part of every dec
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from ecgrasp.segment.passthrough import passthrough_mask
@@ -82,6 +81,8 @@ class _Cells:
 
 def _cells(points_table_m, depth_m, occupied, rgb, *, height_min_m, colour_sigmas, window_px):
     """The grid and the table's models (:class:`_Cells`), or None (too little table)."""
+    import cv2
+
     H, W = occupied.shape
     h2_, w2_ = H // 2, W // 2
     if h2_ < window_px or w2_ < window_px:
@@ -172,6 +173,8 @@ def _peeled_parts(
 ):
     """Flat parts of clusters lying on the table outside the footprint of the cluster's tall
     part: a marker touching a box, linked to it by the clustering. (cells, cluster id) list."""
+    import cv2
+
     h2_, w2_ = c.shape
     oy, ox = c.oy, c.ox
     r2 = np.ascontiguousarray(clusters[2 * oy : 2 * (oy + h2_) : 2, 2 * ox : 2 * (ox + w2_) : 2])
@@ -302,6 +305,8 @@ def _flat_groups(
     window_px,
 ):
     """Groups of free table-level cells standing out in height and colour: (cells, 0) list."""
+    import cv2
+
     h2, v2, occ2, table, d2 = c.h2, c.v2, c.occ2, c.table, c.d2
     h2_, w2_ = c.shape
     # free cells at table level: the table, and anything lying flat on it
