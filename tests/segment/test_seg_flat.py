@@ -3,14 +3,13 @@ a smoothed depth image, under the pass-through's threshold) are found where they
 height and in colour together; the table's own noise, a printed patch and the real frames'
 tables give nothing new."""
 
-import glob
-import json
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 from synth_scene import camera_pose
+from test_seg_realdata import GRASPNET, pcl, uois
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
@@ -132,21 +131,6 @@ UOIS_MARKERS = {
 }
 
 
-def _uois(i):
-    cp = json.loads((REAL / "uois" / "camera_params.json").read_text())
-    K = CameraIntrinsics(640, 480, cp["fx"], cp["fy"], cp["x_offset"], cp["y_offset"])
-    d = np.load(REAL / "uois" / f"image_{i:04d}.npy", allow_pickle=True).item()
-    return d["depth"].astype(np.float32) / 1000.0, K, d["rgb"]
-
-
-def _pcl(i):
-    p = sorted(glob.glob(str(REAL / "pcl-grabber" / "*_depth.tiff")))[i]
-    depth = cv2.imread(p, cv2.IMREAD_UNCHANGED).astype(np.float32) / 1000.0
-    bgr = cv2.imread(p.replace("_depth.tiff", "_rgb.tiff"), cv2.IMREAD_UNCHANGED)
-    K = CameraIntrinsics(640, 480, 525.0, 525.0, 320.0, 240.0)
-    return depth, K, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-
-
 def _graspnet(name):
     d = np.load(REAL / "6dof-graspnet" / f"{name}.npy", allow_pickle=True, encoding="latin1")
     d = d.item()
@@ -174,7 +158,7 @@ def _new_objects(depth, K, rgb):
 @real
 @pytest.mark.parametrize("i", range(9))
 def test_uois_markers_lying_flat_are_found_and_nothing_else(i):
-    res, new = _new_objects(*_uois(i))
+    res, new = _new_objects(*uois(i, rgb=True))
     boxes = UOIS_MARKERS.get(i, [])
     assert len(new) == len(boxes)
     for k in new:
@@ -196,26 +180,12 @@ def test_uois_markers_lying_flat_are_found_and_nothing_else(i):
 @real
 @pytest.mark.parametrize("i", range(3))
 def test_pcl_grabber_frames_get_no_flat_object(i):
-    _, new = _new_objects(*_pcl(i))
+    _, new = _new_objects(*pcl(i, rgb=True))
     assert new == []
 
 
 @real
-@pytest.mark.parametrize(
-    "name",
-    [
-        "cheezit",
-        "cylinder",
-        "green_bowl",
-        "mustard",
-        "pepper",
-        "red_mug",
-        "sugar",
-        "blue_mug",
-        "white_bowl",
-        "white_mug",
-    ],
-)
+@pytest.mark.parametrize("name", GRASPNET)
 def test_graspnet_frames_get_no_flat_object(name):
     _, new = _new_objects(*_graspnet(name))
     assert new == []
@@ -228,7 +198,7 @@ GREEN_MARKER_BOX = (556, 246, 624, 332)  # uois frame 6: the green marker at the
 @real
 @pytest.mark.parametrize("i", range(9))
 def test_uois_peel_cuts_the_green_marker_off_the_big_box_and_nothing_else(i):
-    depth, K, rgb = _uois(i)
+    depth, K, rgb = uois(i, rgb=True)
     base = segment_frame(depth, K, rng=0, rgb=rgb, params=NO_PEEL)
     res = segment_frame(depth, K, rng=0, rgb=rgb, params=PEEL)
     n = len(base.ids)
