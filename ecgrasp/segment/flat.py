@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.segment.convex import inside_depth
 from ecgrasp.segment.passthrough import passthrough_mask
 
 
@@ -242,16 +243,8 @@ def _peeled_parts(
         hull = cv2.convexHull(tall).reshape(-1, 2).astype(np.float64)
         if len(hull) < 3:
             continue
-        # outward unit normals of the hull's edges; a point's largest signed distance to the
-        # edges' lines is > 0 outside and at most its distance to the hull
-        e = np.roll(hull, -1, axis=0) - hull
-        nrm = np.stack([e[:, 1], -e[:, 0]], axis=1)
-        nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
-        if (((hull.mean(axis=0) - hull) * nrm).sum(axis=1) > 0).any():
-            nrm = -nrm
-        offs = (hull * nrm).sum(axis=1)
-        out = (X[lk, None] * nrm[:, 0] + Y[lk, None] * nrm[:, 1] - offs).max(axis=1)
-        far = out > outside_m
+        # more than outside_m past one of the hull's edges (at most the distance to it)
+        far = inside_depth(hull, np.stack([X[lk], Y[lk]], axis=1)) < -outside_m
         fy_, fx_ = iy[lk][far], ix[lk][far]
         marked[fy_, fx_] = 1
         owner[fy_, fx_] = k

@@ -164,7 +164,8 @@ def _objects_on_face(
     ``foot_from_m`` (default ``h_f``)."""
     import cv2
 
-    from ecgrasp.segment.touching import inside_depth, part_chroma
+    from ecgrasp.segment.convex import inside_depth
+    from ecgrasp.segment.touching import part_chroma
 
     pts = points
     # the faces on every 2nd row and column (normals from the points 2 pixels either side);
