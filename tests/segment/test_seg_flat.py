@@ -3,13 +3,11 @@ a smoothed depth image, under the pass-through's threshold) are found where they
 height and in colour together; the table's own noise, a printed patch and the real frames'
 tables give nothing new."""
 
-from pathlib import Path
-
 import cv2
 import numpy as np
 import pytest
 from synth_scene import camera_pose
-from test_seg_realdata import GRASPNET, pcl, uois
+from test_seg_realdata import GRASPNET, REAL, pcl, uois
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
@@ -121,7 +119,6 @@ def test_a_printed_patch_without_a_rise_gives_nothing(rng):
 
 # --- the real frames (../shared/realdata) --------------------------------------------------
 
-REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "realdata"
 real = pytest.mark.skipif(not REAL.is_dir(), reason="../shared/realdata not present")
 
 # uois frames with markers lying flat: the marker's image box (x0, y0, x1, y1), checked by eye
