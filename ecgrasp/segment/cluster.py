@@ -211,7 +211,7 @@ def relabel_by_size(
     order = order[np.argsort(-counts[order], kind="stable")]
     lut = np.zeros(len(counts), dtype=np.int32)
     lut[order] = np.arange(1, len(order) + 1, dtype=np.int32)
-    return lut[labels], counts[order]
+    return lut.take(labels), counts[order]  # (take: 2x faster than lut[labels])
 
 
 def _argsort_labels(lab: np.ndarray, n: int) -> np.ndarray:
@@ -261,7 +261,7 @@ def merge_by_roots(labels: np.ndarray, roots: np.ndarray) -> tuple[np.ndarray, i
     order = order[np.argsort(-sizes[order], kind="stable")]
     lut2 = np.zeros(n + 1, dtype=np.int32)
     lut2[order] = np.arange(1, len(order) + 1, dtype=np.int32)
-    return lut2[lut][labels], len(order)
+    return lut2[lut].take(labels), len(order)
 
 
 def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -293,22 +293,31 @@ class LabelRuns(NamedTuple):
     y: np.ndarray
     z: np.ndarray
     boxes: np.ndarray  # (n, 4) float64: xmin, ymin, xmax, ymax of each cluster
+    # what :meth:`top` and :meth:`hull_mm` found, kept for the next step that asks (the
+    # merge steps share one LabelRuns while the labels stay the same)
+    cache: dict
 
     def top(self, k: int) -> float:
         """97.5th percentile (by rank) of cluster k's heights, metres."""
-        z = self.z[self.bounds[k] : self.bounds[k + 1]]
-        kq = len(z) - 1 - int(0.025 * len(z))
-        return float(np.partition(z, kq)[kq])
+        key = ("top", k)
+        if key not in self.cache:
+            z = self.z[self.bounds[k] : self.bounds[k + 1]]
+            kq = len(z) - 1 - int(0.025 * len(z))
+            self.cache[key] = float(np.partition(z, kq)[kq])
+        return self.cache[key]
 
     def hull_mm(self, k: int, *, max_points: int = 4000) -> np.ndarray:
         """Convex hull of cluster k's (x, y) in millimetres ((K, 1, 2) float32, for cv2; of
         every s-th point of a cluster larger than ``max_points``: it lies within a point
-        spacing or two of the full one)."""
+        spacing or two of the full one). Do not write into it: it is cached."""
         import cv2
 
-        sl = slice(self.bounds[k], self.bounds[k + 1], max(1, -(-self.size(k) // max_points)))
-        xy = np.stack([self.x[sl], self.y[sl]], axis=1) * np.float32(1000.0)
-        return cv2.convexHull(xy)
+        key = ("hull", k, max_points)
+        if key not in self.cache:
+            sl = slice(self.bounds[k], self.bounds[k + 1], max(1, -(-self.size(k) // max_points)))
+            xy = np.stack([self.x[sl], self.y[sl]], axis=1) * np.float32(1000.0)
+            self.cache[key] = cv2.convexHull(xy)
+        return self.cache[key]
 
     def size(self, k: int) -> int:
         return int(self.bounds[k + 1] - self.bounds[k])
@@ -352,7 +361,7 @@ def label_runs(labels: np.ndarray, points_table: np.ndarray) -> LabelRuns | None
         np.maximum.reduceat(x, starts),
         np.maximum.reduceat(y, starts),
     ].astype(np.float64)
-    return LabelRuns(bounds, x, y, z, boxes)
+    return LabelRuns(bounds, x, y, z, boxes, {})
 
 
 def merge_overlapping(
@@ -360,6 +369,7 @@ def merge_overlapping(
     points_table: np.ndarray,
     *,
     min_overlap: float = 0.25,
+    runs: LabelRuns | None = None,
 ) -> tuple[np.ndarray, int]:
     """Merge clusters whose footprints overlap when projected vertically onto the table.
 
@@ -377,6 +387,9 @@ def merge_overlapping(
         Clusters 1..n (0 = none), numbered by decreasing size.
     points_table : ndarray, (H, W, 3) float
         Organized cloud in the table frame, metres.
+    runs : LabelRuns, optional
+        :func:`label_runs` of these very labels and points, when the caller has it (None: it
+        is computed here).
 
     Returns
     -------
@@ -386,7 +399,7 @@ def merge_overlapping(
     """
     import cv2
 
-    runs = label_runs(labels, points_table)
+    runs = runs if runs is not None else label_runs(labels, points_table)
     if runs is None:
         return labels.astype(np.int32), int(labels.max()) if labels.size else 0
     n = len(runs.boxes)
@@ -594,6 +607,7 @@ def merge_rims(
     radius_range_m: tuple[float, float] = (0.015, 0.2),
     min_arc_rad: float = np.radians(60.0),
     min_apart_rad: float = np.radians(120.0),
+    runs: LabelRuns | None = None,
 ) -> tuple[np.ndarray, int]:
     """Merge the two halves of a hollow object (bowl, mug) cut apart by its rim.
 
@@ -619,6 +633,9 @@ def merge_rims(
         Clusters 1..n (0 = none).
     points_table : ndarray, (H, W, 3) float
         Organized cloud in the table frame, metres.
+    runs : LabelRuns, optional
+        :func:`label_runs` of these very labels and points, when the caller has it (None: it
+        is computed here).
 
     Returns
     -------
@@ -629,16 +646,11 @@ def merge_rims(
     n = int(labels.max()) if labels.size else 0
     if n < 2:
         return labels.astype(np.int32), n
-    runs = label_runs(labels, points_table)
+    runs = runs if runs is not None else label_runs(labels, points_table)
     if runs is None:
         return labels.astype(np.int32), n
     bounds, xs, ys, zs = runs.bounds, runs.x, runs.y, runs.z
-    tops = np.full(n, np.nan)
-
-    def top_of(k: int) -> float:
-        if np.isnan(tops[k]):
-            tops[k] = runs.top(k)
-        return float(tops[k])
+    top_of = runs.top
 
     groups = UnionFind(n)
 
@@ -992,4 +1004,4 @@ def merge_fragments(
     keep = keep[np.argsort(-sizes[keep], kind="stable")]
     lut = np.zeros(n + 1, dtype=np.int32)
     lut[keep] = np.arange(1, len(keep) + 1, dtype=np.int32)
-    return lut[merged], len(keep)
+    return lut.take(merged), len(keep)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.segment.cluster import UnionFind, label_runs, merge_by_roots
+from ecgrasp.segment.cluster import LabelRuns, UnionFind, label_runs, merge_by_roots
 
 
 def merge_occluded(
@@ -40,6 +40,7 @@ def merge_occluded(
     max_hull_points: int = 4000,
     min_observed: float = 0.5,
     min_anchor_points: int = 160,
+    runs: LabelRuns | None = None,
 ) -> tuple[np.ndarray, int]:
     """Merge clusters that are the visible parts of one object.
 
@@ -72,6 +73,9 @@ def merge_occluded(
         Intrinsics of the depth image, pixels.
     origin_px : (int, int)
         (row, column) of the window's first pixel in the whole image.
+    runs : LabelRuns, optional
+        :func:`label_runs` of these very labels and points, when the caller has it (None: it
+        is computed here).
 
     Returns
     -------
@@ -81,7 +85,7 @@ def merge_occluded(
     """
     import cv2
 
-    runs = label_runs(labels, points_table)
+    runs = runs if runs is not None else label_runs(labels, points_table)
     if runs is None:
         return labels.astype(np.int32), int(labels.max()) if labels.size else 0
     bounds, boxes = runs.bounds, runs.boxes

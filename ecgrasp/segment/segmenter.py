@@ -11,8 +11,10 @@ import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.segment.cluster import (
+    LabelRuns,
     flying_pixels,
     grid_components,
+    label_runs,
     merge_fragments,
     merge_overlapping,
     merge_rims,
@@ -441,12 +443,11 @@ def segment_frame(
     rest, _ = relabel_by_size(
         comps, min_points=p.min_cluster_points, max_points=p.max_cluster_points
     )
-    if p.merge_overlap > 0:
-        rest, _ = merge_overlapping(rest, pts_table, min_overlap=p.merge_overlap)
     touching = rgb is not None and p.split_touching_area_m2 > 0
     stacked = rgb is not None and p.split_stacked_face_m2 > 0
     if rest.any() and (
-        touching
+        p.merge_overlap > 0
+        or touching
         or stacked
         or p.merge_rims
         or p.merge_fragments_area_m2 > 0
@@ -462,10 +463,21 @@ def segment_frame(
         )
         sub = rest[box]
         pts_box = pts_table[box]
+        # the merge steps share one label_runs() while the labels stay the same
+        runs = label_runs(sub, pts_box)
+
+        def runs_of(new: np.ndarray, old: np.ndarray) -> LabelRuns | None:
+            return runs if np.array_equal(new, old) else label_runs(new, pts_box)
+
+        if p.merge_overlap > 0:
+            before = sub
+            sub, _ = merge_overlapping(sub, pts_box, min_overlap=p.merge_overlap, runs=runs)
+            runs = runs_of(sub, before)
         depth_box = pts_cam[..., 2][box]
         mixed_box = None
         if p.split_bridged_gap_m > 0 and not p.drop_flying_pixels:
             mixed_box = flying_pixels(depth_box)
+            before = sub
             sub, _ = split_bridged(
                 sub,
                 pts_box,
@@ -478,12 +490,16 @@ def segment_frame(
                 spacing_factor=p.cluster_spacing_factor,
                 min_tolerance_m=p.cluster_tolerance_min_m,
             )
+            runs = runs_of(sub, before)
         # after the cut: the two halves of a hollow object stand apart, but on one rim
         if p.merge_rims:
-            sub, _ = merge_rims(sub, pts_box)
+            before = sub
+            sub, _ = merge_rims(sub, pts_box, runs=runs)
+            runs = runs_of(sub, before)
         if p.merge_fragments_area_m2 > 0:
             if mixed_box is None:
                 mixed_box = flying_pixels(depth_box)
+            before = sub
             sub, _ = merge_fragments(
                 sub,
                 pts_box,
@@ -494,6 +510,7 @@ def segment_frame(
                 max_area_m2=p.merge_fragments_area_m2,
                 min_spacing_m=0.9 * p.cluster_tolerance_m / p.cluster_spacing_factor,
             )
+            runs = runs_of(sub, before)
         if p.merge_occluded_max_seen > 0:
             sub, _ = merge_occluded(
                 sub,
@@ -506,6 +523,7 @@ def segment_frame(
                 cy=intrinsics.cy,
                 origin_px=(box[0].start, box[1].start),
                 max_seen_through=p.merge_occluded_max_seen,
+                runs=runs,
             )
         if touching:
             t_touch = time.perf_counter()
@@ -564,7 +582,7 @@ def segment_frame(
             ok &= area[1:] >= p.min_cluster_area_m2
         lut = np.zeros(n_rest + 1, dtype=np.int32)
         lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
-        rest = lut[rest]
+        rest = lut.take(rest)
         n_rest = int(ok.sum())
     if rgb is not None and p.flat_min_area_m2 > 0:
         t_flat = time.perf_counter()

@@ -317,7 +317,7 @@ def _cores(
         return cell.astype(np.int32), 1
     lut = np.zeros(n_core, dtype=np.int32)
     lut[big] = np.arange(1, len(big) + 1, dtype=np.int32)
-    return _grow(lut[core_lab], cell), len(big)
+    return _grow(lut.take(core_lab), cell), len(big)
 
 
 def _cell_colour_points(
@@ -536,7 +536,7 @@ def _join_parts(
     _, dense = np.unique(roots, return_inverse=True)
     lut = np.zeros(n + 1, dtype=np.int32)
     lut[1:] = dense + 1
-    return lut[parts]
+    return lut.take(parts)
 
 
 def _keep_inner_objects_apart(
