@@ -788,9 +788,10 @@ def split_bridged(
         )
         quick = screened[labels] & ~flying & same & ~step
         mq, cq = cv2.connectedComponents(quick.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
-        sq = np.bincount(cq.ravel(), minlength=mq)
+        cq_quick = cq[quick]
+        sq = np.bincount(cq_quick, minlength=mq)  # (the background's count is not needed)
         oq = np.zeros(mq, dtype=np.int64)
-        oq[cq[quick]] = labels[quick]
+        oq[cq_quick] = labels[quick]
         bigq = np.flatnonzero(sq >= 2 * min_points)
         bigq = bigq[bigq > 0]
         cand &= ~screened | (np.bincount(oq[bigq], minlength=n + 1)[: n + 1] >= 2)
@@ -820,11 +821,22 @@ def split_bridged(
         sub = np.where(mine_box, sub_all[bs], 0)
         px, py = points_table[bs][..., 0], points_table[bs][..., 1]
         xy = [np.c_[px[sub == j], py[sub == j]] for j in big]
-        trees = [cKDTree(q) for q in xy]
+        lo = np.array([q.min(axis=0) for q in xy])
+        hi = np.array([q.max(axis=0) for q in xy])
         parts = UnionFind(len(big))
         for a in range(len(big)):
             for b in range(a + 1, len(big)):
-                d, _ = trees[a].query(xy[b], k=1, distance_upper_bound=min_gap_m)
+                # (only two groups whose boxes come within the gap, and only the points of
+                # each within the gap of the other's box, can hold two points that close)
+                if parts.root(a) == parts.root(b) or np.any(
+                    (lo[b] - hi[a] >= min_gap_m) | (lo[a] - hi[b] >= min_gap_m)
+                ):
+                    continue
+                near_a = xy[a][np.all((xy[a] > lo[b] - min_gap_m) & (xy[a] < hi[b] + min_gap_m), 1)]
+                near_b = xy[b][np.all((xy[b] > lo[a] - min_gap_m) & (xy[b] < hi[a] + min_gap_m), 1)]
+                if not len(near_a) or not len(near_b):
+                    continue
+                d, _ = cKDTree(near_a).query(near_b, k=1, distance_upper_bound=min_gap_m)
                 if np.isfinite(d).any():
                     parts.union(a, b)
         roots = parts.roots()
