@@ -163,7 +163,7 @@ def _link_components(
     n = int(np.count_nonzero(reps))
     rank = np.zeros(n_runs + 1, dtype=np.int32)
     rank[1:][reps] = np.arange(1, n + 1, dtype=np.int32)
-    return rank[root][run], n
+    return rank[root].take(run), n
 
 
 def _join_labels(k: int, pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
@@ -786,7 +786,7 @@ def split_bridged(
         same = (cv2.dilate(lab_f, k3) == lab_f) & (
             cv2.erode(np.where(labels > 0, lab_f, np.float32(n + 1)), k3) == lab_f
         )
-        quick = screened[labels] & ~flying & same & ~step
+        quick = screened.take(labels) & ~flying & same & ~step
         mq, cq = cv2.connectedComponents(quick.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
         cq_quick = cq[quick]
         sq = np.bincount(cq_quick, minlength=mq)  # (the background's count is not needed)
@@ -797,7 +797,7 @@ def split_bridged(
         cand &= ~screened | (np.bincount(oq[bigq], minlength=n + 1)[: n + 1] >= 2)
     if not cand.any():
         return out, n
-    sub_all, m_all = grid_components(points_table, cand[labels] & ~flying, **component_kw)
+    sub_all, m_all = grid_components(points_table, cand.take(labels) & ~flying, **component_kw)
     if m_all <= n:
         return out, n
     sizes_all = np.bincount(sub_all.ravel(), minlength=m_all + 1)
@@ -1009,7 +1009,7 @@ def merge_fragments(
         return labels, n
     while np.any(parent[parent] != parent):  # a fragment merged into one merged itself
         parent = parent[parent]
-    merged = parent[labels]
+    merged = parent.take(labels)
     sizes = np.bincount(merged.ravel(), minlength=n + 1)
     sizes[0] = 0
     keep = np.flatnonzero(sizes)

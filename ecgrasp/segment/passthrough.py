@@ -81,7 +81,7 @@ def table_hull(
             area = stats[1:, cv2.CC_STAT_AREA]
             keep = np.zeros(n, dtype=np.uint8)
             keep[1:] = area >= min_share * area.max()
-            m = keep[lab]
+            m = keep.take(lab)
     step = max(1, stride // half)
     sub = np.ascontiguousarray(m[::step, ::step])
     # the mask's border pixels only: an inner pixel is no hull vertex (the image of the

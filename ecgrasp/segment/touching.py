@@ -373,7 +373,7 @@ def _grow(seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
     seed_vals = seeds.ravel()[free.ravel() == 0]
     lut = np.zeros(len(seed_vals) + 1, dtype=np.int32)
     lut[1:] = seed_vals
-    return np.where(mask, lut[idx], 0)
+    return np.where(mask, lut.take(idx), 0)
 
 
 def part_chroma(
