@@ -23,6 +23,7 @@ from ecgrasp.segment.cluster import (
     sparse_clusters,
     split_bridged,
 )
+from ecgrasp.segment.dark import dark_objects
 from ecgrasp.segment.detected import assign_detections
 from ecgrasp.segment.flat import flat_objects
 from ecgrasp.segment.occlusion import merge_occluded
@@ -103,6 +104,11 @@ class SegmentParams:
     # footprint of its part above 1.5 cm (a marker touching a box) is cut off as an object of
     # its own (1-2.5 ms more per uois frame); 0 disables it
     flat_peel_m: float = 0.015
+    # with a registered colour image: a region darker than this share of the table's
+    # luminance that holds readings well above the table no object took is a dark object
+    # (a black object under a time-of-flight camera returns few readings; ecgrasp/segment/
+    # dark.py); 0 disables it
+    dark_max_luma_ratio: float = 0.4
 
 
 @dataclass
@@ -564,6 +570,21 @@ def segment_frame(
             sel_sparse = sparse > 0
             rest[sel_sparse] = sparse[sel_sparse] + n_rest
             n_rest += n_sparse
+    if rgb is not None and p.dark_max_luma_ratio > 0:
+        t_dark = time.perf_counter()
+        dark, n_dark = dark_objects(
+            rest if next_id == 1 else np.maximum(labels, rest),  # (no detections: rest)
+            pts_table,
+            keep & (labels == 0) & (rest == 0),
+            np.asarray(rgb),
+            on_table,
+            max_luma_ratio=p.dark_max_luma_ratio,
+        )
+        if n_dark:
+            sel_dark = dark > 0
+            rest[sel_dark] = dark[sel_dark] + n_rest
+            n_rest += n_dark
+        timings["dark"] = _ms(t_dark)
     if n_rest:
         ok = np.ones(n_rest, dtype=bool)
         sel = rest > 0

@@ -1,0 +1,162 @@
+"""Dark objects: a black object under a time-of-flight camera returns few depth readings.
+
+A black surface reflects too little of the camera's infrared for most of its pixels to get a
+depth reading (7-20 % of them have one on the simulated Kinect v2), and those few are noisy.
+The grid clustering links no two of them, and the sparse pass
+(:func:`ecgrasp.segment.cluster.sparse_clusters`) drops their group when it comes within a
+centimetre of a neighbour's footprint. The colour image still shows the object whole: a grey
+region far darker than the table. Each such region that holds enough readings well above
+the table, which no object took, is an object; its readings are its points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def dark_objects(
+    labels: np.ndarray,
+    points_table_m: np.ndarray,
+    leftover: np.ndarray,
+    rgb: np.ndarray,
+    table_px: np.ndarray,
+    *,
+    max_luma_ratio: float = 0.4,
+    min_region_px: int = 150,
+    min_readings: int = 20,
+    high_m: float = 0.02,
+    min_high_share: float = 0.5,
+    max_read_share: float = 0.35,
+    max_chroma: float = 6.0,
+    near_px: int = 3,
+    near_m: float = 0.02,
+    max_dark_neighbour_share: float = 0.5,
+    window_margin_px: int = 48,
+    sample_stride: int = 4,
+) -> tuple[np.ndarray, int]:
+    """New objects on the depth readings of dark image regions that no object took.
+
+    A region is an 8-connected set of free pixels (no object's) darker than
+    ``max_luma_ratio`` x the table's median luminance (8-bit grey), within the window of
+    the dark readings ``high_m`` above the table (``window_margin_px`` around them). It is an
+    object when all of these hold:
+
+    - it has at least ``min_region_px`` pixels;
+    - it holds at least ``min_readings`` leftover readings, at least ``min_high_share`` of
+      them ``high_m`` or more above the table (a shadow's readings lie on the table);
+    - at most ``max_read_share`` of its pixels have a reading (a black surface returns few;
+      the shaded face of a bright object most);
+    - its mean CIELAB chroma is at most ``max_chroma`` (black is grey; a shaded face keeps
+      its object's hue).
+
+    A region is left alone when more than ``max_dark_neighbour_share`` of the object pixels
+    along its border belong to objects that are dark themselves (mean luminance under the
+    threshold): it is the unread part of an object found (most of a black object may read).
+    Readings within ``near_m`` in 3-D of an object's pixel that lies within ``near_px`` of
+    the region's readings in the image are that object's fringe (a bright object's shaded
+    side): they neither count nor join the new object.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Objects found so far (0 = none).
+    points_table_m : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    leftover : ndarray, (H, W) bool
+        Pass-through pixels (readings in the height band and the workspace) no object took.
+    rgb : ndarray, (H, W, 3) uint8
+        Registered colour image (RGB order).
+    table_px : ndarray, (H, W) bool
+        Pixels on the table plane: the median luminance of every ``sample_stride``-th is the
+        table's.
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        New objects 1..k on their readings (0 elsewhere).
+    k : int
+    """
+    import cv2
+
+    h, w = labels.shape
+    out = np.zeros((h, w), dtype=np.int32)
+    tab = table_px.ravel()[::sample_stride]
+    if not leftover.any() or not tab.any():
+        return out, 0
+    grey = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2GRAY)
+    # the table's (lower) median grey level, from its histogram
+    hist = np.cumsum(np.bincount(grey.ravel()[::sample_stride][tab], minlength=256))
+    thr = max_luma_ratio * float(np.searchsorted(hist, (hist[-1] + 1) // 2))
+    z = points_table_m[..., 2]
+    with np.errstate(invalid="ignore"):
+        seeds = leftover & (grey < thr) & (z >= high_m)
+    if np.count_nonzero(seeds) < min_high_share * min_readings:
+        return out, 0
+    # the window of the dark readings well above the table
+    rows, cols = np.flatnonzero(seeds.any(axis=1)), np.flatnonzero(seeds.any(axis=0))
+    r0, r1 = max(rows[0] - window_margin_px, 0), min(rows[-1] + window_margin_px + 1, h)
+    c0, c1 = max(cols[0] - window_margin_px, 0), min(cols[-1] + window_margin_px + 1, w)
+    lab = np.asarray(labels)[r0:r1, c0:c1]
+    pts = points_table_m[r0:r1, c0:c1]
+    dark = (grey[r0:r1, c0:c1] < thr) & (lab == 0)
+    n, comp, stats, _ = cv2.connectedComponentsWithStats(
+        dark.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S
+    )
+    area = stats[:, cv2.CC_STAT_AREA]
+    sel = leftover[r0:r1, c0:c1] & dark
+    with np.errstate(invalid="ignore"):
+        n_high = np.bincount(comp[sel & (pts[..., 2] >= high_m)], minlength=n)
+    cand = (area >= min_region_px) & (n_high >= min_high_share * min_readings)
+    cand[0] = False
+    if not cand.any():
+        return out, 0
+    sel &= cand.take(comp)
+    # an object's fringe: its shaded side reads in the dark region next to it
+    hh, ww = lab.shape
+    kernel = np.ones((2 * near_px + 1, 2 * near_px + 1), np.uint8)
+    obj_near = (cv2.dilate(sel.astype(np.uint8), kernel) > 0) & (lab > 0)
+    obj_near &= np.isfinite(pts[..., 2])
+    rr, cc = np.nonzero(sel & (cv2.dilate(obj_near.astype(np.uint8), kernel) > 0))
+    fringe = np.zeros(len(rr), dtype=bool)
+    if len(rr):
+        from scipy.spatial import cKDTree
+
+        d, _ = cKDTree(pts[obj_near]).query(pts[rr, cc], k=1, distance_upper_bound=near_m)
+        fringe = np.isfinite(d)
+    sel[rr[fringe], cc[fringe]] = False
+    k_sel = comp[sel]
+    readings = np.bincount(k_sel, minlength=n)
+    high = np.bincount(k_sel, weights=(pts[..., 2][sel] >= high_m).astype(np.float64), minlength=n)
+    good = cand & (readings >= min_readings) & (high >= min_high_share * np.maximum(readings, 1))
+    valid_dark = np.isfinite(pts[..., 2]) & dark
+    good &= np.bincount(comp[valid_dark], minlength=n) <= max_read_share * area
+    # objects found dark (most of a black object may read, and its cluster be found; a
+    # bright object's shaded side): a region along one is its unread part, not a new object
+    n_lab = int(lab.max())
+    obj = lab > 0
+    luma = np.bincount(lab[obj], weights=grey[r0:r1, c0:c1][obj], minlength=n_lab + 1)
+    dark_obj = luma < thr * np.maximum(np.bincount(lab[obj], minlength=n_lab + 1), 1)
+    dark_obj[0] = False
+    for j in np.flatnonzero(good):
+        x, y, bw, bh = stats[j, :4]
+        ya, yb, xa, xb = max(y - 1, 0), min(y + bh + 1, hh), max(x - 1, 0), min(x + bw + 1, ww)
+        mine = (comp[ya:yb, xa:xb] == j).astype(np.uint8)
+        ring = cv2.dilate(mine, np.ones((3, 3), np.uint8)) > mine
+        nb = lab[ya:yb, xa:xb][ring]
+        nb = nb[nb > 0]
+        if len(nb) and dark_obj.take(nb).mean() > max_dark_neighbour_share:
+            good[j] = False
+    for j in np.flatnonzero(good):
+        # mean chroma (8-bit CIELAB: a and b are offset by 128) of the region's pixels
+        x, y, bw, bh = stats[j, :4]
+        mine = comp[y : y + bh, x : x + bw] == j
+        px = rgb[r0 + y : r0 + y + bh, c0 + x : c0 + x + bw][mine]
+        ab = cv2.cvtColor(px.reshape(-1, 1, 3), cv2.COLOR_RGB2LAB)[:, 0, 1:].astype(np.float64)
+        if np.hypot(*(ab.mean(axis=0) - 128.0)) > max_chroma:
+            good[j] = False
+    if not good.any():
+        return out, 0
+    lut = np.zeros(n, dtype=np.int32)
+    lut[good] = np.arange(1, int(good.sum()) + 1, dtype=np.int32)
+    out[r0:r1, c0:c1][sel] = lut.take(k_sel)
+    return out, int(good.sum())
