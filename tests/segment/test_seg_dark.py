@@ -1,11 +1,11 @@
 """dark_objects: a black object under a time-of-flight camera returns few, scattered depth
 readings, which no clustering links; its dark, grey image region with readings well above the
 table is an object. Shadows, shaded faces of bright objects, the unread part of an object found
-and its fringe are not."""
+and its fringe are not; the real uois and pcl-grabber frames are unchanged."""
 
 import numpy as np
 import pytest
-from test_seg_realdata import uois
+from test_seg_realdata import pcl, uois
 
 from ecgrasp.segment.dark import dark_objects
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
@@ -140,9 +140,10 @@ def test_a_simulated_black_box_is_found_only_with_the_dark_pass():
     assert len(with_pass.ids) == len(without.ids) + 1
 
 
-@pytest.mark.parametrize("i", range(9))
-def test_the_real_uois_frames_are_unchanged(i):
-    d, K, rgb = uois(i, rgb=True)
+@pytest.mark.parametrize("frame", [("uois", i) for i in range(9)] + [("pcl", i) for i in range(3)])
+def test_the_real_frames_are_unchanged(frame):
+    name, i = frame
+    d, K, rgb = (uois if name == "uois" else pcl)(i, rgb=True)
     a = segment_frame(d, K, rng=0, rgb=rgb)
     b = segment_frame(d, K, rng=0, rgb=rgb, params=OFF)
     assert np.array_equal(a.labels, b.labels)
