@@ -573,7 +573,8 @@ def segment_frame(
     if rgb is not None and p.dark_max_luma_ratio > 0:
         t_dark = time.perf_counter()
         dark, n_dark = dark_objects(
-            rest if next_id == 1 else np.maximum(labels, rest),  # (no detections: rest)
+            # every object found, each its own id (no detections: the clusters)
+            rest if next_id == 1 else np.where(rest > 0, rest + (next_id - 1), labels),
             pts_table,
             keep & (labels == 0) & (rest == 0),
             np.asarray(rgb),
