@@ -19,6 +19,7 @@ choice is the same in every frame and the footprint never shrinks.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,20 +141,34 @@ def rectangle_corners(center_xy: np.ndarray, yaw_rad: float, length: float, widt
     return center_xy[None, :] + local @ R.T
 
 
+def _kth(a: np.ndarray, k: int) -> float:
+    """``np.partition(a, k)[k]``, the k-th smallest value of ``a`` (N,) (exact: a selection).
+
+    Asks for a pair of order statistics: numpy's partition for one ``kth`` is several times
+    slower than its partition for a sequence of them (120 vs 35 us on 20 000 points)."""
+    n = len(a)
+    if n < 2:
+        return float(np.partition(a, k)[k])
+    pair = (k, k + 1) if k + 1 < n else (k - 1, k)
+    return float(np.partition(a, pair)[k])
+
+
 def _upper_quantile(z: np.ndarray, share: float) -> float:
     """The value with ``share`` of ``z`` above it (np.partition: O(N), unlike np.quantile)."""
-    k = len(z) - 1 - int(share * len(z))
-    return float(np.partition(z, k)[k])
+    return _kth(z, len(z) - 1 - int(share * len(z)))
 
 
-def _extents(xy: np.ndarray, yaw: float, trim: float) -> tuple[float, float, float, float]:
-    """Trimmed extents (u0, u1, v0, v1) of points along the axes at ``yaw``."""
+def _extents(
+    x: np.ndarray, y: np.ndarray, yaw: float, trim: float
+) -> tuple[float, float, float, float]:
+    """Trimmed extents (u0, u1, v0, v1) of points (their x, y columns, (N,) each) along the
+    axes at ``yaw``."""
     c, s = np.cos(yaw), np.sin(yaw)
-    u = xy[:, 0] * c + xy[:, 1] * s
-    v = xy[:, 1] * c - xy[:, 0] * s
-    if trim > 0 and len(xy) >= 20:
-        k = int(trim * len(xy))
-        n = len(xy)
+    u = x * c + y * s
+    v = y * c - x * s
+    if trim > 0 and len(x) >= 20:
+        k = int(trim * len(x))
+        n = len(x)
         pu = np.partition(u, (k, n - 1 - k))
         pv = np.partition(v, (k, n - 1 - k))
         return float(pu[k]), float(pu[n - 1 - k]), float(pv[k]), float(pv[n - 1 - k])
@@ -170,6 +185,197 @@ def _sphere_fit(p: np.ndarray) -> tuple[np.ndarray, float]:
     return c + q0, float(np.sqrt(max(sol[3] + c @ c, 0.0)))
 
 
+def _sphere_normal_equations(
+    cols: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """Normal equations of the algebraic sphere fit through points given by their x, y, z
+    columns ((N,) each, contiguous for speed): ``G`` (4, 4), ``h`` (4,), ``|b|`` and the
+    centring mean ``mu`` (3,).
+
+    With q = p - mu and b = |q|^2, the sphere |p - c|^2 = r^2 reads A (c - mu, r^2 - |c - mu|^2)
+    = b with A = [2 q, 1] (N, 4); ``G`` = AᵀA, ``h`` = Aᵀb. The dot products are BLAS ``ddot``
+    calls on the columns (a few microseconds each; any summation order is within the error
+    bound that :func:`_spheres_surely_rejected` allows for).
+    """
+    n = len(cols[0])
+    mu = np.array([float(c.sum()) for c in cols]) / n
+    q = [c - m for c, m in zip(cols, mu, strict=True)]
+    b = q[0] * q[0]
+    b += q[1] * q[1]
+    b += q[2] * q[2]
+    G = np.empty((4, 4))
+    h = np.empty(4)
+    for i in range(3):
+        for j in range(i, 3):
+            G[i, j] = G[j, i] = 4.0 * float(q[i] @ q[j])
+        G[i, 3] = G[3, i] = 2.0 * float(q[i].sum())
+        h[i] = 2.0 * float(q[i] @ b)
+    G[3, 3] = n
+    h[3] = float(b.sum())
+    return G, h, float(np.sqrt(b @ b)), mu
+
+
+def _sphere_screen(
+    G: np.ndarray,
+    h: np.ndarray,
+    b_norm: np.ndarray,
+    n: np.ndarray,
+    mu: np.ndarray,
+    top_m: np.ndarray,
+    *,
+    max_center_offset: float,
+    max_height_diff: float,
+    max_radius_m: float,
+) -> dict[str, np.ndarray]:
+    """The sphere fits of K point sets from their normal equations (see
+    :func:`_sphere_normal_equations`: ``G`` (K, 4, 4), ``h`` (K, 4), ``b_norm`` (K,), point
+    counts ``n`` (K,), centring means ``mu`` (K, 3)), with bounds on their distance to the
+    least-squares fits, and whether those certainly fail the radius, centre-height and
+    diameter tests of :func:`sphere_footprint` for heights ``top_m`` (K,).
+
+    The bounds hold only where the normal equations are well conditioned (``decided``); there,
+    the least-squares centre is within ``dc`` of ``center`` and its radius within
+    [``r_lo``, ``r_hi``], and ``rejected`` says that every test fails by more than those
+    bounds, so that the decision is the exact fit's. One stacked ``eigvalsh`` and ``solve``
+    for all K.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``decided``, ``rejected`` (K,) bool; ``center`` (K, 3), ``r0``, ``r_lo``, ``r_hi``,
+        ``dc`` (K,) float (NaN where not decided).
+    """
+    k_all = len(G)
+    out = {
+        "decided": np.zeros(k_all, dtype=bool),
+        "rejected": np.zeros(k_all, dtype=bool),
+        "center": np.full((k_all, 3), np.nan),
+        **{key: np.full(k_all, np.nan) for key in ("r0", "r_lo", "r_hi", "dc")},
+    }
+    if k_all == 0:
+        return out
+    finite = np.isfinite(G).all(axis=(1, 2)) & np.isfinite(h).all(axis=1)
+    idx = np.flatnonzero(finite)
+    if len(idx) == 0:
+        return out
+    w = np.linalg.eigvalsh(G[idx])
+    ok = np.isfinite(w).all(axis=1) & (w[:, 0] > 0) & (w[:, -1] <= 1e8 * w[:, 0])
+    idx, w = idx[ok], w[ok]
+    if len(idx) == 0:
+        return out
+    try:
+        sol = np.linalg.solve(G[idx], h[idx][:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:  # pragma: no cover - a well-conditioned G is not singular
+        return out
+    with np.errstate(all="ignore"):
+        norm_x = np.sqrt((sol * sol).sum(axis=1))
+        # forward error of the normal equations with their residual term, kappa(A)^2 n eps
+        # (2 + |b| / (|A| |x|)), times 10 (that also covers lstsq's own, smaller, error)
+        kappa2 = w[:, -1] / w[:, 0]
+        rel = 10.0 * kappa2 * n[idx] * np.finfo(np.float64).eps
+        rel *= 2.0 + b_norm[idx] / (np.sqrt(w[:, -1]) * norm_x)
+        dc = rel * norm_x
+        c = sol[:, :3]
+        r2 = sol[:, 3] + (c * c).sum(axis=1)
+        e2 = dc + 2.0 * np.sqrt((c * c).sum(axis=1)) * dc + dc * dc
+        r0 = np.sqrt(np.maximum(r2, 0.0))
+        r_lo = np.sqrt(np.maximum(r2 - e2, 0.0))
+        r_hi = np.sqrt(np.maximum(r2 + e2, 0.0))
+        dr = np.maximum(r_hi - r0, r0 - r_lo)
+        cz = c[:, 2] + mu[idx, 2]
+        top = top_m[idx]
+        fails = (
+            (r_lo > max_radius_m)
+            | (r_hi <= 0.0)
+            | (np.abs(cz - r0) - dc - dr > max_center_offset * r_hi)
+            | (np.abs(2.0 * r0 - top) - 2.0 * dr > max_height_diff * top)
+        )
+        decided = np.isfinite(norm_x) & (norm_x != 0) & (dc < 1e-4)
+    idx, d = idx[decided], decided
+    out["decided"][idx] = True
+    out["rejected"][idx] = fails[d]
+    out["center"][idx] = c[d] + mu[idx]
+    for key, v in (("r0", r0), ("r_lo", r_lo), ("r_hi", r_hi), ("dc", dc)):
+        out[key][idx] = v[d]
+    return out
+
+
+def _sphere_shape_surely_rejected(
+    cols: tuple[np.ndarray, np.ndarray, np.ndarray],
+    center: np.ndarray,
+    r0: float,
+    r_lo: float,
+    r_hi: float,
+    dc: float,
+    *,
+    max_residual: float,
+    min_span_rad: float,
+) -> bool:
+    """Whether the exact sphere fit of points (their x, y, z columns (N,)) certainly fails the
+    residual or the angular-span test of :func:`sphere_footprint`, given a fit ``center``
+    (3,), ``r0`` whose least-squares fit is within ``dc`` of the centre and within
+    [``r_lo``, ``r_hi``] of the radius (see :func:`_sphere_screen`).
+
+    Every point's radial residual moves by at most ``dc`` + the radius bound between the two
+    fits, so does every order statistic of them, and the lower median is at most the median;
+    seen from a centre ``dc`` away, every point's direction turns by at most
+    asin(dc / (its distance - dc)), and points inside a sector of angle w span at most w.
+    """
+    x, y, z = cols
+    dx, dy = x - center[0], y - center[1]
+    rho2 = dx * dx
+    rho2 += dy * dy
+    dz = z - center[2]
+    d = dz * dz
+    d += rho2
+    np.sqrt(d, out=d)
+    # rounding of the residuals here and in the exact test: far below a micron
+    slack = 1e-12 + 16.0 * np.finfo(np.float64).eps * (float(d.max()) + r_hi)
+    d -= r0
+    np.abs(d, out=d)
+    lower_median = _kth(d, (len(x) - 1) // 2)
+    dr = max(r_hi - r0, r0 - r_lo)
+    if lower_median - (dc + dr) - slack > max_residual * r_hi:
+        return True
+    # a sector holding every point's direction, around the direction of their mean
+    ax, ay = float(dx.mean()), float(dy.mean())
+    if ax == 0.0 and ay == 0.0:
+        return False
+    rho_min = float(np.sqrt(rho2.min()))
+    if not rho_min > 4.0 * dc:
+        return False
+    turn = float(np.arcsin(dc / (rho_min - dc)))
+    phi = np.arctan2(dy * ax - dx * ay, dx * ax + dy * ay)
+    width = float(phi.max() - phi.min())
+    return width + 2.0 * turn + 1e-9 < min_span_rad
+
+
+def _spheres_surely_rejected(
+    G: np.ndarray,
+    h: np.ndarray,
+    b_norm: np.ndarray,
+    n: np.ndarray,
+    mu: np.ndarray,
+    top_m: np.ndarray,
+    *,
+    max_center_offset: float,
+    max_height_diff: float,
+    max_radius_m: float,
+) -> np.ndarray:
+    """(K,) bool: ``rejected`` of :func:`_sphere_screen`."""
+    return _sphere_screen(
+        G,
+        h,
+        b_norm,
+        n,
+        mu,
+        top_m,
+        max_center_offset=max_center_offset,
+        max_height_diff=max_height_diff,
+        max_radius_m=max_radius_m,
+    )["rejected"]
+
+
 def _sphere_surely_rejected(
     cols: tuple[np.ndarray, np.ndarray, np.ndarray],
     top_m: float,
@@ -180,60 +386,21 @@ def _sphere_surely_rejected(
 ) -> bool:
     """Whether the least-squares sphere through points (their x, y, z columns, (N,) each)
     certainly fails the radius, centre-height and diameter tests of :func:`sphere_footprint`
-    (False: not certain).
-
-    Decided from the normal equations (dot products of the columns by ``einsum``, which does
-    not wake BLAS threads, and a 4x4 solve: several times cheaper than :func:`_sphere_fit`'s
-    ``lstsq``), only when they are well conditioned and every test fails by far more than a
-    bound on the difference between their solution and the least-squares one, so that the
-    decision is the exact fit's.
+    (False: not certain); :func:`_spheres_surely_rejected` for one point set.
     """
-    n = len(cols[0])
-    mu = np.array([c.sum() for c in cols]) / n
-    q = [c - m for c, m in zip(cols, mu, strict=True)]
-    b = q[0] * q[0]
-    b += q[1] * q[1]
-    b += q[2] * q[2]
-    # A = [2 q, 1] (n, 4), the sphere |p - c|^2 = r^2 as A (c - mu, r^2 - |c - mu|^2) = b
-    G = np.empty((4, 4))
-    h = np.empty(4)
-    for i in range(3):
-        for j in range(i, 3):
-            G[i, j] = G[j, i] = 4.0 * float(np.einsum("i,i->", q[i], q[j]))
-        G[i, 3] = G[3, i] = 2.0 * float(q[i].sum())
-        h[i] = 2.0 * float(np.einsum("i,i->", q[i], b))
-    G[3, 3] = n
-    h[3] = float(b.sum())
-    w = np.linalg.eigvalsh(G)
-    if not (np.isfinite(w).all() and w[0] > 0 and w[-1] <= 1e8 * w[0]):
-        return False
-    try:
-        sol = np.linalg.solve(G, h)
-    except np.linalg.LinAlgError:
-        return False
-    norm_x = float(np.linalg.norm(sol))
-    if not np.isfinite(norm_x) or norm_x == 0:
-        return False
-    # forward error of the normal equations with their residual term, kappa(A)^2 n eps
-    # (2 + |b| / (|A| |x|)), times 10 (that also covers lstsq's own, smaller, error)
-    kappa2 = float(w[-1] / w[0])
-    rel = 10.0 * kappa2 * n * np.finfo(np.float64).eps
-    rel *= 2.0 + float(np.sqrt(np.einsum("i,i->", b, b))) / (float(np.sqrt(w[-1])) * norm_x)
-    dc = rel * norm_x
-    if not dc < 1e-4:
-        return False
-    c = sol[:3]
-    r2 = float(sol[3] + c @ c)
-    e2 = dc + 2.0 * float(np.linalg.norm(c)) * dc + dc * dc
-    r0 = np.sqrt(max(r2, 0.0))
-    r_lo, r_hi = np.sqrt(max(r2 - e2, 0.0)), np.sqrt(max(r2 + e2, 0.0))
-    dr = max(r_hi - r0, r0 - r_lo)
-    cz = float(c[2] + mu[2])
+    G, h, b_norm, mu = _sphere_normal_equations(cols)
     return bool(
-        r_lo > max_radius_m
-        or r_hi <= 0.0
-        or abs(cz - r0) - dc - dr > max_center_offset * r_hi
-        or abs(2.0 * r0 - top_m) - 2.0 * dr > max_height_diff * top_m
+        _spheres_surely_rejected(
+            G[None],
+            h[None],
+            np.array([b_norm]),
+            np.array([len(cols[0])]),
+            mu[None],
+            np.array([top_m]),
+            max_center_offset=max_center_offset,
+            max_height_diff=max_height_diff,
+            max_radius_m=max_radius_m,
+        )[0]
     )
 
 
@@ -328,7 +495,29 @@ def _sphere_on(
         max_radius_m=max_radius_m,
     ):
         return None
-    upper = np.compress(sel, pts, axis=0)
+    return _sphere_accept(
+        np.compress(sel, pts, axis=0),
+        top_m,
+        max_residual=max_residual,
+        max_center_offset=max_center_offset,
+        max_height_diff=max_height_diff,
+        min_span_rad=min_span_rad,
+        max_radius_m=max_radius_m,
+    )
+
+
+def _sphere_accept(
+    upper: np.ndarray,
+    top_m: float,
+    *,
+    max_residual: float,
+    max_center_offset: float,
+    max_height_diff: float,
+    min_span_rad: float,
+    max_radius_m: float,
+) -> tuple[np.ndarray, float] | None:
+    """The exact tests of :func:`sphere_footprint` on its points above a quarter of the height
+    (``upper`` (N, 3), C-contiguous)."""
     c3, rs = _sphere_fit(upper)
     if not (
         0 < rs <= max_radius_m
@@ -410,18 +599,7 @@ def fit_footprint(
             cols = _upper_columns(pts, upper)
         rnd = _sphere_on(pts, top, sel, cols)
         if rnd is not None:
-            c_xy, r = rnd
-            # the fitted radius runs short of the true one by the mixed pixels at the
-            # silhouette; the height (the sphere's top) is the other estimate of the diameter
-            d = max(2.0 * r, height)
-            r = d / 2
-            return Footprint(
-                center_m=np.array([c_xy[0], c_xy[1], height / 2]),
-                yaw_rad=0.0,
-                size_m=np.array([d, d, height]),
-                corners_m=rectangle_corners(np.asarray(c_xy, dtype=np.float64), 0.0, d, d),
-                ellipse_semi_axes_m=np.array([SQRT2 * r, SQRT2 * r]),
-            )
+            return _sphere_box(rnd[0], rnd[1], height)
     if n_upper < 3:
         xy = pts[:, :2]
     elif cols is not None:
@@ -429,13 +607,46 @@ def fit_footprint(
     else:
         xy = np.compress(upper, pts[:, :2], axis=0)
     yaw = pca_yaw(xy) if method == "pca" else min_area_yaw(xy)
-    u0, u1, v0, v1 = _extents(xy, yaw, trim)
+    return _rectangle_box(
+        xy[:, 0], xy[:, 1], lambda: xy, yaw, top, method=method, trim=trim, square_tol=square_tol
+    )
+
+
+def _sphere_box(c_xy: np.ndarray, r: float, height: float) -> Footprint:
+    """The footprint of a sphere fitted with centre ``c_xy`` (2,), radius ``r``."""
+    # the fitted radius runs short of the true one by the mixed pixels at the silhouette; the
+    # height (the sphere's top) is the other estimate of the diameter
+    d = max(2.0 * r, height)
+    r = d / 2
+    return Footprint(
+        center_m=np.array([c_xy[0], c_xy[1], height / 2]),
+        yaw_rad=0.0,
+        size_m=np.array([d, d, height]),
+        corners_m=rectangle_corners(np.asarray(c_xy, dtype=np.float64), 0.0, d, d),
+        ellipse_semi_axes_m=np.array([SQRT2 * r, SQRT2 * r]),
+    )
+
+
+def _rectangle_box(
+    x: np.ndarray,
+    y: np.ndarray,
+    xy: Callable[[], np.ndarray],
+    yaw: float,
+    top: float,
+    *,
+    method: str,
+    trim: float,
+    square_tol: float,
+) -> Footprint:
+    """Rs and the box of footprint points (their x, y columns (N,); ``xy()`` gives them as
+    (N, 2), C-contiguous, for :func:`min_area_yaw`) along the axes at ``yaw``."""
+    u0, u1, v0, v1 = _extents(x, y, yaw, trim)
     length, width = float(u1 - u0), float(v1 - v0)
     if method == "pca" and abs(length - width) <= 2 * square_tol * max(length, width):
         # A near-square footprint has no principal axis: PCA's direction is noise there, and
         # the rectangle along it is too big; the minimum-area rectangle finds the sides.
-        yaw = min_area_yaw(xy)
-        u0, u1, v0, v1 = _extents(xy, yaw, trim)
+        yaw = min_area_yaw(xy())
+        u0, u1, v0, v1 = _extents(x, y, yaw, trim)
         length, width = float(u1 - u0), float(v1 - v0)
     c, s = np.cos(yaw), np.sin(yaw)
     cu, cv = (u0 + u1) / 2, (v0 + v1) / 2
@@ -456,3 +667,221 @@ def fit_footprint(
         corners_m=rectangle_corners(center_xy, yaw, length, width),
         ellipse_semi_axes_m=np.array([SQRT2 * length / 2, SQRT2 * width / 2]),
     )
+
+
+# the sphere test's limits as fit_footprint uses them (sphere_footprint's defaults)
+_SPHERE_LIMITS = {
+    "max_residual": 0.07,
+    "max_center_offset": 0.35,
+    "max_height_diff": 0.25,
+    "min_span_rad": np.radians(100.0),
+    "max_radius_m": 0.15,
+}
+_SCREEN_LIMITS = {
+    k: _SPHERE_LIMITS[k] for k in ("max_center_offset", "max_height_diff", "max_radius_m")
+}
+
+
+def _batch_pca_yaws(
+    xu: np.ndarray, yu: np.ndarray, su: np.ndarray, nu: np.ndarray, *, cell_m: float = 0.003
+) -> list[float]:
+    """:func:`pca_yaw` of K point sets at once: rows ``su[k]:su[k] + nu[k]`` of the columns
+    ``xu``, ``yu`` (N,) (each set ≥ 1 point, the sets tiling the columns in order).
+
+    The same numbers as K calls: the grid cells of every set are found in one pass over all
+    points (one occupancy array, the sets' grids side by side), then each set's occupied
+    cells, in the same order as :func:`pca_yaw` lists them, go through the same
+    :func:`_points_pca_yaw`.
+    """
+    mnx = np.minimum.reduceat(xu, su)
+    mny = np.minimum.reduceat(yu, su)
+    ix = ((xu - np.repeat(mnx, nu)) / cell_m).astype(np.int64)
+    iy = ((yu - np.repeat(mny, nu)) / cell_m).astype(np.int64)
+    nx = np.maximum.reduceat(ix, su) + 1
+    ny = np.maximum.reduceat(iy, su) + 1
+    size = nx * ny
+    grid = size <= 4_000_000  # pca_yaw's limit: beyond it, the points' own PCA
+    size_g = np.where(grid, size, 0)
+    off = np.cumsum(size_g) - size_g
+    total = int(size_g.sum())
+
+    def xy(k: int) -> np.ndarray:
+        a = int(su[k])
+        return np.stack([xu[a : a + nu[k]], yu[a : a + nu[k]]], axis=1)
+
+    if total > 16_000_000:  # a few huge sparse clouds: one set at a time
+        return [pca_yaw(xy(k), cell_m=cell_m) for k in range(len(su))]
+    key = np.repeat(off, nu) + ix * np.repeat(ny, nu) + iy
+    if not grid.all():
+        key = key[np.repeat(grid, nu)]
+    occupied = np.zeros(total, dtype=bool)
+    occupied[key] = True
+    keys = np.flatnonzero(occupied)
+    cs = np.searchsorted(keys, off)
+    cn = np.searchsorted(keys, off + size_g) - cs
+    local = keys - np.repeat(off, cn)
+    ny_c = np.repeat(ny, cn)
+    cells = np.empty((len(keys), 2))
+    cells[:, 0] = local // ny_c
+    cells[:, 1] = local % ny_c
+    cells *= cell_m
+    out = []
+    for k in range(len(su)):
+        if not grid[k] or cn[k] < 3:
+            out.append(_points_pca_yaw(xy(k)))
+        else:
+            out.append(_points_pca_yaw(cells[cs[k] : cs[k] + cn[k]]))
+    return out
+
+
+def fit_footprints(
+    points_table_m: np.ndarray,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    *,
+    method: str = "pca",
+    trim: float = 0.005,
+    square_tol: float = 0.05,
+    noise_sigma_m: float = 0.0,
+    foot_share: float = 0.25,
+    complete_round: bool = True,
+) -> list[Footprint]:
+    """:func:`fit_footprint` of many objects at once, with the same results.
+
+    Object k is rows ``starts[k]:ends[k]`` of ``points_table_m``. The per-point work of all
+    objects is done in a few passes over all points (the height thresholds, the selection
+    of the points above ``foot_share`` of the height, the footprint grid of :func:`pca_yaw`),
+    and the sphere test's screen is decided for all objects by one stacked solve, for every
+    object with 40 points and more (:func:`fit_footprint` screens from 500 on, where it saves
+    time one object at a time); what decides each object's numbers (order statistics, the
+    exact sphere fit, the PCA of its cells, the rectangle) is the same code on the same
+    arrays as in :func:`fit_footprint`. Objects whose upper points are fewer than 3, and all
+    objects when ``foot_share`` is not 0.25, go through :func:`fit_footprint` itself.
+
+    Parameters
+    ----------
+    points_table_m : ndarray, (M, 3) float
+        Points of all objects, table frame, metres.
+    starts, ends : ndarray, (K,) int
+        Each object's rows; every object needs at least 3 points.
+    method, trim, square_tol, noise_sigma_m, foot_share, complete_round
+        As for :func:`fit_footprint`.
+
+    Returns
+    -------
+    list of Footprint
+        One per object, in order.
+    """
+    pts = np.asarray(points_table_m)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"need (M, 3) points, got shape {pts.shape}")
+    if method not in ("pca", "min-area"):
+        raise ValueError(f"method must be 'pca' or 'min-area', got {method!r}")
+    starts = np.asarray(starts, dtype=np.int64)
+    ends = np.asarray(ends, dtype=np.int64)
+    n = ends - starts
+    if len(n) == 0:
+        return []
+    if n.min() < 3:
+        raise ValueError(f"every object needs at least 3 points, got {int(n.min())}")
+    tiled = starts[0] == 0 and ends[-1] == len(pts) and np.array_equal(starts[1:], ends[:-1])
+    if not tiled:  # gather the objects' rows next to each other
+        lo = np.cumsum(n) - n
+        pts = pts[np.arange(int(n.sum())) + np.repeat(starts - lo, n)]
+        starts, ends = lo, lo + n
+    K = len(n)
+    px, py, pz = np.ascontiguousarray(pts.T, dtype=np.float64)
+
+    def reference(k: int) -> Footprint:
+        return fit_footprint(
+            np.asarray(pts[starts[k] : ends[k]], dtype=np.float64),
+            method=method,
+            trim=trim,
+            square_tol=square_tol,
+            noise_sigma_m=noise_sigma_m,
+            foot_share=foot_share,
+            complete_round=complete_round,
+        )
+
+    if foot_share != 0.25:
+        return [reference(k) for k in range(K)]
+    tops = []
+    for k in range(K):
+        z = pz[starts[k] : ends[k]]
+        if noise_sigma_m > 0 and n[k] >= 20:
+            tops.append(_upper_quantile(z, 0.025) - 1.96 * noise_sigma_m)
+        elif trim > 0 and n[k] >= 20:
+            tops.append(_upper_quantile(z, trim))
+        else:
+            tops.append(float(z.max()))
+    upper = pz >= np.repeat(np.array([foot_share * t for t in tops], dtype=np.float64), n)
+    n_upper = np.add.reduceat(upper, starts, dtype=np.int64)
+    batch = n_upper >= 3
+    fits: list[Footprint | None] = [None] * K
+    for k in np.flatnonzero(~batch):
+        fits[k] = reference(int(k))
+    ib = np.flatnonzero(batch)
+    if len(ib) == 0:
+        return fits  # type: ignore[return-value]
+    if not batch.all():
+        upper &= np.repeat(batch, n)
+    xu, yu, zu = px[upper], py[upper], pz[upper]
+    nu = n_upper[ib]
+    su = np.cumsum(nu) - nu
+
+    def rows(j: int) -> slice:
+        return slice(int(su[j]), int(su[j] + nu[j]))
+
+    if complete_round:
+        cand = [j for j, k in enumerate(ib) if n[k] >= 60 and tops[k] > 0 and nu[j] >= 40]
+        if cand:
+            eqs = [_sphere_normal_equations((xu[rows(j)], yu[rows(j)], zu[rows(j)])) for j in cand]
+            scr = _sphere_screen(
+                np.array([e[0] for e in eqs]),
+                np.array([e[1] for e in eqs]),
+                np.array([e[2] for e in eqs]),
+                nu[cand].astype(np.float64),
+                np.array([e[3] for e in eqs]),
+                np.array([tops[ib[j]] for j in cand], dtype=np.float64),
+                **_SCREEN_LIMITS,
+            )
+            for i, j in enumerate(cand):
+                if scr["rejected"][i]:
+                    continue
+                r = rows(j)
+                if scr["decided"][i] and _sphere_shape_surely_rejected(
+                    (xu[r], yu[r], zu[r]),
+                    scr["center"][i],
+                    float(scr["r0"][i]),
+                    float(scr["r_lo"][i]),
+                    float(scr["r_hi"][i]),
+                    float(scr["dc"][i]),
+                    max_residual=_SPHERE_LIMITS["max_residual"],
+                    min_span_rad=_SPHERE_LIMITS["min_span_rad"],
+                ):
+                    continue
+                top = tops[ib[j]]
+                rnd = _sphere_accept(np.stack([xu[r], yu[r], zu[r]], axis=1), top, **_SPHERE_LIMITS)
+                if rnd is not None:
+                    fits[ib[j]] = _sphere_box(rnd[0], rnd[1], max(top, 0.0))
+    left = [j for j, k in enumerate(ib) if fits[k] is None]
+    if method == "pca":
+        if len(left) == len(ib):
+            yaws = _batch_pca_yaws(xu, yu, su, nu)
+        else:
+            keep = np.repeat(np.isin(np.arange(len(ib)), left), nu)
+            nl = nu[left]
+            yl = _batch_pca_yaws(xu[keep], yu[keep], np.cumsum(nl) - nl, nl)
+            yaws = dict(zip(left, yl, strict=True))
+    for j in left:
+        r = rows(j)
+        x, y = xu[r], yu[r]
+
+        def xy(x=x, y=y) -> np.ndarray:
+            return np.stack([x, y], axis=1)
+
+        yaw = yaws[j] if method == "pca" else min_area_yaw(xy())
+        fits[ib[j]] = _rectangle_box(
+            x, y, xy, yaw, tops[ib[j]], method=method, trim=trim, square_tol=square_tol
+        )
+    return fits  # type: ignore[return-value]

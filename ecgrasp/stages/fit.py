@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ecgrasp.errors import ArtifactError
-from ecgrasp.fit.footprint import fit_footprint
+from ecgrasp.fit.footprint import fit_footprints
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_artifact
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import tool_version
@@ -79,7 +79,7 @@ def fit_objects(
     ids = np.asarray(objects.get("id", np.zeros(0, np.int32)), dtype=np.int32)
     if len(ids) == 0:
         return empty_objects_table()
-    pts = np.asarray(points_table_m, dtype=np.float64)
+    pts = np.asarray(points_table_m)
     pid = np.asarray(point_object_id)
     if len(pid) and np.all(pid[:-1] <= pid[1:]):
         order = None  # already grouped by id (segment_frame's order): slices, no gathers
@@ -89,17 +89,16 @@ def fit_objects(
         pid_sorted = pid[order]
     starts = np.searchsorted(pid_sorted, ids, side="left")
     ends = np.searchsorted(pid_sorted, ids, side="right")
-    rows: list[int] = []
-    fits = []
-    for k, (a, b) in enumerate(zip(starts, ends, strict=True)):
-        if b - a < 3:
-            continue
-        rows.append(k)
-        obj = pts[a:b] if order is None else pts[order[a:b]]
-        fits.append(fit_footprint(obj, method=rect, noise_sigma_m=noise_sigma_m))
-    if not rows:
+    sel = np.flatnonzero(ends - starts >= 3)
+    if len(sel) == 0:
         return empty_objects_table()
-    sel = np.asarray(rows)
+    fits = fit_footprints(
+        pts if order is None else pts[order],
+        starts[sel],
+        ends[sel],
+        method=rect,
+        noise_sigma_m=noise_sigma_m,
+    )
     center_t = np.array([f.center_m for f in fits])
     if T_base_from_table is not None:
         T = np.asarray(T_base_from_table, dtype=np.float64)
