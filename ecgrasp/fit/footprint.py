@@ -194,10 +194,12 @@ def _sphere_normal_equations(
 
     With q = p - mu and b = |q|^2, the sphere |p - c|^2 = r^2 reads A (c - mu, r^2 - |c - mu|^2)
     = b with A = [2 q, 1] (N, 4); ``G`` = AᵀA, ``h`` = Aᵀb. The dot products are BLAS ``ddot``
-    calls on the columns (a few microseconds each; any summation order is within the error
-    bound that :func:`_spheres_surely_rejected` allows for).
+    calls on the columns up to 10 000 points (a few microseconds each; OpenBLAS splits longer
+    ones over threads, whose wake-up costs far more on a busy machine: ``einsum`` there). Any
+    summation order is within the error bound that :func:`_sphere_screen` allows for.
     """
     n = len(cols[0])
+    dot = _dot if n <= 10_000 else _einsum_dot
     mu = np.array([float(c.sum()) for c in cols]) / n
     q = [c - m for c, m in zip(cols, mu, strict=True)]
     b = q[0] * q[0]
@@ -207,12 +209,20 @@ def _sphere_normal_equations(
     h = np.empty(4)
     for i in range(3):
         for j in range(i, 3):
-            G[i, j] = G[j, i] = 4.0 * float(q[i] @ q[j])
+            G[i, j] = G[j, i] = 4.0 * dot(q[i], q[j])
         G[i, 3] = G[3, i] = 2.0 * float(q[i].sum())
-        h[i] = 2.0 * float(q[i] @ b)
+        h[i] = 2.0 * dot(q[i], b)
     G[3, 3] = n
     h[3] = float(b.sum())
-    return G, h, float(np.sqrt(b @ b)), mu
+    return G, h, float(np.sqrt(dot(b, b))), mu
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a @ b)
+
+
+def _einsum_dot(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.einsum("i,i->", a, b))
 
 
 def _sphere_screen(
@@ -689,15 +699,24 @@ def _batch_pca_yaws(
     ``xu``, ``yu`` (N,) (each set ≥ 1 point, the sets tiling the columns in order).
 
     The same numbers as K calls: the grid cells of every set are found in one pass over all
-    points (one occupancy array, the sets' grids side by side), then each set's occupied
-    cells, in the same order as :func:`pca_yaw` lists them, go through the same
-    :func:`_points_pca_yaw`.
+    points (one occupancy array, the sets' grids side by side), each set's occupied cells are
+    listed in the same order as :func:`pca_yaw` lists them, and their PCA is
+    :func:`_points_pca_yaw`'s, step by step: the mean of an (n, 2) array is a sequential sum
+    of each column (numpy reduces such an array row by row), the same as a cumulative sum of
+    the column; the centred cells are the same (n, 2) arrays and their column products the
+    same strided dot products.
     """
+    n_all = len(xu)
     mnx = np.minimum.reduceat(xu, su)
     mny = np.minimum.reduceat(yu, su)
-    ix = ((xu - np.repeat(mnx, nu)) / cell_m).astype(np.int64)
-    iy = ((yu - np.repeat(mny, nu)) / cell_m).astype(np.int64)
-    nx = np.maximum.reduceat(ix, su) + 1
+    f = np.empty(n_all)
+    np.subtract(xu, np.repeat(mnx, nu), out=f)
+    f /= cell_m
+    key = f.astype(np.int64)  # pca_yaw's ij[:, 0], then the cell's key
+    np.subtract(yu, np.repeat(mny, nu), out=f)
+    f /= cell_m
+    iy = f.astype(np.int64)
+    nx = np.maximum.reduceat(key, su) + 1
     ny = np.maximum.reduceat(iy, su) + 1
     size = nx * ny
     grid = size <= 4_000_000  # pca_yaw's limit: beyond it, the points' own PCA
@@ -711,7 +730,9 @@ def _batch_pca_yaws(
 
     if total > 16_000_000:  # a few huge sparse clouds: one set at a time
         return [pca_yaw(xy(k), cell_m=cell_m) for k in range(len(su))]
-    key = np.repeat(off, nu) + ix * np.repeat(ny, nu) + iy
+    key *= np.repeat(ny, nu)
+    key += iy
+    key += np.repeat(off, nu)
     if not grid.all():
         key = key[np.repeat(grid, nu)]
     occupied = np.zeros(total, dtype=bool)
@@ -719,18 +740,30 @@ def _batch_pca_yaws(
     keys = np.flatnonzero(occupied)
     cs = np.searchsorted(keys, off)
     cn = np.searchsorted(keys, off + size_g) - cs
-    local = keys - np.repeat(off, cn)
-    ny_c = np.repeat(ny, cn)
+    keys -= np.repeat(off, cn)
+    cx, cy = np.divmod(keys, np.repeat(ny, cn))
     cells = np.empty((len(keys), 2))
-    cells[:, 0] = local // ny_c
-    cells[:, 1] = local % ny_c
+    cells[:, 0] = cx
+    cells[:, 1] = cy
     cells *= cell_m
+    fx = cx * cell_m  # the cells' columns, contiguous
+    fy = cy * cell_m
+    acc = np.empty(int(cn.max(initial=0)))
     out = []
     for k in range(len(su)):
-        if not grid[k] or cn[k] < 3:
+        m = int(cn[k])
+        if not grid[k] or m < 3:
             out.append(_points_pca_yaw(xy(k)))
-        else:
-            out.append(_points_pca_yaw(cells[cs[k] : cs[k] + cn[k]]))
+            continue
+        a = int(cs[k])
+        mean = np.array(
+            [np.cumsum(fx[a : a + m], out=acc[:m])[-1], np.cumsum(fy[a : a + m], out=acc[:m])[-1]]
+        )
+        q = cells[a : a + m] - mean / m
+        cxx = float(q[:, 0] @ q[:, 0])
+        cyy = float(q[:, 1] @ q[:, 1])
+        cxy = float(q[:, 0] @ q[:, 1])
+        out.append(canonical_yaw(0.5 * np.arctan2(2.0 * cxy, cxx - cyy)))
     return out
 
 
