@@ -124,12 +124,71 @@ def pca_yaw(xy_m: np.ndarray, *, cell_m: float = 0.003) -> float:
 
 def min_area_yaw(xy_m: np.ndarray) -> float:
     """Direction of one side of the minimum-area rectangle of (N, 2) points."""
+    pts = np.ascontiguousarray((xy_m - xy_m.mean(axis=0)) * 1000.0, dtype=np.float32)
+    return _min_area_yaw_mm(pts)
+
+
+def _min_area_yaw_cols(x: np.ndarray, y: np.ndarray) -> float:
+    """:func:`min_area_yaw` of the points with columns ``x``, ``y`` (N,): the same number.
+
+    The mean of the (N, 2) array that :func:`min_area_yaw` takes is a sequential sum of each
+    column (numpy reduces such an array row by row), as the cumulative sum of the column is.
+    """
+    n = len(x)
+    mean = np.array([np.cumsum(x)[-1], np.cumsum(y)[-1]]) / n
+    pts = np.empty((n, 2), dtype=np.float32)
+    pts[:, 0] = (x - mean[0]) * 1000.0
+    pts[:, 1] = (y - mean[1]) * 1000.0
+    return _min_area_yaw_mm(pts)
+
+
+def _min_area_yaw_mm(pts: np.ndarray) -> float:
+    """:func:`min_area_yaw` of centred (N, 2) float32 points in millimetres."""
     import cv2
 
-    pts = np.ascontiguousarray((xy_m - xy_m.mean(axis=0)) * 1000.0, dtype=np.float32)
-    hull = cv2.convexHull(pts)
+    hull = cv2.convexHull(_hull_candidates(pts))
     (_, _), (_, _), angle_deg = cv2.minAreaRect(hull)
     return canonical_yaw(np.radians(angle_deg))
+
+
+def _hull_candidates(pts: np.ndarray, *, margin: float = 0.5) -> np.ndarray:
+    """The rows of (N, 2) float32 ``pts`` (millimetres) that may matter to their convex hull,
+    in their order: all but those inside a disc around which the polygon through the extreme
+    points in 8 directions winds, ``margin`` or more inside it (so inside the hull).
+
+    ``cv2.convexHull`` sorts all points, O(N log N); a point dropped here is at least
+    ``margin`` (half a millimetre, 10^4 times the rounding of cv2's float32 orientation tests)
+    inside the hull, where no test that cv2 makes on it is a close call, and the kept points
+    keep their relative order (cv2 breaks ties by it and orders its output by it): the hull
+    cv2 returns, its vertices, their order and its first vertex, are the same.
+    """
+    n = len(pts)
+    if n < 400:
+        return pts
+    x, y = pts[:, 0], pts[:, 1]
+    s, d = x + y, y - x
+    idx = [x.argmax(), s.argmax(), y.argmax(), d.argmax()]
+    idx += [x.argmin(), s.argmin(), y.argmin(), d.argmin()]
+    P = pts[idx].astype(np.float64)  # counter-clockwise along the hull
+    E = np.roll(P, -1, axis=0) - P
+    L = np.hypot(E[:, 0], E[:, 1])
+    keep = L > 0
+    if keep.sum() < 3:
+        return pts
+    c = P.mean(axis=0)
+    # signed distance of c to each edge's line (positive: on its left); every point that is
+    # further than margin on the left of every edge line is inside the polygon's hull
+    dist = (E[keep, 0] * (c[1] - P[keep, 1]) - E[keep, 1] * (c[0] - P[keep, 0])) / L[keep]
+    rho = float(dist.min()) - margin - 0.01  # 0.01 mm: the float32 distances below
+    if not rho > 1.0:
+        return pts
+    cx, cy = np.float32(c[0]), np.float32(c[1])
+    dx = x - cx
+    dy = y - cy
+    dx *= dx
+    dy *= dy
+    dx += dy
+    return np.compress(dx >= np.float32(rho * rho), pts, axis=0)
 
 
 def rectangle_corners(center_xy: np.ndarray, yaw_rad: float, length: float, width: float):
@@ -186,31 +245,31 @@ def _sphere_fit(p: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def _sphere_normal_equations(
-    cols: tuple[np.ndarray, np.ndarray, np.ndarray],
+    cols: tuple[np.ndarray, np.ndarray, np.ndarray] | np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     """Normal equations of the algebraic sphere fit through points given by their x, y, z
-    columns ((N,) each, contiguous for speed): ``G`` (4, 4), ``h`` (4,), ``|b|`` and the
-    centring mean ``mu`` (3,).
+    columns (a (3, N) array, rows contiguous for speed, or three (N,) arrays): ``G`` (4, 4),
+    ``h`` (4,), ``|b|`` and the centring mean ``mu`` (3,).
 
     With q = p - mu and b = |q|^2, the sphere |p - c|^2 = r^2 reads A (c - mu, r^2 - |c - mu|^2)
     = b with A = [2 q, 1] (N, 4); ``G`` = AᵀA, ``h`` = Aᵀb. The dot products are BLAS ``ddot``
-    calls on the columns up to 10 000 points (a few microseconds each; OpenBLAS splits longer
+    calls on the rows up to 10 000 points (a few microseconds each; OpenBLAS splits longer
     ones over threads, whose wake-up costs far more on a busy machine: ``einsum`` there). Any
     summation order is within the error bound that :func:`_sphere_screen` allows for.
     """
-    n = len(cols[0])
+    U = np.asarray(cols, dtype=np.float64)
+    n = U.shape[1]
     dot = _dot if n <= 10_000 else _einsum_dot
-    mu = np.array([float(c.sum()) for c in cols]) / n
-    q = [c - m for c, m in zip(cols, mu, strict=True)]
-    b = q[0] * q[0]
-    b += q[1] * q[1]
-    b += q[2] * q[2]
+    mu = U.sum(axis=1) / n
+    q = U - mu[:, None]
+    b = np.einsum("ij,ij->j", q, q)
+    s = q.sum(axis=1)
     G = np.empty((4, 4))
     h = np.empty(4)
     for i in range(3):
         for j in range(i, 3):
             G[i, j] = G[j, i] = 4.0 * dot(q[i], q[j])
-        G[i, 3] = G[3, i] = 2.0 * float(q[i].sum())
+        G[i, 3] = G[3, i] = 2.0 * float(s[i])
         h[i] = 2.0 * dot(q[i], b)
     G[3, 3] = n
     h[3] = float(b.sum())
@@ -618,7 +677,14 @@ def fit_footprint(
         xy = np.compress(upper, pts[:, :2], axis=0)
     yaw = pca_yaw(xy) if method == "pca" else min_area_yaw(xy)
     return _rectangle_box(
-        xy[:, 0], xy[:, 1], lambda: xy, yaw, top, method=method, trim=trim, square_tol=square_tol
+        xy[:, 0],
+        xy[:, 1],
+        lambda: min_area_yaw(xy),
+        yaw,
+        top,
+        method=method,
+        trim=trim,
+        square_tol=square_tol,
     )
 
 
@@ -640,7 +706,7 @@ def _sphere_box(c_xy: np.ndarray, r: float, height: float) -> Footprint:
 def _rectangle_box(
     x: np.ndarray,
     y: np.ndarray,
-    xy: Callable[[], np.ndarray],
+    min_area: Callable[[], float],
     yaw: float,
     top: float,
     *,
@@ -648,14 +714,14 @@ def _rectangle_box(
     trim: float,
     square_tol: float,
 ) -> Footprint:
-    """Rs and the box of footprint points (their x, y columns (N,); ``xy()`` gives them as
-    (N, 2), C-contiguous, for :func:`min_area_yaw`) along the axes at ``yaw``."""
+    """Rs and the box of footprint points (their x, y columns (N,)) along the axes at ``yaw``;
+    ``min_area()`` is their :func:`min_area_yaw`, for a near-square footprint."""
     u0, u1, v0, v1 = _extents(x, y, yaw, trim)
     length, width = float(u1 - u0), float(v1 - v0)
     if method == "pca" and abs(length - width) <= 2 * square_tol * max(length, width):
         # A near-square footprint has no principal axis: PCA's direction is noise there, and
         # the rectangle along it is too big; the minimum-area rectangle finds the sides.
-        yaw = min_area_yaw(xy())
+        yaw = min_area()
         u0, u1, v0, v1 = _extents(x, y, yaw, trim)
         length, width = float(u1 - u0), float(v1 - v0)
     c, s = np.cos(yaw), np.sin(yaw)
@@ -823,7 +889,8 @@ def fit_footprints(
         pts = pts[np.arange(int(n.sum())) + np.repeat(starts - lo, n)]
         starts, ends = lo, lo + n
     K = len(n)
-    px, py, pz = np.ascontiguousarray(pts.T, dtype=np.float64)
+    if pts.dtype != np.float32:  # float32 points stay so: every step converts what it reads
+        pts = np.asarray(pts, dtype=np.float64)
 
     def reference(k: int) -> Footprint:
         return fit_footprint(
@@ -839,28 +906,34 @@ def fit_footprints(
     if foot_share != 0.25:
         return [reference(k) for k in range(K)]
     tops = []
+    upper = np.empty(len(pts), dtype=bool)
+    n_upper = np.empty(K, dtype=np.int64)
     for k in range(K):
-        z = pz[starts[k] : ends[k]]
+        z = pts[starts[k] : ends[k], 2]
         if noise_sigma_m > 0 and n[k] >= 20:
-            tops.append(_upper_quantile(z, 0.025) - 1.96 * noise_sigma_m)
+            top = _upper_quantile(z, 0.025) - 1.96 * noise_sigma_m
         elif trim > 0 and n[k] >= 20:
-            tops.append(_upper_quantile(z, trim))
+            top = _upper_quantile(z, trim)
         else:
-            tops.append(float(z.max()))
-    upper = pz >= np.repeat(np.array([foot_share * t for t in tops], dtype=np.float64), n)
-    n_upper = np.add.reduceat(upper, starts, dtype=np.int64)
+            top = float(z.max())
+        tops.append(top)
+        # compared in float64, as fit_footprint does
+        up = np.greater_equal(z, np.float64(foot_share * top), out=upper[starts[k] : ends[k]])
+        n_upper[k] = np.count_nonzero(up)
     batch = n_upper >= 3
     fits: list[Footprint | None] = [None] * K
     for k in np.flatnonzero(~batch):
         fits[k] = reference(int(k))
+        upper[starts[k] : ends[k]] = False
     ib = np.flatnonzero(batch)
     if len(ib) == 0:
         return fits  # type: ignore[return-value]
-    if not batch.all():
-        upper &= np.repeat(batch, n)
-    xu, yu, zu = px[upper], py[upper], pz[upper]
     nu = n_upper[ib]
     su = np.cumsum(nu) - nu
+    U = np.empty((3, int(nu.sum())))  # x, y, z of the points above foot_share of the height
+    for c in range(3):
+        U[c] = pts[:, c][upper]
+    xu, yu = U[0], U[1]
 
     def rows(j: int) -> slice:
         return slice(int(su[j]), int(su[j] + nu[j]))
@@ -868,7 +941,7 @@ def fit_footprints(
     if complete_round:
         cand = [j for j, k in enumerate(ib) if n[k] >= 60 and tops[k] > 0 and nu[j] >= 40]
         if cand:
-            eqs = [_sphere_normal_equations((xu[rows(j)], yu[rows(j)], zu[rows(j)])) for j in cand]
+            eqs = [_sphere_normal_equations(U[:, rows(j)]) for j in cand]
             scr = _sphere_screen(
                 np.array([e[0] for e in eqs]),
                 np.array([e[1] for e in eqs]),
@@ -883,7 +956,7 @@ def fit_footprints(
                     continue
                 r = rows(j)
                 if scr["decided"][i] and _sphere_shape_surely_rejected(
-                    (xu[r], yu[r], zu[r]),
+                    U[:, r],
                     scr["center"][i],
                     float(scr["r0"][i]),
                     float(scr["r_lo"][i]),
@@ -894,7 +967,7 @@ def fit_footprints(
                 ):
                     continue
                 top = tops[ib[j]]
-                rnd = _sphere_accept(np.stack([xu[r], yu[r], zu[r]], axis=1), top, **_SPHERE_LIMITS)
+                rnd = _sphere_accept(np.ascontiguousarray(U[:, r].T), top, **_SPHERE_LIMITS)
                 if rnd is not None:
                     fits[ib[j]] = _sphere_box(rnd[0], rnd[1], max(top, 0.0))
     left = [j for j, k in enumerate(ib) if fits[k] is None]
@@ -910,11 +983,11 @@ def fit_footprints(
         r = rows(j)
         x, y = xu[r], yu[r]
 
-        def xy(x=x, y=y) -> np.ndarray:
-            return np.stack([x, y], axis=1)
+        def min_area(x=x, y=y) -> float:
+            return _min_area_yaw_cols(x, y)
 
-        yaw = yaws[j] if method == "pca" else min_area_yaw(xy())
+        yaw = yaws[j] if method == "pca" else min_area()
         fits[ib[j]] = _rectangle_box(
-            x, y, xy, yaw, tops[ib[j]], method=method, trim=trim, square_tol=square_tol
+            x, y, min_area, yaw, tops[ib[j]], method=method, trim=trim, square_tol=square_tol
         )
     return fits  # type: ignore[return-value]

@@ -235,3 +235,33 @@ def test_real_frames_fit_objects_is_fit_footprint_per_object(i):
             assert np.array_equal(tab["size_m"][row], f.size_m)
             assert np.array_equal(tab["corners_table_m"][row], f.corners_m)
             assert np.array_equal(tab["ellipse_semi_axes_m"][row], f.ellipse_semi_axes_m)
+
+
+def test_the_hull_of_the_hull_candidates_is_cv2s_hull_of_all_points():
+    import cv2
+
+    from ecgrasp.fit.footprint import _hull_candidates
+
+    g = np.random.default_rng(7)
+    pruned = 0
+    for t in range(300):
+        n = int(g.integers(300, 12000))
+        L, W = g.uniform(0.02, 0.3, 2)
+        kind = t % 4
+        if kind == 0:
+            xy = g.uniform(-1, 1, (n, 2)) * [L, W]
+        elif kind == 1:  # on a pixel grid: many collinear points on the hull's edges
+            q = g.uniform(0.001, 0.004)
+            xy = np.round(g.uniform(-1, 1, (n, 2)) * [L, W] / q) * q
+        elif kind == 2:
+            a, r = g.uniform(0, 2 * np.pi, n), L * np.sqrt(g.uniform(0, 1, n))
+            xy = np.c_[r * np.cos(a), r * np.sin(a)]
+        else:  # duplicates
+            xy = np.repeat(g.uniform(-1, 1, (n // 4 + 1, 2)) * [L, W], 4, axis=0)[:n]
+        pts = np.ascontiguousarray((xy - xy.mean(axis=0)) * 1000.0, dtype=np.float32)
+        sub = _hull_candidates(pts)
+        pruned += len(sub) < len(pts)
+        a, b = cv2.convexHull(pts), cv2.convexHull(sub)
+        assert a.shape == b.shape and np.array_equal(a, b)
+        assert cv2.minAreaRect(a) == cv2.minAreaRect(b)
+    assert pruned >= 200
