@@ -223,14 +223,16 @@ def _extents(
     """Trimmed extents (u0, u1, v0, v1) of points (their x, y columns, (N,) each) along the
     axes at ``yaw``."""
     c, s = np.cos(yaw), np.sin(yaw)
-    u = x * c + y * s
-    v = y * c - x * s
+    u = x * c
+    u += y * s
+    v = y * c
+    v -= x * s
     if trim > 0 and len(x) >= 20:
         k = int(trim * len(x))
         n = len(x)
-        pu = np.partition(u, (k, n - 1 - k))
-        pv = np.partition(v, (k, n - 1 - k))
-        return float(pu[k]), float(pu[n - 1 - k]), float(pv[k]), float(pv[n - 1 - k])
+        u.partition((k, n - 1 - k))
+        v.partition((k, n - 1 - k))
+        return float(u[k]), float(u[n - 1 - k]), float(v[k]), float(v[n - 1 - k])
     return float(u.min()), float(u.max()), float(v.min()), float(v.max())
 
 
@@ -688,19 +690,76 @@ def fit_footprint(
     )
 
 
-def _sphere_box(c_xy: np.ndarray, r: float, height: float) -> Footprint:
+# a footprint's numbers before its arrays: centre x, y, yaw (as given to rectangle_corners),
+# length, width, height, semi-axes a, b
+_Box = tuple[float, float, float, float, float, float, float, float]
+
+
+def _sphere_params(c_xy: np.ndarray, r: float, height: float) -> _Box:
     """The footprint of a sphere fitted with centre ``c_xy`` (2,), radius ``r``."""
     # the fitted radius runs short of the true one by the mixed pixels at the silhouette; the
     # height (the sphere's top) is the other estimate of the diameter
     d = max(2.0 * r, height)
     r = d / 2
+    return (c_xy[0], c_xy[1], 0.0, d, d, height, SQRT2 * r, SQRT2 * r)
+
+
+def _sphere_box(c_xy: np.ndarray, r: float, height: float) -> Footprint:
+    """The footprint of a sphere fitted with centre ``c_xy`` (2,), radius ``r``."""
+    return _footprint(_sphere_params(c_xy, r, height))
+
+
+def _footprint(b: _Box) -> Footprint:
+    cx, cy, yaw, length, width, height, sa, sb = b
     return Footprint(
-        center_m=np.array([c_xy[0], c_xy[1], height / 2]),
-        yaw_rad=0.0,
-        size_m=np.array([d, d, height]),
-        corners_m=rectangle_corners(np.asarray(c_xy, dtype=np.float64), 0.0, d, d),
-        ellipse_semi_axes_m=np.array([SQRT2 * r, SQRT2 * r]),
+        center_m=np.array([cx, cy, height / 2]),
+        yaw_rad=float(yaw),
+        size_m=np.array([length, width, height]),
+        corners_m=rectangle_corners(np.array([cx, cy]), yaw, length, width),
+        ellipse_semi_axes_m=np.array([sa, sb]),
     )
+
+
+def _footprints(boxes: list[_Box]) -> list[Footprint]:
+    """:func:`_footprint` of each box, the arrays of all made at once (the same numbers: the
+    same element-wise operations, and one stacked matmul doing each box's 4x2 by 2x2 one of
+    :func:`rectangle_corners`)."""
+    k = len(boxes)
+    if k == 0:
+        return []
+    cx = np.array([b[0] for b in boxes], dtype=np.float64)
+    cy = np.array([b[1] for b in boxes], dtype=np.float64)
+    center = np.empty((k, 3))
+    center[:, 0] = cx
+    center[:, 1] = cy
+    center[:, 2] = [b[5] / 2 for b in boxes]
+    size = np.empty((k, 3))
+    size[:, 0] = [b[3] for b in boxes]
+    size[:, 1] = [b[4] for b in boxes]
+    size[:, 2] = [b[5] for b in boxes]
+    semi = np.array([[b[6], b[7]] for b in boxes], dtype=np.float64)
+    R = np.empty((k, 2, 2))
+    R[:, 0, 0] = R[:, 1, 1] = [np.cos(b[2]) for b in boxes]
+    R[:, 1, 0] = [np.sin(b[2]) for b in boxes]
+    R[:, 0, 1] = -R[:, 1, 0]
+    local = np.empty((k, 4, 2))
+    local[:] = [[1, -1], [1, 1], [-1, 1], [-1, -1]]
+    half = np.empty((k, 1, 2))
+    half[:, 0, 0] = [b[3] / 2 for b in boxes]
+    half[:, 0, 1] = [b[4] / 2 for b in boxes]
+    local *= half
+    corners = np.matmul(local, R.transpose(0, 2, 1))
+    corners += np.stack([cx, cy], axis=1)[:, None, :]
+    return [
+        Footprint(
+            center_m=center[i],
+            yaw_rad=float(b[2]),
+            size_m=size[i],
+            corners_m=corners[i],
+            ellipse_semi_axes_m=semi[i],
+        )
+        for i, b in enumerate(boxes)
+    ]
 
 
 def _rectangle_box(
@@ -716,6 +775,23 @@ def _rectangle_box(
 ) -> Footprint:
     """Rs and the box of footprint points (their x, y columns (N,)) along the axes at ``yaw``;
     ``min_area()`` is their :func:`min_area_yaw`, for a near-square footprint."""
+    return _footprint(
+        _rectangle_params(x, y, min_area, yaw, top, method=method, trim=trim, square_tol=square_tol)
+    )
+
+
+def _rectangle_params(
+    x: np.ndarray,
+    y: np.ndarray,
+    min_area: Callable[[], float],
+    yaw: float,
+    top: float,
+    *,
+    method: str,
+    trim: float,
+    square_tol: float,
+) -> _Box:
+    """The numbers of :func:`_rectangle_box`."""
     u0, u1, v0, v1 = _extents(x, y, yaw, trim)
     length, width = float(u1 - u0), float(v1 - v0)
     if method == "pca" and abs(length - width) <= 2 * square_tol * max(length, width):
@@ -726,7 +802,7 @@ def _rectangle_box(
         length, width = float(u1 - u0), float(v1 - v0)
     c, s = np.cos(yaw), np.sin(yaw)
     cu, cv = (u0 + u1) / 2, (v0 + v1) / 2
-    center_xy = np.array([cu * c - cv * s, cu * s + cv * c])
+    center_x, center_y = cu * c - cv * s, cu * s + cv * c
     if width > length:
         length, width = width, length
         yaw = canonical_yaw(yaw + np.pi / 2)
@@ -736,13 +812,7 @@ def _rectangle_box(
             yaw = canonical_yaw(yaw + np.pi / 2)
         width = length
     height = max(top, 0.0)
-    return Footprint(
-        center_m=np.array([center_xy[0], center_xy[1], height / 2]),
-        yaw_rad=float(yaw),
-        size_m=np.array([length, width, height]),
-        corners_m=rectangle_corners(center_xy, yaw, length, width),
-        ellipse_semi_axes_m=np.array([SQRT2 * length / 2, SQRT2 * width / 2]),
-    )
+    return (center_x, center_y, yaw, length, width, height, SQRT2 * length / 2, SQRT2 * width / 2)
 
 
 # the sphere test's limits as fit_footprint uses them (sphere_footprint's defaults)
@@ -921,7 +991,7 @@ def fit_footprints(
         up = np.greater_equal(z, np.float64(foot_share * top), out=upper[starts[k] : ends[k]])
         n_upper[k] = np.count_nonzero(up)
     batch = n_upper >= 3
-    fits: list[Footprint | None] = [None] * K
+    fits: list[Footprint | _Box | None] = [None] * K
     for k in np.flatnonzero(~batch):
         fits[k] = reference(int(k))
         upper[starts[k] : ends[k]] = False
@@ -969,7 +1039,7 @@ def fit_footprints(
                 top = tops[ib[j]]
                 rnd = _sphere_accept(np.ascontiguousarray(U[:, r].T), top, **_SPHERE_LIMITS)
                 if rnd is not None:
-                    fits[ib[j]] = _sphere_box(rnd[0], rnd[1], max(top, 0.0))
+                    fits[ib[j]] = _sphere_params(rnd[0], rnd[1], max(top, 0.0))
     left = [j for j, k in enumerate(ib) if fits[k] is None]
     if method == "pca":
         if len(left) == len(ib):
@@ -987,7 +1057,10 @@ def fit_footprints(
             return _min_area_yaw_cols(x, y)
 
         yaw = yaws[j] if method == "pca" else min_area()
-        fits[ib[j]] = _rectangle_box(
+        fits[ib[j]] = _rectangle_params(
             x, y, min_area, yaw, tops[ib[j]], method=method, trim=trim, square_tol=square_tol
         )
+    boxes = _footprints([fits[k] for k in ib])  # type: ignore[misc]
+    for k, f in zip(ib, boxes, strict=True):
+        fits[k] = f
     return fits  # type: ignore[return-value]
