@@ -206,10 +206,9 @@ def _kth(a: np.ndarray, k: int) -> float:
     Asks for a pair of order statistics: numpy's partition for one ``kth`` is several times
     slower than its partition for a sequence of them (120 vs 35 us on 20 000 points)."""
     n = len(a)
-    if n < 2:
-        return float(np.partition(a, k)[k])
-    pair = (k, k + 1) if k + 1 < n else (k - 1, k)
-    return float(np.partition(a, pair)[k])
+    b = np.array(a)  # a copy, partitioned in place
+    b.partition(k if n < 2 else (k, k + 1) if k + 1 < n else (k - 1, k))
+    return float(b[k])
 
 
 def _upper_quantile(z: np.ndarray, share: float) -> float:
@@ -254,15 +253,30 @@ def _sphere_normal_equations(
     ``h`` (4,), ``|b|`` and the centring mean ``mu`` (3,).
 
     With q = p - mu and b = |q|^2, the sphere |p - c|^2 = r^2 reads A (c - mu, r^2 - |c - mu|^2)
-    = b with A = [2 q, 1] (N, 4); ``G`` = AᵀA, ``h`` = Aᵀb. The dot products are BLAS ``ddot``
-    calls on the rows up to 10 000 points (a few microseconds each; OpenBLAS splits longer
-    ones over threads, whose wake-up costs far more on a busy machine: ``einsum`` there). Any
-    summation order is within the error bound that :func:`_sphere_screen` allows for.
+    = b with A = [2 q, 1] (N, 4); ``G`` = AᵀA, ``h`` = Aᵀb. Up to 2000 points, one 4x4 matmul
+    of [q; b]; beyond, BLAS ``ddot`` calls on the rows up to 10 000 points (a few microseconds
+    each; OpenBLAS splits longer ones over threads, whose wake-up costs far more on a busy
+    machine: ``einsum`` there). Any summation order is within the error bound that
+    :func:`_sphere_screen` allows for.
     """
     U = np.asarray(cols, dtype=np.float64)
     n = U.shape[1]
-    dot = _dot if n <= 10_000 else _einsum_dot
     mu = U.sum(axis=1) / n
+    if n <= 2000:  # small: one 4x4 matmul of [q; b] is quicker than ten dot products
+        W = np.empty((4, n))
+        np.subtract(U, mu[:, None], out=W[:3])
+        np.einsum("ij,ij->j", W[:3], W[:3], out=W[3])
+        M = W @ W.T
+        s = W.sum(axis=1)
+        G = np.empty((4, 4))
+        G[:3, :3] = 4.0 * M[:3, :3]
+        G[:3, 3] = G[3, :3] = 2.0 * s[:3]
+        G[3, 3] = n
+        h = np.empty(4)
+        h[:3] = 2.0 * M[:3, 3]
+        h[3] = s[3]
+        return G, h, float(np.sqrt(M[3, 3])), mu
+    dot = _dot if n <= 10_000 else _einsum_dot
     q = U - mu[:, None]
     b = np.einsum("ij,ij->j", q, q)
     s = q.sum(axis=1)
@@ -882,9 +896,10 @@ def _batch_pca_yaws(
     cells[:, 0] = cx
     cells[:, 1] = cy
     cells *= cell_m
-    fx = cx * cell_m  # the cells' columns, contiguous
-    fy = cy * cell_m
-    acc = np.empty(int(cn.max(initial=0)))
+    f2 = np.empty((2, len(keys)))  # the cells' columns, as rows
+    np.multiply(cx, cell_m, out=f2[0])
+    np.multiply(cy, cell_m, out=f2[1])
+    acc = np.empty((2, int(cn.max(initial=0))))
     out = []
     for k in range(len(su)):
         m = int(cn[k])
@@ -892,10 +907,8 @@ def _batch_pca_yaws(
             out.append(_points_pca_yaw(xy(k)))
             continue
         a = int(cs[k])
-        mean = np.array(
-            [np.cumsum(fx[a : a + m], out=acc[:m])[-1], np.cumsum(fy[a : a + m], out=acc[:m])[-1]]
-        )
-        q = cells[a : a + m] - mean / m
+        mean = np.cumsum(f2[:, a : a + m], axis=1, out=acc[:, :m])[:, m - 1] / m
+        q = cells[a : a + m] - mean
         cxx = float(q[:, 0] @ q[:, 0])
         cyy = float(q[:, 1] @ q[:, 1])
         cxy = float(q[:, 0] @ q[:, 1])
