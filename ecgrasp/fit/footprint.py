@@ -163,7 +163,7 @@ def _hull_candidates(pts: np.ndarray, *, margin: float = 0.5) -> np.ndarray:
     cv2 returns, its vertices, their order and its first vertex, are the same.
     """
     n = len(pts)
-    if n < 3000:  # cv2 is quicker than this below a few thousand points
+    if n < 7000:  # below, cv2 alone is quicker (its time jumps from about 8000 points on)
         return pts
     x, y = pts[:, 0], pts[:, 1]
     s, d = x + y, y - x

@@ -245,7 +245,7 @@ def test_the_hull_of_the_hull_candidates_is_cv2s_hull_of_all_points():
     g = np.random.default_rng(7)
     pruned = 0
     for t in range(300):
-        n = int(g.integers(300, 12000))
+        n = int(g.integers(300, 16000))
         L, W = g.uniform(0.02, 0.3, 2)
         kind = t % 4
         if kind == 0:
@@ -264,4 +264,4 @@ def test_the_hull_of_the_hull_candidates_is_cv2s_hull_of_all_points():
         a, b = cv2.convexHull(pts), cv2.convexHull(sub)
         assert a.shape == b.shape and np.array_equal(a, b)
         assert cv2.minAreaRect(a) == cv2.minAreaRect(b)
-    assert pruned >= 200
+    assert pruned >= 100
