@@ -997,8 +997,9 @@ def fit_footprints(
     tops = []
     upper = np.empty(len(pts), dtype=bool)
     n_upper = np.empty(K, dtype=np.int64)
+    zc = np.ascontiguousarray(pts[:, 2])
     for k in range(K):
-        z = pts[starts[k] : ends[k], 2]
+        z = zc[starts[k] : ends[k]]
         if noise_sigma_m > 0 and n[k] >= 20:
             top = _upper_quantile(z, 0.025) - 1.96 * noise_sigma_m
         elif trim > 0 and n[k] >= 20:
@@ -1020,8 +1021,9 @@ def fit_footprints(
     nu = n_upper[ib]
     su = np.cumsum(nu) - nu
     U = np.empty((3, int(nu.sum())))  # x, y, z of the points above foot_share of the height
-    for c in range(3):
+    for c in range(2):
         U[c] = pts[:, c][upper]
+    U[2] = zc[upper]
     xu, yu = U[0], U[1]
 
     def rows(j: int) -> slice:
