@@ -298,6 +298,48 @@ def _sphere_normal_equations(
     return G, h, float(np.sqrt(dot(b, b))), mu
 
 
+def _centred_sphere_normal_equations(
+    D: np.ndarray, starts: np.ndarray, counts: np.ndarray, sets: list[int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_sphere_normal_equations` of the point sets ``sets``, columns ``starts[k]:starts[k]
+    + counts[k]`` of ``D`` (3, N), each set already centred (on any point: its minima here;
+    the screen's centring mean is then that point): ``G`` (K, 4, 4), ``h`` (K, 4), ``|b|`` (K,).
+
+    The sums of all sets at once (``reduceat``), the products of each set by dot products (a
+    4x4 matmul up to 2000 points, ``einsum`` beyond 10 000: see
+    :func:`_sphere_normal_equations`).
+    """
+    sums = np.add.reduceat(D, starts, axis=1)
+    k_all = len(sets)
+    G = np.empty((k_all, 4, 4))
+    h = np.empty((k_all, 4))
+    b_norm = np.empty(k_all)
+    for i, j in enumerate(sets):
+        a, n = int(starts[j]), int(counts[j])
+        q = D[:, a : a + n]
+        g = G[i]
+        if n <= 2000:
+            W = np.empty((4, n))
+            W[:3] = q
+            b = np.einsum("ij,ij->j", q, q, out=W[3])
+            M = W @ W.T
+            g[:3, :3] = 4.0 * M[:3, :3]
+            h[i, :3] = 2.0 * M[:3, 3]
+            b_norm[i] = np.sqrt(M[3, 3])
+        else:
+            b = np.einsum("ij,ij->j", q, q)
+            dot = _dot if n <= 10_000 else _einsum_dot
+            for r in range(3):
+                for c in range(r, 3):
+                    g[r, c] = g[c, r] = 4.0 * dot(q[r], q[c])
+                h[i, r] = 2.0 * dot(q[r], b)
+            b_norm[i] = np.sqrt(dot(b, b))
+        g[:3, 3] = g[3, :3] = 2.0 * sums[:, j]
+        g[3, 3] = n
+        h[i, 3] = b.sum()
+    return G, h, b_norm
+
+
 def _dot(a: np.ndarray, b: np.ndarray) -> float:
     return float(a @ b)
 
@@ -849,7 +891,13 @@ _SCREEN_LIMITS = {
 
 
 def _batch_pca_yaws(
-    xu: np.ndarray, yu: np.ndarray, su: np.ndarray, nu: np.ndarray, *, cell_m: float = 0.003
+    xu: np.ndarray,
+    yu: np.ndarray,
+    su: np.ndarray,
+    nu: np.ndarray,
+    *,
+    cell_m: float = 0.003,
+    d: np.ndarray | None = None,
 ) -> list[float]:
     """:func:`pca_yaw` of K point sets at once: rows ``su[k]:su[k] + nu[k]`` of the columns
     ``xu``, ``yu`` (N,) (each set ≥ 1 point, the sets tiling the columns in order).
@@ -860,17 +908,15 @@ def _batch_pca_yaws(
     :func:`_points_pca_yaw`'s, step by step: the mean of an (n, 2) array is a sequential sum
     of each column (numpy reduces such an array row by row), the same as a cumulative sum of
     the column; the centred cells are the same (n, 2) arrays and their column products the
-    same strided dot products.
+    same strided dot products. ``d`` (2, N), when given, holds each point's x and y minus its
+    set's minima (the first step of :func:`pca_yaw`).
     """
-    n_all = len(xu)
-    mnx = np.minimum.reduceat(xu, su)
-    mny = np.minimum.reduceat(yu, su)
-    f = np.empty(n_all)
-    np.subtract(xu, np.repeat(mnx, nu), out=f)
-    f /= cell_m
+    if d is None:
+        mn = np.stack([np.minimum.reduceat(xu, su), np.minimum.reduceat(yu, su)])
+        d = np.stack([xu, yu]) - np.repeat(mn, nu, axis=1)
+    f = d[0] / cell_m
     key = f.astype(np.int64)  # pca_yaw's ij[:, 0], then the cell's key
-    np.subtract(yu, np.repeat(mny, nu), out=f)
-    f /= cell_m
+    np.divide(d[1], cell_m, out=f)
     iy = f.astype(np.int64)
     nx = np.maximum.reduceat(key, su) + 1
     ny = np.maximum.reduceat(iy, su) + 1
@@ -1025,6 +1071,13 @@ def fit_footprints(
         U[c] = pts[:, c][upper]
     U[2] = zc[upper]
     xu, yu = U[0], U[1]
+    # each point minus its object's minima: pca_yaw's first step, and the sphere screen's
+    # centring (any centre will do there)
+    mn = np.minimum.reduceat(U, su, axis=1)
+    D = np.empty_like(U)
+    for j in range(len(ib)):
+        r = slice(int(su[j]), int(su[j] + nu[j]))
+        np.subtract(U[:, r], mn[:, j : j + 1], out=D[:, r])
 
     def rows(j: int) -> slice:
         return slice(int(su[j]), int(su[j] + nu[j]))
@@ -1032,13 +1085,13 @@ def fit_footprints(
     if complete_round:
         cand = [j for j, k in enumerate(ib) if n[k] >= 60 and tops[k] > 0 and nu[j] >= 40]
         if cand:
-            eqs = [_sphere_normal_equations(U[:, rows(j)]) for j in cand]
+            G, h, b_norm = _centred_sphere_normal_equations(D, su, nu, cand)
             scr = _sphere_screen(
-                np.array([e[0] for e in eqs]),
-                np.array([e[1] for e in eqs]),
-                np.array([e[2] for e in eqs]),
+                G,
+                h,
+                b_norm,
                 nu[cand].astype(np.float64),
-                np.array([e[3] for e in eqs]),
+                np.ascontiguousarray(mn[:, cand].T),
                 np.array([tops[ib[j]] for j in cand], dtype=np.float64),
                 **_SCREEN_LIMITS,
             )
@@ -1064,11 +1117,11 @@ def fit_footprints(
     left = [j for j, k in enumerate(ib) if fits[k] is None]
     if method == "pca":
         if len(left) == len(ib):
-            yaws = _batch_pca_yaws(xu, yu, su, nu)
+            yaws = _batch_pca_yaws(xu, yu, su, nu, d=D[:2])
         else:
             keep = np.repeat(np.isin(np.arange(len(ib)), left), nu)
             nl = nu[left]
-            yl = _batch_pca_yaws(xu[keep], yu[keep], np.cumsum(nl) - nl, nl)
+            yl = _batch_pca_yaws(xu[keep], yu[keep], np.cumsum(nl) - nl, nl, d=D[:2][:, keep])
             yaws = dict(zip(left, yl, strict=True))
     for j in left:
         r = rows(j)
