@@ -265,3 +265,29 @@ def test_the_hull_of_the_hull_candidates_is_cv2s_hull_of_all_points():
         assert a.shape == b.shape and np.array_equal(a, b)
         assert cv2.minAreaRect(a) == cv2.minAreaRect(b)
     assert pruned >= 100
+
+
+def test_the_screen_centred_on_the_minima_rejects_only_what_the_exact_test_rejects():
+    from ecgrasp.fit.footprint import _centred_sphere_normal_equations
+
+    g = np.random.default_rng(21)
+    sets = [_shape(["cap", "arc", "box", "wall"][t % 4], g) for t in range(240)]
+    sets = [p for p in sets if len(p) >= 40]
+    U = np.ascontiguousarray(np.concatenate([p.T for p in sets], axis=1))
+    cnt = np.array([len(p) for p in sets])
+    st = np.cumsum(cnt) - cnt
+    mn = np.minimum.reduceat(U, st, axis=1)
+    D = U - np.repeat(mn, cnt, axis=1)
+    G, h, b = _centred_sphere_normal_equations(D, st, cnt, list(range(len(sets))))
+    tops = np.array([p[:, 2].max() for p in sets]) * g.uniform(0.95, 1.05, len(sets))
+    s = _sphere_screen(G, h, b, cnt.astype(float), np.ascontiguousarray(mn.T), tops, **LIMITS)
+    rejected = 0
+    for i, p in enumerate(sets):
+        exact = _sphere_accept(np.ascontiguousarray(p), tops[i], **SHAPE, **LIMITS)
+        shape = s["decided"][i] and _sphere_shape_surely_rejected(
+            p.T, s["center"][i], *(float(s[k][i]) for k in ("r0", "r_lo", "r_hi", "dc")), **SHAPE
+        )
+        if s["rejected"][i] or shape:
+            rejected += 1
+            assert exact is None
+    assert rejected >= 100
