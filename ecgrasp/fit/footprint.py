@@ -951,7 +951,6 @@ def _batch_pca_yaws(
     f2 = np.empty((2, len(keys)))  # the cells' columns, as rows
     np.multiply(cx, cell_m, out=f2[0])
     np.multiply(cy, cell_m, out=f2[1])
-    acc = np.empty((2, int(cn.max(initial=0))))
     out = []
     for k in range(len(su)):
         m = int(cn[k])
@@ -959,7 +958,7 @@ def _batch_pca_yaws(
             out.append(_points_pca_yaw(xy(k)))
             continue
         a = int(cs[k])
-        mean = np.cumsum(f2[:, a : a + m], axis=1, out=acc[:, :m])[:, m - 1] / m
+        mean = np.add.accumulate(f2[:, a : a + m], axis=1)[:, m - 1] / m
         q = cells[a : a + m] - mean
         cxx = float(q[:, 0] @ q[:, 0])
         cyy = float(q[:, 1] @ q[:, 1])
