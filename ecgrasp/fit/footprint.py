@@ -159,8 +159,9 @@ def _min_area_yaw_mm(pts: np.ndarray) -> float:
 
 def _hull_candidates(pts: np.ndarray, *, margin: float = 0.5) -> np.ndarray:
     """The rows of (N, 2) float32 ``pts`` (millimetres) that may matter to their convex hull,
-    in their order: all but those inside a disc around which the polygon through the extreme
-    points in 8 directions winds, ``margin`` or more inside it (so inside the hull).
+    in their order: all but those ``margin`` or more inside the polygon through the extreme
+    points in 8 directions (so inside the hull): first those in a disc around which that polygon
+    winds, then those on the inner side of all its edges.
 
     ``cv2.convexHull`` sorts all points, O(N log N); a point dropped here is at least
     ``margin`` (half a millimetre, 10^4 times the rounding of cv2's float32 orientation tests)
@@ -169,7 +170,7 @@ def _hull_candidates(pts: np.ndarray, *, margin: float = 0.5) -> np.ndarray:
     cv2 returns, its vertices, their order and its first vertex, are the same.
     """
     n = len(pts)
-    if n < 7000:  # below, cv2 alone is quicker (its time jumps from about 8000 points on)
+    if n < 1000:  # below, cv2 alone is quicker
         return pts
     x, y = pts[:, 0], pts[:, 1]
     s, d = x + y, y - x
@@ -194,7 +195,17 @@ def _hull_candidates(pts: np.ndarray, *, margin: float = 0.5) -> np.ndarray:
     dx *= dx
     dy *= dy
     dx += dy
-    return np.compress(dx >= np.float32(rho * rho), pts, axis=0)
+    pts = np.compress(dx >= np.float32(rho * rho), pts, axis=0)
+    # of the rest, those further than margin inside every edge of the polygon go too (0.01 mm:
+    # the float32 rounding of these products)
+    x, y = pts[:, 0], pts[:, 1]
+    deep = None
+    for (px, py), (ex, ey), ln in zip(P[keep], E[keep], L[keep], strict=True):
+        f = np.float32(ex) * y
+        f -= np.float32(ey) * x
+        inside = f > np.float32(ex * py - ey * px + (margin + 0.01) * ln)
+        deep = inside if deep is None else deep & inside
+    return np.compress(~deep, pts, axis=0)
 
 
 def rectangle_corners(center_xy: np.ndarray, yaw_rad: float, length: float, width: float):
