@@ -271,9 +271,10 @@ def _sphere_normal_equations(
 
     With q = p - mu and b = |q|^2, the sphere |p - c|^2 = r^2 reads A (c - mu, r^2 - |c - mu|^2)
     = b with A = [2 q, 1] (N, 4); ``G`` = AᵀA, ``h`` = Aᵀb. Up to 2000 points, one 4x4 matmul
-    of [q; b]; beyond, BLAS ``ddot`` calls on the rows (a few microseconds each), in pieces of
-    8192 beyond 10 000 points (OpenBLAS splits longer ones over threads, whose wake-up costs
-    far more on a busy machine). Any summation order is within the error bound that
+    of [q; b]; beyond, BLAS ``ddot`` calls on the rows up to 10 000 points (a few microseconds
+    each; OpenBLAS splits longer ones over threads, whose wake-up costs far more on a busy
+    machine: ``einsum`` there; in pieces of 8192 instead, ``fit_objects`` after
+    ``segment_frame`` was slower). Any summation order is within the error bound that
     :func:`_sphere_screen` allows for.
     """
     U = np.asarray(cols, dtype=np.float64)
@@ -293,7 +294,7 @@ def _sphere_normal_equations(
         h[:3] = 2.0 * M[:3, 3]
         h[3] = s[3]
         return G, h, float(np.sqrt(M[3, 3])), mu
-    dot = _dot if n <= 10_000 else _chunked_dot
+    dot = _dot if n <= 10_000 else _einsum_dot
     q = U - mu[:, None]
     b = np.einsum("ij,ij->j", q, q)
     s = q.sum(axis=1)
@@ -338,7 +339,7 @@ def _centred_sphere_normal_equations(
             b_norm[i] = np.sqrt(M[3, 3])
         else:
             b = np.einsum("ij,ij->j", q, q)
-            dot = _dot if n <= 10_000 else _chunked_dot
+            dot = _dot if n <= 10_000 else _einsum_dot
             for r in range(3):
                 for c in range(r, 3):
                     g[r, c] = g[c, r] = 4.0 * dot(q[r], q[c])
@@ -354,9 +355,8 @@ def _dot(a: np.ndarray, b: np.ndarray) -> float:
     return float(a @ b)
 
 
-def _chunked_dot(a: np.ndarray, b: np.ndarray) -> float:
-    """``a @ b`` in pieces of 8192 (OpenBLAS computes ``ddot`` on one thread up to 10 000)."""
-    return float(sum(float(a[i : i + 8192] @ b[i : i + 8192]) for i in range(0, len(a), 8192)))
+def _einsum_dot(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.einsum("i,i->", a, b))
 
 
 def _sphere_screen(
