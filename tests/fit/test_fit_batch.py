@@ -6,16 +6,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ecgrasp.fit.footprint import (
-    _batch_pca_yaws,
-    _kth,
+from ecgrasp.fit.footprint import _batch_pca_yaws, fit_footprint, fit_footprints, pca_yaw
+from ecgrasp.fit.selection import kth_smallest
+from ecgrasp.fit.sphere import (
     _sphere_accept,
     _sphere_normal_equations,
     _sphere_screen,
     _sphere_shape_surely_rejected,
-    fit_footprint,
-    fit_footprints,
-    pca_yaw,
 )
 from ecgrasp.stages.fit import fit_objects
 
@@ -142,7 +139,7 @@ def test_kth_is_the_partition_value(n):
     g = np.random.default_rng(n)
     a = np.round(g.normal(size=n), 2)  # ties
     for k in sorted({0, n // 3, n // 2, n - 2, n - 1} - {-1}):
-        assert _kth(a, k) == np.partition(a, k)[k]
+        assert kth_smallest(a, k) == np.partition(a, k)[k]
 
 
 def _shape(kind, g):
@@ -268,7 +265,7 @@ def test_the_hull_of_the_hull_candidates_is_cv2s_hull_of_all_points():
 
 
 def test_the_screen_centred_on_the_minima_rejects_only_what_the_exact_test_rejects():
-    from ecgrasp.fit.footprint import _centred_sphere_normal_equations
+    from ecgrasp.fit.sphere import _centred_sphere_normal_equations
 
     g = np.random.default_rng(21)
     sets = [_shape(["cap", "arc", "box", "wall"][t % 4], g) for t in range(240)]

@@ -162,7 +162,7 @@ def test_a_ball_seen_from_one_side_is_centred_on_its_fitted_sphere():
 
 
 def test_a_box_is_not_taken_for_a_sphere():
-    from ecgrasp.fit.footprint import sphere_footprint
+    from ecgrasp.fit.sphere import sphere_footprint
 
     for k, size in enumerate([(0.08, 0.08, 0.08), (0.12, 0.06, 0.09), (0.07, 0.07, 0.07)]):
         pts = box_surface((0.0, 0.5), 0.3 * k, size, noise=0.002, rng=k)

@@ -7,7 +7,7 @@ it answers True, the exact least-squares fit (``_sphere_fit``) must fail the sam
 import numpy as np
 import pytest
 
-from ecgrasp.fit.footprint import _sphere_fit, _sphere_surely_rejected, sphere_footprint
+from ecgrasp.fit.sphere import _sphere_fit, _sphere_surely_rejected, sphere_footprint
 
 LIMITS = {"max_center_offset": 0.35, "max_height_diff": 0.25, "max_radius_m": 0.15}
 

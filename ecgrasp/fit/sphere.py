@@ -1,0 +1,435 @@
+"""A sphere resting on the table, from the points one view sees of it (its front half).
+
+:func:`sphere_footprint` is the exact test; the screens (:func:`_sphere_screen` and the
+others) bound the least-squares fit from the normal equations, so that they reject only what
+the exact test would reject, for many objects at once (``fit_footprints``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecgrasp.fit.selection import kth_smallest
+
+
+def _sphere_fit(p: np.ndarray) -> tuple[np.ndarray, float]:
+    """Algebraic least-squares sphere through (N, 3) points: centre (3,), radius."""
+    q0 = p.mean(axis=0)
+    q = p - q0
+    A = np.c_[2.0 * q, np.ones(len(q))]
+    sol = np.linalg.lstsq(A, (q * q).sum(axis=1), rcond=None)[0]
+    c = sol[:3]
+    return c + q0, float(np.sqrt(max(sol[3] + c @ c, 0.0)))
+
+
+def _sphere_normal_equations(
+    cols: tuple[np.ndarray, np.ndarray, np.ndarray] | np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """Normal equations of the algebraic sphere fit through points given by their x, y, z
+    columns (a (3, N) array, rows contiguous for speed, or three (N,) arrays): ``G`` (4, 4),
+    ``h`` (4,), ``|b|`` and the centring mean ``mu`` (3,).
+
+    With q = p - mu and b = |q|^2, the sphere |p - c|^2 = r^2 reads A (c - mu, r^2 - |c - mu|^2)
+    = b with A = [2 q, 1] (N, 4); ``G`` = AᵀA, ``h`` = Aᵀb. Up to 2000 points, one 4x4 matmul
+    of [q; b]; beyond, BLAS ``ddot`` calls on the rows up to 10 000 points (a few microseconds
+    each; OpenBLAS splits longer ones over threads, whose wake-up costs far more on a busy
+    machine: ``einsum`` there; in pieces of 8192 instead, ``fit_objects`` after
+    ``segment_frame`` was slower). Any summation order is within the error bound that
+    :func:`_sphere_screen` allows for.
+    """
+    U = np.asarray(cols, dtype=np.float64)
+    n = U.shape[1]
+    mu = U.sum(axis=1) / n
+    if n <= 2000:  # small: one 4x4 matmul of [q; b] is quicker than ten dot products
+        W = np.empty((4, n))
+        np.subtract(U, mu[:, None], out=W[:3])
+        np.einsum("ij,ij->j", W[:3], W[:3], out=W[3])
+        M = W @ W.T
+        s = W.sum(axis=1)
+        G = np.empty((4, 4))
+        G[:3, :3] = 4.0 * M[:3, :3]
+        G[:3, 3] = G[3, :3] = 2.0 * s[:3]
+        G[3, 3] = n
+        h = np.empty(4)
+        h[:3] = 2.0 * M[:3, 3]
+        h[3] = s[3]
+        return G, h, float(np.sqrt(M[3, 3])), mu
+    dot = _dot if n <= 10_000 else _einsum_dot
+    q = U - mu[:, None]
+    b = np.einsum("ij,ij->j", q, q)
+    s = q.sum(axis=1)
+    G = np.empty((4, 4))
+    h = np.empty(4)
+    for i in range(3):
+        for j in range(i, 3):
+            G[i, j] = G[j, i] = 4.0 * dot(q[i], q[j])
+        G[i, 3] = G[3, i] = 2.0 * float(s[i])
+        h[i] = 2.0 * dot(q[i], b)
+    G[3, 3] = n
+    h[3] = float(b.sum())
+    return G, h, float(np.sqrt(dot(b, b))), mu
+
+
+def _centred_sphere_normal_equations(
+    D: np.ndarray, starts: np.ndarray, counts: np.ndarray, sets: list[int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_sphere_normal_equations` of the point sets ``sets``, columns ``starts[k]:starts[k]
+    + counts[k]`` of ``D`` (3, N), each set already centred (on any point: its minima here;
+    the screen's centring mean is then that point): ``G`` (K, 4, 4), ``h`` (K, 4), ``|b|`` (K,).
+
+    The sums of all sets at once (``reduceat``), the products of each set by dot products (a
+    4x4 matmul up to 2000 points: see :func:`_sphere_normal_equations`).
+    """
+    sums = np.add.reduceat(D, starts, axis=1)
+    k_all = len(sets)
+    G = np.empty((k_all, 4, 4))
+    h = np.empty((k_all, 4))
+    b_norm = np.empty(k_all)
+    for i, j in enumerate(sets):
+        a, n = int(starts[j]), int(counts[j])
+        q = D[:, a : a + n]
+        g = G[i]
+        if n <= 2000:
+            W = np.empty((4, n))
+            W[:3] = q
+            b = np.einsum("ij,ij->j", q, q, out=W[3])
+            M = W @ W.T
+            g[:3, :3] = 4.0 * M[:3, :3]
+            h[i, :3] = 2.0 * M[:3, 3]
+            b_norm[i] = np.sqrt(M[3, 3])
+        else:
+            b = np.einsum("ij,ij->j", q, q)
+            dot = _dot if n <= 10_000 else _einsum_dot
+            for r in range(3):
+                for c in range(r, 3):
+                    g[r, c] = g[c, r] = 4.0 * dot(q[r], q[c])
+                h[i, r] = 2.0 * dot(q[r], b)
+            b_norm[i] = np.sqrt(dot(b, b))
+        g[:3, 3] = g[3, :3] = 2.0 * sums[:, j]
+        g[3, 3] = n
+        h[i, 3] = b.sum()
+    return G, h, b_norm
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a @ b)
+
+
+def _einsum_dot(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.einsum("i,i->", a, b))
+
+
+def _sphere_screen(
+    G: np.ndarray,
+    h: np.ndarray,
+    b_norm: np.ndarray,
+    n: np.ndarray,
+    mu: np.ndarray,
+    top_m: np.ndarray,
+    *,
+    max_center_offset: float,
+    max_height_diff: float,
+    max_radius_m: float,
+) -> dict[str, np.ndarray]:
+    """The sphere fits of K point sets from their normal equations (see
+    :func:`_sphere_normal_equations`: ``G`` (K, 4, 4), ``h`` (K, 4), ``b_norm`` (K,), point
+    counts ``n`` (K,), centring means ``mu`` (K, 3)), with bounds on their distance to the
+    least-squares fits, and whether those certainly fail the radius, centre-height and
+    diameter tests of :func:`sphere_footprint` for heights ``top_m`` (K,).
+
+    The bounds hold only where the normal equations are well conditioned (``decided``); there,
+    the least-squares centre is within ``dc`` of ``center`` and its radius within
+    [``r_lo``, ``r_hi``], and ``rejected`` says that every test fails by more than those
+    bounds, so that the decision is the exact fit's. One stacked ``eigvalsh`` and ``solve``
+    for all K.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``decided``, ``rejected`` (K,) bool; ``center`` (K, 3), ``r0``, ``r_lo``, ``r_hi``,
+        ``dc`` (K,) float (NaN where not decided).
+    """
+    k_all = len(G)
+    out = {
+        "decided": np.zeros(k_all, dtype=bool),
+        "rejected": np.zeros(k_all, dtype=bool),
+        "center": np.full((k_all, 3), np.nan),
+        **{key: np.full(k_all, np.nan) for key in ("r0", "r_lo", "r_hi", "dc")},
+    }
+    if k_all == 0:
+        return out
+    finite = np.isfinite(G).all(axis=(1, 2)) & np.isfinite(h).all(axis=1)
+    idx = np.flatnonzero(finite)
+    if len(idx) == 0:
+        return out
+    w = np.linalg.eigvalsh(G[idx])
+    ok = np.isfinite(w).all(axis=1) & (w[:, 0] > 0) & (w[:, -1] <= 1e8 * w[:, 0])
+    idx, w = idx[ok], w[ok]
+    if len(idx) == 0:
+        return out
+    try:
+        sol = np.linalg.solve(G[idx], h[idx][:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:  # pragma: no cover - a well-conditioned G is not singular
+        return out
+    with np.errstate(all="ignore"):
+        norm_x = np.sqrt((sol * sol).sum(axis=1))
+        # forward error of the normal equations with their residual term, kappa(A)^2 n eps
+        # (2 + |b| / (|A| |x|)), times 10 (that also covers lstsq's own, smaller, error)
+        kappa2 = w[:, -1] / w[:, 0]
+        rel = 10.0 * kappa2 * n[idx] * np.finfo(np.float64).eps
+        rel *= 2.0 + b_norm[idx] / (np.sqrt(w[:, -1]) * norm_x)
+        dc = rel * norm_x
+        c = sol[:, :3]
+        r2 = sol[:, 3] + (c * c).sum(axis=1)
+        e2 = dc + 2.0 * np.sqrt((c * c).sum(axis=1)) * dc + dc * dc
+        r0 = np.sqrt(np.maximum(r2, 0.0))
+        r_lo = np.sqrt(np.maximum(r2 - e2, 0.0))
+        r_hi = np.sqrt(np.maximum(r2 + e2, 0.0))
+        dr = np.maximum(r_hi - r0, r0 - r_lo)
+        cz = c[:, 2] + mu[idx, 2]
+        top = top_m[idx]
+        fails = (
+            (r_lo > max_radius_m)
+            | (r_hi <= 0.0)
+            | (np.abs(cz - r0) - dc - dr > max_center_offset * r_hi)
+            | (np.abs(2.0 * r0 - top) - 2.0 * dr > max_height_diff * top)
+        )
+        decided = np.isfinite(norm_x) & (norm_x != 0) & (dc < 1e-4)
+    idx, d = idx[decided], decided
+    out["decided"][idx] = True
+    out["rejected"][idx] = fails[d]
+    out["center"][idx] = c[d] + mu[idx]
+    for key, v in (("r0", r0), ("r_lo", r_lo), ("r_hi", r_hi), ("dc", dc)):
+        out[key][idx] = v[d]
+    return out
+
+
+def _sphere_shape_surely_rejected(
+    cols: tuple[np.ndarray, np.ndarray, np.ndarray],
+    center: np.ndarray,
+    r0: float,
+    r_lo: float,
+    r_hi: float,
+    dc: float,
+    *,
+    max_residual: float,
+    min_span_rad: float,
+) -> bool:
+    """Whether the exact sphere fit of points (their x, y, z columns (N,)) certainly fails the
+    residual or the angular-span test of :func:`sphere_footprint`, given a fit ``center``
+    (3,), ``r0`` whose least-squares fit is within ``dc`` of the centre and within
+    [``r_lo``, ``r_hi``] of the radius (see :func:`_sphere_screen`).
+
+    Every point's radial residual moves by at most ``dc`` + the radius bound between the two
+    fits, so does every order statistic of them, and the lower median is at most the median;
+    seen from a centre ``dc`` away, every point's direction turns by at most
+    asin(dc / (its distance - dc)), and points inside a sector of angle w span at most w.
+    """
+    x, y, z = cols
+    dx, dy = x - center[0], y - center[1]
+    rho2 = dx * dx
+    rho2 += dy * dy
+    dz = z - center[2]
+    d = dz * dz
+    d += rho2
+    np.sqrt(d, out=d)
+    # rounding of the residuals here and in the exact test: far below a micron
+    slack = 1e-12 + 16.0 * np.finfo(np.float64).eps * (float(d.max()) + r_hi)
+    d -= r0
+    np.abs(d, out=d)
+    lower_median = kth_smallest(d, (len(x) - 1) // 2)
+    dr = max(r_hi - r0, r0 - r_lo)
+    if lower_median - (dc + dr) - slack > max_residual * r_hi:
+        return True
+    # a sector holding every point's direction, around the direction of their mean
+    ax, ay = float(dx.mean()), float(dy.mean())
+    if ax == 0.0 and ay == 0.0:
+        return False
+    rho_min = float(np.sqrt(rho2.min()))
+    if not rho_min > 4.0 * dc:
+        return False
+    turn = float(np.arcsin(dc / (rho_min - dc)))
+    phi = np.arctan2(dy * ax - dx * ay, dx * ax + dy * ay)
+    width = float(phi.max() - phi.min())
+    return width + 2.0 * turn + 1e-9 < min_span_rad
+
+
+def _spheres_surely_rejected(
+    G: np.ndarray,
+    h: np.ndarray,
+    b_norm: np.ndarray,
+    n: np.ndarray,
+    mu: np.ndarray,
+    top_m: np.ndarray,
+    *,
+    max_center_offset: float,
+    max_height_diff: float,
+    max_radius_m: float,
+) -> np.ndarray:
+    """(K,) bool: ``rejected`` of :func:`_sphere_screen`."""
+    return _sphere_screen(
+        G,
+        h,
+        b_norm,
+        n,
+        mu,
+        top_m,
+        max_center_offset=max_center_offset,
+        max_height_diff=max_height_diff,
+        max_radius_m=max_radius_m,
+    )["rejected"]
+
+
+def _sphere_surely_rejected(
+    cols: tuple[np.ndarray, np.ndarray, np.ndarray],
+    top_m: float,
+    *,
+    max_center_offset: float,
+    max_height_diff: float,
+    max_radius_m: float,
+) -> bool:
+    """Whether the least-squares sphere through points (their x, y, z columns, (N,) each)
+    certainly fails the radius, centre-height and diameter tests of :func:`sphere_footprint`
+    (False: not certain); :func:`_spheres_surely_rejected` for one point set.
+    """
+    G, h, b_norm, mu = _sphere_normal_equations(cols)
+    return bool(
+        _spheres_surely_rejected(
+            G[None],
+            h[None],
+            np.array([b_norm]),
+            np.array([len(cols[0])]),
+            mu[None],
+            np.array([top_m]),
+            max_center_offset=max_center_offset,
+            max_height_diff=max_height_diff,
+            max_radius_m=max_radius_m,
+        )[0]
+    )
+
+
+def _angular_span(xy: np.ndarray, center: np.ndarray) -> float:
+    """Angle (radians) covered by (N, 2) points seen from ``center`` (2π minus the largest
+    empty gap)."""
+    a = np.sort(np.arctan2(xy[:, 1] - center[1], xy[:, 0] - center[0]))
+    gaps = np.diff(np.r_[a, a[0] + 2 * np.pi])
+    return float(2 * np.pi - gaps.max())
+
+
+def sphere_footprint(
+    points_table_m: np.ndarray,
+    top_m: float,
+    *,
+    max_residual: float = 0.07,
+    max_center_offset: float = 0.35,
+    max_height_diff: float = 0.25,
+    min_span_rad: float = np.radians(100.0),
+    max_radius_m: float = 0.15,
+) -> tuple[np.ndarray, float] | None:
+    """Centre and radius of a sphere resting on the table, or None when the points are not one.
+
+    One view sees the front half of a ball; its footprint's extents stop short at the back
+    and the sides (grazing points are lost to mixed pixels), so the rectangle's centre is
+    pulled ~14 mm towards the camera (simulated Kinect v2, 50 scenes). The visible half still
+    fixes the sphere: a least-squares sphere through the points above a quarter of the height
+    gives the centre. The points are taken as a sphere resting on the table when the median
+    radial residual is at most ``max_residual`` of the radius, the centre's height is within
+    ``max_center_offset`` radii of the radius, the diameter within ``max_height_diff`` of the
+    height, the points spread over at least ``min_span_rad`` around the centre in the table
+    plane and the radius is at most ``max_radius_m`` (no box or upright cylinder of the 50
+    simulated scenes passes; there ToF noise makes their faces fit a sphere with residuals
+    of 10 % of the radius and more). (A circle fit to an upright cylinder's wall was tried
+    too: on those scenes its centre was worse than the rectangle's, 4.8 vs 3.8 mm.)
+
+    Parameters
+    ----------
+    points_table_m : ndarray, (N, 3) float
+        The object's points, table frame, metres.
+    top_m : float
+        Its height.
+
+    Returns
+    -------
+    (center_xy (2,), radius) or None
+    """
+    pts = points_table_m
+    if len(pts) < 60 or top_m <= 0:
+        return None
+    return _sphere_on(
+        pts,
+        top_m,
+        pts[:, 2] >= 0.25 * top_m,
+        None,
+        max_residual=max_residual,
+        max_center_offset=max_center_offset,
+        max_height_diff=max_height_diff,
+        min_span_rad=min_span_rad,
+        max_radius_m=max_radius_m,
+    )
+
+
+def _upper_columns(pts: np.ndarray, sel: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The x, y, z columns (N,) of the selected rows of (M, 3) points."""
+    return np.compress(sel, pts[:, 0]), np.compress(sel, pts[:, 1]), np.compress(sel, pts[:, 2])
+
+
+def _sphere_on(
+    pts: np.ndarray,
+    top_m: float,
+    sel: np.ndarray,
+    cols: tuple[np.ndarray, ...] | None,
+    *,
+    max_residual: float = 0.07,
+    max_center_offset: float = 0.35,
+    max_height_diff: float = 0.25,
+    min_span_rad: float = np.radians(100.0),
+    max_radius_m: float = 0.15,
+) -> tuple[np.ndarray, float] | None:
+    """:func:`sphere_footprint` given its points above a quarter of the height (``sel``, and
+    their columns ``cols`` when already gathered)."""
+    n_sel = int(np.count_nonzero(sel))
+    if n_sel < 40:
+        return None
+    # the screen costs ~60 us, lstsq as much on 500 points and 10x more on 10 000
+    if n_sel >= 500 and _sphere_surely_rejected(
+        _upper_columns(pts, sel) if cols is None else cols,
+        top_m,
+        max_center_offset=max_center_offset,
+        max_height_diff=max_height_diff,
+        max_radius_m=max_radius_m,
+    ):
+        return None
+    return _sphere_accept(
+        np.compress(sel, pts, axis=0),
+        top_m,
+        max_residual=max_residual,
+        max_center_offset=max_center_offset,
+        max_height_diff=max_height_diff,
+        min_span_rad=min_span_rad,
+        max_radius_m=max_radius_m,
+    )
+
+
+def _sphere_accept(
+    upper: np.ndarray,
+    top_m: float,
+    *,
+    max_residual: float,
+    max_center_offset: float,
+    max_height_diff: float,
+    min_span_rad: float,
+    max_radius_m: float,
+) -> tuple[np.ndarray, float] | None:
+    """The exact tests of :func:`sphere_footprint` on its points above a quarter of the height
+    (``upper`` (N, 3), C-contiguous)."""
+    c3, rs = _sphere_fit(upper)
+    if not (
+        0 < rs <= max_radius_m
+        and abs(c3[2] - rs) <= max_center_offset * rs
+        and abs(2 * rs - top_m) <= max_height_diff * top_m
+    ):
+        return None
+    res = np.abs(np.linalg.norm(upper - c3, axis=1) - rs)
+    if np.median(res) > max_residual * rs or _angular_span(upper[:, :2], c3[:2]) < min_span_rad:
+        return None
+    return c3[:2], rs
