@@ -104,6 +104,12 @@ class SegmentParams:
     # footprint of its part above 1.5 cm (a marker touching a box) is cut off as an object of
     # its own (1-2.5 ms more per uois frame); 0 disables it
     flat_peel_m: float = 0.015
+    # a clustered object seen over less than this area (m^2, 10 cm^2) must rise to
+    # small_low_top_m (the 97.5th percentile of its heights): smaller, lower clusters are
+    # the table's noise blobs (a dark table under a ToF camera) and mixed pixels at the
+    # objects' feet; 0 disables it
+    small_low_area_m2: float = 1e-3
+    small_low_top_m: float = 0.025
     # with a registered colour image: a region darker than this share of the table's
     # luminance that holds readings well above the table no object took is a dark object
     # (a black object under a time-of-flight camera returns few readings; ecgrasp/segment/
@@ -602,6 +608,15 @@ def segment_frame(
                 rest[sel], weights=z * z / (intrinsics.fx * intrinsics.fy), minlength=n_rest + 1
             )
             ok &= area[1:] >= p.min_cluster_area_m2
+            if p.small_low_area_m2 > 0:
+                # a small cluster that stays low is a blob of the table's noise or a fringe
+                # of mixed pixels at an object's foot: its top (97.5 % of its heights by rank)
+                # must rise to small_low_top_m
+                for k in np.flatnonzero(ok & (area[1:] < p.small_low_area_m2)) + 1:
+                    zk = pts_table[..., 2][rest == k]
+                    kq = len(zk) - 1 - int(0.025 * len(zk))
+                    if np.partition(zk, kq)[kq] < p.small_low_top_m:
+                        ok[k - 1] = False
         lut = np.zeros(n_rest + 1, dtype=np.int32)
         lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
         rest = lut.take(rest)

@@ -169,3 +169,18 @@ def test_objects_cut_by_height_max_are_reported():
     assert set(cut.clipped_ids.tolist()) == tall
     for k in tall:
         assert cut.points_of(k)[:, 2].max() <= 0.11
+
+
+def test_a_small_cluster_that_stays_low_is_no_object():
+    # a 2.5 cm cube-like block 1.5 cm high (under 10 cm^2 seen, top under 2.5 cm), the same
+    # block 4 cm high, and a 6 x 6 cm plate 1.5 cm high (larger than 10 cm^2)
+    things = (
+        Thing("box", (-0.15, 0.05), (0.025, 0.025, 0.015)),
+        Thing("box", (0.0, 0.05), (0.025, 0.025, 0.04)),
+        Thing("box", (0.15, 0.05), (0.06, 0.06, 0.015)),
+    )
+    depth, T_tc = _rendered(things)
+    res = segment_frame(depth, KINECT_SD, rng=0)
+    assert [len(m) for m in _truth_match(res, T_tc, things)] == [0, 1, 1]
+    off = segment_frame(depth, KINECT_SD, rng=0, params=SegmentParams(small_low_area_m2=0))
+    assert [len(m) for m in _truth_match(off, T_tc, things)] == [1, 1, 1]
