@@ -40,34 +40,36 @@ def _sphere_normal_equations(
     U = np.asarray(cols, dtype=np.float64)
     n = U.shape[1]
     mu = U.sum(axis=1) / n
-    if n <= 2000:  # small: one 4x4 matmul of [q; b] is quicker than ten dot products
-        W = np.empty((4, n))
-        np.subtract(U, mu[:, None], out=W[:3])
-        np.einsum("ij,ij->j", W[:3], W[:3], out=W[3])
-        M = W @ W.T
-        s = W.sum(axis=1)
-        G = np.empty((4, 4))
-        G[:3, :3] = 4.0 * M[:3, :3]
-        G[:3, 3] = G[3, :3] = 2.0 * s[:3]
-        G[3, 3] = n
-        h = np.empty(4)
-        h[:3] = 2.0 * M[:3, 3]
-        h[3] = s[3]
-        return G, h, float(np.sqrt(M[3, 3])), mu
-    dot = _dot if n <= 10_000 else _einsum_dot
     q = U - mu[:, None]
-    b = np.einsum("ij,ij->j", q, q)
-    s = q.sum(axis=1)
     G = np.empty((4, 4))
     h = np.empty(4)
-    for i in range(3):
-        for j in range(i, 3):
-            G[i, j] = G[j, i] = 4.0 * dot(q[i], q[j])
-        G[i, 3] = G[3, i] = 2.0 * float(s[i])
-        h[i] = 2.0 * dot(q[i], b)
+    b_norm, b_sum = _centred_products(q, G, h)
+    G[:3, 3] = G[3, :3] = 2.0 * q.sum(axis=1)
     G[3, 3] = n
-    h[3] = float(b.sum())
-    return G, h, float(np.sqrt(dot(b, b))), mu
+    h[3] = b_sum
+    return G, h, b_norm, mu
+
+
+def _centred_products(q: np.ndarray, g: np.ndarray, h: np.ndarray) -> tuple[float, float]:
+    """The point products of the normal equations of a point set ``q`` (3, n), already centred:
+    writes ``g[:3, :3]`` (4 qqᵀ) and ``h[:3]`` (2 q b) for b = |q|^2, returns ``|b|`` and the sum
+    of b (see :func:`_sphere_normal_equations`)."""
+    n = q.shape[1]
+    if n <= 2000:  # small: one 4x4 matmul of [q; b] is quicker than ten dot products
+        W = np.empty((4, n))
+        W[:3] = q
+        b = np.einsum("ij,ij->j", q, q, out=W[3])
+        M = W @ W.T
+        g[:3, :3] = 4.0 * M[:3, :3]
+        h[:3] = 2.0 * M[:3, 3]
+        return float(np.sqrt(M[3, 3])), float(b.sum())
+    b = np.einsum("ij,ij->j", q, q)
+    dot = _dot if n <= 10_000 else _einsum_dot
+    for r in range(3):
+        for c in range(r, 3):
+            g[r, c] = g[c, r] = 4.0 * dot(q[r], q[c])
+        h[r] = 2.0 * dot(q[r], b)
+    return float(np.sqrt(dot(b, b))), float(b.sum())
 
 
 def _centred_sphere_normal_equations(
@@ -87,27 +89,10 @@ def _centred_sphere_normal_equations(
     b_norm = np.empty(k_all)
     for i, j in enumerate(sets):
         a, n = int(starts[j]), int(counts[j])
-        q = D[:, a : a + n]
-        g = G[i]
-        if n <= 2000:
-            W = np.empty((4, n))
-            W[:3] = q
-            b = np.einsum("ij,ij->j", q, q, out=W[3])
-            M = W @ W.T
-            g[:3, :3] = 4.0 * M[:3, :3]
-            h[i, :3] = 2.0 * M[:3, 3]
-            b_norm[i] = np.sqrt(M[3, 3])
-        else:
-            b = np.einsum("ij,ij->j", q, q)
-            dot = _dot if n <= 10_000 else _einsum_dot
-            for r in range(3):
-                for c in range(r, 3):
-                    g[r, c] = g[c, r] = 4.0 * dot(q[r], q[c])
-                h[i, r] = 2.0 * dot(q[r], b)
-            b_norm[i] = np.sqrt(dot(b, b))
-        g[:3, 3] = g[3, :3] = 2.0 * sums[:, j]
-        g[3, 3] = n
-        h[i, 3] = b.sum()
+        b_norm[i], b_sum = _centred_products(D[:, a : a + n], G[i], h[i])
+        G[i, :3, 3] = G[i, 3, :3] = 2.0 * sums[:, j]
+        G[i, 3, 3] = n
+        h[i, 3] = b_sum
     return G, h, b_norm
 
 
