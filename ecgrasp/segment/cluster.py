@@ -285,6 +285,12 @@ def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]
     return order, np.searchsorted(flat[order], np.arange(1, n + 2))
 
 
+def top_height(z_m: np.ndarray) -> float:
+    """A cluster's top: the 97.5th percentile (by rank) of its heights ``z_m`` (N,), metres."""
+    kq = len(z_m) - 1 - int(0.025 * len(z_m))
+    return float(np.partition(z_m, kq)[kq])
+
+
 class LabelRuns(NamedTuple):
     """Every cluster's points grouped by cluster (:func:`label_runs`)."""
 
@@ -301,9 +307,7 @@ class LabelRuns(NamedTuple):
         """97.5th percentile (by rank) of cluster k's heights, metres."""
         key = ("top", k)
         if key not in self.cache:
-            z = self.z[self.bounds[k] : self.bounds[k + 1]]
-            kq = len(z) - 1 - int(0.025 * len(z))
-            self.cache[key] = float(np.partition(z, kq)[kq])
+            self.cache[key] = top_height(self.z[self.bounds[k] : self.bounds[k + 1]])
         return self.cache[key]
 
     def hull_mm(self, k: int, *, max_points: int = 4000) -> np.ndarray:

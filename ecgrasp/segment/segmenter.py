@@ -22,6 +22,7 @@ from ecgrasp.segment.cluster import (
     relabel_by_size,
     sparse_clusters,
     split_bridged,
+    top_height,
 )
 from ecgrasp.segment.dark import dark_objects
 from ecgrasp.segment.detected import assign_detections
@@ -612,11 +613,12 @@ def segment_frame(
                 # a small cluster that stays low is a blob of the table's noise or a fringe
                 # of mixed pixels at an object's foot: its top (97.5 % of its heights by rank)
                 # must rise to small_low_top_m
-                for k in np.flatnonzero(ok & (area[1:] < p.small_low_area_m2)) + 1:
-                    zk = pts_table[..., 2][rest == k]
-                    kq = len(zk) - 1 - int(0.025 * len(zk))
-                    if np.partition(zk, kq)[kq] < p.small_low_top_m:
-                        ok[k - 1] = False
+                small = np.flatnonzero(ok & (area[1:] < p.small_low_area_m2)) + 1
+                if len(small):
+                    z_sel, r_sel = pts_table[..., 2][sel], rest[sel]
+                    for k in small:
+                        if top_height(z_sel[r_sel == k]) < p.small_low_top_m:
+                            ok[k - 1] = False
         lut = np.zeros(n_rest + 1, dtype=np.int32)
         lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
         rest = lut.take(rest)
