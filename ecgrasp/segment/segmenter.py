@@ -538,13 +538,14 @@ def segment_frame(
                 max_seen_through=p.merge_occluded_max_seen,
                 runs=runs,
             )
+        rgb_box = np.asarray(rgb)[box] if touching or stacked else None
         if touching:
             t_touch = time.perf_counter()
             sub, _ = split_touching(
                 sub,
                 pts_box,
                 depth_box,
-                np.asarray(rgb)[box],
+                rgb_box,
                 fx=intrinsics.fx,
                 fy=intrinsics.fy,
                 min_part_area_m2=p.split_touching_area_m2,
@@ -556,7 +557,7 @@ def segment_frame(
                 sub,
                 pts_box,
                 depth_box,
-                np.asarray(rgb)[box],
+                rgb_box,
                 fx=intrinsics.fx,
                 fy=intrinsics.fy,
                 min_face_area_m2=p.split_stacked_face_m2,
