@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.segment.fringe import fringe_readings
+
 
 def dark_objects(
     labels: np.ndarray,
@@ -112,18 +114,7 @@ def dark_objects(
         return out, 0
     sel &= cand.take(comp)
     # an object's fringe: its shaded side reads in the dark region next to it
-    hh, ww = lab.shape
-    kernel = np.ones((2 * near_px + 1, 2 * near_px + 1), np.uint8)
-    obj_near = (cv2.dilate(sel.astype(np.uint8), kernel) > 0) & (lab > 0)
-    obj_near &= np.isfinite(pts[..., 2])
-    rr, cc = np.nonzero(sel & (cv2.dilate(obj_near.astype(np.uint8), kernel) > 0))
-    fringe = np.zeros(len(rr), dtype=bool)
-    if len(rr):
-        from scipy.spatial import cKDTree
-
-        d, _ = cKDTree(pts[obj_near]).query(pts[rr, cc], k=1, distance_upper_bound=near_m)
-        fringe = np.isfinite(d)
-    sel[rr[fringe], cc[fringe]] = False
+    sel &= ~fringe_readings(sel, lab, pts, near_px=near_px, near_m=near_m)
     k_sel = comp[sel]
     readings = np.bincount(k_sel, minlength=n)
     high = np.bincount(k_sel, weights=(pts[..., 2][sel] >= high_m).astype(np.float64), minlength=n)
@@ -132,6 +123,7 @@ def dark_objects(
     good &= np.bincount(comp[valid_dark], minlength=n) <= max_read_share * area
     # objects found dark (most of a black object may read, and its cluster be found; a
     # bright object's shaded side): a region along one is its unread part, not a new object
+    hh, ww = lab.shape
     n_lab = int(lab.max())
     obj = lab > 0
     luma = np.bincount(lab[obj], weights=grey[r0:r1, c0:c1][obj], minlength=n_lab + 1)
