@@ -46,9 +46,7 @@ def fringe_readings(
     if len(rr):
         from scipy.spatial import cKDTree
 
-        d, _ = cKDTree(points_m[obj_near]).query(
-            points_m[rr, cc], k=1, distance_upper_bound=near_m
-        )
+        d, _ = cKDTree(points_m[obj_near]).query(points_m[rr, cc], k=1, distance_upper_bound=near_m)
         near = np.isfinite(d)
         out[rr[near], cc[near]] = True
     return out

@@ -24,6 +24,7 @@ from ecgrasp.segment.cluster import (
     split_bridged,
     top_height,
 )
+from ecgrasp.segment.coloured import coloured_objects
 from ecgrasp.segment.dark import dark_objects
 from ecgrasp.segment.detected import assign_detections
 from ecgrasp.segment.flat import flat_objects
@@ -116,6 +117,12 @@ class SegmentParams:
     # (a black object under a time-of-flight camera returns few readings; ecgrasp/segment/
     # dark.py); 0 disables it
     dark_max_luma_ratio: float = 0.4
+    # with a registered colour image: a free region of a hue that neither the table nor any
+    # object next to it has (by at least this many degrees) that holds readings well above
+    # the table no object took is an object, and its parts on both sides of a nearer object
+    # are one (a small object seen past an occluder; ecgrasp/segment/coloured.py); 0
+    # disables it
+    coloured_min_hue_deg: float = 60.0
 
 
 @dataclass
@@ -624,6 +631,23 @@ def segment_frame(
         lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
         rest = lut.take(rest)
         n_rest = int(ok.sum())
+    # after the size filter: the readings of the small clusters it dropped are free again
+    if rgb is not None and p.coloured_min_hue_deg > 0:
+        t_col = time.perf_counter()
+        col, n_col = coloured_objects(
+            rest if next_id == 1 else np.where(rest > 0, rest + (next_id - 1), labels),
+            pts_table,
+            pts_cam[..., 2],
+            keep & (labels == 0) & (rest == 0),
+            np.asarray(rgb),
+            on_table,
+            min_hue_deg=p.coloured_min_hue_deg,
+        )
+        if n_col:
+            sel_col = col > 0
+            rest[sel_col] = col[sel_col] + n_rest
+            n_rest += n_col
+        timings["coloured"] = _ms(t_col)
     if rgb is not None and p.flat_min_area_m2 > 0:
         t_flat = time.perf_counter()
         flat, n_flat = flat_objects(

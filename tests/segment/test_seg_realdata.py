@@ -107,8 +107,9 @@ def test_uois_table_found(i):
 # where every object on the table is right.
 # What is still wrong (checked on the overlays; docs/perception.md):
 #   3: all 10 objects are right, but a hand behind the far edge (top left) is an 11th big one
-#   8: the small yellow block behind the bottle (~250 pixels seen, half of them without depth)
-#      is not found
+#   8: all 10 objects are right (the yellow brick behind the bottle, seen on both sides of it,
+#      is one object of 140 readings: coloured.py), but two slivers of mixed pixels (58 and 123
+#      points) at the red box's top edge and the orange mug's right side are objects too
 UOIS_COLOUR = {
     0: (UOIS_ANCHORS[0], 10),
     1: (UOIS_ANCHORS[1], 10),
@@ -180,6 +181,7 @@ UOIS_COLOUR = {
             (505, 175, (474, 153, 532, 205)),  # red box
             (472, 215, (457, 185, 479, 245)),  # white marker, standing
             (395, 300, (378, 264, 407, 339)),  # blue marker, standing
+            (387, 178, (316, 168, 396, 190)),  # yellow brick behind the bottle, both sides
         ],
         None,
     ),
