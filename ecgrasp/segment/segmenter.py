@@ -31,6 +31,7 @@ from ecgrasp.segment.flat import flat_objects
 from ecgrasp.segment.occlusion import merge_occluded
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
+from ecgrasp.segment.smear import is_smear
 from ecgrasp.segment.stacked import split_stacked
 from ecgrasp.segment.table_frame import table_frame
 from ecgrasp.segment.touching import split_touching
@@ -112,6 +113,11 @@ class SegmentParams:
     # objects' feet; 0 disables it
     small_low_area_m2: float = 1e-3
     small_low_top_m: float = 0.025
+    # ... and with a registered colour image, one that is a smear of mixed pixels behind an
+    # object's edge (seen mostly edge-on, reaching the table, of the colour of the table
+    # around it or of an object it borders: ecgrasp/segment/smear.py) is dropped; False
+    # keeps it
+    drop_smears: bool = True
     # with a registered colour image: a region darker than this share of the table's
     # luminance that holds readings well above the table no object took is a dark object
     # (a black object under a time-of-flight camera returns few readings; ecgrasp/segment/
@@ -626,6 +632,24 @@ def segment_frame(
                     z_sel, r_sel = pts_table[..., 2][sel], rest[sel]
                     for k in small:
                         if top_height(z_sel[r_sel == k]) < p.small_low_top_m:
+                            ok[k - 1] = False
+                if len(small) and rgb is not None and p.drop_smears:
+                    # ... and, with the colour image, one that is a smear of mixed pixels
+                    # behind an object's edge is not an object (smear.py)
+                    every = (
+                        rest if next_id == 1 else np.where(rest > 0, rest + (next_id - 1), labels)
+                    )
+                    rr_sel, cc_sel = np.nonzero(sel)
+                    for k in small:
+                        mine = r_sel == k
+                        if ok[k - 1] and is_smear(
+                            every,
+                            k + next_id - 1,
+                            pts_cam,
+                            pts_table[..., 2],
+                            np.asarray(rgb),
+                            pixels=(rr_sel[mine], cc_sel[mine]),
+                        ):
                             ok[k - 1] = False
         lut = np.zeros(n_rest + 1, dtype=np.int32)
         lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
