@@ -897,6 +897,7 @@ def merge_fragments(
     min_spacing_m: float = 2.4e-3,
     max_gap_m: float = 0.011,
     max_top_diff_m: float = 0.005,
+    local: bool = False,
 ) -> tuple[np.ndarray, int]:
     """Merge small fragments into the cluster of the same height standing next to them.
 
@@ -909,7 +910,12 @@ def merge_fragments(
     them is such a fragment. Only where the points are coarse, median spacing z/f of the
     fragment at least ``min_spacing_m`` (a Kinect v2 SD beyond ~0.9 m, where the link
     tolerance is capped below three point spacings; a VGA camera at 0.7 m has 1.1 mm, and
-    such frames are left unchanged).
+    such frames are left unchanged; 0 tests every fragment).
+
+    With ``local``, the footprint of a larger cluster is its points in the fragment's image
+    box grown by ``max_gap_m`` (in pixels at the fragment's nearest depth), not all of them:
+    as fast for a cluster of 20 000 points as for one of 200, and the same where the two
+    meet in the image (a container's far rim cut off by a row of mixed pixels).
 
     Parameters
     ----------
@@ -949,16 +955,17 @@ def merge_fragments(
     small = np.flatnonzero((counts > 0) & (counts <= max_points))
     if len(small) == 0:
         return labels, n
-    # quick screen on the clusters' mean depth (the exact tests follow on their pixels)
     flat = labels.ravel()
     sel = flat > 0
-    z_mean = (
-        np.bincount(
-            flat[sel], weights=np.asarray(depth_m, dtype=np.float64).ravel()[sel], minlength=n + 1
-        )[small]
-        / counts[small]
-    )
-    small = small[z_mean / np.sqrt(fx * fy) >= 0.9 * min_spacing_m]
+    z_sel = np.asarray(depth_m, dtype=np.float64).ravel()[sel]
+    if min_spacing_m > 0:
+        # quick screen on the clusters' mean depth (the exact tests follow on their pixels)
+        z_mean = np.bincount(flat[sel], weights=z_sel, minlength=n + 1)[small] / counts[small]
+        small = small[z_mean / np.sqrt(fx * fy) >= 0.9 * min_spacing_m]
+    else:
+        # on the clusters' seen area (the exact test follows on their pixels)
+        area = np.bincount(flat[sel], weights=z_sel * z_sel, minlength=n + 1) / (fx * fy)
+        small = small[area[small] <= 1.001 * max_area_m2]
     if len(small) == 0:
         return labels, n
     slices = find_objects(labels)
@@ -974,6 +981,17 @@ def merge_fragments(
             info[k] = (p[~mixed[sl][m], :2], float(np.percentile(p[:, 2], 97.5)))
         return info[k]
 
+    tops: dict[int, float] = {}
+
+    def top_of(k: int) -> float:
+        """A larger cluster's top; with ``local`` without its footprint, which is not needed."""
+        if not local:
+            return info_of(k)[1]
+        if k not in tops:
+            sl = slices[k - 1]
+            tops[k] = float(np.percentile(points_table[sl][..., 2][labels[sl] == k], 97.5))
+        return tops[k]
+
     trees: dict[int, cKDTree] = {}
     parent = np.arange(n + 1)
     for s in small:
@@ -983,28 +1001,37 @@ def merge_fragments(
         z = z_img[sl][m].astype(np.float64)
         if np.sum(z * z) / (fx * fy) > max_area_m2:
             continue
-        if np.median(z) / np.sqrt(fx * fy) < min_spacing_m:
+        if min_spacing_m > 0 and np.median(z) / np.sqrt(fx * fy) < min_spacing_m:
             continue
         xy_s, top_s = info_of(s)
         if len(xy_s) == 0:
             continue
         # candidates: the clusters in the fragment's image box grown by the gap in pixels
         r = int(np.ceil(max_gap_m * max(fx, fy) / max(float(np.min(z)), 0.1))) + 1
-        win = labels[
-            max(sl[0].start - r, 0) : min(sl[0].stop + r, h),
-            max(sl[1].start - r, 0) : min(sl[1].stop + r, w),
-        ]
+        win_sl = (
+            slice(max(sl[0].start - r, 0), min(sl[0].stop + r, h)),
+            slice(max(sl[1].start - r, 0), min(sl[1].stop + r, w)),
+        )
+        win = labels[win_sl]
         best, best_gap = 0, max_gap_m
         for k in np.unique(win):
             k = int(k)
             if k in (0, s) or counts[k] <= counts[s] or parent[k] != k:
                 continue
-            xy_k, top_k = info_of(k)
-            if len(xy_k) == 0 or not abs(top_k - top_s) <= max_top_diff_m:
+            if not abs(top_of(k) - top_s) <= max_top_diff_m:
                 continue
-            if k not in trees:
-                trees[k] = cKDTree(xy_k)
-            gap = float(trees[k].query(xy_s, distance_upper_bound=best_gap)[0].min())
+            if not local and len(info_of(k)[0]) == 0:
+                continue
+            if local:
+                near_k = (win == k) & ~mixed[win_sl]
+                if not near_k.any():
+                    continue
+                tree = cKDTree(points_table[win_sl][near_k][:, :2].astype(np.float64))
+            else:
+                if k not in trees:
+                    trees[k] = cKDTree(info_of(k)[0])
+                tree = trees[k]
+            gap = float(tree.query(xy_s, distance_upper_bound=best_gap)[0].min())
             if gap <= best_gap:
                 best, best_gap = k, gap
         if best:

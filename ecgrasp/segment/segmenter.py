@@ -85,6 +85,9 @@ class SegmentParams:
     # face broken off by noise), where the point spacing z/f is at least 0.9 x
     # cluster_tolerance_m / cluster_spacing_factor (the tolerance cap binds); 0 disables it
     merge_fragments_area_m2: float = 2.5e-3
+    # ... and wherever the points are, such a fragment whose footprint comes within this far
+    # (m; the far rim of a tray cut off by a row of mixed pixels, 5 mm away); 0 disables it
+    merge_fragments_near_gap_m: float = 0.006
     # clusters of the same height (tops within 5 mm) are the parts of one object (split by a
     # nearer occluder, or a top broken by noise) when the hull of their joint footprint, at
     # the top height, is hidden or surface wherever the camera has a reading: at most this
@@ -469,6 +472,7 @@ def segment_frame(
     rest, _ = relabel_by_size(
         comps, min_points=p.min_cluster_points, max_points=p.max_cluster_points
     )
+    mixed = None  # the mixed pixels, where the merge steps found them
     touching = rgb is not None and p.split_touching_area_m2 > 0
     stacked = rgb is not None and p.split_stacked_face_m2 > 0
     if rest.any() and (
@@ -578,6 +582,9 @@ def segment_frame(
             timings["stacked"] = _ms(t_stack)
         rest = np.zeros_like(rest)
         rest[box] = sub
+        if mixed_box is not None:
+            mixed = np.zeros(shape, dtype=bool)
+            mixed[box] = mixed_box
     n_rest = int(rest.max()) if rest.size else 0
     if p.sparse_cell_m > 0:
         sparse, n_sparse = sparse_clusters(
@@ -655,6 +662,28 @@ def segment_frame(
         lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
         rest = lut.take(rest)
         n_rest = int(ok.sum())
+        if p.merge_fragments_near_gap_m > 0 and mixed is not None and n_rest > 1:
+            # a small cluster left whose footprint comes within merge_fragments_near_gap_m
+            # of a larger one of its height, wherever the points are, is a piece of it (a
+            # container's far rim cut off by a row of mixed pixels); the filter has dropped
+            # the other fragments, so few are tested
+            small_left = ok & (area[1:] <= p.merge_fragments_area_m2)
+            if small_left.any():
+                rows, cols = np.flatnonzero(rest.any(axis=1)), np.flatnonzero(rest.any(axis=0))
+                b2 = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+                sub, n_rest = merge_fragments(
+                    rest[b2],
+                    pts_table[b2],
+                    mixed[b2],
+                    pts_cam[..., 2][b2],
+                    fx=intrinsics.fx,
+                    fy=intrinsics.fy,
+                    max_area_m2=p.merge_fragments_area_m2,
+                    min_spacing_m=0.0,
+                    max_gap_m=p.merge_fragments_near_gap_m,
+                    local=True,
+                )
+                rest[b2] = sub
     # after the size filter: the readings of the small clusters it dropped are free again
     if rgb is not None and p.coloured_min_hue_deg > 0:
         t_col = time.perf_counter()

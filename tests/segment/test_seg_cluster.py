@@ -217,6 +217,22 @@ def test_merge_fragments_leaves_fine_depth_images_alone():
     np.testing.assert_array_equal(out, labels)
 
 
+def test_merge_fragments_near_mode_joins_a_close_piece_wherever_the_points_are():
+    from ecgrasp.segment.cluster import merge_fragments
+
+    # a VGA camera at 0.7 m (fine points): with min_spacing_m = 0 every fragment is tested;
+    # ``local`` looks only at the larger cluster's points near the fragment in the image
+    kw = {"fx": 615.0, "fy": 615.0, "min_spacing_m": 0.0, "max_gap_m": 0.0065}
+    for frag_col0, frag_top, merged in ((31, 0.03, True), (32, 0.03, False), (31, 0.04, False)):
+        labels, pts, mixed, depth = _fragment_scene(
+            frag_col0=frag_col0, frag_top=frag_top, depth=0.7
+        )  # footprints 6 mm or 9 mm apart; the same height or 1 cm higher
+        out, k = merge_fragments(labels, pts, mixed, depth, local=True, **kw)
+        assert k == (1 if merged else 2)
+        full, k_full = merge_fragments(labels, pts, mixed, depth, **kw)
+        assert k_full == k and np.array_equal(out, full)  # where they meet in the image
+
+
 def test_merge_fragments_ignores_mixed_pixels_in_the_gap():
     from ecgrasp.segment.cluster import merge_fragments
 

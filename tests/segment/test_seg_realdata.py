@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from ecgrasp.camera import CameraIntrinsics
-from ecgrasp.segment.segmenter import segment_frame
+from ecgrasp.segment.segmenter import SegmentParams, segment_frame
 
 REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "realdata"
 pytestmark = pytest.mark.skipif(not REAL.is_dir(), reason="../shared/realdata not present")
@@ -300,3 +300,25 @@ def test_uois_the_drill_and_its_battery_are_one_object(i):
     res = segment_frame(depth, K, rng=0, rgb=rgb)
     body, battery = _label_at(res.labels, 385, 120), _label_at(res.labels, 400, 180)
     assert body > 0 and body == battery
+
+
+@pytest.mark.parametrize("colour", [False, True])
+def test_uois_the_red_boxs_far_rim_is_part_of_the_box(colour):
+    # frame 5: a row of mixed pixels cuts the red box's far rim (rows 76-77, 114 points, its
+    # footprint 5 mm from the box's, at the box's height) off the rest of it; it is merged
+    # back (merge_fragments near mode, after the size filter): three objects, nothing else
+    depth, K, rgb = uois(5, rgb=True)
+    res = segment_frame(depth, K, rng=0, rgb=rgb if colour else None)
+    box = _label_at(res.labels, 243, 128)
+    rim = res.labels[76:78, 216:273]
+    assert box > 0 and (rim[rim > 0] == box).all() and (rim > 0).sum() >= 50
+    assert len(res.ids) == 3
+    off = segment_frame(
+        depth,
+        K,
+        rng=0,
+        rgb=rgb if colour else None,
+        params=SegmentParams(merge_fragments_near_gap_m=0),
+    )
+    rim_off = off.labels[76:78, 216:273]
+    assert len(off.ids) == 4 and not (rim_off == _label_at(off.labels, 243, 128)).any()
