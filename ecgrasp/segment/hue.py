@@ -66,3 +66,20 @@ def neighbour_colours(
         depth = float(np.median(q_z)) if len(q_z) else float("nan")
         found.append((int(q), np.median(nb_ab[of_q], axis=0), depth))
     return found
+
+
+def gap_to_free_surroundings(
+    mine: np.ndarray, box: tuple[slice, slice], labels: np.ndarray, rgb: np.ndarray, *, ring_px: int
+) -> float:
+    """CIELAB distance of the mean colour of the pixels ``mine`` (a boolean image of the
+    image's ``box``) from the median colour of the free pixels (no object's) within
+    ``ring_px`` of them; NaN when there are none."""
+    import cv2
+
+    kernel = np.ones((2 * ring_px + 1, 2 * ring_px + 1), np.uint8)
+    free = (cv2.dilate(mine.astype(np.uint8), kernel) > 0) & ~mine & (labels[box] == 0)
+    if not free.any():
+        return float("nan")
+    lab = cielab(np.asarray(rgb)[box][mine]).mean(axis=0)
+    around = np.median(cielab(np.asarray(rgb)[box][free]), axis=0)
+    return float(np.linalg.norm(lab - around))

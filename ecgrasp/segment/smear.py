@@ -20,7 +20,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.segment.hue import cielab, hue_gap_deg, neighbour_colours, padded_box
+from ecgrasp.segment.hue import (
+    cielab,
+    gap_to_free_surroundings,
+    hue_gap_deg,
+    neighbour_colours,
+    padded_box,
+)
 
 
 def grazing_pixels(
@@ -107,8 +113,6 @@ def is_smear(
     -------
     bool
     """
-    import cv2
-
     rows, cols = np.nonzero(labels == object_id) if pixels is None else pixels
     if not len(rows):
         return False
@@ -116,19 +120,15 @@ def is_smear(
         return False
     if np.percentile(heights_m[rows, cols], 5) >= low_m:
         return False
-    lab = cielab(np.asarray(rgb)[rows, cols]).mean(axis=0)
     box = padded_box(
         rows.min(), rows.max() + 1, cols.min(), cols.max() + 1, pad=ring_px, shape=labels.shape
     )
     mine = labels[box] == object_id
-    kernel = np.ones((2 * ring_px + 1, 2 * ring_px + 1), np.uint8)
-    free = (cv2.dilate(mine.astype(np.uint8), kernel) > 0) & ~mine & (labels[box] == 0)
-    if free.any():
-        around = np.median(cielab(np.asarray(rgb)[box][free]), axis=0)
-        if np.linalg.norm(lab - around) < table_delta_e:
-            return True  # the colour of the table behind
+    if gap_to_free_surroundings(mine, box, labels, rgb, ring_px=ring_px) < table_delta_e:
+        return True  # the colour of the table behind (False for NaN: no free pixel)
+    ab = cielab(np.asarray(rgb)[rows, cols])[:, 1:].mean(axis=0)
     depth = points_camera_m[..., 2]
     return any(
-        np.hypot(*q_ab) >= grey_chroma and hue_gap_deg(lab[1:], q_ab) < same_hue_deg
+        np.hypot(*q_ab) >= grey_chroma and hue_gap_deg(ab, q_ab) < same_hue_deg
         for _, q_ab, _ in neighbour_colours(mine, box, labels, rgb, depth, ring_px=ring_px)
     )
