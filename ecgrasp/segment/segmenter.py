@@ -33,6 +33,7 @@ from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
 from ecgrasp.segment.smear import is_smear
 from ecgrasp.segment.stacked import split_stacked
+from ecgrasp.segment.table_edge import is_table_edge
 from ecgrasp.segment.table_frame import table_frame
 from ecgrasp.segment.touching import split_touching
 
@@ -121,6 +122,11 @@ class SegmentParams:
     # around it or of an object it borders: ecgrasp/segment/smear.py) is dropped; False
     # keeps it
     drop_smears: bool = True
+    # with a registered colour image, a cluster of any size that stays under small_low_top_m
+    # at the border of the table's extent, of the table's colour around it, is the table's
+    # own far edge rising off the fitted plane (ecgrasp/segment/table_edge.py) and is
+    # dropped; False keeps it
+    drop_table_edges: bool = True
     # with a registered colour image: a region darker than this share of the table's
     # luminance that holds readings well above the table no object took is a dark object
     # (a black object under a time-of-flight camera returns few readings; ecgrasp/segment/
@@ -658,6 +664,32 @@ def segment_frame(
                             pixels=(rr_sel[mine], cc_sel[mine]),
                         ):
                             ok[k - 1] = False
+        if rgb is not None and p.drop_table_edges and len(hull) >= 3 and ok.any():
+            # a low cluster of any size (top under small_low_top_m: at most 2.5 % of its
+            # points reach it) at the border of the table's extent, of the table's colour,
+            # is the table's own far edge off the fitted plane (table_edge.py)
+            r_all = rest[sel]
+            n_high = np.bincount(
+                r_all[pts_table[..., 2][sel] >= p.small_low_top_m], minlength=n_rest + 1
+            )
+            n_all = np.bincount(r_all, minlength=n_rest + 1)
+            low = np.flatnonzero(ok & (n_high[1:] <= (0.025 * n_all[1:]).astype(np.int64))) + 1
+            if len(low):
+                every = rest if next_id == 1 else np.where(rest > 0, rest + (next_id - 1), labels)
+                rr_all, cc_all = np.nonzero(sel)
+                for k in low:
+                    mine = r_all == k
+                    rows, cols = rr_all[mine], cc_all[mine]
+                    if is_table_edge(
+                        rows,
+                        cols,
+                        pts_table[rows, cols, :2],
+                        every,
+                        k + next_id - 1,
+                        np.asarray(rgb),
+                        hull,
+                    ):
+                        ok[k - 1] = False
         lut = np.zeros(n_rest + 1, dtype=np.int32)
         lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
         rest = lut.take(rest)

@@ -104,12 +104,13 @@ def test_uois_table_found(i):
 # (flat.py). Per frame: (u, v) of every object standing on the table that comes out as exactly
 # one cluster of its own, with, where a split made it so, its image box (x0, y0, x1, y1)
 # checked by eye, which holds 95 % of the cluster's pixels; and the count of big clusters
-# where every object on the table is right.
-# What is still wrong (checked on the overlays; docs/perception.md):
-#   3: all 10 objects are right, but a hand behind the far edge (top left) is an 11th big one
-#   8: all 10 objects are right (the yellow brick behind the bottle, seen on both sides of it,
-#      is one object of 140 readings: coloured.py), but two slivers of mixed pixels (58 and 123
-#      points) at the red box's top edge and the orange mug's right side are objects too
+# where every object on the table is right. UOIS_OBJECTS: how many objects stand on each
+# frame's table (counted on the images); with the colour image every frame has exactly that
+# many clusters, but for these (UOIS_EXTRA; checked on the overlays, docs/perception.md):
+#   0: a patch of readings 1-6 cm high by the mustard's cap, of the table's colour
+#   3: a hand behind the far edge (top left), an 11th big cluster
+UOIS_OBJECTS = [10, 10, 9, 10, 4, 3, 12, 5, 10]
+UOIS_EXTRA = {0: 1, 3: 1}
 UOIS_COLOUR = {
     0: (UOIS_ANCHORS[0], 10),
     1: (UOIS_ANCHORS[1], 10),
@@ -206,6 +207,7 @@ def test_uois_touching_objects_split_with_the_colour_image(i):
             assert inside.mean() >= 0.95, (a, inside.mean())
     if n_big is not None:
         assert int((res.point_counts >= BIG).sum()) == n_big  # nothing split
+    assert len(res.ids) == UOIS_OBJECTS[i] + UOIS_EXTRA.get(i, 0)
 
 
 @pytest.mark.parametrize("colour", [False, True])
