@@ -118,9 +118,9 @@ class SegmentParams:
     small_low_area_m2: float = 1e-3
     small_low_top_m: float = 0.025
     # ... and with a registered colour image, one that is a smear of mixed pixels behind an
-    # object's edge (seen mostly edge-on, reaching the table, of the colour of the table
-    # around it or of an object it borders: ecgrasp/segment/smear.py) is dropped; False
-    # keeps it
+    # object's edge (a quarter or more of it seen edge-on, reaching the table, of the
+    # colour of the table around it or of an object it borders: ecgrasp/segment/smear.py)
+    # is dropped; False keeps it
     drop_smears: bool = True
     # with a registered colour image, a cluster of any size that stays under small_low_top_m
     # at the border of the table's extent, of the table's colour around it, is the table's

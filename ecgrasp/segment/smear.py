@@ -7,13 +7,14 @@ side they cluster on their own: a strip along a cup's far rim, a sliver beside a
 things give such a smear away, together:
 
 - its readings lie along the camera's rays, so the surface they make contains the line of
-  sight: most of its pixels see their "surface" edge-on (:func:`grazing_pixels`);
+  sight: many of its pixels (a quarter or more; a real surface only along its outline) see
+  their "surface" edge-on (:func:`grazing_pixels`);
 - it reaches down to the table behind the edge;
 - its pixels show the colour of what is really there, the table behind or the object whose
   edge it is: its mean colour is the table's around it, or the hue of an object it borders.
 
 A small object's sliver past an occluder may be seen edge-on and reach the table too (the
-limb of a sphere), but it shows its own colour.
+limb of a sphere), but it shows its own colour; a grey one has no hue to share.
 """
 
 from __future__ import annotations
@@ -80,7 +81,7 @@ def is_smear(
     rgb: np.ndarray,
     *,
     pixels: tuple[np.ndarray, np.ndarray] | None = None,
-    min_grazing: float = 0.3,
+    min_grazing: float = 0.25,
     low_m: float = 0.015,
     table_delta_e: float = 8.0,
     same_hue_deg: float = 10.0,
@@ -93,7 +94,7 @@ def is_smear(
     (:func:`grazing_pixels`), the lowest 5 % of its heights reach below ``low_m``, and its
     mean CIELAB colour is within ``table_delta_e`` of the median colour of the free pixels
     (no object's) within ``ring_px`` around it, or its hue within ``same_hue_deg`` of that of
-    an object it borders (that object's pixels within ``ring_px``, of chroma at least
+    an object it borders (that object's pixels within ``ring_px``; both of chroma at least
     ``grey_chroma``).
 
     Parameters
@@ -127,6 +128,8 @@ def is_smear(
     if gap_to_free_surroundings(mine, box, labels, rgb, ring_px=ring_px) < table_delta_e:
         return True  # the colour of the table behind (False for NaN: no free pixel)
     ab = cielab(np.asarray(rgb)[rows, cols])[:, 1:].mean(axis=0)
+    if np.hypot(*ab) < grey_chroma:
+        return False  # grey: no hue to share with the edge
     depth = points_camera_m[..., 2]
     return any(
         np.hypot(*q_ab) >= grey_chroma and hue_gap_deg(ab, q_ab) < same_hue_deg

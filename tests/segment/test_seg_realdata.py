@@ -107,10 +107,9 @@ def test_uois_table_found(i):
 # where every object on the table is right. UOIS_OBJECTS: how many objects stand on each
 # frame's table (counted on the images); with the colour image every frame has exactly that
 # many clusters, but for these (UOIS_EXTRA; checked on the overlays, docs/perception.md):
-#   0: a patch of readings 1-6 cm high by the mustard's cap, of the table's colour
 #   3: a hand behind the far edge (top left), an 11th big cluster
 UOIS_OBJECTS = [10, 10, 9, 10, 4, 3, 12, 5, 10]
-UOIS_EXTRA = {0: 1, 3: 1}
+UOIS_EXTRA = {3: 1}
 UOIS_COLOUR = {
     0: (UOIS_ANCHORS[0], 10),
     1: (UOIS_ANCHORS[1], 10),

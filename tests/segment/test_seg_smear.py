@@ -77,6 +77,9 @@ def test_a_strip_of_its_own_colour_facing_the_camera_or_high_is_not():
     assert not is_smear(labels, 2, cloud, heights, rgb)
     labels, cloud, heights, rgb = _scene(along_rays=False)  # a surface facing the camera
     assert not is_smear(labels, 2, cloud, heights, rgb)
+    # grey with a trace of the red object's hue (27 vs 34 degrees, chroma 2): no hue to share
+    labels, cloud, heights, rgb = _scene(smear_rgb=(132, 127, 126))
+    assert not is_smear(labels, 2, cloud, heights, rgb)
     labels, cloud, heights, rgb = _scene(low_m=0.03)  # does not reach the table
     assert not is_smear(labels, 2, cloud, heights, rgb)
     assert not is_smear(labels, 7, cloud, heights, rgb)  # no such cluster
@@ -84,6 +87,7 @@ def test_a_strip_of_its_own_colour_facing_the_camera_or_high_is_not():
 
 # (frame, the smear's image box x0, y0, x1, y1): checked on the overlays
 SMEARS = [
+    (0, (243, 48, 261, 65)),  # by the mustard's cap, toward the table's far edge
     (1, (356, 251, 388, 290)),  # between the white mug's handle and the red box
     (6, (494, 337, 559, 347)),  # along the front pink cup's far rim
     (8, (419, 229, 425, 259)),  # beside the orange mug's right side
@@ -107,7 +111,7 @@ def test_the_smears_in_the_uois_frames_are_dropped(frame, box):
 
 
 @pytest.mark.parametrize(
-    "frame", [("uois", i) for i in (0, 2, 3, 4, 5, 7)] + [("pcl", i) for i in range(3)]
+    "frame", [("uois", i) for i in (2, 3, 4, 5, 7)] + [("pcl", i) for i in range(3)]
 )
 def test_the_other_real_frames_keep_every_cluster(frame):
     name, i = frame
