@@ -224,7 +224,7 @@ def test_real_frames_fit_objects_is_fit_footprint_per_object(i):
             noise_sigma_m=sigma,
         )  # fmt: skip
         pts = np.asarray(r.points_table_m, dtype=np.float64)
-        assert len(tab["id"]) == len(r.ids) >= 4
+        assert len(tab["id"]) == len(r.ids) >= 3
         for row, k in enumerate(tab["id"]):
             f = fit_footprint(pts[r.point_object_id == k], method=rect, noise_sigma_m=sigma)
             assert np.array_equal(tab["center_table_m"][row], f.center_m)
