@@ -306,6 +306,84 @@ def _ms(t0: float) -> float:
     return round((time.perf_counter() - t0) * 1000.0, 3)
 
 
+def _kept_clusters(
+    rest: np.ndarray,
+    n_rest: int,
+    sel: np.ndarray,
+    pts_table: np.ndarray,
+    pts_cam: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    p: SegmentParams,
+    *,
+    rgb: np.ndarray | None,
+    every: np.ndarray | None,
+    id_offset: int,
+    table_hull_m: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Which clustered objects 1..n_rest are objects: (n_rest,) bool, and their seen areas
+    ((n_rest + 1,) m^2, or None when ``min_cluster_area_m2`` is 0).
+
+    ``rest`` holds the clusters (``sel`` = ``rest > 0``), ``every`` every object found so far
+    with the clusters at ``rest + id_offset`` (what the colour tests see around them; only
+    with ``rgb``)."""
+    ok = np.ones(n_rest, dtype=bool)
+    r_sel, z_sel = rest[sel], pts_table[..., 2][sel]
+    allpix = np.bincount(r_sel, minlength=n_rest + 1)
+    pixels: list[np.ndarray] = []  # (rows, cols) of sel, found once when a test needs them
+
+    def pixels_of(k: int) -> tuple[np.ndarray, np.ndarray]:
+        if not pixels:
+            pixels.extend(np.nonzero(sel))
+        mine = r_sel == k
+        return pixels[0][mine], pixels[1][mine]
+
+    if p.min_object_height_m > 0:
+        tall = np.bincount(r_sel[z_sel >= p.min_object_height_m], minlength=n_rest + 1)
+        ok &= tall[1:] >= 0.1 * allpix[1:]
+    area = None
+    if p.min_cluster_area_m2 > 0:
+        # seen area: each pixel covers (z/fx)(z/fy) of a surface facing the camera
+        z = pts_cam[..., 2][sel]
+        area = np.bincount(
+            r_sel, weights=z * z / (intrinsics.fx * intrinsics.fy), minlength=n_rest + 1
+        )
+        ok &= area[1:] >= p.min_cluster_area_m2
+        if p.small_low_area_m2 > 0:
+            # a small cluster that stays low is a blob of the table's noise or a fringe of
+            # mixed pixels at an object's foot: its top (97.5 % of its heights by rank) must
+            # rise to small_low_top_m
+            small = np.flatnonzero(ok & (area[1:] < p.small_low_area_m2)) + 1
+            for k in small:
+                if top_height(z_sel[r_sel == k]) < p.small_low_top_m:
+                    ok[k - 1] = False
+            if rgb is not None and p.drop_smears:
+                # ... and, with the colour image, one that is a smear of mixed pixels behind
+                # an object's edge is not an object (smear.py)
+                for k in small:
+                    if ok[k - 1] and is_smear(
+                        every,
+                        k + id_offset,
+                        pts_cam,
+                        pts_table[..., 2],
+                        rgb,
+                        pixels=pixels_of(k),
+                    ):
+                        ok[k - 1] = False
+    if rgb is not None and p.drop_table_edges and len(table_hull_m) >= 3 and ok.any():
+        # a low cluster of any size (top under small_low_top_m: at most 2.5 % of its points
+        # reach it) at the border of the table's extent, of the table's colour, is the
+        # table's own far edge off the fitted plane (table_edge.py)
+        n_high = np.bincount(r_sel[z_sel >= p.small_low_top_m], minlength=n_rest + 1)
+        low = np.flatnonzero(ok & (n_high[1:] <= (0.025 * allpix[1:]).astype(np.int64))) + 1
+        for k in low:
+            rows, cols = pixels_of(k)
+            if is_table_edge(
+                rows, cols, pts_table[rows, cols, :2], every, k + id_offset, rgb, table_hull_m
+            ):
+                ok[k - 1] = False
+    return ok, area
+
+
 def segment_frame(
     depth_m: np.ndarray,
     intrinsics: CameraIntrinsics,
@@ -621,80 +699,29 @@ def segment_frame(
             n_rest += n_dark
         timings["dark"] = _ms(t_dark)
     if n_rest:
-        ok = np.ones(n_rest, dtype=bool)
         sel = rest > 0
-        if p.min_object_height_m > 0:
-            tall = np.bincount(
-                rest[sel & (pts_table[..., 2] >= p.min_object_height_m)], minlength=n_rest + 1
-            )
-            allpix = np.bincount(rest[sel], minlength=n_rest + 1)
-            ok &= tall[1:] >= 0.1 * allpix[1:]
-        if p.min_cluster_area_m2 > 0:
-            # seen area: each pixel covers (z/fx)(z/fy) of a surface facing the camera
-            z = pts_cam[..., 2][sel]
-            area = np.bincount(
-                rest[sel], weights=z * z / (intrinsics.fx * intrinsics.fy), minlength=n_rest + 1
-            )
-            ok &= area[1:] >= p.min_cluster_area_m2
-            if p.small_low_area_m2 > 0:
-                # a small cluster that stays low is a blob of the table's noise or a fringe
-                # of mixed pixels at an object's foot: its top (97.5 % of its heights by rank)
-                # must rise to small_low_top_m
-                small = np.flatnonzero(ok & (area[1:] < p.small_low_area_m2)) + 1
-                if len(small):
-                    z_sel, r_sel = pts_table[..., 2][sel], rest[sel]
-                    for k in small:
-                        if top_height(z_sel[r_sel == k]) < p.small_low_top_m:
-                            ok[k - 1] = False
-                if len(small) and rgb is not None and p.drop_smears:
-                    # ... and, with the colour image, one that is a smear of mixed pixels
-                    # behind an object's edge is not an object (smear.py)
-                    every = (
-                        rest if next_id == 1 else np.where(rest > 0, rest + (next_id - 1), labels)
-                    )
-                    rr_sel, cc_sel = np.nonzero(sel)
-                    for k in small:
-                        mine = r_sel == k
-                        if ok[k - 1] and is_smear(
-                            every,
-                            k + next_id - 1,
-                            pts_cam,
-                            pts_table[..., 2],
-                            np.asarray(rgb),
-                            pixels=(rr_sel[mine], cc_sel[mine]),
-                        ):
-                            ok[k - 1] = False
-        if rgb is not None and p.drop_table_edges and len(hull) >= 3 and ok.any():
-            # a low cluster of any size (top under small_low_top_m: at most 2.5 % of its
-            # points reach it) at the border of the table's extent, of the table's colour,
-            # is the table's own far edge off the fitted plane (table_edge.py)
-            r_all = rest[sel]
-            n_high = np.bincount(
-                r_all[pts_table[..., 2][sel] >= p.small_low_top_m], minlength=n_rest + 1
-            )
-            n_all = np.bincount(r_all, minlength=n_rest + 1)
-            low = np.flatnonzero(ok & (n_high[1:] <= (0.025 * n_all[1:]).astype(np.int64))) + 1
-            if len(low):
-                every = rest if next_id == 1 else np.where(rest > 0, rest + (next_id - 1), labels)
-                rr_all, cc_all = np.nonzero(sel)
-                for k in low:
-                    mine = r_all == k
-                    rows, cols = rr_all[mine], cc_all[mine]
-                    if is_table_edge(
-                        rows,
-                        cols,
-                        pts_table[rows, cols, :2],
-                        every,
-                        k + next_id - 1,
-                        np.asarray(rgb),
-                        hull,
-                    ):
-                        ok[k - 1] = False
+        every = None  # every object found, each its own id (no detections: the clusters)
+        if rgb is not None:
+            every = rest if next_id == 1 else np.where(sel, rest + (next_id - 1), labels)
+        ok, area = _kept_clusters(
+            rest,
+            n_rest,
+            sel,
+            pts_table,
+            pts_cam,
+            intrinsics,
+            p,
+            rgb=None if rgb is None else np.asarray(rgb),
+            every=every,
+            id_offset=next_id - 1,
+            table_hull_m=hull,
+        )
         lut = np.zeros(n_rest + 1, dtype=np.int32)
         lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
-        rest = lut.take(rest)
+        rest[sel] = lut.take(rest[sel])
         n_rest = int(ok.sum())
-        if p.merge_fragments_near_gap_m > 0 and mixed is not None and n_rest > 1:
+        near = p.merge_fragments_near_gap_m > 0 and area is not None
+        if near and mixed is not None and n_rest > 1:
             # a small cluster left whose footprint comes within merge_fragments_near_gap_m
             # of a larger one of its height, wherever the points are, is a piece of it (a
             # container's far rim cut off by a row of mixed pixels); the filter has dropped
