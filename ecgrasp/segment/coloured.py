@@ -196,9 +196,19 @@ def coloured_objects(
         """Hues (a, b) of the chromatic objects bordering object ``o`` that lie at least
         ``join_nearer_m`` farther from the camera than ``o`` there."""
         if o not in behind:
-            rr, cc = np.nonzero(all_labels == o)
+            # its box from every other row and column (4x fewer pixels), padded by one more
+            # pixel: an occluder is wider than that
+            rr, cc = np.nonzero(all_labels[::2, ::2] == o)
+            if not len(rr):
+                rr, cc = np.nonzero(all_labels == o)
+                rr, cc = rr // 2, cc // 2
             box = padded_box(
-                rr.min(), rr.max() + 1, cc.min(), cc.max() + 1, pad=ring_px, shape=(h, w)
+                2 * rr.min(),
+                2 * rr.max() + 2,
+                2 * cc.min(),
+                2 * cc.max() + 2,
+                pad=ring_px + 1,
+                shape=(h, w),
             )
             mine = all_labels[box] == o
             o_z = depth_m[box][mine]
