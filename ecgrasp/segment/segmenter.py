@@ -306,6 +306,21 @@ def _ms(t0: float) -> float:
     return round((time.perf_counter() - t0) * 1000.0, 3)
 
 
+def _every_object(rest: np.ndarray, labels: np.ndarray, next_id: int) -> np.ndarray:
+    """(H, W) int: every object found so far, each its own id: the clusters ``rest`` at
+    ``rest + next_id - 1`` over the detected objects ``labels`` (no detections: ``rest``)."""
+    return rest if next_id == 1 else np.where(rest > 0, rest + (next_id - 1), labels)
+
+
+def _add_objects(rest: np.ndarray, n_rest: int, new: np.ndarray, n_new: int) -> int:
+    """Write the new objects ``new`` (1..n_new, 0 = none) into ``rest`` after its n_rest
+    clusters, in place; the new count."""
+    if n_new:
+        sel = new > 0
+        rest[sel] = new[sel] + n_rest
+    return n_rest + n_new
+
+
 def _kept_clusters(
     rest: np.ndarray,
     n_rest: int,
@@ -685,24 +700,18 @@ def segment_frame(
     if rgb is not None and p.dark_max_luma_ratio > 0:
         t_dark = time.perf_counter()
         dark, n_dark = dark_objects(
-            # every object found, each its own id (no detections: the clusters)
-            rest if next_id == 1 else np.where(rest > 0, rest + (next_id - 1), labels),
+            _every_object(rest, labels, next_id),
             pts_table,
             keep & (labels == 0) & (rest == 0),
             np.asarray(rgb),
             on_table,
             max_luma_ratio=p.dark_max_luma_ratio,
         )
-        if n_dark:
-            sel_dark = dark > 0
-            rest[sel_dark] = dark[sel_dark] + n_rest
-            n_rest += n_dark
+        n_rest = _add_objects(rest, n_rest, dark, n_dark)
         timings["dark"] = _ms(t_dark)
     if n_rest:
         sel = rest > 0
-        every = None  # every object found, each its own id (no detections: the clusters)
-        if rgb is not None:
-            every = rest if next_id == 1 else np.where(sel, rest + (next_id - 1), labels)
+        every = None if rgb is None else _every_object(rest, labels, next_id)
         ok, area = _kept_clusters(
             rest,
             n_rest,
@@ -747,7 +756,7 @@ def segment_frame(
     if rgb is not None and p.coloured_min_hue_deg > 0:
         t_col = time.perf_counter()
         col, n_col = coloured_objects(
-            rest if next_id == 1 else np.where(rest > 0, rest + (next_id - 1), labels),
+            _every_object(rest, labels, next_id),
             pts_table,
             pts_cam[..., 2],
             keep & (labels == 0) & (rest == 0),
@@ -755,10 +764,7 @@ def segment_frame(
             on_table,
             min_hue_deg=p.coloured_min_hue_deg,
         )
-        if n_col:
-            sel_col = col > 0
-            rest[sel_col] = col[sel_col] + n_rest
-            n_rest += n_col
+        n_rest = _add_objects(rest, n_rest, col, n_col)
         timings["coloured"] = _ms(t_col)
     if rgb is not None and p.flat_min_area_m2 > 0:
         t_flat = time.perf_counter()

@@ -6,7 +6,7 @@ real frames it finds the yellow block behind the bottle of uois frame 8 and noth
 
 import numpy as np
 import pytest
-from test_seg_realdata import _label_at, pcl, uois
+from test_seg_realdata import _label_at, uois, with_and_without
 
 from ecgrasp.segment.coloured import coloured_objects
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
@@ -168,10 +168,7 @@ def test_the_yellow_block_behind_the_bottle_in_uois_frame_8_is_one_object():
 
 @pytest.mark.parametrize("frame", [("uois", i) for i in range(8)] + [("pcl", i) for i in range(3)])
 def test_the_other_real_frames_are_unchanged(frame):
-    name, i = frame
-    d, K, rgb = (uois if name == "uois" else pcl)(i, rgb=True)
-    a = segment_frame(d, K, rng=0, rgb=rgb)
-    b = segment_frame(d, K, rng=0, rgb=rgb, params=OFF)
+    a, b = with_and_without(frame, OFF)
     assert np.array_equal(a.labels, b.labels)
     assert "coloured" in a.timings_ms and "coloured" not in b.timings_ms
 

@@ -5,7 +5,7 @@ and its fringe are not; the real uois and pcl-grabber frames are unchanged."""
 
 import numpy as np
 import pytest
-from test_seg_realdata import pcl, uois
+from test_seg_realdata import with_and_without
 
 from ecgrasp.segment.dark import dark_objects
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
@@ -155,9 +155,6 @@ def test_a_simulated_black_box_is_found_only_with_the_dark_pass():
 
 @pytest.mark.parametrize("frame", [("uois", i) for i in range(9)] + [("pcl", i) for i in range(3)])
 def test_the_real_frames_are_unchanged(frame):
-    name, i = frame
-    d, K, rgb = (uois if name == "uois" else pcl)(i, rgb=True)
-    a = segment_frame(d, K, rng=0, rgb=rgb)
-    b = segment_frame(d, K, rng=0, rgb=rgb, params=OFF)
+    a, b = with_and_without(frame, OFF)
     assert np.array_equal(a.labels, b.labels)
     assert "dark" in a.timings_ms and "dark" not in b.timings_ms

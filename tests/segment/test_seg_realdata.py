@@ -79,6 +79,14 @@ UOIS_ANCHORS = {
 }
 
 
+def with_and_without(frame, params):
+    """A real frame, ``("uois" | "pcl", i)``, segmented with its colour image twice: with the
+    default options and with ``params``."""
+    name, i = frame
+    d, K, rgb = (uois if name == "uois" else pcl)(i, rgb=True)
+    return segment_frame(d, K, rng=0, rgb=rgb), segment_frame(d, K, rng=0, rgb=rgb, params=params)
+
+
 def _label_at(labels, u, v):
     win = labels[v - 2 : v + 3, u - 2 : u + 3].ravel()
     win = win[win > 0]

@@ -6,7 +6,7 @@ every object of the tests stays."""
 
 import numpy as np
 import pytest
-from test_seg_realdata import pcl, uois
+from test_seg_realdata import uois, with_and_without
 
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
 from ecgrasp.segment.smear import grazing_pixels, is_smear
@@ -114,10 +114,7 @@ def test_the_smears_in_the_uois_frames_are_dropped(frame, box):
     "frame", [("uois", i) for i in (2, 3, 4, 5, 7)] + [("pcl", i) for i in range(3)]
 )
 def test_the_other_real_frames_keep_every_cluster(frame):
-    name, i = frame
-    d, K, rgb = (uois if name == "uois" else pcl)(i, rgb=True)
-    a = segment_frame(d, K, rng=0, rgb=rgb)
-    b = segment_frame(d, K, rng=0, rgb=rgb, params=KEEP)
+    a, b = with_and_without(frame, KEEP)
     assert np.array_equal(a.labels, b.labels)
 
 

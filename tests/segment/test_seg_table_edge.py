@@ -5,7 +5,7 @@ frames 1, 2 and 7 go, and nothing else."""
 
 import numpy as np
 import pytest
-from test_seg_realdata import pcl, uois
+from test_seg_realdata import uois, with_and_without
 
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
 from ecgrasp.segment.table_edge import is_table_edge
@@ -67,8 +67,5 @@ def test_the_strips_along_the_uois_tables_far_edges_are_dropped(frame, box):
     "frame", [("uois", i) for i in (0, 3, 4, 5, 6, 8)] + [("pcl", i) for i in range(3)]
 )
 def test_the_other_real_frames_are_unchanged(frame):
-    name, i = frame
-    d, K, rgb = (uois if name == "uois" else pcl)(i, rgb=True)
-    a = segment_frame(d, K, rng=0, rgb=rgb)
-    b = segment_frame(d, K, rng=0, rgb=rgb, params=SegmentParams(drop_table_edges=False))
+    a, b = with_and_without(frame, SegmentParams(drop_table_edges=False))
     assert np.array_equal(a.labels, b.labels)
