@@ -75,7 +75,10 @@ def segment(
     """Find the table and every object standing on it, frame by frame.
 
     RANSAC table plane, pass-through filter, detected objects from their boxes, untrained
-    objects by Euclidean clustering. A frame without a table is recorded as failed.
+    objects by Euclidean clustering. With the log's colour image it also splits touching and
+    stacked objects, finds markers lying flat, black objects and small objects seen past a
+    nearer one, and drops smears of mixed pixels (docs/perception.md). A frame without a
+    table is recorded as failed.
 
     Example: ecgrasp segment scene.mcap --detections det.mcap -o seg.mcap --frames 0-2
     """
