@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.fit.selection import kth_smallest
+from ecgrasp.fit.selection import kth_smallest, median
 
 
 def _sphere_fit(p: np.ndarray) -> tuple[np.ndarray, float]:
@@ -415,6 +415,6 @@ def _sphere_accept(
     ):
         return None
     res = np.abs(np.linalg.norm(upper - c3, axis=1) - rs)
-    if np.median(res) > max_residual * rs or _angular_span(upper[:, :2], c3[:2]) < min_span_rad:
+    if median(res) > max_residual * rs or _angular_span(upper[:, :2], c3[:2]) < min_span_rad:
         return None
     return c3[:2], rs

@@ -15,6 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ecgrasp.fit.selection import kth_smallest, median, percentile
+
 # Right, down, down-right, down-left: with their opposites, the 8-neighbourhood.
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
 
@@ -288,7 +290,7 @@ def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]
 def top_height(z_m: np.ndarray) -> float:
     """A cluster's top: the 97.5th percentile (by rank) of its heights ``z_m`` (N,), metres."""
     kq = len(z_m) - 1 - int(0.025 * len(z_m))
-    return float(np.partition(z_m, kq)[kq])
+    return kth_smallest(z_m, kq)  # (the same rank: a selection)
 
 
 class LabelRuns(NamedTuple):
@@ -596,7 +598,7 @@ def _arc(xy: np.ndarray, center: np.ndarray) -> tuple[float, float]:
     a = np.arctan2(xy[:, 1] - center[1], xy[:, 0] - center[0])
     mean = float(np.angle(np.exp(1j * a).mean()))
     d = np.angle(np.exp(1j * (a - mean)))
-    lo, hi = np.percentile(d, [5, 95])
+    lo, hi = percentile(d, [5, 95])
     return float(hi - lo), mean
 
 
@@ -971,7 +973,7 @@ def merge_fragments(
             sl = slices[k - 1]
             m = labels[sl] == k
             p = points_table[sl][m].astype(np.float64)
-            info[k] = (p[~mixed[sl][m], :2], float(np.percentile(p[:, 2], 97.5)))
+            info[k] = (p[~mixed[sl][m], :2], float(percentile(p[:, 2], 97.5)))
         return info[k]
 
     trees: dict[int, cKDTree] = {}
@@ -983,7 +985,7 @@ def merge_fragments(
         z = z_img[sl][m].astype(np.float64)
         if np.sum(z * z) / (fx * fy) > max_area_m2:
             continue
-        if np.median(z) / np.sqrt(fx * fy) < min_spacing_m:
+        if median(z) / np.sqrt(fx * fy) < min_spacing_m:
             continue
         xy_s, top_s = info_of(s)
         if len(xy_s) == 0:

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.fit.selection import median, median_columns, percentile
 from ecgrasp.segment.convex import inside_depth
 from ecgrasp.segment.passthrough import passthrough_mask
 
@@ -60,8 +61,8 @@ def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
         x = x[:: len(x) // max_samples + 1]
     if len(x) == 0:
         return float("nan")
-    med = np.median(x)
-    return 1.4826 * float(np.median(np.abs(x - med)))
+    med = median(x)
+    return 1.4826 * float(median(np.abs(x - med)))
 
 
 class _Cells:
@@ -144,7 +145,7 @@ def _cells(points_table_m, depth_m, occupied, rgb, *, height_min_m, colour_sigma
         rise=rise,
         oy=oy,
         ox=ox,
-        z_far=float(np.percentile(z_t, 95)),
+        z_far=float(percentile(z_t, 95)),
         shape=(h2_, w2_),
         sig_r=_robust_sigma(rise.ravel()[t_idx]),
         num_f=num_c.reshape(-1, 3),
@@ -154,7 +155,7 @@ def _cells(points_table_m, depth_m, occupied, rgb, *, height_min_m, colour_sigma
         inv_sig=np.ones(3, np.float32),
     )
     res_t = np.ascontiguousarray(c.colour_residual(t_idx).T)  # (3, K): rows contiguous
-    mad = np.median(np.abs(res_t - np.median(res_t, axis=1)[:, None]), axis=1)
+    mad = median_columns(np.abs(res_t - median_columns(res_t.T)[:, None]).T)
     c.inv_sig = 1.0 / np.maximum(1.4826 * mad, 1.0)
     return c
 

@@ -39,6 +39,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.fit.selection import percentile
+
 
 def split_stacked(
     labels: np.ndarray,
@@ -176,7 +178,7 @@ def _objects_on_face(
         return [], float("nan")
     pts2 = np.where(ok2[..., None], pts2, np.float32(np.nan)).astype(np.float32)
     z2 = pts2[..., 2]
-    top = float(np.percentile(_thin(z2[ok2], 4000), 97.5))
+    top = float(percentile(_thin(z2[ok2], 4000), 97.5))
     # the face lies min_face_height_m above the table, or above the face that carries this
     lowest = min_face_height_m + (0.0 if foot_from_m is None else foot_from_m)
     if top - min_face_height_m - lowest < 0.01:

@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.fit.selection import median, median_columns, percentile
 from ecgrasp.segment.convex import inside_depth
 
 # the four image directions (with their opposites, the 8-neighbourhood)
@@ -117,7 +118,7 @@ def crease_pixels(
         v = np.concatenate([sag.ravel()[::every] for _, sag in sags])
         v = v[np.isfinite(v)]
         if len(v) >= 20:
-            mad = float(np.median(np.abs(v - np.median(v))))
+            mad = float(median(np.abs(v - median(v))))
             thr = max(thr, noise_sigmas * 1.4826 * mad)
     with np.errstate(invalid="ignore"):
         for c, sag in sags:
@@ -420,7 +421,7 @@ def part_chroma(
         for q in np.flatnonzero((n_sat >= 0.25 * t_cnt) & (n_sat > 0)):
             # (every k-th of at most ~2000 of them: chroma comes in whole 8-bit steps)
             mine = order[bounds[q] : bounds[q + 1]]
-            med[q] = np.median(s_ab[mine[:: max(1, len(mine) // 2000)]], axis=0)
+            med[q] = median_columns(s_ab[mine[:: max(1, len(mine) // 2000)]])
     return mean, med
 
 
@@ -474,7 +475,7 @@ def _join_parts(
         bnds = np.searchsorted(pid_ok[srt], np.arange(n + 1))
         tops, lows = np.array(
             [
-                np.percentile(pts[srt[bnds[i] : bnds[i + 1]], 2], [97.5, 2.0])
+                percentile(pts[srt[bnds[i] : bnds[i + 1]], 2], [97.5, 2.0])
                 if bnds[i + 1] > bnds[i]
                 else (-np.inf, np.inf)
                 for i in range(n)

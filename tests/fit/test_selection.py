@@ -1,0 +1,68 @@
+"""The order statistics of ecgrasp.fit.selection give numpy's numbers bit for bit (same value
+and dtype) on float32 and float64 arrays: ties, tiny spreads, odd and even lengths, NaN."""
+
+import numpy as np
+import pytest
+
+from ecgrasp.fit.selection import kth_smallest, median, median_columns, percentile
+
+
+def _arrays(seed, count=600):
+    g = np.random.default_rng(seed)
+    for i in range(count):
+        n = int(g.integers(1, 40)) if i % 2 else int(g.integers(40, 5000))
+        kind = i % 5
+        if kind == 0:
+            x = g.normal(size=n)
+        elif kind == 1:
+            x = g.integers(0, 5, n).astype(float)  # many ties
+        elif kind == 2:
+            x = 0.7 + 1e-3 * g.normal(size=n)  # depths: a tiny spread around a large value
+        elif kind == 3:
+            x = np.round(g.normal(size=n), 2)
+        else:
+            x = g.exponential(size=n)
+        x = x.astype(np.float32 if i % 3 else np.float64)
+        if i % 53 == 0:
+            x[int(g.integers(0, n))] = np.nan
+        yield x
+
+
+def _same(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    return a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_percentile_is_numpys(seed):
+    g = np.random.default_rng(seed + 10)
+    for x in _arrays(seed):
+        for q in (97.5, 95, 5, 2.0, 0, 100, 50, float(g.uniform(0, 100))):
+            assert _same(percentile(x, q), np.percentile(x, q)), (len(x), x.dtype, q)
+        for qs in ([97.5, 2.0], [5, 95], (0, 100)):
+            assert _same(percentile(x, qs), np.percentile(x, qs)), (len(x), x.dtype, qs)
+
+
+def test_percentile_passes_other_inputs_to_numpy():
+    x = np.arange(10, dtype=np.float32)
+    assert _same(percentile(x, np.float64(97.5)), np.percentile(x, np.float64(97.5)))
+    assert _same(percentile(np.arange(10), 40), np.percentile(np.arange(10), 40))
+    with pytest.raises(ValueError):
+        percentile(x, 101.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_median_is_numpys(seed):
+    for x in _arrays(seed):
+        assert _same(median(x), np.median(x)), (len(x), x.dtype)
+        m = x[: len(x) // 2 * 2].reshape(-1, 2)
+        assert _same(median_columns(m), np.median(m, axis=0))
+        assert _same(median_columns(m.T.copy().T), np.median(m, axis=0))
+
+
+def test_kth_smallest_is_a_selection():
+    for x in _arrays(2, 100):
+        for k in (0, len(x) - 1, len(x) // 3):
+            assert kth_smallest(x, k) == float(np.partition(x, k)[k]) or np.isnan(
+                kth_smallest(x, k)
+            )
