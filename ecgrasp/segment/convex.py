@@ -24,13 +24,15 @@ def inside_depth(hull: np.ndarray, xy: np.ndarray) -> np.ndarray:
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     if len(v) < 3:
         return np.full(len(xy), -np.inf)
-    edge = np.roll(v, -1, axis=0) - v
+    nxt = np.concatenate([v[1:], v[:1]])  # np.roll(v, -1, axis=0)
+    edge = nxt - v
     length = np.hypot(edge[:, 0], edge[:, 1])
     keep = length > 0
     v, edge, length = v[keep], edge[keep], length[keep]
     # the normal on the polygon's inner side, whichever way its vertices turn
     normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1) / length[:, None]
-    area2 = np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
+    nxt = np.concatenate([v[1:], v[:1]])
+    area2 = np.sum(v[:, 0] * nxt[:, 1] - nxt[:, 0] * v[:, 1])
     if area2 < 0:
         normal = -normal
     # (M, K) signed distances in chunks of at most ~1e6 (no large temporaries)

@@ -146,7 +146,10 @@ def _inside_polygon_xy(
         ok = np.isfinite(fi) & np.isfinite(fj)
         ok &= (fi >= 0) & (fi < nx) & (fj >= 0) & (fj < ny)
     if ok.all():  # the usual case (the points passed the hull's bounding box): no masking
-        return grid[fj.astype(np.int64), fi.astype(np.int64)].view(bool)
+        # the flat cell index fj * nx + fi (whole numbers, exact in float64): one gather
+        fj *= nx
+        fj += fi
+        return grid.ravel().take(fj.astype(np.int64)).view(bool)
     out = np.zeros(len(x), dtype=bool)
     out[ok] = grid[fj[ok].astype(np.int64), fi[ok].astype(np.int64)].astype(bool)
     return out
@@ -196,5 +199,9 @@ def passthrough_mask(
             idx = np.flatnonzero(keep)
             xs = points_table[..., 0].ravel().take(idx)
             ys = points_table[..., 1].ravel().take(idx)
-            np.put(keep, idx, _inside_polygon_xy(xs, ys, polygon_m, 0.004))
+            inside = _inside_polygon_xy(xs, ys, polygon_m, 0.004)
+            if keep.flags.c_contiguous:
+                keep.ravel()[idx] = inside  # (np.put, 2x faster)
+            else:
+                np.put(keep, idx, inside)
     return keep

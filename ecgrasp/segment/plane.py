@@ -85,7 +85,12 @@ def _ransac(
         return None
     idx = rng.integers(0, n, size=(n_hypotheses, 3))
     a, b, c = pts[idx[:, 0]], pts[idx[:, 1]], pts[idx[:, 2]]
-    normals = np.cross(b - a, c - a)
+    u, w = b - a, c - a
+    # np.cross(u, w), the same float32 products and differences without its overhead
+    normals = np.empty_like(u)
+    normals[:, 0] = u[:, 1] * w[:, 2] - u[:, 2] * w[:, 1]
+    normals[:, 1] = u[:, 2] * w[:, 0] - u[:, 0] * w[:, 2]
+    normals[:, 2] = u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
     norm = np.linalg.norm(normals, axis=1)
     good = norm > 1e-9
     if not good.any():

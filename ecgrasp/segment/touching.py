@@ -357,11 +357,16 @@ def _cell_mean(a: np.ndarray, sub: int) -> np.ndarray:
 
 def _pad_to(a: np.ndarray, sub: int, value=0) -> np.ndarray:
     """``a`` padded at the bottom and right to multiples of ``sub`` rows and columns."""
-    ph, pw = -a.shape[0] % sub, -a.shape[1] % sub
+    h, w = a.shape[:2]
+    ph, pw = -h % sub, -w % sub
     if not (ph or pw):
         return a
-    pad = ((0, ph), (0, pw)) + ((0, 0),) * (a.ndim - 2)
-    return np.pad(a, pad, constant_values=value)
+    # (np.pad's result, without its overhead: 20 vs 5 us per call)
+    out = np.empty((h + ph, w + pw, *a.shape[2:]), dtype=a.dtype)
+    out[:h, :w] = a
+    out[h:] = value
+    out[:h, w:] = value
+    return out
 
 
 def _grow(seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
