@@ -283,7 +283,14 @@ def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]
     """
     flat = labels.ravel()
     pix = np.flatnonzero(flat != 0)  # (a bool array: 3-4x faster than on the labels)
-    order = pix[_argsort_labels(flat[pix], n)]
+    lab = flat[pix]
+    order = pix[_argsort_labels(lab, n)]
+    if len(lab) and lab.min() > 0:
+        # the start of label k is the count of labels below k (what a search of the sorted
+        # labels finds, without gathering them)
+        bounds = np.zeros(n + 1, dtype=np.intp)
+        np.cumsum(np.bincount(lab, minlength=n + 1)[1 : n + 1], out=bounds[1:])
+        return order, bounds
     return order, np.searchsorted(flat[order], np.arange(1, n + 2))
 
 
@@ -360,7 +367,7 @@ def label_runs(labels: np.ndarray, points_table: np.ndarray) -> LabelRuns | None
     starts = bounds[:-1]
     if np.any(bounds[1:] == starts):  # a label without pixels: reduceat needs non-empty runs
         return None
-    x, y, z = (points_table[..., c].ravel()[order].astype(np.float32) for c in range(3))
+    x, y, z = (points_table[..., c].ravel()[order].astype(np.float32, copy=False) for c in range(3))
     boxes = np.c_[
         np.minimum.reduceat(x, starts),
         np.minimum.reduceat(y, starts),
@@ -750,7 +757,7 @@ def split_bridged(
     if n == 0:
         return labels.astype(np.int32), 0
     hit = np.bincount(labels[flying], minlength=n + 1)
-    out = labels.astype(np.int32).copy()
+    out = np.array(labels, dtype=np.int32)  # (a copy: it is written into)
     if not hit[1:].any():
         return out, n
     # one clustering of every cluster's pixels without the mixed ones (links never cross
@@ -779,14 +786,16 @@ def split_bridged(
     else:
         sel = labels > 0
         z_sum = np.bincount(
-            labels[sel], weights=np.nan_to_num(depth[sel].astype(np.float64)), minlength=n + 1
+            labels[sel],
+            weights=np.nan_to_num(depth[sel].astype(np.float64), copy=False),
+            minlength=n + 1,
         )
         spacing = z_sum / np.maximum(n_pix, 1) / focal
         screened = cand & (spacing < screen_max_spacing_m)
     if screened.any():
         k3 = np.ones((3, 3), np.uint8)
         lab_f = labels.astype(np.float32)
-        z = np.nan_to_num(points_table[..., 2].astype(np.float32), nan=0.0)
+        z = np.nan_to_num(points_table[..., 2].astype(np.float32), copy=False, nan=0.0)
         tol = float(component_kw.get("tolerance_m", 0.008))
         step = (cv2.dilate(z, k3) - cv2.erode(z, k3)) > 2 * tol
         same = (cv2.dilate(lab_f, k3) == lab_f) & (
@@ -816,7 +825,7 @@ def split_bridged(
     changed = False
     from scipy.ndimage import find_objects
 
-    slices = find_objects(labels.astype(np.int32))
+    slices = find_objects(out)  # (out is still the labels, as int32)
     for k in np.flatnonzero(n_big[1:] >= 2) + 1:
         big = [int(j) for j in big_all[owner[big_all] == k]]
         sizes = sizes_all
