@@ -246,9 +246,13 @@ class UnionFind:
         return np.array([self.root(i) for i in range(len(self.parent))], dtype=np.int64)
 
 
-def merge_by_roots(labels: np.ndarray, roots: np.ndarray) -> tuple[np.ndarray, int]:
+def merge_by_roots(
+    labels: np.ndarray, roots: np.ndarray, *, sizes_px: np.ndarray | None = None
+) -> tuple[np.ndarray, int]:
     """Relabel clusters 1..n so that cluster i+1 takes the label of its group ``roots[i]``,
-    renumbered 1..k by decreasing size; unchanged (as int32) when every group is a singleton."""
+    renumbered 1..k by decreasing size; unchanged (as int32) when every group is a singleton.
+    ``sizes_px`` (n,), when the caller has them: the pixel counts of clusters 1..n (e.g.
+    ``np.diff(runs.bounds)`` of their :func:`label_runs`), else they are counted here."""
     n = len(roots)
     if len(np.unique(roots)) == n:
         return labels.astype(np.int32), n
@@ -256,8 +260,9 @@ def merge_by_roots(labels: np.ndarray, roots: np.ndarray) -> tuple[np.ndarray, i
     lut[1:] = roots + 1
     # ``relabel_by_size(lut[labels], min_points=1)`` with one pass over the image: the group
     # sizes are sums of the cluster sizes, the two lookups are composed
-    counts = np.bincount(labels.ravel(), minlength=n + 1)[: n + 1]
-    sizes = np.bincount(lut[1:], weights=counts[1:], minlength=n + 1).astype(np.int64)
+    if sizes_px is None:
+        sizes_px = np.bincount(labels.ravel(), minlength=n + 1)[1 : n + 1]
+    sizes = np.bincount(lut[1:], weights=sizes_px, minlength=n + 1).astype(np.int64)
     sizes[0] = 0
     order = np.flatnonzero(sizes >= 1)
     order = order[np.argsort(-sizes[order], kind="stable")]
@@ -441,7 +446,7 @@ def merge_overlapping(
         inter, _ = cv2.intersectConvexConvex(hi, hj)
         if inter >= min_overlap * small:
             groups.union(i, j)
-    return merge_by_roots(labels, groups.roots())
+    return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(runs.bounds))
 
 
 def sparse_clusters(
@@ -563,11 +568,7 @@ def flying_pixels(depth_m: np.ndarray, *, edge_m: float = 0.015, share: float = 
     zf = z.ravel()
     n = h * w
     # centre pixels as flat indices p in [w + 1, n - w - 1) (every neighbour p + o is in the
-    # image); those on the left and right borders are masked out
-    span = slice(w + 1, n - w - 1)
-    inner = np.zeros((h, w), dtype=bool)
-    inner[1:-1, 1:-1] = True
-    inner = inner.ravel()[span]
+    # image: rows 1..h-2); those on the left and right borders are left out
     jump = np.empty(n - 2 * w - 2, dtype=np.float32)
     with np.errstate(invalid="ignore"):
         # the flat offsets of the two neighbours along each direction
@@ -575,12 +576,14 @@ def flying_pixels(depth_m: np.ndarray, *, edge_m: float = 0.015, share: float = 
             np.subtract(zf[w + 1 + ob : n - w - 1 + ob], zf[w + 1 + oa : n - w - 1 + oa], out=jump)
             np.abs(jump, out=jump)
             # the rest only at the edges (few pixels), in the same float32 arithmetic
-            edge = jump > edge_m
-            edge &= inner
-            e = np.flatnonzero(edge)
+            e = np.flatnonzero(jump > edge_m)
+            pc = e + (w + 1)
+            col = pc % w
+            inner = (col != 0) & (col != w - 1)
+            if not inner.all():
+                e, pc = e[inner], pc[inner]
             if len(e) == 0:
                 continue
-            pc = e + (w + 1)
             av, bv, cv = zf[pc + oa], zf[pc + ob], zf[pc]
             margin = share * jump[e]
             lo = np.minimum(av, bv)
@@ -697,7 +700,7 @@ def merge_rims(
         apart = abs(np.angle(np.exp(1j * (arcs[0][1] - arcs[1][1]))))
         if apart >= min_apart_rad:
             groups.union(i, j)
-    return merge_by_roots(labels, groups.roots())
+    return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(runs.bounds))
 
 
 def split_bridged(

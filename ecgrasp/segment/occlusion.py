@@ -189,4 +189,4 @@ def merge_occluded(
             seen = float(through.sum()) / n_has if n_has >= min_observed * n_new else 1.0
         if seen <= max_seen_through:
             groups.union(i, j)
-    return merge_by_roots(labels, groups.roots())
+    return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(bounds))

@@ -707,7 +707,7 @@ def segment_frame(
     t0 = time.perf_counter()
     flat_labels = labels.ravel()
     order_pix, _ = pixels_by_label(labels, next_id + n_rest - 1)
-    point_object_id = flat_labels[order_pix].astype(np.int32)
+    point_object_id = flat_labels[order_pix].astype(np.int32, copy=False)
     points_obj = np.empty((len(order_pix), 3), dtype=np.float32)
     for k in range(3):
         points_obj[:, k] = pts_table[..., k].ravel().take(order_pix)

@@ -103,3 +103,39 @@ def test_flying_pixels_match_the_whole_image_formula(seed):
     z[rng.random((h, w)) < 0.1] = np.nan
     np.testing.assert_array_equal(flying_pixels(z), reference_flying_pixels(z))
     assert flying_pixels(z).sum() == reference_flying_pixels(z).sum()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_pixels_by_label_groups_pixels_in_raster_order(seed):
+    from ecgrasp.segment.cluster import pixels_by_label
+
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        h, w = rng.integers(1, 30, size=2)
+        n = int(rng.integers(1, 12))
+        # labels 0..n, some missing, some beyond n (left after the last bound)
+        labels = rng.integers(0, n + 2, size=(h, w)).astype(np.int32)
+        labels[labels == rng.integers(1, n + 1)] = 0
+        flat = labels.ravel()
+        order, bounds = pixels_by_label(labels, n)
+        ref = np.concatenate(
+            [np.flatnonzero(flat == k) for k in range(1, n + 1)] + [np.flatnonzero(flat > n)]
+        )
+        np.testing.assert_array_equal(order, ref)
+        np.testing.assert_array_equal(bounds, np.searchsorted(flat[order], np.arange(1, n + 2)))
+
+
+def test_merge_by_roots_with_the_callers_sizes_gives_the_same_labels():
+    from ecgrasp.segment.cluster import merge_by_roots
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        n = int(rng.integers(2, 15))
+        labels = rng.integers(0, n + 1, size=(20, 30)).astype(np.int32)
+        labels.ravel()[:n] = np.arange(1, n + 1)  # every cluster has a pixel
+        roots = np.minimum(np.arange(n), rng.integers(0, n, size=n))
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)[1:]
+        a, ka = merge_by_roots(labels, roots)
+        b, kb = merge_by_roots(labels, roots, sizes_px=sizes)
+        assert ka == kb and a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
