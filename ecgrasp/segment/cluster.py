@@ -797,15 +797,28 @@ def split_bridged(
         screened = cand & (spacing < screen_max_spacing_m)
     if screened.any():
         k3 = np.ones((3, 3), np.uint8)
-        lab_f = labels.astype(np.float32)
         z = np.nan_to_num(points_table[..., 2].astype(np.float32), copy=False, nan=0.0)
         tol = float(component_kw.get("tolerance_m", 0.008))
         step = (cv2.dilate(z, k3) - cv2.erode(z, k3)) > 2 * tol
-        same = (cv2.dilate(lab_f, k3) == lab_f) & (
-            cv2.erode(np.where(labels > 0, lab_f, np.float32(n + 1)), k3) == lab_f
-        )
-        quick = screened.take(labels) & ~flying & same & ~step
-        mq, cq = cv2.connectedComponents(quick.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+        # pixels whose 3x3 neighbours are of their own cluster or none: the largest label
+        # around is its own, and the smallest (the background counted as n + 1) too
+        if n < 255 and labels.min() >= 0:
+            # (on 8-bit labels: the same comparisons, 4x less to filter; the screened
+            # clusters' pixels by a table lookup)
+            lab_m = labels.astype(np.uint8)
+            fg_m = np.where(lab_m > 0, lab_m, np.uint8(n + 1))
+            lut = np.zeros(256, np.uint8)
+            lut[: n + 1] = screened
+            quick = cv2.LUT(lab_m, lut).view(bool)
+        else:
+            lab_m = labels.astype(np.float32)
+            fg_m = np.where(labels > 0, lab_m, np.float32(n + 1))
+            quick = screened.take(labels)
+        quick &= ~flying
+        quick &= cv2.dilate(lab_m, k3) == lab_m
+        quick &= cv2.erode(fg_m, k3) == lab_m
+        quick &= ~step
+        mq, cq = cv2.connectedComponents(quick.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
         cq_quick = cq[quick]
         sq = np.bincount(cq_quick, minlength=mq)  # (the background's count is not needed)
         oq = np.zeros(mq, dtype=np.int64)
