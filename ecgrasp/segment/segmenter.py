@@ -18,6 +18,7 @@ from ecgrasp.segment.cluster import (
     merge_fragments,
     merge_overlapping,
     merge_rims,
+    merged_runs,
     pixels_by_label,
     relabel_by_size,
     sparse_clusters,
@@ -494,7 +495,11 @@ def segment_frame(
         runs = label_runs(sub, pts_box)
 
         def runs_of(new: np.ndarray, old: np.ndarray) -> LabelRuns | None:
-            return runs if np.array_equal(new, old) else label_runs(new, pts_box)
+            if np.array_equal(new, old):
+                return runs
+            # after a merge: regrouped from the runs of ``old`` (the same arrays)
+            merged = merged_runs(runs, old, new)
+            return merged if merged is not None else label_runs(new, pts_box)
 
         if p.merge_overlap > 0:
             before = sub

@@ -176,7 +176,7 @@ def _objects_on_face(
     ok2 = mine[::2, ::2] & np.isfinite(pts2[..., 2])
     if ok2.sum() < 10:
         return [], float("nan")
-    pts2 = np.where(ok2[..., None], pts2, np.float32(np.nan)).astype(np.float32)
+    pts2 = np.where(ok2[..., None], pts2, np.float32(np.nan)).astype(np.float32, copy=False)
     z2 = pts2[..., 2]
     top = float(percentile(_thin(z2[ok2], 4000), 97.5))
     # the face lies min_face_height_m above the table, or above the face that carries this

@@ -139,3 +139,56 @@ def test_merge_by_roots_with_the_callers_sizes_gives_the_same_labels():
         b, kb = merge_by_roots(labels, roots, sizes_px=sizes)
         assert ka == kb and a.dtype == b.dtype
         np.testing.assert_array_equal(a, b)
+
+
+def _same_runs(a, b):
+    for f in ("bounds", "x", "y", "z", "boxes", "order"):
+        u, v = getattr(a, f), getattr(b, f)
+        assert u.dtype == v.dtype and u.shape == v.shape and np.array_equal(u, v), f
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_merged_runs_are_the_label_runs_of_the_merged_labels(seed):
+    """After a merge (and renumbering), the runs regrouped from the old runs are label_runs of
+    the new labels, the cached tops and hulls of the untouched clusters as recomputed; any
+    other change of the labels gives None (label_runs is called instead)."""
+    from ecgrasp.segment.cluster import label_runs, merged_runs
+
+    g = np.random.default_rng(seed)
+    for _ in range(40):
+        h, w = g.integers(8, 40, size=2)
+        n = int(g.integers(2, 9))
+        old = g.integers(0, n + 1, size=(h, w)).astype(np.int32)
+        old.ravel()[:n] = np.arange(1, n + 1)
+        pts = g.normal(size=(h, w, 3)).astype(np.float32)
+        runs = label_runs(old, pts)
+        for k in range(n):
+            runs.top(k)
+            runs.hull_mm(k)
+        # a merge of random groups, numbered in a random order
+        group = g.integers(0, int(g.integers(2, n + 1)), size=n)
+        _, dense = np.unique(group, return_inverse=True)
+        perm = g.permutation(dense.max() + 1) + 1
+        lut = np.zeros(n + 1, np.int32)
+        lut[1:] = perm[dense]
+        new = lut[old]
+        got, ref = merged_runs(runs, old, new), label_runs(new, pts)
+        if ref is None:
+            assert got is None
+            continue
+        _same_runs(got, ref)
+        for key, val in got.cache.items():
+            fresh = ref.top(key[1]) if key[0] == "top" else ref.hull_mm(key[1], max_points=key[2])
+            assert np.array_equal(np.asarray(val), np.asarray(fresh))
+        # not a merge: a pixel moved to another cluster, a cluster dropped, a pixel added
+        moved = new.copy()
+        i = int(np.flatnonzero(new.ravel())[0])
+        moved.ravel()[i] = new.max() + 1
+        assert merged_runs(runs, old, moved) is None
+        dropped = np.where(old == 1, 0, new)
+        assert merged_runs(runs, old, dropped) is None
+        if (old == 0).any():
+            added = new.copy()
+            added.ravel()[int(np.flatnonzero(old.ravel() == 0)[0])] = 1
+            assert merged_runs(runs, old, added) is None
+    assert merged_runs(None, old, new) is None
