@@ -638,7 +638,11 @@ def flying_pixels(depth_m: np.ndarray, *, edge_m: float = 0.015, share: float = 
     zf = z.ravel()
     n = h * w
     # centre pixels as flat indices p in [w + 1, n - w - 1) (every neighbour p + o is in the
-    # image: rows 1..h-2); those on the left and right borders are left out
+    # image); those on the left and right borders are masked out
+    span = slice(w + 1, n - w - 1)
+    inner = np.zeros((h, w), dtype=bool)
+    inner[1:-1, 1:-1] = True
+    inner = inner.ravel()[span]
     jump = np.empty(n - 2 * w - 2, dtype=np.float32)
     with np.errstate(invalid="ignore"):
         # the flat offsets of the two neighbours along each direction
@@ -646,14 +650,12 @@ def flying_pixels(depth_m: np.ndarray, *, edge_m: float = 0.015, share: float = 
             np.subtract(zf[w + 1 + ob : n - w - 1 + ob], zf[w + 1 + oa : n - w - 1 + oa], out=jump)
             np.abs(jump, out=jump)
             # the rest only at the edges (few pixels), in the same float32 arithmetic
-            e = np.flatnonzero(jump > edge_m)
-            pc = e + (w + 1)
-            col = pc % w
-            inner = (col != 0) & (col != w - 1)
-            if not inner.all():
-                e, pc = e[inner], pc[inner]
+            edge = jump > edge_m
+            edge &= inner
+            e = np.flatnonzero(edge)
             if len(e) == 0:
                 continue
+            pc = e + (w + 1)
             av, bv, cv = zf[pc + oa], zf[pc + ob], zf[pc]
             margin = share * jump[e]
             lo = np.minimum(av, bv)

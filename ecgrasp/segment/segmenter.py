@@ -252,11 +252,10 @@ def _transform_planar(T: np.ndarray, pts: np.ndarray) -> np.ndarray:
     t = np.asarray(T, dtype=np.float32)[:3, 3]
     x, y, z = pts[..., 0], pts[..., 1], pts[..., 2]
     out = np.empty((3, *x.shape), dtype=np.float32)
-    tmp = np.empty(x.shape, dtype=np.float32)  # (one buffer for the products)
     for k in range(3):
         np.multiply(x, R[k, 0], out=out[k])
-        out[k] += np.multiply(y, R[k, 1], out=tmp)
-        out[k] += np.multiply(z, R[k, 2], out=tmp)
+        out[k] += y * R[k, 1]
+        out[k] += z * R[k, 2]
         out[k] += t[k]
     return out.transpose(1, 2, 0)
 
