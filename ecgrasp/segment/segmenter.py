@@ -365,13 +365,14 @@ def segment_frame(
     # final refinement then uses their inliers
     if n_valid > 60000:
         valid_idx = valid_idx[rng.integers(0, n_valid, size=60000)]
-    # the subsample as a C-contiguous (n, 3) array, gathered plane by plane (3x faster than
-    # a row gather from the component-major storage)
-    sub_cam = np.empty((len(valid_idx), 3), dtype=np.float32)
+    # the subsample gathered plane by plane (3x faster than a row gather from the
+    # component-major storage) into component-major storage too, viewed as (n, 3) (the
+    # plane's distances read contiguous planes)
+    sub_cam = np.empty((3, len(valid_idx)), dtype=np.float32)
     for k in range(3):
-        sub_cam[:, k] = pts_cam[..., k].ravel().take(valid_idx)
+        pts_cam[..., k].ravel().take(valid_idx, out=sub_cam[k])
     fit = fit_table_plane(
-        sub_cam,
+        sub_cam.T,
         pixel_index=valid_idx,
         image_shape=shape,
         threshold_m=p.plane_threshold_m,
