@@ -15,6 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ecgrasp.fit.selection import kth_smallest, median, percentile
+
 # Right, down, down-right, down-left: with their opposites, the 8-neighbourhood.
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
 
@@ -244,9 +246,13 @@ class UnionFind:
         return np.array([self.root(i) for i in range(len(self.parent))], dtype=np.int64)
 
 
-def merge_by_roots(labels: np.ndarray, roots: np.ndarray) -> tuple[np.ndarray, int]:
+def merge_by_roots(
+    labels: np.ndarray, roots: np.ndarray, *, sizes_px: np.ndarray | None = None
+) -> tuple[np.ndarray, int]:
     """Relabel clusters 1..n so that cluster i+1 takes the label of its group ``roots[i]``,
-    renumbered 1..k by decreasing size; unchanged (as int32) when every group is a singleton."""
+    renumbered 1..k by decreasing size; unchanged (as int32) when every group is a singleton.
+    ``sizes_px`` (n,), when the caller has them: the pixel counts of clusters 1..n (e.g.
+    ``np.diff(runs.bounds)`` of their :func:`label_runs`), else they are counted here."""
     n = len(roots)
     if len(np.unique(roots)) == n:
         return labels.astype(np.int32), n
@@ -254,8 +260,9 @@ def merge_by_roots(labels: np.ndarray, roots: np.ndarray) -> tuple[np.ndarray, i
     lut[1:] = roots + 1
     # ``relabel_by_size(lut[labels], min_points=1)`` with one pass over the image: the group
     # sizes are sums of the cluster sizes, the two lookups are composed
-    counts = np.bincount(labels.ravel(), minlength=n + 1)[: n + 1]
-    sizes = np.bincount(lut[1:], weights=counts[1:], minlength=n + 1).astype(np.int64)
+    if sizes_px is None:
+        sizes_px = np.bincount(labels.ravel(), minlength=n + 1)[1 : n + 1]
+    sizes = np.bincount(lut[1:], weights=sizes_px, minlength=n + 1).astype(np.int64)
     sizes[0] = 0
     order = np.flatnonzero(sizes >= 1)
     order = order[np.argsort(-sizes[order], kind="stable")]
@@ -281,14 +288,21 @@ def pixels_by_label(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]
     """
     flat = labels.ravel()
     pix = np.flatnonzero(flat != 0)  # (a bool array: 3-4x faster than on the labels)
-    order = pix[_argsort_labels(flat[pix], n)]
+    lab = flat[pix]
+    order = pix[_argsort_labels(lab, n)]
+    if len(lab) and lab.min() > 0:
+        # the start of label k is the count of labels below k (what a search of the sorted
+        # labels finds, without gathering them)
+        bounds = np.zeros(n + 1, dtype=np.intp)
+        np.cumsum(np.bincount(lab, minlength=n + 1)[1 : n + 1], out=bounds[1:])
+        return order, bounds
     return order, np.searchsorted(flat[order], np.arange(1, n + 2))
 
 
 def top_height(z_m: np.ndarray) -> float:
     """A cluster's top: the 97.5th percentile (by rank) of its heights ``z_m`` (N,), metres."""
     kq = len(z_m) - 1 - int(0.025 * len(z_m))
-    return float(np.partition(z_m, kq)[kq])
+    return kth_smallest(z_m, kq)  # (the same rank: a selection)
 
 
 class LabelRuns(NamedTuple):
@@ -302,6 +316,9 @@ class LabelRuns(NamedTuple):
     # what :meth:`top` and :meth:`hull_mm` found, kept for the next step that asks (the
     # merge steps share one LabelRuns while the labels stay the same)
     cache: dict
+    # (M,) int: the flat index (in the labels' image) of each point, grouped by cluster, in
+    # raster order within each (:func:`merged_runs` regroups them after a merge)
+    order: np.ndarray | None = None
 
     def top(self, k: int) -> float:
         """97.5th percentile (by rank) of cluster k's heights, metres."""
@@ -358,14 +375,81 @@ def label_runs(labels: np.ndarray, points_table: np.ndarray) -> LabelRuns | None
     starts = bounds[:-1]
     if np.any(bounds[1:] == starts):  # a label without pixels: reduceat needs non-empty runs
         return None
-    x, y, z = (points_table[..., c].ravel()[order].astype(np.float32) for c in range(3))
-    boxes = np.c_[
+    x, y, z = (points_table[..., c].ravel()[order].astype(np.float32, copy=False) for c in range(3))
+    return LabelRuns(bounds, x, y, z, _boxes(x, y, starts), {}, order)
+
+
+def _boxes(x: np.ndarray, y: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    return np.c_[
         np.minimum.reduceat(x, starts),
         np.minimum.reduceat(y, starts),
         np.maximum.reduceat(x, starts),
         np.maximum.reduceat(y, starts),
     ].astype(np.float64)
-    return LabelRuns(bounds, x, y, z, boxes, {})
+
+
+def merged_runs(runs: LabelRuns | None, old: np.ndarray, new: np.ndarray) -> LabelRuns | None:
+    """:func:`label_runs` of the labels ``new`` from the runs of the labels ``old`` when ``new``
+    only merges and renumbers ``old``'s clusters (``new == lut[old]`` for a table ``lut`` that
+    keeps the background and every cluster): the same arrays, gathered from the old runs
+    instead of the image (a merged cluster's points in raster order again), with the cached
+    tops and hulls of the clusters that stay as they were. None when ``new`` is not such a
+    relabelling of ``old`` (or ``runs`` is None): then call :func:`label_runs`.
+
+    Parameters
+    ----------
+    runs : LabelRuns or None
+        ``label_runs(old, points_table)``.
+    old, new : ndarray, (H, W) int
+        Clusters 1..n and 1..k (0 = none), of one image.
+    """
+    if runs is None or runs.order is None or old.shape != new.shape:
+        return None
+    n = len(runs.boxes)
+    bounds, order = runs.bounds, runs.order
+    lut = np.zeros(n + 1, dtype=np.int64)
+    lut[1:] = new.ravel()[order[bounds[:-1]]]  # each cluster's label in new, at its first pixel
+    k = int(lut.max())
+    if lut.min() < 0:
+        return None
+    members = np.bincount(lut[1:], minlength=k + 1)
+    if k < 2 or members[0] or not members[1:].all():
+        return None  # a cluster lost, or fewer than two left: label_runs decides
+    sizes = np.diff(bounds)
+    # new == lut[old]: on old's pixels each its cluster's new label, and nothing elsewhere
+    if np.count_nonzero(new) != len(order) or not np.array_equal(
+        new.ravel()[order], np.repeat(lut[1:].astype(new.dtype), sizes)
+    ):
+        return None
+    new_sizes = np.bincount(lut[1:], weights=sizes, minlength=k + 1)[1:].astype(np.int64)
+    new_bounds = np.zeros(k + 1, dtype=bounds.dtype)
+    np.cumsum(new_sizes, out=new_bounds[1:])
+    # the old clusters of each new one, in their order
+    by_new = np.argsort(lut[1:], kind="stable")
+    first = np.searchsorted(lut[1:][by_new], np.arange(1, k + 2))
+    parts_o, parts_x, parts_y, parts_z = [], [], [], []
+    kept = {}  # old index -> new index of the clusters that stay as they were
+    for j in range(k):
+        olds = by_new[first[j] : first[j + 1]]
+        sl = [slice(bounds[i], bounds[i + 1]) for i in olds]
+        if len(olds) == 1:
+            kept[int(olds[0])] = j
+            parts_o.append(order[sl[0]])
+            parts_x.append(runs.x[sl[0]])
+            parts_y.append(runs.y[sl[0]])
+            parts_z.append(runs.z[sl[0]])
+            continue
+        o = np.concatenate([order[s] for s in sl])
+        srt = np.argsort(o, kind="stable")  # raster order (the indices are distinct)
+        parts_o.append(o[srt])
+        parts_x.append(np.concatenate([runs.x[s] for s in sl])[srt])
+        parts_y.append(np.concatenate([runs.y[s] for s in sl])[srt])
+        parts_z.append(np.concatenate([runs.z[s] for s in sl])[srt])
+    # the same points: the same tops and hulls
+    cache = {(key[0], kept[key[1]], *key[2:]): v for key, v in runs.cache.items() if key[1] in kept}
+    x, y, z = np.concatenate(parts_x), np.concatenate(parts_y), np.concatenate(parts_z)
+    boxes = _boxes(x, y, new_bounds[:-1])
+    return LabelRuns(new_bounds, x, y, z, boxes, cache, np.concatenate(parts_o))
 
 
 def merge_overlapping(
@@ -432,7 +516,7 @@ def merge_overlapping(
         inter, _ = cv2.intersectConvexConvex(hi, hj)
         if inter >= min_overlap * small:
             groups.union(i, j)
-    return merge_by_roots(labels, groups.roots())
+    return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(runs.bounds))
 
 
 def sparse_clusters(
@@ -596,7 +680,7 @@ def _arc(xy: np.ndarray, center: np.ndarray) -> tuple[float, float]:
     a = np.arctan2(xy[:, 1] - center[1], xy[:, 0] - center[0])
     mean = float(np.angle(np.exp(1j * a).mean()))
     d = np.angle(np.exp(1j * (a - mean)))
-    lo, hi = np.percentile(d, [5, 95])
+    lo, hi = percentile(d, [5, 95])
     return float(hi - lo), mean
 
 
@@ -688,7 +772,7 @@ def merge_rims(
         apart = abs(np.angle(np.exp(1j * (arcs[0][1] - arcs[1][1]))))
         if apart >= min_apart_rad:
             groups.union(i, j)
-    return merge_by_roots(labels, groups.roots())
+    return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(runs.bounds))
 
 
 def split_bridged(
@@ -748,7 +832,7 @@ def split_bridged(
     if n == 0:
         return labels.astype(np.int32), 0
     hit = np.bincount(labels[flying], minlength=n + 1)
-    out = labels.astype(np.int32).copy()
+    out = np.array(labels, dtype=np.int32)  # (a copy: it is written into)
     if not hit[1:].any():
         return out, n
     # one clustering of every cluster's pixels without the mixed ones (links never cross
@@ -777,21 +861,36 @@ def split_bridged(
     else:
         sel = labels > 0
         z_sum = np.bincount(
-            labels[sel], weights=np.nan_to_num(depth[sel].astype(np.float64)), minlength=n + 1
+            labels[sel],
+            weights=np.nan_to_num(depth[sel].astype(np.float64), copy=False),
+            minlength=n + 1,
         )
         spacing = z_sum / np.maximum(n_pix, 1) / focal
         screened = cand & (spacing < screen_max_spacing_m)
     if screened.any():
         k3 = np.ones((3, 3), np.uint8)
-        lab_f = labels.astype(np.float32)
-        z = np.nan_to_num(points_table[..., 2].astype(np.float32), nan=0.0)
+        z = np.nan_to_num(points_table[..., 2].astype(np.float32), copy=False, nan=0.0)
         tol = float(component_kw.get("tolerance_m", 0.008))
         step = (cv2.dilate(z, k3) - cv2.erode(z, k3)) > 2 * tol
-        same = (cv2.dilate(lab_f, k3) == lab_f) & (
-            cv2.erode(np.where(labels > 0, lab_f, np.float32(n + 1)), k3) == lab_f
-        )
-        quick = screened.take(labels) & ~flying & same & ~step
-        mq, cq = cv2.connectedComponents(quick.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+        # pixels whose 3x3 neighbours are of their own cluster or none: the largest label
+        # around is its own, and the smallest (the background counted as n + 1) too
+        if n < 255 and labels.min() >= 0:
+            # (on 8-bit labels: the same comparisons, 4x less to filter; the screened
+            # clusters' pixels by a table lookup)
+            lab_m = labels.astype(np.uint8)
+            fg_m = np.where(lab_m > 0, lab_m, np.uint8(n + 1))
+            lut = np.zeros(256, np.uint8)
+            lut[: n + 1] = screened
+            quick = cv2.LUT(lab_m, lut).view(bool)
+        else:
+            lab_m = labels.astype(np.float32)
+            fg_m = np.where(labels > 0, lab_m, np.float32(n + 1))
+            quick = screened.take(labels)
+        quick &= ~flying
+        quick &= cv2.dilate(lab_m, k3) == lab_m
+        quick &= cv2.erode(fg_m, k3) == lab_m
+        quick &= ~step
+        mq, cq = cv2.connectedComponents(quick.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
         cq_quick = cq[quick]
         sq = np.bincount(cq_quick, minlength=mq)  # (the background's count is not needed)
         oq = np.zeros(mq, dtype=np.int64)
@@ -814,7 +913,7 @@ def split_bridged(
     changed = False
     from scipy.ndimage import find_objects
 
-    slices = find_objects(labels.astype(np.int32))
+    slices = find_objects(out)  # (out is still the labels, as int32)
     for k in np.flatnonzero(n_big[1:] >= 2) + 1:
         big = [int(j) for j in big_all[owner[big_all] == k]]
         sizes = sizes_all
@@ -978,7 +1077,7 @@ def merge_fragments(
             sl = slices[k - 1]
             m = labels[sl] == k
             p = points_table[sl][m].astype(np.float64)
-            info[k] = (p[~mixed[sl][m], :2], float(np.percentile(p[:, 2], 97.5)))
+            info[k] = (p[~mixed[sl][m], :2], float(percentile(p[:, 2], 97.5)))
         return info[k]
 
     tops: dict[int, float] = {}
@@ -989,7 +1088,7 @@ def merge_fragments(
             return info_of(k)[1]
         if k not in tops:
             sl = slices[k - 1]
-            tops[k] = float(np.percentile(points_table[sl][..., 2][labels[sl] == k], 97.5))
+            tops[k] = float(percentile(points_table[sl][..., 2][labels[sl] == k], 97.5))
         return tops[k]
 
     trees: dict[int, cKDTree] = {}
@@ -1001,7 +1100,7 @@ def merge_fragments(
         z = z_img[sl][m].astype(np.float64)
         if np.sum(z * z) / (fx * fy) > max_area_m2:
             continue
-        if min_spacing_m > 0 and np.median(z) / np.sqrt(fx * fy) < min_spacing_m:
+        if min_spacing_m > 0 and median(z) / np.sqrt(fx * fy) < min_spacing_m:
             continue
         xy_s, top_s = info_of(s)
         if len(xy_s) == 0:

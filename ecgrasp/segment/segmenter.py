@@ -18,6 +18,7 @@ from ecgrasp.segment.cluster import (
     merge_fragments,
     merge_overlapping,
     merge_rims,
+    merged_runs,
     pixels_by_label,
     relabel_by_size,
     sparse_clusters,
@@ -466,13 +467,14 @@ def segment_frame(
     # final refinement then uses their inliers
     if n_valid > 60000:
         valid_idx = valid_idx[rng.integers(0, n_valid, size=60000)]
-    # the subsample as a C-contiguous (n, 3) array, gathered plane by plane (3x faster than
-    # a row gather from the component-major storage)
-    sub_cam = np.empty((len(valid_idx), 3), dtype=np.float32)
+    # the subsample gathered plane by plane (3x faster than a row gather from the
+    # component-major storage) into component-major storage too, viewed as (n, 3) (the
+    # plane's distances read contiguous planes)
+    sub_cam = np.empty((3, len(valid_idx)), dtype=np.float32)
     for k in range(3):
-        sub_cam[:, k] = pts_cam[..., k].ravel().take(valid_idx)
+        pts_cam[..., k].ravel().take(valid_idx, out=sub_cam[k])
     fit = fit_table_plane(
-        sub_cam,
+        sub_cam.T,
         pixel_index=valid_idx,
         image_shape=shape,
         threshold_m=p.plane_threshold_m,
@@ -596,7 +598,11 @@ def segment_frame(
         runs = label_runs(sub, pts_box)
 
         def runs_of(new: np.ndarray, old: np.ndarray) -> LabelRuns | None:
-            return runs if np.array_equal(new, old) else label_runs(new, pts_box)
+            if np.array_equal(new, old):
+                return runs
+            # after a merge: regrouped from the runs of ``old`` (the same arrays)
+            merged = merged_runs(runs, old, new)
+            return merged if merged is not None else label_runs(new, pts_box)
 
         if p.merge_overlap > 0:
             before = sub
@@ -800,7 +806,7 @@ def segment_frame(
     t0 = time.perf_counter()
     flat_labels = labels.ravel()
     order_pix, _ = pixels_by_label(labels, next_id + n_rest - 1)
-    point_object_id = flat_labels[order_pix].astype(np.int32)
+    point_object_id = flat_labels[order_pix].astype(np.int32, copy=False)
     points_obj = np.empty((len(order_pix), 3), dtype=np.float32)
     for k in range(3):
         points_obj[:, k] = pts_table[..., k].ravel().take(order_pix)

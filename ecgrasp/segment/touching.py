@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.fit.selection import median, median_columns, percentile
 from ecgrasp.segment.convex import inside_depth
 
 # the four image directions (with their opposites, the 8-neighbourhood)
@@ -117,7 +118,7 @@ def crease_pixels(
         v = np.concatenate([sag.ravel()[::every] for _, sag in sags])
         v = v[np.isfinite(v)]
         if len(v) >= 20:
-            mad = float(np.median(np.abs(v - np.median(v))))
+            mad = float(median(np.abs(v - median(v))))
             thr = max(thr, noise_sigmas * 1.4826 * mad)
     with np.errstate(invalid="ignore"):
         for c, sag in sags:
@@ -356,11 +357,16 @@ def _cell_mean(a: np.ndarray, sub: int) -> np.ndarray:
 
 def _pad_to(a: np.ndarray, sub: int, value=0) -> np.ndarray:
     """``a`` padded at the bottom and right to multiples of ``sub`` rows and columns."""
-    ph, pw = -a.shape[0] % sub, -a.shape[1] % sub
+    h, w = a.shape[:2]
+    ph, pw = -h % sub, -w % sub
     if not (ph or pw):
         return a
-    pad = ((0, ph), (0, pw)) + ((0, 0),) * (a.ndim - 2)
-    return np.pad(a, pad, constant_values=value)
+    # (np.pad's result, without its overhead: 20 vs 5 us per call)
+    out = np.empty((h + ph, w + pw, *a.shape[2:]), dtype=a.dtype)
+    out[:h, :w] = a
+    out[h:] = value
+    out[:h, w:] = value
+    return out
 
 
 def _grow(seeds: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -420,7 +426,7 @@ def part_chroma(
         for q in np.flatnonzero((n_sat >= 0.25 * t_cnt) & (n_sat > 0)):
             # (every k-th of at most ~2000 of them: chroma comes in whole 8-bit steps)
             mine = order[bounds[q] : bounds[q + 1]]
-            med[q] = np.median(s_ab[mine[:: max(1, len(mine) // 2000)]], axis=0)
+            med[q] = median_columns(s_ab[mine[:: max(1, len(mine) // 2000)]])
     return mean, med
 
 
@@ -474,7 +480,7 @@ def _join_parts(
         bnds = np.searchsorted(pid_ok[srt], np.arange(n + 1))
         tops, lows = np.array(
             [
-                np.percentile(pts[srt[bnds[i] : bnds[i + 1]], 2], [97.5, 2.0])
+                percentile(pts[srt[bnds[i] : bnds[i + 1]], 2], [97.5, 2.0])
                 if bnds[i + 1] > bnds[i]
                 else (-np.inf, np.inf)
                 for i in range(n)

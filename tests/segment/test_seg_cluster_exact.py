@@ -103,3 +103,92 @@ def test_flying_pixels_match_the_whole_image_formula(seed):
     z[rng.random((h, w)) < 0.1] = np.nan
     np.testing.assert_array_equal(flying_pixels(z), reference_flying_pixels(z))
     assert flying_pixels(z).sum() == reference_flying_pixels(z).sum()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_pixels_by_label_groups_pixels_in_raster_order(seed):
+    from ecgrasp.segment.cluster import pixels_by_label
+
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        h, w = rng.integers(1, 30, size=2)
+        n = int(rng.integers(1, 12))
+        # labels 0..n, some missing, some beyond n (left after the last bound)
+        labels = rng.integers(0, n + 2, size=(h, w)).astype(np.int32)
+        labels[labels == rng.integers(1, n + 1)] = 0
+        flat = labels.ravel()
+        order, bounds = pixels_by_label(labels, n)
+        ref = np.concatenate(
+            [np.flatnonzero(flat == k) for k in range(1, n + 1)] + [np.flatnonzero(flat > n)]
+        )
+        np.testing.assert_array_equal(order, ref)
+        np.testing.assert_array_equal(bounds, np.searchsorted(flat[order], np.arange(1, n + 2)))
+
+
+def test_merge_by_roots_with_the_callers_sizes_gives_the_same_labels():
+    from ecgrasp.segment.cluster import merge_by_roots
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        n = int(rng.integers(2, 15))
+        labels = rng.integers(0, n + 1, size=(20, 30)).astype(np.int32)
+        labels.ravel()[:n] = np.arange(1, n + 1)  # every cluster has a pixel
+        roots = np.minimum(np.arange(n), rng.integers(0, n, size=n))
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)[1:]
+        a, ka = merge_by_roots(labels, roots)
+        b, kb = merge_by_roots(labels, roots, sizes_px=sizes)
+        assert ka == kb and a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
+
+
+def _same_runs(a, b):
+    for f in ("bounds", "x", "y", "z", "boxes", "order"):
+        u, v = getattr(a, f), getattr(b, f)
+        assert u.dtype == v.dtype and u.shape == v.shape and np.array_equal(u, v), f
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_merged_runs_are_the_label_runs_of_the_merged_labels(seed):
+    """After a merge (and renumbering), the runs regrouped from the old runs are label_runs of
+    the new labels, the cached tops and hulls of the untouched clusters as recomputed; any
+    other change of the labels gives None (label_runs is called instead)."""
+    from ecgrasp.segment.cluster import label_runs, merged_runs
+
+    g = np.random.default_rng(seed)
+    for _ in range(40):
+        h, w = g.integers(8, 40, size=2)
+        n = int(g.integers(2, 9))
+        old = g.integers(0, n + 1, size=(h, w)).astype(np.int32)
+        old.ravel()[:n] = np.arange(1, n + 1)
+        pts = g.normal(size=(h, w, 3)).astype(np.float32)
+        runs = label_runs(old, pts)
+        for k in range(n):
+            runs.top(k)
+            runs.hull_mm(k)
+        # a merge of random groups, numbered in a random order
+        group = g.integers(0, int(g.integers(2, n + 1)), size=n)
+        _, dense = np.unique(group, return_inverse=True)
+        perm = g.permutation(dense.max() + 1) + 1
+        lut = np.zeros(n + 1, np.int32)
+        lut[1:] = perm[dense]
+        new = lut[old]
+        got, ref = merged_runs(runs, old, new), label_runs(new, pts)
+        if ref is None:
+            assert got is None
+            continue
+        _same_runs(got, ref)
+        for key, val in got.cache.items():
+            fresh = ref.top(key[1]) if key[0] == "top" else ref.hull_mm(key[1], max_points=key[2])
+            assert np.array_equal(np.asarray(val), np.asarray(fresh))
+        # not a merge: a pixel moved to another cluster, a cluster dropped, a pixel added
+        moved = new.copy()
+        i = int(np.flatnonzero(new.ravel())[0])
+        moved.ravel()[i] = new.max() + 1
+        assert merged_runs(runs, old, moved) is None
+        dropped = np.where(old == 1, 0, new)
+        assert merged_runs(runs, old, dropped) is None
+        if (old == 0).any():
+            added = new.copy()
+            added.ravel()[int(np.flatnonzero(old.ravel() == 0)[0])] = 1
+            assert merged_runs(runs, old, added) is None
+    assert merged_runs(None, old, new) is None
