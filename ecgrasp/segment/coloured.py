@@ -95,7 +95,8 @@ def coloured_objects(
     """
     import cv2
 
-    h, w = labels.shape
+    all_labels, all_rgb = np.asarray(labels), np.asarray(rgb)
+    h, w = all_labels.shape
     out = np.zeros((h, w), dtype=np.int32)
     z = points_table_m[..., 2]
     with np.errstate(invalid="ignore"):
@@ -103,7 +104,7 @@ def coloured_objects(
     tab = np.flatnonzero(table_px.ravel()[::sample_stride]) * sample_stride
     if np.count_nonzero(seeds) < min_readings or not len(tab):
         return out, 0
-    flat_rgb = np.asarray(rgb).reshape(-1, 3)
+    flat_rgb = all_rgb.reshape(-1, 3)
     table_lab = np.median(cielab(flat_rgb[tab[:: len(tab) // max_table_samples + 1]]), axis=0)
 
     def distinct_colour(lab_px: np.ndarray) -> np.ndarray:
@@ -122,9 +123,9 @@ def coloured_objects(
     r0, r1 = max(sr.min() - reach_px, 0), min(sr.max() + reach_px + 1, h)
     c0, c1 = max(sc.min() - reach_px, 0), min(sc.max() + reach_px + 1, w)
     hh, ww = r1 - r0, c1 - c0
-    lab = np.asarray(labels)[r0:r1, c0:c1]
+    lab = all_labels[r0:r1, c0:c1]
     pts = points_table_m[r0:r1, c0:c1]
-    rgb_win = np.asarray(rgb)[r0:r1, c0:c1]
+    rgb_win = all_rgb[r0:r1, c0:c1]
     seeds = np.zeros((hh, ww), dtype=bool)
     seeds[sr - r0, sc - c0] = True
     reach = cv2.dilate(
@@ -155,7 +156,6 @@ def coloured_objects(
     cand &= np.bincount(comp[sel], minlength=n) >= min_readings
     if not cand.any():
         return out, 0
-    all_labels, all_rgb = np.asarray(labels), np.asarray(rgb)
 
     def neighbours(mine: np.ndarray, box: tuple[slice, slice]) -> list:
         return neighbour_colours(mine, box, all_labels, all_rgb, depth_m, ring_px=ring_px)
@@ -184,10 +184,9 @@ def coloured_objects(
         if cand[j]:
             hue_ab[int(j)], nearer[int(j)] = ab, depths
             region_depth[int(j)] = float(np.median(depth_m[box][own]))
-    good = cand
-    if not good.any():
+    if not cand.any():
         return out, 0
-    sel &= good.take(comp)
+    sel &= cand.take(comp)
     # an object seen on both sides of a nearer one may have been found on one side only:
     # a region of its hue past the same occluder is its other side, not a new object
     behind: dict[int, list[np.ndarray]] = {}
@@ -220,7 +219,7 @@ def coloured_objects(
             ]
         return behind[o]
 
-    for j in np.flatnonzero(good):
+    for j in np.flatnonzero(cand):
         occluders = [
             q for q, qz in nearer[int(j)].items() if qz <= region_depth[int(j)] - join_nearer_m
         ]
@@ -229,11 +228,11 @@ def coloured_objects(
             for o in occluders
             for q_ab in hues_behind(o)
         ):
-            good[j] = False
-    if not good.any():
+            cand[j] = False
+    if not cand.any():
         return out, 0
     # the two sides of one object seen past a nearer one
-    ids = np.flatnonzero(good)
+    ids = np.flatnonzero(cand)
     uf = UnionFind(len(ids))
     for a in range(len(ids)):
         for b in range(a + 1, len(ids)):
