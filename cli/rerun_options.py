@@ -45,22 +45,32 @@ RerunUrlOption = Annotated[
     typer.Option(
         "--rerun-url",
         metavar="URL",
-        help="Stream to a running Rerun viewer at URL, e.g. rerun+http://127.0.0.1:9876/proxy "
+        help="Stream to a running Rerun viewer at URL, e.g. rerun+http://127.0.0.1:9876/relay "
         "(implies --rerun, spawns nothing).",
     ),
 ]
 
 
 def check_rerun_options(
-    *, rrd: Path | None = None, rerun_url: str | None = None, overwrite: bool = False
+    *,
+    rrd: Path | None = None,
+    rerun_url: str | None = None,
+    overwrite: bool = False,
+    spawn: bool = False,
 ) -> None:
-    """Validate ``--rrd`` / ``--rerun-url`` before a command does its work (raises EcgraspError)."""
-    from ecgrasp.viz.recording import check_rrd_path, check_viewer_url
+    """Validate ``--rrd`` / ``--rerun-url`` before a command does its work (raises EcgraspError).
+
+    ``spawn``: a viewer window will be opened (``--rerun`` without ``--rerun-url``), which needs
+    a display: refused here, before the work, on a machine without one.
+    """
+    from ecgrasp.viz.recording import check_display, check_rrd_path, check_viewer_url
 
     if rrd is not None:
         check_rrd_path(rrd, overwrite=overwrite)
     if rerun_url is not None:
         check_viewer_url(rerun_url)
+    if spawn and rerun_url is None:
+        check_display()
 
 
 def emit_to_rerun(

@@ -208,7 +208,9 @@ def log_plan(rec: rr.RecordingStream, plan: Mapping[str, Any]) -> dict[str, int]
         )
         n_grasp = 1
     else:
-        rec.log(ent.PLAN_GRASP, rr.Clear(recursive=True))
+        # A flat clear on each entity the grasp logs (rerun 0.47 deprecates recursive clears).
+        for path in (ent.PLAN_GRASP, GRASP_JAWS):
+            rec.log(path, rr.Clear(recursive=False))
     rec.log(
         ent.PLAN_SUMMARY, rr.TextDocument(plan_summary_markdown(plan), media_type="text/markdown")
     )

@@ -1,16 +1,19 @@
 """Open a Rerun recording that goes to a viewer, to a ``.rrd`` file, or both.
 
-A viewer is either spawned (``spawn=True``, the ``rerun`` executable that ships with rerun-sdk)
-or connected to at a gRPC url (``rerun+http://HOST:PORT/proxy``). A ``.rrd`` file is written
-atomically: to a temporary sibling while logging, renamed over the target when the recording is
-closed without error, so a failed run leaves no half-written recording.
+A viewer is either spawned (``spawn=True``, the ``rerun`` executable that ships with rerun-sdk;
+it needs a display) or reached at a gRPC url (``rerun+http://HOST:PORT/relay``; rerun before 0.47
+said ``/proxy``, which 0.47 still accepts): a running viewer, or the headless web viewer of
+:mod:`ecgrasp.viz.web_viewer`. Written for rerun-sdk 0.47 (``pyproject.toml`` bounds it to that
+release line). A ``.rrd`` file is written atomically: to a temporary sibling while logging,
+renamed over the target when the recording is closed without error, so a failed run leaves no
+half-written recording.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -19,12 +22,12 @@ import numpy as np
 from ecgrasp.errors import ConfigError, EcgraspError
 from ecgrasp.io.atomic import atomic_output, check_output_path
 from ecgrasp.viz import entities as ent
+from ecgrasp.viz.ports import DEFAULT_VIEWER_PORT, VIEWER_URL_PATHS
 
 if TYPE_CHECKING:
     import rerun as rr
 
 APPLICATION_ID = "ecgrasp"
-DEFAULT_VIEWER_PORT = 9876
 
 
 class ViewerError(EcgraspError):
@@ -60,14 +63,45 @@ def check_rrd_path(path: str | os.PathLike, *, overwrite: bool) -> Path:
 
 
 def check_viewer_url(url: str) -> str:
-    """Validate a viewer gRPC url (``rerun+http://HOST:PORT/proxy``); returns it unchanged."""
+    """Validate a viewer gRPC url (``rerun+http://HOST:PORT/relay``); returns it unchanged."""
     ok_scheme = url.startswith(("rerun://", "rerun+http://", "rerun+https://"))
-    if not ok_scheme or not url.rstrip("/").endswith("/proxy"):
+    if not ok_scheme or not url.rstrip("/").endswith(VIEWER_URL_PATHS):
         raise ConfigError(
             f"--rerun-url {url!r} is not a Rerun viewer url; expected e.g. "
-            "rerun+http://127.0.0.1:9876/proxy"
+            "rerun+http://127.0.0.1:9876/relay"
         )
     return url
+
+
+def viewer_url(port: int, *, host: str = "127.0.0.1") -> str:
+    """The gRPC url of a viewer or relay listening on ``host:port``."""
+    return f"rerun+http://{host}:{int(port)}{VIEWER_URL_PATHS[0]}"
+
+
+def display_missing(environ: Mapping[str, str] | None = None) -> str | None:
+    """Why a native viewer cannot open a window here, or ``None`` when it can.
+
+    On Linux a window needs an X11 (``DISPLAY``) or Wayland (``WAYLAND_DISPLAY`` /
+    ``WAYLAND_SOCKET``) session; macOS and Windows always have one.
+    """
+    import sys
+
+    env = os.environ if environ is None else environ
+    if not sys.platform.startswith("linux"):
+        return None
+    if any(env.get(k) for k in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")):
+        return None
+    return "no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"
+
+
+def check_display(environ: Mapping[str, str] | None = None) -> None:
+    """Raise :class:`ViewerError` before any work when a viewer window cannot be opened."""
+    why = display_missing(environ)
+    if why is not None:
+        raise ViewerError(
+            f"cannot open a Rerun viewer: {why}; save a recording with --rrd PATH, stream to a "
+            "viewer elsewhere with --rerun-url URL, or serve a web viewer with --serve-web"
+        )
 
 
 def set_frame_time(rec: rr.RecordingStream, *, index: int, log_time_ns: int) -> None:
@@ -118,7 +152,7 @@ def open_recording(
     ConfigError
         No sink requested, or a malformed url / file name.
     ViewerError
-        The viewer cannot be spawned.
+        The viewer cannot be spawned (no display, or the executable fails).
     """
     if rrd_path is None and not spawn and url is None:
         raise ConfigError("nothing to send the recording to: give --rrd PATH, --rerun or a url")
@@ -126,6 +160,8 @@ def open_recording(
         check_viewer_url(url)
     if rrd_path is not None:
         check_rrd_path(rrd_path, overwrite=overwrite)
+    if spawn:
+        check_display()
 
     import rerun as rr
 
@@ -150,7 +186,7 @@ def open_recording(
                     f"cannot start the Rerun viewer ({err}); save a recording with --rrd PATH "
                     "and open it with `rerun PATH` instead"
                 ) from err
-            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
+            sinks.append(rr.GrpcSink(viewer_url(port)))
         if url is not None:
             sinks.append(rr.GrpcSink(url))
         return sinks

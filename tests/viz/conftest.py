@@ -6,8 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-
-rr = pytest.importorskip("rerun")
+import rerun as rr  # a dependency of ecgrasp: missing, these tests must fail, not skip
 
 
 @pytest.fixture(autouse=True)

@@ -7,7 +7,15 @@ from viz_rrd import Recording
 
 from ecgrasp.errors import ArtifactError, ConfigError
 from ecgrasp.viz import entities as ent
-from ecgrasp.viz.recording import check_viewer_url, open_recording, set_frame_time
+from ecgrasp.viz.recording import (
+    ViewerError,
+    check_display,
+    check_viewer_url,
+    display_missing,
+    open_recording,
+    set_frame_time,
+    viewer_url,
+)
 
 
 def _log_point(rec, k: int) -> None:
@@ -80,7 +88,32 @@ def test_failed_run_leaves_no_file(tmp_path):
 def test_bad_viewer_url_is_a_config_error():
     with pytest.raises(ConfigError, match="is not a Rerun viewer url"):
         check_viewer_url("http://localhost:9876")
+    with pytest.raises(ConfigError, match=r"expected e.g. rerun\+http://127\.0\.0\.1:9876/relay"):
+        check_viewer_url("rerun+http://localhost:9876/grpc")
+    # rerun 0.47 serves /relay and still accepts the /proxy of earlier releases
+    assert check_viewer_url("rerun+http://127.0.0.1:9876/relay").endswith("/relay")
     assert check_viewer_url("rerun+http://127.0.0.1:9876/proxy").endswith("/proxy")
+    assert viewer_url(9877) == "rerun+http://127.0.0.1:9877/relay"
+
+
+def test_display_is_required_only_to_spawn_a_window(monkeypatch):
+    import sys
+
+    monkeypatch.setattr(sys, "platform", "linux")
+    assert display_missing({}) == "no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"
+    assert display_missing({"DISPLAY": ":0"}) is None
+    assert display_missing({"WAYLAND_DISPLAY": "wayland-0"}) is None
+    with pytest.raises(ViewerError) as err:
+        check_display({})
+    assert all(opt in str(err.value) for opt in ("--rrd", "--rerun-url", "--serve-web"))
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_SOCKET", raising=False)
+    with (
+        pytest.raises(ViewerError, match="cannot open a Rerun viewer: no display"),
+        open_recording(spawn=True),
+    ):
+        pass
 
 
 def test_streams_to_a_viewer_url_and_a_file_at_once(tmp_path):
@@ -93,8 +126,8 @@ def test_streams_to_a_viewer_url_and_a_file_at_once(tmp_path):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     server_rec = rr.RecordingStream("ecgrasp-test-server")
-    url = server_rec.serve_grpc(grpc_port=port)
-    assert url.endswith("/proxy")
+    url = server_rec.serve_relay(grpc_port=port)
+    assert url == viewer_url(port)
     path = tmp_path / "b.rrd"
     with open_recording(rrd_path=path, url=url) as rec:
         _log_point(rec, 0)
