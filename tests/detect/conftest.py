@@ -6,19 +6,23 @@ import json
 
 import numpy as np
 import pytest
+import shared_data
 from detect_logs import REFERENCE_DIR, load_reference_image
 
 
 @pytest.fixture(scope="session")
 def reference_detections() -> dict:
-    p = REFERENCE_DIR / "reference_detections.json"
-    if not p.is_file():
-        pytest.skip(f"{p} not available")
-    return json.loads(p.read_text())
+    """The reference detector's detections (a test using it is marked
+    ``realdata("reference/detector")``; the skip here only backs the marker up)."""
+    shared_data.require("reference/detector")
+    return json.loads((REFERENCE_DIR / "reference_detections.json").read_text())
 
 
 @pytest.fixture(scope="session")
 def reference_images(reference_detections) -> dict[str, np.ndarray]:
+    """coffee.png and the nine uois frames (marked ``realdata("realdata", "reference/
+    detector")``)."""
+    shared_data.require("realdata", "reference/detector")
     return {k: load_reference_image(k) for k in reference_detections}
 
 

@@ -1,15 +1,19 @@
-"""A tiny ROS 2 MCAP log for the detect stage tests: coffee.png over a synthetic table depth."""
+"""A tiny ROS 2 MCAP log for the detect stage tests: coffee.png over a synthetic table depth.
+
+coffee.png lies in ../shared/reference/detector and the uois frames in ../shared/realdata: a
+test that loads them is marked ``realdata("reference/detector")``, ``realdata`` or both.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+from shared_data import REALDATA as REALDATA_DIR
+from shared_data import REFERENCE_DETECTOR as REFERENCE_DIR
 
 from ecgrasp.camera import CameraIntrinsics
 
-REFERENCE_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "reference" / "detector"
-REALDATA_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "realdata"
 SEC = 1_000_000_000
 T0 = 1_700_000_000 * SEC
 TABLE_BOX = (60, 150, 540, 400)  # x0, y0, x1, y1 of the table pixels (end exclusive)
@@ -68,7 +72,8 @@ def write_log(path: Path, images_rgb: list[np.ndarray], *, with_table: bool = Tr
 
 
 def load_reference_image(key: str) -> np.ndarray:
-    """RGB uint8 image of a ``reference_detections.json`` key."""
+    """RGB uint8 image of a ``reference_detections.json`` key: ``coffee.png`` (in
+    reference/detector) or ``uois/image_000k.npy`` (in realdata)."""
     import cv2
 
     if key.endswith(".png"):

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+import shared_data
 from detect_logs import load_reference_image, write_log
 from typer.testing import CliRunner
 
@@ -16,7 +17,18 @@ runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
+def plain_log(tmp_path_factory):
+    """Two frames of grey noise the size of coffee.png (600x400) over the synthetic table: for
+    the options and errors, which need a log but no cup (no shared data)."""
+    img = np.random.default_rng(0).integers(100, 140, (400, 600, 3)).astype(np.uint8)
+    p = tmp_path_factory.mktemp("plain") / "plain.mcap"
+    return write_log(p, [img, img])
+
+
+@pytest.fixture(scope="module")
 def coffee_log(tmp_path_factory):
+    """coffee.png and its mirror image (tests using it are marked ``realdata("reference/
+    detector")``)."""
     img = load_reference_image("coffee.png")
     p = tmp_path_factory.mktemp("log") / "coffee.mcap"
     return write_log(p, [img, img[:, ::-1].copy()])
@@ -30,6 +42,7 @@ def detected(coffee_log, tmp_path_factory):
     return out, json.loads(r.stdout)
 
 
+@pytest.mark.realdata("reference/detector")
 def test_detect_finds_the_cup_in_every_frame(detected):
     from ecgrasp.io.artifact import read_artifact
 
@@ -58,6 +71,7 @@ def test_detect_finds_the_cup_in_every_frame(detected):
     assert len(art.provenance["source_frames"]) == 2
 
 
+@pytest.mark.realdata("reference/detector")
 def test_detect_writes_image_annotations(detected):
     from mcap.reader import make_reader
 
@@ -73,6 +87,7 @@ def test_detect_writes_image_annotations(detected):
     assert all(len(p["points"]) == 4 and p["type"] == 2 for p in payload["points"])
 
 
+@pytest.mark.realdata("reference/detector")
 def test_classes_filter_and_npz_output(coffee_log, tmp_path):
     from ecgrasp.io.artifact import read_artifact
 
@@ -86,12 +101,12 @@ def test_classes_filter_and_npz_output(coffee_log, tmp_path):
         assert set(fr.tables["detections"]["label"]) == {"cup"}
 
 
-def test_zero_detections_are_zero_length_columns(coffee_log, tmp_path):
+def test_zero_detections_are_zero_length_columns(plain_log, tmp_path):
     from ecgrasp.io.artifact import read_artifact
 
     out = tmp_path / "none.npz"
     r = runner.invoke(
-        app, ["detect", str(coffee_log), "-o", str(out), "--classes", "apple", "--roi", "full"]
+        app, ["detect", str(plain_log), "-o", str(out), "--classes", "apple", "--roi", "full"]
     )
     assert r.exit_code == 0, r.output
     t = read_artifact(out).frames[0].tables["detections"]
@@ -99,11 +114,11 @@ def test_zero_detections_are_zero_length_columns(coffee_log, tmp_path):
     assert t["coco_id"].dtype == np.int32
 
 
-def test_roi_table_crops_to_the_table(coffee_log, tmp_path):
+def test_roi_table_crops_to_the_table(plain_log, tmp_path):
     from ecgrasp.io.artifact import read_artifact
 
     out = tmp_path / "table.mcap"
-    r = runner.invoke(app, ["detect", str(coffee_log), "-o", str(out), "--frames", "0"])
+    r = runner.invoke(app, ["detect", str(plain_log), "-o", str(out), "--frames", "0"])
     assert r.exit_code == 0, r.output
     fr = read_artifact(out).frames[0]
     assert fr.meta["roi"] == "table" and fr.meta["reason"] is None
@@ -111,33 +126,34 @@ def test_roi_table_crops_to_the_table(coffee_log, tmp_path):
     assert 20 < x0 < 60 and 120 < y0 < 150 and 540 < x1 < 580 and y1 == 400
 
 
-def test_existing_output_needs_overwrite(detected, coffee_log):
-    out, _ = detected
-    r = runner.invoke(app, ["detect", str(coffee_log), "-o", str(out)])
+def test_existing_output_needs_overwrite(plain_log, tmp_path):
+    out = tmp_path / "det.mcap"
+    out.write_bytes(b"")
+    r = runner.invoke(app, ["detect", str(plain_log), "-o", str(out)])
     assert r.exit_code == 1
     assert "already exists; pass --overwrite" in str(r.exception)
 
 
-def test_unknown_class_is_named(coffee_log, tmp_path):
-    r = runner.invoke(app, ["detect", str(coffee_log), "-o", str(tmp_path / "x.mcap"),
+def test_unknown_class_is_named(plain_log, tmp_path):
+    r = runner.invoke(app, ["detect", str(plain_log), "-o", str(tmp_path / "x.mcap"),
                             "--classes", "cups"])  # fmt: skip
     assert "class 'cups' is not one the detector knows (did you mean cup?)" in str(r.exception)
     assert not (tmp_path / "x.mcap").exists()
 
 
-def test_bad_roi_is_a_usage_error(coffee_log, tmp_path):
-    r = runner.invoke(app, ["detect", str(coffee_log), "-o", str(tmp_path / "x.mcap"),
+def test_bad_roi_is_a_usage_error(plain_log, tmp_path):
+    r = runner.invoke(app, ["detect", str(plain_log), "-o", str(tmp_path / "x.mcap"),
                             "--roi", "middle"])  # fmt: skip
     assert r.exit_code == 2
 
 
-def test_missing_weights_is_a_usage_error(coffee_log, tmp_path):
-    r = runner.invoke(app, ["detect", str(coffee_log), "-o", str(tmp_path / "x.mcap"),
+def test_missing_weights_is_a_usage_error(plain_log, tmp_path):
+    r = runner.invoke(app, ["detect", str(plain_log), "-o", str(tmp_path / "x.mcap"),
                             "--weights", str(tmp_path / "w.pt")])  # fmt: skip
     assert r.exit_code == 2 and "does not exist" in r.output
 
 
-def test_corrupt_weights_via_subprocess_give_one_line(coffee_log, tmp_path):
+def test_corrupt_weights_via_subprocess_give_one_line(plain_log, tmp_path):
     import subprocess
     import sys
     from pathlib import Path
@@ -149,7 +165,7 @@ def test_corrupt_weights_via_subprocess_give_one_line(coffee_log, tmp_path):
         [
             str(exe),
             "detect",
-            str(coffee_log),
+            str(plain_log),
             "-o",
             str(tmp_path / "x.mcap"),
             "--weights",
@@ -182,15 +198,12 @@ def test_detector_convert_rejects_a_foreign_package(tmp_path):
     assert r.exit_code == 1 and "has integrity sha512-" in str(r.exception)
 
 
+@pytest.mark.realdata("realdata", "reference/detector")
 def test_real_ros2_log_frame_matches_the_reference(tmp_path, reference_detections):
     """The rosbag2 of the uois frames (pixels identical to the .npy stills), end to end."""
-    from detect_logs import REALDATA_DIR
-
     from ecgrasp.io.artifact import read_artifact
 
-    log = REALDATA_DIR / "ros" / "uois_rgbd_ros2"
-    if not log.exists():
-        pytest.skip(f"{log} not available")
+    log = shared_data.ROS2_LOG
     out = tmp_path / "real.npz"
     r = runner.invoke(
         app,
@@ -216,7 +229,7 @@ def test_real_ros2_log_frame_matches_the_reference(tmp_path, reference_detection
     np.testing.assert_allclose(np.sort(t["score"]), np.sort([d["score"] for d in ref]), atol=0.01)
 
 
-def test_unknown_excluded_class_is_named(coffee_log, tmp_path):
-    r = runner.invoke(app, ["detect", str(coffee_log), "-o", str(tmp_path / "x.mcap"),
+def test_unknown_excluded_class_is_named(plain_log, tmp_path):
+    r = runner.invoke(app, ["detect", str(plain_log), "-o", str(tmp_path / "x.mcap"),
                             "--exclude", "tables"])  # fmt: skip
     assert r.exit_code == 1 and "class 'tables' is not one the detector knows" in str(r.exception)

@@ -25,6 +25,7 @@ def test_export_refuses_to_overwrite(exported):
     assert r.exit_code == 1 and "already exists; pass --overwrite" in str(r.exception)
 
 
+@pytest.mark.realdata("realdata", "reference/detector")
 def test_opencv_backend_matches_torch(exported, torch_detector):
     from ecgrasp.detect.detector import load_detector
 
@@ -39,6 +40,7 @@ def test_opencv_backend_matches_torch(exported, torch_detector):
         np.testing.assert_allclose(a.boxes_xyxy_px, b.boxes_xyxy_px, atol=0.5)
 
 
+@pytest.mark.realdata
 def test_raw_outputs_of_both_backends_agree(exported, torch_detector):
     from ecgrasp.detect.detector import load_detector, preprocess
 
@@ -68,6 +70,7 @@ def test_broken_onnx_is_reported(tmp_path):
         load_detector(p, backend="opencv")
 
 
+@pytest.mark.realdata("reference/detector")
 def test_detect_command_with_the_opencv_backend(exported, tmp_path):
     from detect_logs import write_log
 

@@ -7,6 +7,9 @@ import pytest
 
 from ecgrasp.detect.postprocess import box_iou
 
+# the reference detections and coffee.png, the nine uois frames
+pytestmark = pytest.mark.realdata("realdata", "reference/detector")
+
 
 def match_reference(dets, reference: list[dict]) -> tuple[float, float, list, list]:
     """Greedy match by label and IoU; (worst score diff, worst IoU, missing, extra >= 0.3)."""

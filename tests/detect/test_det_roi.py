@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from detect_logs import TABLE_BOX, intrinsics, table_depth_m
 
 from ecgrasp.detect.postprocess import box_iou
@@ -70,6 +71,7 @@ def test_merge_keeps_best_of_overlapping_same_class_and_drops_unkept():
     assert kept.tolist() == [[1, 0]]
 
 
+@pytest.mark.realdata
 def test_tiles_find_the_small_cups_of_a_real_frame(torch_detector):
     """uois image_0000: the squashed full frame misses the small cups that tiles find."""
     from detect_logs import load_reference_image
@@ -88,6 +90,7 @@ def test_tiles_find_the_small_cups_of_a_real_frame(torch_detector):
         assert len(same) and box_iou(b, same).max() >= 0.5, lb
 
 
+@pytest.mark.realdata("reference/detector")
 def test_roi_table_without_a_table_falls_back_to_the_full_frame(tmp_path):
     from detect_logs import load_reference_image, write_log
     from typer.testing import CliRunner

@@ -1,10 +1,9 @@
 """``fit_footprints`` (all objects of a frame at once) gives exactly ``fit_footprint``'s numbers,
 and the screens in front of the exact sphere test never reject what it would accept."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+import shared_data
 
 from ecgrasp.fit.footprint import _batch_pca_yaws, fit_footprint, fit_footprints, pca_yaw
 from ecgrasp.fit.selection import kth_smallest
@@ -201,10 +200,7 @@ def test_a_rejection_by_the_shape_screen_is_a_rejection_by_the_exact_test(kind):
         assert accepted >= 50
 
 
-REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "realdata" / "uois"
-
-
-@pytest.mark.skipif(not REAL.is_dir(), reason="../shared/realdata not present")
+@pytest.mark.realdata
 @pytest.mark.parametrize("i", [0, 5])
 def test_real_frames_fit_objects_is_fit_footprint_per_object(i):
     import json
@@ -212,9 +208,9 @@ def test_real_frames_fit_objects_is_fit_footprint_per_object(i):
     from ecgrasp.camera import CameraIntrinsics
     from ecgrasp.segment.segmenter import segment_frame
 
-    cp = json.loads((REAL / "camera_params.json").read_text())
+    cp = json.loads((shared_data.UOIS / "camera_params.json").read_text())
     K = CameraIntrinsics(640, 480, cp["fx"], cp["fy"], cp["x_offset"], cp["y_offset"])
-    d = np.load(REAL / f"image_{i:04d}.npy", allow_pickle=True).item()
+    d = np.load(shared_data.UOIS / f"image_{i:04d}.npy", allow_pickle=True).item()
     r = segment_frame(d["depth"].astype(np.float32) / 1000.0, K, rng=0, rgb=d["rgb"])
     objects = {"id": r.ids, "label": r.object_labels, "source": r.sources, "score": r.scores}
     sigma = float(r.plane_rms_m)

@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rgbd_logs as logs
+import shared_data
 
 from ecgrasp.errors import LogReadError
 from ecgrasp.io.log_reader import open_log
 
 ROOT = Path(__file__).resolve().parents[2]
-REAL = ROOT / ".." / "shared" / "realdata" / "ros"
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
 
 
@@ -46,10 +46,14 @@ def assert_error(result: tuple[int, str, str], fragment: str) -> None:
 # -- real logs (the done-when) ---------------------------------------------------------
 
 
+@pytest.mark.realdata
 @pytest.mark.parametrize("name", ["uois_rgbd_ros2", "uois_rgbd_ros1.bag"])
 def test_info_json_on_the_real_logs(name):
     r = subprocess.run(
-        [ECGRASP, "info", str(REAL / name), "--json"], capture_output=True, text=True, cwd=ROOT
+        [ECGRASP, "info", str(shared_data.ROS / name), "--json"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
     )
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)  # only JSON on stdout
@@ -62,8 +66,9 @@ def test_info_json_on_the_real_logs(name):
     assert d["format"] == ("ros1" if name.endswith(".bag") else "rosbag2")
 
 
+@pytest.mark.realdata
 def test_info_human_output_is_short(capsys, monkeypatch):
-    code, out, err = run(["info", REAL / "uois_rgbd_ros2"], capsys, monkeypatch)
+    code, out, err = run(["info", shared_data.ROS2_LOG], capsys, monkeypatch)
     assert code == 0 and err == ""
     lines = out.splitlines()
     assert len(lines) <= 10

@@ -10,15 +10,12 @@ import cv2
 import numpy as np
 import pytest
 import rgbd_logs as logs
+import shared_data
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.errors import LogReadError
 from ecgrasp.io.log_reader import open_log
 from ecgrasp.transforms import make_transform, rotation_z
-
-REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "realdata"
-REAL_ROS2 = REAL / "ros" / "uois_rgbd_ros2"
-REAL_ROS1 = REAL / "ros" / "uois_rgbd_ros1.bag"
 
 
 def _frames(path: Path, **kw):
@@ -374,11 +371,12 @@ def test_frames_can_be_iterated_twice(tmp_path):
 
 
 def _real_reference(k: int) -> tuple[np.ndarray, np.ndarray]:
-    ref = np.load(REAL / "uois" / f"image_{k:04d}.npy", allow_pickle=True).item()
+    ref = np.load(shared_data.UOIS / f"image_{k:04d}.npy", allow_pickle=True).item()
     return ref["rgb"], ref["depth"]
 
 
-@pytest.mark.parametrize("path", [REAL_ROS2, REAL_ROS1], ids=["ros2", "ros1"])
+@pytest.mark.realdata
+@pytest.mark.parametrize("path", [shared_data.ROS2_LOG, shared_data.ROS1_BAG], ids=["ros2", "ros1"])
 def test_real_logs_match_the_uois_stills_pixel_for_pixel(path):
     info, frames, warnings, _ = _frames(path)
     assert info.frame_count == 9 and len(frames) == 9
@@ -430,11 +428,12 @@ def test_frames_subset_by_index(tmp_path):
     np.testing.assert_array_equal(got[1].color_rgb, truth[3][0])
 
 
+@pytest.mark.realdata
 @pytest.mark.parametrize("fmt", ["mcap", "ros1"])
 def test_real_openni_tiffs_as_compressed_images(tmp_path, fmt):
     """The pcl-grabber Kinect v1 TIFFs (real 16-bit depth, RGB) sent as CompressedImage."""
     stems = sorted(
-        p.name[: -len("_depth.tiff")] for p in (REAL / "pcl-grabber").glob("*_depth.tiff")
+        p.name[: -len("_depth.tiff")] for p in (shared_data.PCL_GRABBER).glob("*_depth.tiff")
     )
     path = tmp_path / ("log.mcap" if fmt == "mcap" else "log.bag")
     K = CameraIntrinsics(width=640, height=480, fx=525.0, fy=525.0, cx=320.0, cy=240.0)
@@ -449,7 +448,7 @@ def test_real_openni_tiffs_as_compressed_images(tmp_path, fmt):
                     "16UC1; tiff compressed",
                 ),
             ):
-                data = (REAL / "pcl-grabber" / f"{stem}_{suffix}.tiff").read_bytes()
+                data = (shared_data.PCL_GRABBER / f"{stem}_{suffix}.tiff").read_bytes()
                 w.write(
                     topic,
                     logs.COMPRESSED,
@@ -465,8 +464,8 @@ def test_real_openni_tiffs_as_compressed_images(tmp_path, fmt):
     info, frames, _, _ = _frames(path)
     assert info.selected_by == "OpenNI" and info.frame_count == 3
     for frame, stem in zip(frames, stems, strict=True):
-        mm = cv2.imread(str(REAL / "pcl-grabber" / f"{stem}_depth.tiff"), cv2.IMREAD_UNCHANGED)
-        bgr = cv2.imread(str(REAL / "pcl-grabber" / f"{stem}_rgb.tiff"), cv2.IMREAD_COLOR)
+        mm = cv2.imread(str(shared_data.PCL_GRABBER / f"{stem}_depth.tiff"), cv2.IMREAD_UNCHANGED)
+        bgr = cv2.imread(str(shared_data.PCL_GRABBER / f"{stem}_rgb.tiff"), cv2.IMREAD_COLOR)
         np.testing.assert_array_equal(frame.depth_m, logs.expected_depth_m(mm))
         np.testing.assert_array_equal(frame.color_rgb, bgr[:, :, ::-1])
         valid = np.isfinite(frame.depth_m)

@@ -9,13 +9,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shared_data
 from synth_scene import KINECT_SD, Thing, camera_pose, render_depth
 
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_artifact
 from ecgrasp.io.ros2_writer import Ros2McapWriter
 
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
-REAL_LOG = Path(__file__).resolve().parents[2] / ".." / "shared" / "realdata" / "ros"
 K = KINECT_SD.scaled(256, 212)
 THINGS = [
     Thing("box", (-0.10, 0.0), (0.12, 0.06, 0.08), yaw=0.3),
@@ -238,10 +238,10 @@ def test_fit_ellipses_wrong_stage(seg, tmp_path):
     assert "is a 'fit-ellipses' artifact but a 'segment' artifact is needed here" in r.stderr
 
 
-@pytest.mark.skipif(not REAL_LOG.is_dir(), reason="../shared/realdata not present")
+@pytest.mark.realdata
 def test_segment_a_real_rosbag2(tmp_path):
     out = tmp_path / "seg.npz"
-    r = run("segment", str(REAL_LOG / "uois_rgbd_ros2"), "-o", str(out), "--frames", "0",
+    r = run("segment", str(shared_data.ROS2_LOG), "-o", str(out), "--frames", "0",
             "--json")  # fmt: skip
     assert r.returncode == 0, r.stderr
     f = json.loads(r.stdout)["per_frame"][0]

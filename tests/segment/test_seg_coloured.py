@@ -149,6 +149,7 @@ def test_no_readings_or_no_table_gives_nothing():
     assert coloured_objects(s.labels, s.pts, s.depth, left, s.rgb, empty)[1] == 0
 
 
+@pytest.mark.realdata
 def test_the_yellow_block_behind_the_bottle_in_uois_frame_8_is_one_object():
     """A brick about 13 cm long lies behind the bottle: about 140 pixels show on each side,
     with 24 and 116 readings that scatter over 1-10 cm and link into no cluster."""
@@ -166,6 +167,7 @@ def test_the_yellow_block_behind_the_bottle_in_uois_frame_8_is_one_object():
     assert a.point_counts[a.ids == left][0] >= 100
 
 
+@pytest.mark.realdata
 @pytest.mark.parametrize("frame", [("uois", i) for i in range(8)] + [("pcl", i) for i in range(3)])
 def test_the_other_real_frames_are_unchanged(frame):
     a, b = with_and_without(frame, OFF)

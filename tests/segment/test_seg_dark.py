@@ -153,6 +153,7 @@ def test_a_simulated_black_box_is_found_only_with_the_dark_pass():
     assert kd > 0 and (det.labels == kd).sum() == (with_pass.labels == k).sum()
 
 
+@pytest.mark.realdata
 @pytest.mark.parametrize("frame", [("uois", i) for i in range(9)] + [("pcl", i) for i in range(3)])
 def test_the_real_frames_are_unchanged(frame):
     a, b = with_and_without(frame, OFF)

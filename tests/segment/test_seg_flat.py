@@ -6,8 +6,9 @@ tables give nothing new."""
 import cv2
 import numpy as np
 import pytest
+import shared_data
 from synth_scene import camera_pose
-from test_seg_realdata import GRASPNET, REAL, pcl, uois
+from test_seg_realdata import GRASPNET, pcl, uois
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
@@ -119,8 +120,6 @@ def test_a_printed_patch_without_a_rise_gives_nothing(rng):
 
 # --- the real frames (../shared/realdata) --------------------------------------------------
 
-real = pytest.mark.skipif(not REAL.is_dir(), reason="../shared/realdata not present")
-
 # uois frames with markers lying flat: the marker's image box (x0, y0, x1, y1), checked by eye
 UOIS_MARKERS = {
     6: [(125, 182, 200, 248)],  # black-capped marker left of the R2-D2 tin
@@ -129,7 +128,7 @@ UOIS_MARKERS = {
 
 
 def _graspnet(name):
-    d = np.load(REAL / "6dof-graspnet" / f"{name}.npy", allow_pickle=True, encoding="latin1")
+    d = np.load(shared_data.GRASPNET_DIR / f"{name}.npy", allow_pickle=True, encoding="latin1")
     d = d.item()
     Km = d["intrinsics_matrix"]
     return (
@@ -152,7 +151,7 @@ def _new_objects(depth, K, rgb):
     return on, [int(k) for k in on.ids[n_off:]]
 
 
-@real
+@pytest.mark.realdata
 @pytest.mark.parametrize("i", range(9))
 def test_uois_markers_lying_flat_are_found_and_nothing_else(i):
     res, new = _new_objects(*uois(i, rgb=True))
@@ -174,14 +173,14 @@ def test_uois_markers_lying_flat_are_found_and_nothing_else(i):
         assert sum(in_box) == 1
 
 
-@real
+@pytest.mark.realdata
 @pytest.mark.parametrize("i", range(3))
 def test_pcl_grabber_frames_get_no_flat_object(i):
     _, new = _new_objects(*pcl(i, rgb=True))
     assert new == []
 
 
-@real
+@pytest.mark.realdata
 @pytest.mark.parametrize("name", GRASPNET)
 def test_graspnet_frames_get_no_flat_object(name):
     _, new = _new_objects(*_graspnet(name))
@@ -192,7 +191,7 @@ PEEL = SegmentParams()  # the default peels (flat_peel_m 1.5 cm)
 GREEN_MARKER_BOX = (556, 246, 624, 332)  # uois frame 6: the green marker at the big box's foot
 
 
-@real
+@pytest.mark.realdata
 @pytest.mark.parametrize("i", range(9))
 def test_uois_peel_cuts_the_green_marker_off_the_big_box_and_nothing_else(i):
     depth, K, rgb = uois(i, rgb=True)

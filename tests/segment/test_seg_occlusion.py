@@ -5,12 +5,10 @@ Scenes from the simulator (Kinect v2 SD, its ToF noise) with the default camera 
 """
 
 import numpy as np
-import pytest
 
+from ecgrasp import simulate
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
-
-simulate = pytest.importorskip("ecgrasp.simulate")
-layouts = pytest.importorskip("ecgrasp.simulate.layouts")
+from ecgrasp.simulate import layouts
 
 OFF = SegmentParams(merge_occluded_max_seen=0.0)
 

@@ -8,24 +8,24 @@ least 1500 pixels (a split object would add one, a merge remove one).
 
 import glob
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+import shared_data
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
 
-REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "realdata"
-pytestmark = pytest.mark.skipif(not REAL.is_dir(), reason="../shared/realdata not present")
+REAL = shared_data.REALDATA
+pytestmark = pytest.mark.realdata
 
 BIG = 1500  # pixels: every object in these VGA frames is bigger; noise blobs are smaller
 
 
 def uois(i, *, rgb=False):
-    cp = json.loads((REAL / "uois" / "camera_params.json").read_text())
+    cp = json.loads((shared_data.UOIS / "camera_params.json").read_text())
     K = CameraIntrinsics(640, 480, cp["fx"], cp["fy"], cp["x_offset"], cp["y_offset"])
-    d = np.load(REAL / "uois" / f"image_{i:04d}.npy", allow_pickle=True).item()
+    d = np.load(shared_data.UOIS / f"image_{i:04d}.npy", allow_pickle=True).item()
     if rgb:
         return d["depth"].astype(np.float32) / 1000.0, K, d["rgb"]
     return d["depth"].astype(np.float32) / 1000.0, K
@@ -34,7 +34,7 @@ def uois(i, *, rgb=False):
 def pcl(i, *, rgb=False):
     import cv2
 
-    p = sorted(glob.glob(str(REAL / "pcl-grabber" / "*_depth.tiff")))[i]
+    p = sorted(glob.glob(str(shared_data.PCL_GRABBER / "*_depth.tiff")))[i]
     depth = cv2.imread(p, cv2.IMREAD_UNCHANGED).astype(np.float32) / 1000.0
     K = CameraIntrinsics(640, 480, 525.0, 525.0, 320.0, 240.0)
     if rgb:
@@ -258,7 +258,7 @@ GRASPNET = [
 
 @pytest.mark.parametrize("name", GRASPNET)
 def test_graspnet_object_cluster_matches_its_true_mask(name):
-    d = np.load(REAL / "6dof-graspnet" / f"{name}.npy", allow_pickle=True, encoding="latin1")
+    d = np.load(shared_data.GRASPNET_DIR / f"{name}.npy", allow_pickle=True, encoding="latin1")
     d = d.item()
     Km = d["intrinsics_matrix"]
     K = CameraIntrinsics(640, 480, Km[0, 0], Km[1, 1], Km[0, 2], Km[1, 2])

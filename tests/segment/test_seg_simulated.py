@@ -7,10 +7,9 @@ A small version of bench/bench_perception.py's 50-scene accuracy run: 3 seeded r
 import numpy as np
 import pytest
 
+from ecgrasp import simulate
 from ecgrasp.segment.segmenter import segment_frame
 from ecgrasp.stages.fit import fit_objects
-
-simulate = pytest.importorskip("ecgrasp.simulate")
 
 
 def _run(seed):

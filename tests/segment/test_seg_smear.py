@@ -95,6 +95,7 @@ SMEARS = [
 ]
 
 
+@pytest.mark.realdata
 @pytest.mark.parametrize("frame, box", SMEARS)
 def test_the_smears_in_the_uois_frames_are_dropped(frame, box):
     d, K, rgb = uois(frame, rgb=True)
@@ -110,6 +111,7 @@ def test_the_smears_in_the_uois_frames_are_dropped(frame, box):
     assert not (a.labels[b.labels == small[0]] > 0).any()  # dropped with it
 
 
+@pytest.mark.realdata
 @pytest.mark.parametrize(
     "frame", [("uois", i) for i in (2, 3, 4, 5, 7)] + [("pcl", i) for i in range(3)]
 )

@@ -49,6 +49,7 @@ def test_an_object_of_its_own_colour_or_a_strip_inside_the_table_is_kept():
 STRIPS = [(1, (37, 2, 111, 16)), (2, (392, 8, 519, 25)), (7, (434, 67, 613, 108))]
 
 
+@pytest.mark.realdata
 @pytest.mark.parametrize("frame, box", STRIPS)
 def test_the_strips_along_the_uois_tables_far_edges_are_dropped(frame, box):
     d, K, rgb = uois(frame, rgb=True)
@@ -63,6 +64,7 @@ def test_the_strips_along_the_uois_tables_far_edges_are_dropped(frame, box):
     assert not (a.labels[b.labels == k] > 0).any()
 
 
+@pytest.mark.realdata
 @pytest.mark.parametrize(
     "frame", [("uois", i) for i in (0, 3, 4, 5, 6, 8)] + [("pcl", i) for i in range(3)]
 )

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+import shared_data
 import viz_scene as sc
 from typer.testing import CliRunner
 from viz_rrd import Recording
@@ -106,12 +108,9 @@ def test_no_input_is_a_usage_error(tmp_path):
     assert r.returncode == 2 and "give at least one artifact or plan, or --log LOG" in r.stderr
 
 
+@pytest.mark.realdata
 def test_view_of_a_real_log_alone(tmp_path):
-    log = Path(__file__).resolve().parents[3] / "shared" / "realdata" / "ros" / "uois_rgbd_ros1.bag"
-    if not log.exists():
-        import pytest
-
-        pytest.skip("no real log")
+    log = shared_data.ROS1_BAG
     res = CliRunner().invoke(
         app, ["view", "--log", str(log), "--rrd", str(tmp_path / "l.rrd"), "--json"]
     )
@@ -132,8 +131,6 @@ def test_emit_to_rerun_does_nothing_unless_asked(tmp_path):
 
 
 def test_check_rerun_options_before_the_work(tmp_path):
-    import pytest
-
     from cli.rerun_options import check_rerun_options
     from ecgrasp.errors import ArtifactError, ConfigError
 

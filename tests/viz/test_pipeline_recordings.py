@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shared_data
 from viz_rrd import Recording
 
 from ecgrasp.io.artifact import read_artifact
@@ -17,7 +18,6 @@ from ecgrasp.viz.view import view_files
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "sample_data" / "experiment3.mcap"
-UOIS_LOG = ROOT.parent / "shared" / "realdata" / "ros" / "uois_rgbd_ros2"
 
 
 @pytest.fixture(scope="module")
@@ -119,15 +119,16 @@ def test_sample_scene_plan_arrows(sample_stages):
         np.testing.assert_allclose(o + v, m["place"]["center_table_m"], atol=1e-6)
 
 
+@pytest.mark.realdata
 def test_real_uois_frame(tmp_path):
-    if not UOIS_LOG.exists():
-        pytest.skip(f"{UOIS_LOG} is missing")
     from ecgrasp.stages.fit import run_fit
     from ecgrasp.stages.segment import run_segment
 
-    run_segment(UOIS_LOG, tmp_path / "seg.npz", frames=[0])
+    run_segment(shared_data.ROS2_LOG, tmp_path / "seg.npz", frames=[0])
     run_fit(tmp_path / "seg.npz", tmp_path / "obj.npz")
-    out = view_files([tmp_path / "obj.npz"], log_path=UOIS_LOG, rrd_path=tmp_path / "u.rrd")
+    out = view_files(
+        [tmp_path / "obj.npz"], log_path=shared_data.ROS2_LOG, rrd_path=tmp_path / "u.rrd"
+    )
     assert out["world_frame"] == "table" and out["frames"] == 1 and out["images"] == 1
     r = Recording(tmp_path / "u.rrd")
     fmt = r.at_frame(ent.COLOR, "Image:format", 0)[0]
