@@ -26,10 +26,44 @@ app = typer.Typer(
 )
 
 
+def version_line() -> str:
+    """``ecgrasp X.Y.Z``: ``ecgrasp.__version__``, the version the artifacts' provenance records.
+
+    When the installed package's metadata says otherwise (an install older than the source tree),
+    both are shown, so that a bug report tells which code ran.
+    """
+    from importlib.metadata import PackageNotFoundError, version
+
+    from ecgrasp import __version__
+
+    line = f"ecgrasp {__version__}"
+    try:
+        installed = version("ecgrasp")
+    except PackageNotFoundError:  # run from a source tree that was never installed
+        return line
+    if installed != __version__:
+        line += f" (the installed package metadata says {installed}; reinstall: pip install -e .)"
+    return line
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        sys.stdout.write(version_line() + "\n")
+        raise typer.Exit(0)
+
+
 @app.callback()
 def _root(
     debug: bool = typer.Option(
         False, "--debug", help="Show the full traceback of an error instead of one line."
+    ),
+    _version: bool = typer.Option(
+        False,
+        "--version",
+        "-V",
+        callback=_show_version,
+        is_eager=True,
+        help="Print the ecgrasp version and exit.",
     ),
 ) -> None:
     state.DEBUG = debug

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from cli.config_option import ConfigOpt, load_config_option
 from cli.output import emit_json, say
 
 
@@ -15,22 +15,20 @@ def register(app: typer.Typer) -> None:
         "config",
         help=(
             "Print the effective configuration: every parameter of the pipeline with its value "
-            "and its source (default, the --config TOML file, or the command line).\n\n"
-            "Example: ecgrasp config --config lab.toml --json"
+            "and its source (default, the --config TOML file or stdin, or the command line).\n\n"
+            "Example: ecgrasp config --config lab.toml --json\n\n"
+            "Example: printf '[place]\\ndt_m = 0.2\\n' | ecgrasp config --config -"
         ),
     )
     def config_cmd(
-        config: Annotated[
-            Path | None,
-            typer.Option("--config", help="TOML file with [section] key = value lines."),
-        ] = None,
+        config: ConfigOpt = None,
         json_out: Annotated[
             bool, typer.Option("--json", help="Print only JSON on stdout.")
         ] = False,
     ) -> None:
-        from ecgrasp.config import build_records, load_config
+        from ecgrasp.config import build_records
 
-        cfg = load_config(config)
+        cfg = load_config_option(config)
         build_records(cfg)  # reject values the stages would reject, now
         if json_out:
             emit_json({"file": cfg.file, "settings": cfg.to_dict()})

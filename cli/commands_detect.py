@@ -37,7 +37,9 @@ def detect(
     ],
     classes: Annotated[
         str | None,
-        typer.Option("--classes", help="Keep only these classes, e.g. apple,cup (default all)."),
+        typer.Option(
+            "--classes", help="Keep only these classes, e.g. apple,cup, any case (default all)."
+        ),
     ] = None,
     exclude: Annotated[
         str,
@@ -92,6 +94,8 @@ def detect(
 
     SSDLite-MobileNetV2 (COCO) boxes with class and score per frame, written as a detect
     artifact with a foxglove.ImageAnnotations channel. 'ecgrasp segment --detections' uses it.
+    Class names match in any case (--classes Cup). --json prints, per frame, every box
+    (pixels x0,y0,x1,y1) with its label, COCO id and score.
 
     Example: ecgrasp detect ../shared/realdata/ros/uois_rgbd_ros2 -o det.mcap --classes cup,bowl
     """
@@ -100,7 +104,7 @@ def detect(
 
     if weights is not None and not weights.exists():
         raise typer.BadParameter(f"{weights} does not exist", param_hint="--weights")
-    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)
+    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, spawn=rerun)
     n_frames = [0]
 
     def on_frame(s: dict) -> None:

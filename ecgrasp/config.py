@@ -3,7 +3,8 @@
 Defaults live in the parameter records of the stages themselves (``SegmentParams``,
 ``PlannerParams``, ``FieldParams``) and in the small records below (reader, detect, fit,
 pipeline); this module enumerates them as *settings* ``section.key``, reads a TOML file
-(``--config FILE``) and merges command-line overrides on top:
+(``--config FILE``; ``-`` is standard input, read by the CLI and passed here as text) and merges
+command-line overrides on top:
 
     command line  >  configuration file  >  built-in default
 
@@ -146,7 +147,11 @@ def _coerce(value: Any, annotation: Any, where: str) -> Any:
 
 @dataclass
 class Config:
-    """Effective configuration: ``values[(section, key)] = (value, source)``."""
+    """Effective configuration: ``values[(section, key)] = (value, source)``.
+
+    ``file`` is the configuration file's path, ``"-"`` when it came from standard input, None
+    without one.
+    """
 
     values: dict[tuple[str, str], tuple[Any, str]]
     file: str | None = None
@@ -204,38 +209,93 @@ class Config:
         return out
 
 
-def load_config(path: str | os.PathLike | None = None) -> Config:
-    """Defaults, overlaid with the TOML file at ``path`` (if given).
+#: ``--config -``: the configuration's TOML text comes from standard input.
+STDIN = "-"
+
+
+def read_config_bytes(path: str | os.PathLike) -> bytes:
+    """The content of the configuration file at ``path``, read once.
+
+    ``path`` may be a regular file or a stream such as a process substitution ``<(...)``
+    (``/dev/fd/63``) or a named pipe. A stream cannot be read twice: where the configuration is
+    needed again (batch workers), pass this content on (``load_config(text=..., name=...)``)
+    rather than the path. Raises :class:`ConfigError` for a missing path, a directory or a file
+    that cannot be read.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"configuration file {p} is a directory; give a TOML file")
+    try:
+        return p.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(f"configuration file {p} does not exist") from None
+    except OSError as err:
+        raise ConfigError(f"cannot read configuration file {p}: {err.strerror or err}") from err
+
+
+def load_config(
+    path: str | os.PathLike | None = None,
+    *,
+    text: str | bytes | None = None,
+    name: str | None = None,
+) -> Config:
+    """Defaults, overlaid with a TOML configuration (if given).
+
+    Parameters
+    ----------
+    path : path-like, optional
+        The TOML file to read: a regular file, or a stream such as a process substitution
+        (``/dev/fd/63``), read once (:func:`read_config_bytes`).
+    text : str or bytes, optional
+        The TOML content itself, already read (bytes are decoded as UTF-8): what ``--config -``
+        read from standard input, or what a parent process read for its workers. Not with
+        ``path``.
+    name : str, optional
+        Where ``text`` came from: its file's path, or ``"-"`` (:data:`STDIN`) for standard
+        input. It names the configuration in error messages and in every value's source
+        (``file PATH``, or ``stdin``), so that text read once from a file gives the same
+        :class:`Config` as the file. Default: ``path``, else ``"-"``.
 
     Raises :class:`ConfigError` for a missing or unparsable file, an unknown section or key
     (naming the valid ones) or a value of the wrong type. Values are validated again when the
     stage records are built (e.g. ``dt_m`` must be > 0).
     """
     values = {(s.section, s.key): (s.default, "default") for s in settings()}
-    if path is None:
+    if path is not None and text is not None:
+        raise ValueError("load_config takes a path or a text, not both")
+    if path is None and text is None:
         return Config(values=values)
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"configuration file {p} does not exist")
+    if path is not None:
+        text = read_config_bytes(path)
+        name = str(path) if name is None else name
+    name = STDIN if name is None else name
+    stdin = name == STDIN
+    where = "stdin" if stdin else name
+    source = "stdin" if stdin else f"file {name}"
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        if isinstance(text, bytes):
+            text = text.decode("utf-8")
+        data = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ConfigError(f"configuration file {p} is not valid TOML: {err}") from err
+        what = "the configuration on stdin" if stdin else f"configuration file {name}"
+        raise ConfigError(f"{what} is not valid TOML: {err}") from err
     annotations = {(s.section, s.key): s.annotation for s in settings()}
     for section, table in data.items():
         if section not in SECTIONS:
             raise ConfigError(
-                f"{p}: unknown section [{section}]; sections are {', '.join(SECTIONS)}"
+                f"{where}: unknown section [{section}]; sections are {', '.join(SECTIONS)}"
             )
         if not isinstance(table, dict):
-            raise ConfigError(f"{p}: [{section}] must be a table of key = value lines")
+            raise ConfigError(f"{where}: [{section}] must be a table of key = value lines")
         for key, raw in table.items():
             if (section, key) not in annotations:
                 keys = ", ".join(k for (s, k) in annotations if s == section)
-                raise ConfigError(f"{p}: unknown setting {section}.{key}; [{section}] has {keys}")
-            value = _coerce(raw, annotations[(section, key)], f"{p}: {section}.{key}")
-            values[(section, key)] = (value, f"file {p}")
-    return Config(values=values, file=str(p))
+                raise ConfigError(
+                    f"{where}: unknown setting {section}.{key}; [{section}] has {keys}"
+                )
+            value = _coerce(raw, annotations[(section, key)], f"{where}: {section}.{key}")
+            values[(section, key)] = (value, source)
+    return Config(values=values, file=name)
 
 
 def build_records(config: Config) -> dict[str, Any]:

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 
 from ecgrasp.config import build_records, load_config, settings
@@ -88,3 +93,97 @@ def test_config_command_prints_values_and_sources(tmp_path):
     assert d["settings"]["place"]["dt_m"] == {"value": 0.15, "source": "default"}
     r = CliRunner().invoke(app, ["config"])
     assert "  dt_m = 0.15    # default" in r.stdout
+
+
+# --config -, process substitutions, text read once ------------------------------------------
+
+ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
+
+
+def test_text_from_stdin_is_sourced_stdin():
+    cfg = load_config(text=b"[place]\ndt_m = 0.2\n", name="-")
+    assert cfg.get("place", "dt_m") == 0.2
+    assert cfg.source("place", "dt_m") == "stdin"
+    assert cfg.source("place", "clearance_m") == "default"
+    assert cfg.file == "-"
+
+
+def test_text_read_once_from_a_file_equals_the_file(tmp_path):
+    p = tmp_path / "lab.toml"
+    p.write_text("[place]\ndt_m = 0.2\n[pipeline]\nfuse = 2\n")
+    from_file = load_config(p)
+    from_text = load_config(text=p.read_text(), name=str(p))
+    assert from_text.values == from_file.values and from_text.file == from_file.file == str(p)
+
+
+def test_a_path_and_a_text_together_are_refused(tmp_path):
+    with pytest.raises(ValueError, match="a path or a text, not both"):
+        load_config(tmp_path / "c.toml", text="")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (b"[place\n", "the configuration on stdin is not valid TOML: "),
+        (b"\xff\xfe[place]\n", "the configuration on stdin is not valid TOML: 'utf-8' codec"),
+        (b"[plaec]\n", "stdin: unknown section [plaec]; sections are reader"),
+        (b"[place]\ndt = 1\n", "stdin: unknown setting place.dt; [place] has method"),
+        (b"[place]\ndt_m = 'far'\n", "stdin: place.dt_m must be a number, got 'far'"),
+    ],
+)
+def test_bad_text_on_stdin_names_stdin(text, message):
+    with pytest.raises(ConfigError) as err:
+        load_config(text=text, name="-")
+    assert str(err.value).startswith(message)
+
+
+def test_a_directory_is_not_a_configuration_file(tmp_path):
+    with pytest.raises(ConfigError, match=f"configuration file {tmp_path} is a directory"):
+        load_config(tmp_path)
+
+
+def test_config_command_reads_stdin():
+    from typer.testing import CliRunner
+
+    from cli.app import app
+
+    r = CliRunner().invoke(
+        app, ["config", "--config", "-", "--json"], input="[place]\ndt_m = 0.2\n"
+    )
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["file"] == "-"
+    assert d["settings"]["place"]["dt_m"] == {"value": 0.2, "source": "stdin"}
+    r = CliRunner().invoke(app, ["config", "--config", "-"], input="[field]\nmu = 2.0\n")
+    assert "  mu = 2.0    # stdin" in r.stdout
+
+
+def test_config_command_reads_a_process_substitution():
+    cmd = f"{ECGRASP} config --json --config <(printf '[place]\\ndt_m = 0.2\\n')"
+    r = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    src = d["settings"]["place"]["dt_m"]["source"]
+    assert d["settings"]["place"]["dt_m"]["value"] == 0.2
+    assert src.startswith("file /dev/fd/") or src.startswith("file /proc/self/fd/"), src
+    assert src == f"file {d['file']}"
+
+
+def test_bad_toml_on_stdin_is_one_line():
+    r = subprocess.run(
+        [ECGRASP, "config", "--config", "-"], input="[place\n", capture_output=True, text=True
+    )
+    assert r.returncode == 1 and r.stdout == ""
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("error: the configuration on stdin is not valid TOML: ")
+
+
+def test_no_stdin_at_all_is_one_line():
+    r = subprocess.run(
+        ["bash", "-c", f"{ECGRASP} config --config - <&-"], capture_output=True, text=True
+    )
+    assert r.returncode == 1
+    assert r.stderr == (
+        "error: --config -: there is no standard input to read the configuration from\n"
+    )

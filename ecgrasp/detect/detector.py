@@ -149,18 +149,23 @@ class Detector:
             raise DetectorError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
 
     def class_ids_of(self, names: Sequence[str]) -> np.ndarray:
-        """Class indices of ``names``; DetectorError naming an unknown one and the choices."""
-        index = {n: i for i, n in enumerate(self.class_names) if i > 0 and n != "???"}
+        """Class indices of ``names`` (matched case-insensitively); DetectorError naming an
+        unknown one and the choices."""
+        from ecgrasp.detect.labels import label_key
+
+        # case-insensitive: --classes Cup is the class "cup"
+        index = {label_key(n): i for i, n in enumerate(self.class_names) if i > 0 and n != "???"}
         ids = []
         for n in names:
-            if n not in index:
-                close = [k for k in index if n.lower() in k or k in n.lower()][:5]
+            key = label_key(n)
+            if key not in index:
+                close = [self.class_names[i] for k, i in index.items() if key in k or k in key][:5]
                 hint = f" (did you mean {', '.join(close)}?)" if close else ""
                 raise DetectorError(
                     f"class {n!r} is not one the detector knows{hint}; "
                     "`ecgrasp detector info` lists them"
                 )
-            ids.append(index[n])
+            ids.append(index[key])
         return np.array(ids, dtype=np.int64)
 
     def raw(self, batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

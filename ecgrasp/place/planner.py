@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ecgrasp.detect.labels import same_label
 from ecgrasp.field.ellipse import Ellipse
 from ecgrasp.field.potential import (
     FieldParams,
@@ -252,9 +253,10 @@ def resolve_target(
 ) -> tuple[int | None, str | None]:
     """The row of the target object, or (None, reason).
 
-    ``target`` is a class label (the highest-scoring object with it), ``id:N`` (or an int N), or
-    ``pixel:U,V`` (the object whose id is ``labels_image[V, U]``). Raises ValueError for a
-    malformed specification or a pixel outside the label image.
+    ``target`` is a class label (the highest-scoring object with it, matched case-insensitively:
+    ``Cup`` picks a ``cup``), ``id:N`` (or an int N), or ``pixel:U,V`` (the object whose id is
+    ``labels_image[V, U]``). Raises ValueError for a malformed specification or a pixel outside
+    the label image.
     """
     ids = scene.ids.tolist()
     spec = f"id:{int(target)}" if isinstance(target, (int, np.integer)) else str(target).strip()
@@ -284,7 +286,7 @@ def resolve_target(
         if oid in ids:
             return ids.index(oid), None
         return None, f"pixel ({u}, {v}) has label {oid}, which no object has"
-    rows = [i for i, lab in enumerate(scene.labels) if lab == spec]
+    rows = [i for i, lab in enumerate(scene.labels) if same_label(lab, spec)]
     if not rows:
         known = ", ".join(sorted(set(scene.labels))) or "none"
         return None, f"no object is labelled {spec!r} (labels: {known})"

@@ -150,13 +150,17 @@ def resolve_class_ids(
 ) -> np.ndarray | None:
     """Class indices to keep: ``classes`` (default all) minus ``exclude``; None = all.
 
-    Unknown names raise DetectorError naming them, except the names of the default exclusion,
-    which weights without those classes (fine-tuned ones) skip quietly.
+    Names match the detector's classes case-insensitively (``Cup`` is ``cup``). Unknown names
+    raise DetectorError naming them, except the names of the default exclusion, which weights
+    without those classes (fine-tuned ones) skip quietly.
     """
+    from ecgrasp.detect.labels import label_key
+
     class_ids = detector.class_ids_of(classes) if classes else None
+    known = {label_key(n) for n in detector.class_names}
     drop = (
-        [n for n in exclude if n in detector.class_names]
-        if tuple(exclude) == DEFAULT_EXCLUDE
+        [n for n in exclude if label_key(n) in known]
+        if tuple(label_key(n) for n in exclude) == DEFAULT_EXCLUDE
         else list(exclude)
     )
     if drop:
@@ -217,8 +221,9 @@ def run_detect(
     Returns
     -------
     dict
-        ``output``, ``frames`` (per frame: index, log_time_ns, detections, labels, roi, reason,
-        timings_ms), ``weights`` and ``backend``.
+        ``output``, ``frames`` (per frame: index, log_time_ns, detections (their number),
+        labels, scores, boxes (:func:`detections_summary`), roi, reason, timings_ms), ``weights``
+        and ``backend``.
     """
     from ecgrasp.detect.detector import load_detector
     from ecgrasp.detect.roi import ROI_MODES
@@ -347,6 +352,7 @@ def detect_frame(
         "detections": len(dets),
         "labels": [str(x) for x in dets.labels],
         "scores": [round(float(x), 4) for x in dets.scores],
+        "boxes": detections_summary(dets),
         "roi": roi_info["roi"],
         "reason": roi_info["reason"],
         "timings_ms": meta["timings_ms"],
@@ -355,7 +361,12 @@ def detect_frame(
 
 
 def detections_summary(dets: Any) -> list[dict[str, Any]]:
-    """JSON-ready list of one image's detections (for ``detector info --image``-like output)."""
+    """JSON-ready list of one image's detections, by decreasing score (``detect --json``).
+
+    Each: ``label`` (class name), ``coco_id`` (COCO category id, -1 for a fine-tuned class not in
+    COCO), ``score`` (4 decimals), ``box_xyxy_px`` (``[x0, y0, x1, y1]`` colour-image pixels,
+    0.1 px), the artifact's ``detections`` row.
+    """
     return [
         {
             "label": str(label),

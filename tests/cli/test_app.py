@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
 
 
@@ -42,3 +44,44 @@ def test_unknown_command_is_a_usage_error():
     assert r.returncode == 2
     assert "No such command" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("flag", ["--version", "-V"])
+def test_version_is_the_package_version(flag):
+    from importlib.metadata import version
+
+    import ecgrasp
+
+    r = subprocess.run([ECGRASP, flag], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stderr == ""
+    assert r.stdout == f"ecgrasp {ecgrasp.__version__}\n"
+    # the installed metadata (pyproject.toml) and ecgrasp.__version__ (the provenance's) agree
+    assert version("ecgrasp") == ecgrasp.__version__
+
+
+def test_version_imports_no_heavy_library():
+    code = (
+        "import sys\n"
+        "from typer.testing import CliRunner\n"
+        "from cli.app import app\n"
+        "r = CliRunner().invoke(app, ['--version'])\n"
+        "assert r.exit_code == 0 and r.stdout.startswith('ecgrasp '), r.output\n"
+        "heavy = sorted(m for m in ('torch', 'open3d', 'rerun', 'cv2', 'numpy', 'mcap')"
+        " if m in sys.modules)\n"
+        "print(','.join(heavy))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+
+
+def test_version_names_a_stale_install(monkeypatch):
+    import importlib.metadata
+
+    import ecgrasp
+    from cli.app import version_line
+
+    monkeypatch.setattr(importlib.metadata, "version", lambda name: "0.0.1")
+    assert version_line() == (
+        f"ecgrasp {ecgrasp.__version__} (the installed package metadata says 0.0.1; "
+        "reinstall: pip install -e .)"
+    )

@@ -299,3 +299,26 @@ def test_field_with_nothing_to_move_writes_one_record_without_grids(tmp_path):
     fr = art.frames[0]
     assert fr.meta["plan_stage"] == 0 and fr.meta["plan_status"] == "no_interference"
     assert fr.arrays == {}
+
+
+@pytest.mark.parametrize("spelling", ["Apple", "APPLE", " apple "])
+def test_class_labels_match_in_any_case(objects, spelling, tmp_path):
+    args = ["-t", spelling, "--json", "--gripper-max-width", "0.1"]
+    r = runner.invoke(app, ["place", str(objects), *args])
+    assert r.exit_code == 0, r.output
+    plan = json.loads(r.stdout)
+    labels = {o["id"]: o["label"] for o in plan["objects"]}
+    assert labels[plan["target_id"]] == "apple"  # the label keeps the detector's spelling
+    assert [m["object_id"] for m in plan["moves"]] == [2, 3]
+    out = tmp_path / "f.npz"
+    r = runner.invoke(app, ["field", str(objects), *args, "-o", str(out), "--resolution", "0.02"])
+    assert r.exit_code == 0, r.output
+    assert [f.meta["grasped_id"] for f in read_artifact(out).frames] == [2, 3]
+
+
+def test_an_unknown_label_lists_the_known_ones(objects):
+    r = runner.invoke(app, ["place", str(objects), "--target", "Banana", "--json"])
+    assert r.exit_code == 3
+    plan = json.loads(r.stdout)
+    assert plan["status"] == "target_not_found"
+    assert plan["reason"] == "no object is labelled 'Banana' (labels: apple, beverage, box, cup)"
