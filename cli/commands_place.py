@@ -12,6 +12,7 @@ from typing import Annotated
 
 import typer
 
+from cli.config_option import ConfigOpt, read_config_option
 from cli.output import OverwriteOpt, emit_json, say, warn
 from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 from cli.rerun_options import (
@@ -72,8 +73,8 @@ TargetOpt = Annotated[
         "--target",
         "-t",
         callback=check_target,
-        help="The object to grasp: a class label (the highest-scoring one), id:N, or pixel:U,V "
-        "(the object under that colour-image pixel).",
+        help="The object to grasp: a class label, any case (the highest-scoring object with it), "
+        "id:N, or pixel:U,V (the object under that colour-image pixel).",
     ),
 ]
 DtOpt = Annotated[
@@ -119,8 +120,9 @@ def place(
             "--target",
             "-t",
             callback=lambda v: None if v is None else check_target(v),
-            help="The object to grasp: a class label (the highest-scoring one), id:N, or "
-            "pixel:U,V. Default: the configuration's pipeline.target, else the log's metadata.",
+            help="The object to grasp: a class label, any case (the highest-scoring object with "
+            "it), id:N, or pixel:U,V. Default: the configuration's pipeline.target, else the "
+            "log's metadata.",
         ),
     ] = None,
     output: Annotated[
@@ -132,9 +134,7 @@ def place(
             "when several logs are given.",
         ),
     ] = None,
-    config: Annotated[
-        Path | None, typer.Option("--config", help="TOML configuration file (ecgrasp config).")
-    ] = None,
+    config: ConfigOpt = None,
     method: Annotated[
         Method | None,
         typer.Option(
@@ -176,7 +176,12 @@ def place(
     ] = None,
     fuse: Annotated[
         int | None,
-        typer.Option("--fuse", min=1, help="Fuse the first K valid frames (median depth) [5]."),
+        typer.Option(
+            "--fuse",
+            min=1,
+            help="Fuse the first K valid frames (median depth) [5]. A log with fewer fuses "
+            "those it has, with a warning when K was asked for (not for the default).",
+        ),
     ] = None,
     no_detect: Annotated[
         bool,
@@ -232,7 +237,7 @@ def place(
     """
     from ecgrasp.batch import expand_inputs
 
-    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)
+    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, spawn=rerun)
     ws = parse_workspace(workspace)
     overrides = {
         "place": {
@@ -325,9 +330,13 @@ def _default_plan_path(log: Path) -> Path:
 
 
 def _config(config: Path | None, overrides: dict) -> object:
+    return _config_from(read_config_option(config), overrides)
+
+
+def _config_from(source: tuple[bytes, str] | None, overrides: dict) -> object:
     from ecgrasp.config import load_config
 
-    cfg = load_config(config)
+    cfg = load_config() if source is None else load_config(text=source[0], name=source[1])
     for section, values in overrides.items():
         cfg = cfg.with_overrides(section, **values)
     return cfg
@@ -386,6 +395,9 @@ def _place_one(
             frame=frame,
             workspace_table_m=workspace_table_m,
         )
+        from ecgrasp.provenance_digest import MADE_FROM_KEY, made_from
+
+        plan[MADE_FROM_KEY] = made_from(path, config=cfg, target=target, frame=frame, detect=None)
     if out is not None:
         write_plan(out, plan, overwrite=overwrite)
     else:
@@ -457,7 +469,9 @@ def _batch(
     from ecgrasp.batch import BatchJob, JobSettings, make_jobs, run_batch
     from ecgrasp.errors import ConfigError
 
-    _config(config, overrides)  # a bad configuration fails once, before any job
+    # read once here (stdin and pipes cannot be read again), carried to every worker as text
+    source = read_config_option(config)
+    _config_from(source, overrides)  # a bad configuration fails once, before any job
     if output is not None:
         if output.exists() and not output.is_dir():
             raise ConfigError(f"-o {output}: with several logs, -o must be a directory")
@@ -466,7 +480,8 @@ def _batch(
     else:
         batch_jobs = [BatchJob(str(p), str(_default_plan_path(p))) for p in logs]
     settings = JobSettings(
-        config_path=None if config is None else str(config),
+        config_path=None if source is None else source[1],
+        config_text=None if source is None else source[0].decode("utf-8"),
         overrides={s: {k: v for k, v in d.items() if v is not None} for s, d in overrides.items()},
         target=target,
         frame=frame,

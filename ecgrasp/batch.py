@@ -3,26 +3,35 @@
 A batch never stops for one bad log: each job returns a summary record (``status`` ``ok``,
 ``no_interference``, ``infeasible``, ``target_not_found``, ``error`` or ``skipped``). Plans are
 written atomically, so interrupting a batch (Ctrl-C, SIGTERM) leaves only complete plans, and a
-re-run skips every log whose plan is newer than the log (unless ``overwrite``).
+re-run skips a log only when its existing plan was made from the same input, the same effective
+parameters and the same ecgrasp version: the plan's ``made_from`` digest
+(:mod:`ecgrasp.provenance_digest`) equals the one this run would record (:func:`plan_reuse`).
+Any other existing plan is planned again (and ``overwrite`` re-plans every log).
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ecgrasp.errors import ConfigError
+
+if TYPE_CHECKING:
+    from ecgrasp.config import Config
 
 #: Statuses of a job that produced a plan.
 PLANNED = ("ok", "no_interference", "infeasible", "target_not_found")
 #: Suffix of the plan written for each log under the output directory.
 PLAN_SUFFIX = ".plan.json"
+#: The reason of a ``skipped`` record.
+SAME_MADE_FROM = "plan made from the same input, parameters and ecgrasp version"
 
 
 @dataclass(frozen=True)
@@ -43,6 +52,10 @@ class JobSettings:
     frame: int | None
     detect: bool
     overwrite: bool
+    #: The configuration's TOML, read once by the parent (``config_path`` then only names it):
+    #: standard input or a pipe cannot be read again by each worker, and a file edited during
+    #: the batch does not split it. None: each job reads ``config_path``.
+    config_text: str | None = None
 
 
 def expand_inputs(inputs: Sequence[str | os.PathLike]) -> list[Path]:
@@ -98,19 +111,88 @@ def make_jobs(logs: Sequence[Path], out_dir: Path) -> list[BatchJob]:
     return jobs
 
 
-def _mtime(p: Path) -> float:
-    if p.is_dir():
-        return max((f.stat().st_mtime for f in p.rglob("*") if f.is_file()), default=0.0)
-    return p.stat().st_mtime
+def effective_config(settings: JobSettings) -> Config:
+    """The configuration every job plans with: ``settings.config_path`` + ``overrides``.
+
+    The one place a batch loads it, for the jobs and for deciding which plans to reuse, so that
+    both see the same values.
+    """
+    from ecgrasp.config import load_config
+
+    if settings.config_text is None:
+        cfg = load_config(settings.config_path)
+    else:
+        cfg = load_config(text=settings.config_text, name=settings.config_path)
+    for section, values in settings.overrides.items():
+        try:
+            cfg = cfg.with_overrides(section, **values)
+        except KeyError as err:
+            raise ConfigError(f"unknown override: {err.args[0]}") from err
+    return cfg
 
 
-def is_up_to_date(job: BatchJob) -> bool:
-    """The plan exists and is newer than its log."""
-    out, inp = Path(job.output), Path(job.input)
+def expected_made_from(job: BatchJob, settings: JobSettings, config: Config) -> dict[str, Any]:
+    """The ``made_from`` record the plan of ``job`` would carry (``config``: the effective one)."""
+    from ecgrasp.provenance_digest import made_from
+
+    return made_from(
+        job.input,
+        config=config,
+        target=settings.target,
+        frame=settings.frame,
+        detect=settings.detect,
+    )
+
+
+@dataclass(frozen=True)
+class PlanReuse:
+    """Whether a job's existing plan can be kept, and why (or why not)."""
+
+    #: The plan file was made from what this run would plan from: skip the job.
+    up_to_date: bool
+    #: One line: :data:`SAME_MADE_FROM`, or what differs ("input changed", ...).
+    reason: str
+    #: A plan file was there (re-planning replaces it).
+    existing: bool
+
+
+def plan_reuse(job: BatchJob, expected: dict[str, Any]) -> PlanReuse:
+    """Compare the plan file of ``job`` with the ``made_from`` record this run would write.
+
+    Parameters
+    ----------
+    job : BatchJob
+    expected : dict
+        :func:`expected_made_from` of the job.
+
+    Returns
+    -------
+    PlanReuse
+        Up to date only when the plan file parses as ``ecgrasp.plan/1``, has ``made_from`` and
+        its ``digest`` equals ``expected["digest"]``; plans without the record (made by an
+        older ecgrasp), unreadable ones and different digests are planned again.
+    """
+    from ecgrasp.place.plan import validate_plan
+    from ecgrasp.provenance_digest import MADE_FROM_KEY, what_changed
+
+    out = Path(job.output)
+    if not out.is_file():
+        return PlanReuse(False, "no plan yet", existing=out.exists())
     try:
-        return out.is_file() and inp.exists() and out.stat().st_mtime >= _mtime(inp)
-    except OSError:
-        return False
+        plan = json.loads(out.read_text(encoding="utf-8"))
+        validate_plan(plan)
+    except (OSError, ValueError, TypeError) as err:  # JSON, UTF-8 and schema errors included
+        return PlanReuse(False, f"existing plan is unreadable or invalid: {err}", existing=True)
+    old = plan.get(MADE_FROM_KEY)
+    if not isinstance(old, dict) or not isinstance(old.get("digest"), str):
+        return PlanReuse(
+            False,
+            f"existing plan records no {MADE_FROM_KEY} (made by an older ecgrasp)",
+            existing=True,
+        )
+    if old["digest"] == expected["digest"]:
+        return PlanReuse(True, SAME_MADE_FROM, existing=True)
+    return PlanReuse(False, what_changed(old, expected), existing=True)
 
 
 def _terminate_as_interrupt(signum: int, frame: Any) -> None:
@@ -139,8 +221,8 @@ def _worker_init() -> None:
 
 def run_job(job: BatchJob, settings: JobSettings) -> dict[str, Any]:
     """Plan one log; never raises for bad input: the record says what happened."""
-    from ecgrasp.config import load_config
     from ecgrasp.errors import EcgraspError
+    from ecgrasp.provenance_digest import MADE_FROM_KEY
     from ecgrasp.stages.pipeline import run_pipeline
     from ecgrasp.stages.place import write_plan
 
@@ -149,9 +231,7 @@ def run_job(job: BatchJob, settings: JobSettings) -> dict[str, Any]:
     t0 = time.perf_counter()
     rec: dict[str, Any] = {"input": job.input, "output": job.output}
     try:
-        cfg = load_config(settings.config_path)
-        for section, values in settings.overrides.items():
-            cfg = cfg.with_overrides(section, **values)
+        cfg = effective_config(settings)
         result = run_pipeline(
             job.input,
             config=cfg,
@@ -166,6 +246,7 @@ def run_job(job: BatchJob, settings: JobSettings) -> dict[str, Any]:
             reason=plan["reason"],
             moves=len(plan["moves"]),
             target_id=plan["target_id"],
+            digest=plan[MADE_FROM_KEY]["digest"],
         )
     except EcgraspError as err:
         rec.update(status="error", reason=str(err))
@@ -199,6 +280,15 @@ def run_batch(
         it needs ``pip install ecgrasp[ray]``.
     on_result : callable, optional
         Called with each record as it completes (progress display, JSON Lines output).
+
+    Returns
+    -------
+    list of dict
+        ``input``, ``output``, ``status``, ``reason`` and, for a planned log, ``moves``,
+        ``target_id``, ``digest`` (the plan's ``made_from`` digest), ``elapsed_s``. A skipped
+        log's ``reason`` is :data:`SAME_MADE_FROM` and its ``digest`` the plan's; a log whose
+        existing plan was made again has ``replan_reason`` (:attr:`PlanReuse.reason`, or
+        "overwrite asked").
     """
     if workers < 1:
         raise ConfigError(f"--jobs must be >= 1, got {workers}")
@@ -206,12 +296,28 @@ def run_batch(
         raise ConfigError(f"--executor must be process or ray, got {executor!r}")
     results: dict[int, dict[str, Any]] = {}
     todo: list[int] = []
+    replanned: dict[int, str] = {}  # why an existing plan is made again
+    config = None if settings.overwrite else effective_config(settings)
     for k, job in enumerate(jobs):
-        if not settings.overwrite and is_up_to_date(job):
-            results[k] = {**asdict(job), "status": "skipped", "reason": "plan is up to date"}
+        if config is None:
+            if Path(job.output).exists():
+                replanned[k] = "overwrite asked"
+            todo.append(k)
+            continue
+        expected = expected_made_from(job, settings, config)
+        reuse = plan_reuse(job, expected)
+        if reuse.up_to_date:
+            results[k] = {
+                **asdict(job),
+                "status": "skipped",
+                "reason": reuse.reason,
+                "digest": expected["digest"],
+            }
             if on_result:
                 on_result(results[k])
         else:
+            if reuse.existing:
+                replanned[k] = reuse.reason
             todo.append(k)
     if todo:
         settings_run = settings
@@ -220,6 +326,8 @@ def run_batch(
             settings_run = JobSettings(**{**asdict(settings), "overwrite": True})
         runner = _run_ray if executor == "ray" else _run_processes
         for k, rec in runner([jobs[k] for k in todo], todo, settings_run, workers, address):
+            if k in replanned:
+                rec = {**rec, "replan_reason": replanned[k]}
             results[k] = rec
             if on_result:
                 on_result(rec)

@@ -7,7 +7,9 @@ plan is identical whether the stages run here in one go or one at a time from ar
 
 Frames: a log of a static scene has many noisy frames. ``frame`` picks one; otherwise the first
 ``fuse`` frames with valid depth are fused (per-pixel median, :mod:`ecgrasp.fusion`) before
-segmentation; detection runs on the colour image of the first of them.
+segmentation; detection runs on the colour image of the first of them. A log with fewer valid
+frames fuses those it has; when the number was asked for (``--fuse K``, a configuration file),
+the plan's ``pipeline.warnings`` says so (:func:`fuse_warning`).
 
 Target: the ``target`` argument (command line), else the configuration's ``pipeline.target``,
 else the log's own metadata (record ``ecgrasp.scene``: ``target`` label and, optionally,
@@ -28,11 +30,13 @@ import numpy as np
 
 from ecgrasp.camera import RGBDFrame
 from ecgrasp.config import Config, build_records
+from ecgrasp.detect.labels import label_key, same_label
 from ecgrasp.errors import ConfigError, EcgraspError, LogReadError
 from ecgrasp.fusion import fuse_depth, valid_fraction
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, DisplayMessage, write_artifact
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import input_record, tool_version
+from ecgrasp.provenance_digest import MADE_FROM_KEY, made_from
 
 #: A frame is "valid" for fusion when at least this share of its pixels has a depth reading.
 MIN_VALID_DEPTH_SHARE = 0.2
@@ -92,6 +96,26 @@ def select_frames(log: Any, *, frame: int | None, fuse: int) -> tuple[RGBDFrame,
     return replace(first, depth_m=fused, extras=extras), [f.index for f in picked]
 
 
+def fuse_warning(requested: int, used: int, *, source: str) -> str | None:
+    """The warning when fewer than the ``requested`` frames could be fused, else None.
+
+    Only for a number the user asked for (``source`` ``"command line"`` or a configuration
+    file's): the built-in default (:class:`~ecgrasp.config.PipelineParams`) is an upper bound,
+    and a shorter log quietly fuses the valid frames it has (the plan's ``pipeline.frames``
+    lists them).
+    """
+    if used >= requested or source == "default":
+        return None
+    if source == "command line":
+        asked = f"--fuse {requested}"
+    else:
+        asked = f"pipeline.fuse = {requested} ({source})"
+    share = f"depth on {MIN_VALID_DEPTH_SHARE:.0%} of the pixels or more"
+    if used == 1:
+        return f"{asked}: the log has only 1 valid frame ({share}); planned on it alone"
+    return f"{asked}: the log has only {used} valid frames ({share}); fused {used}"
+
+
 def _metadata_target(metadata: dict[str, dict[str, str]]) -> tuple[str | None, list | None]:
     rec = metadata.get(SCENE_METADATA, {})
     label = rec.get("target") or None
@@ -115,26 +139,28 @@ def resolve_target(
 ) -> tuple[str, str]:
     """The target specification to plan with, and where it came from.
 
-    A metadata target whose label no object carries (the detector did not recognise the
-    object) is found by its recorded position instead: the object whose centre is nearest
-    ``target_center_base_m`` within :data:`TARGET_POSITION_TOLERANCE_M`, as ``id:N``. The same
-    holds when the label given on the command line or in the configuration is the log's own
-    target label.
+    Labels are compared case-insensitively (``Cup`` is the ``cup``). A metadata target whose
+    label no object carries (the detector did not recognise the object) is found by its
+    recorded position instead: the object whose centre is nearest ``target_center_base_m``
+    within :data:`TARGET_POSITION_TOLERANCE_M`, as ``id:N``. The same holds when the label given
+    on the command line or in the configuration is the log's own target label.
     """
     objects = objects_record.tables.get("objects", {})
     labels = [str(x) for x in objects.get("label", [])]
     ids = [int(x) for x in objects.get("id", [])]
     label, pos = _metadata_target(metadata)
     given = [(cli_target, "command line"), (config_target, "configuration")]
+    # labels match case-insensitively (--target Cup is the "cup"), as in the planner
+    known = {label_key(x) for x in labels}
     for spec, source in given:
         if not spec:
             continue
-        if spec in labels or spec != label or pos is None or ":" in spec:
+        if label_key(spec) in known or not same_label(spec, label) or pos is None or ":" in spec:
             return spec, source
         # the label the user asked for is the log's own target, which no detection carries:
         # fall through to its recorded position
         break
-    if label and label in labels:
+    if label and label_key(label) in known:
         return label, f"log metadata ({SCENE_METADATA}.target)"
     T_bt = objects_record.meta.get("T_base_from_table")
     if pos is not None and T_bt is not None and ids:
@@ -191,7 +217,8 @@ def run_pipeline(
     Returns
     -------
     PipelineResult
-        The plan (``ecgrasp.plan/1`` plus ``pipeline`` and ``input`` keys) and the artifacts.
+        The plan (``ecgrasp.plan/1`` plus ``pipeline``, ``input`` and ``made_from`` keys,
+        :func:`ecgrasp.provenance_digest.made_from`) and the artifacts.
     """
     from ecgrasp.io.log_reader import open_log
     from ecgrasp.stages.fit import fit_frame
@@ -219,6 +246,8 @@ def run_pipeline(
             check_output_path(stage_dir / name, overwrite=overwrite)
 
     log_p = Path(log_path)
+    # taken before reading: a log rewritten while it is planned is planned again next time
+    made = made_from(log_p, config=config, target=target, frame=frame, detect=detect)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     with open_log(
@@ -231,6 +260,10 @@ def run_pipeline(
         fr, used = select_frames(log, frame=frame, fuse=pipe.fuse)
         metadata = dict(log.metadata)
         warnings = list(log.warnings)
+    if frame is None and (
+        w := fuse_warning(pipe.fuse, len(used), source=config.source("pipeline", "fuse"))
+    ):
+        warnings.append(w)
     timings["read"] = (time.perf_counter() - t0) * 1000
 
     provenance_base = {
@@ -370,6 +403,7 @@ def run_pipeline(
         "configuration": config.to_dict(),
     }
     plan["input"] = input_record(log_p)
+    plan[MADE_FROM_KEY] = made
     return PipelineResult(
         plan=plan, artifacts=artifacts, display=display, target_source=target_source
     )

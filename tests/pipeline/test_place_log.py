@@ -19,7 +19,7 @@ from ecgrasp.stages.pipeline import TargetMissingError, run_pipeline
 
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap"
-VOLATILE = ("timings_ms", "input", "pipeline")
+VOLATILE = ("timings_ms", "input", "pipeline", "made_from")
 
 
 def _stable(plan: dict) -> dict:
@@ -179,3 +179,127 @@ def test_a_saved_objects_artifact_keeps_the_logs_target(tmp_path):
     r = CliRunner().invoke(app, ["place", str(tmp_path / "st" / "objects.mcap"), "-o", str(out)])
     assert r.exit_code == 0, r.output
     assert json.loads(out.read_text())["target_id"] == res.plan["target_id"]
+
+
+# --fuse K beyond the log's valid frames ----------------------------------------------------
+
+FUSE_SHARE = "(depth on 20% of the pixels or more)"
+
+
+def test_an_explicit_fuse_beyond_the_valid_frames_warns(tmp_path):
+    out = tmp_path / "p.json"
+    args = ["place", str(SAMPLE), "--no-detect", "-t", "id:1", "--fuse", "5", "-o", str(out)]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    line = f"--fuse 5: the log has only 3 valid frames {FUSE_SHARE}; fused 3"
+    assert f"warning: {line}\n" in r.stderr
+    plan = json.loads(out.read_text())
+    assert plan["pipeline"]["frames"] == [0, 1, 2]
+    assert line in plan["pipeline"]["warnings"]
+
+
+def test_a_configured_fuse_beyond_the_valid_frames_warns_naming_the_file(tmp_path):
+    cfg_file = tmp_path / "c.toml"
+    cfg_file.write_text("[pipeline]\nfuse = 4\n")
+    res = run_pipeline(SAMPLE, config=load_config(cfg_file), detect=False, target="id:1")
+    assert res.plan["pipeline"]["warnings"] == [
+        f"pipeline.fuse = 4 (file {cfg_file}): the log has only 3 valid frames {FUSE_SHARE}; "
+        "fused 3"
+    ]
+
+
+def test_the_default_fuse_takes_the_frames_a_short_log_has_quietly():
+    res = run_pipeline(SAMPLE, config=load_config(), detect=False, target="id:1")
+    assert load_config().get("pipeline", "fuse") == 5
+    assert res.plan["pipeline"]["frames"] == [0, 1, 2]
+    assert not any("fuse" in w for w in res.plan["pipeline"]["warnings"])
+    # a log with as many valid frames as asked for: no warning either
+    cfg = load_config().with_overrides("pipeline", fuse=3)
+    res = run_pipeline(SAMPLE, config=cfg, detect=False, target="id:1")
+    assert not any("fuse" in w for w in res.plan["pipeline"]["warnings"])
+
+
+def test_one_valid_frame_for_an_explicit_fuse_is_planned_alone(tmp_path, depth_log, table_depth):
+    nan = np.full_like(table_depth, np.nan)
+    log = depth_log(tmp_path / "one.mcap", [nan, table_depth, nan])
+    cfg = load_config().with_overrides("pipeline", fuse=3)
+    res = run_pipeline(log, config=cfg, detect=False, target="id:1")
+    assert res.plan["pipeline"]["frames"] == [1] and not res.plan["pipeline"]["fused"]
+    assert res.plan["pipeline"]["warnings"] == [
+        f"--fuse 3: the log has only 1 valid frame {FUSE_SHARE}; planned on it alone"
+    ]
+
+
+# class labels in any case --------------------------------------------------------------------
+
+
+def test_the_logs_target_label_matches_in_any_case():
+    res = run_pipeline(SAMPLE, config=load_config(), target="APPLE", detect=False)
+    same = run_pipeline(SAMPLE, config=load_config(), target="apple", detect=False)
+    assert res.plan["status"] == "ok"
+    assert res.plan["pipeline"]["target"] == same.plan["pipeline"]["target"]
+    assert res.plan["target_id"] == same.plan["target_id"]
+
+
+def _objects_record(labels: list[str]):
+    from ecgrasp.io.artifact import ArtifactFrame
+
+    n = len(labels)
+    table = {
+        "id": np.arange(1, n + 1, dtype=np.int32),
+        "label": np.array(labels, dtype=str),
+        "center_table_m": np.zeros((n, 3)),
+    }
+    return ArtifactFrame(0, 0, {"T_base_from_table": np.eye(4).tolist()}, {"objects": table})
+
+
+def test_resolve_target_compares_labels_in_any_case():
+    from ecgrasp.stages.pipeline import SCENE_METADATA, resolve_target
+
+    rec = _objects_record(["cup", "apple"])
+    meta = {SCENE_METADATA: {"target": "Apple"}}
+    got = resolve_target(rec, cli_target=None, config_target=None, metadata=meta)
+    assert got == ("Apple", f"log metadata ({SCENE_METADATA}.target)")
+    got = resolve_target(rec, cli_target=None, config_target="CUP", metadata=meta)
+    assert got == ("CUP", "configuration")
+    # the log's own target named in another case, which no object carries: its position
+    rec = _objects_record(["unknown", "unknown"])
+    meta = {SCENE_METADATA: {"target": "apple", "target_center_base_m": "[0.0, 0.0, 0.0]"}}
+    spec, source = resolve_target(rec, cli_target="Apple", config_target=None, metadata=meta)
+    assert spec == "id:1" and "target_center_base_m" in source
+
+
+# --config - with a batch ---------------------------------------------------------------------
+
+
+def test_a_batch_reads_a_configuration_on_stdin_once_for_every_worker(tmp_path):
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    for name in ("a.mcap", "b.mcap"):
+        (logs / name).write_bytes(SAMPLE.read_bytes())
+    plans = tmp_path / "plans"
+    cmd = [ECGRASP, "place", str(logs), "-o", str(plans), "--no-detect", "--jobs", "2"]
+    r = subprocess.run(
+        [*cmd, "--config", "-", "--json"],
+        input="[place]\ndt_m = 0.2\n",
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode in (0, 3), r.stderr
+    for name in ("a", "b"):
+        plan = json.loads((plans / f"{name}.plan.json").read_text())
+        # both workers planned with the piped value, not the default 0.15
+        assert plan["made_from"]["parameters"]["configuration"]["place"]["dt_m"] == 0.2
+    # the same configuration through a process substitution reuses both plans
+    r2 = subprocess.run(
+        [
+            "bash",
+            "-c",
+            " ".join([*cmd, "--json", "--config", "<(printf '[place]\\ndt_m = 0.2\\n')"]),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r2.returncode == 0, r2.stderr
+    statuses = [json.loads(line)["status"] for line in r2.stdout.splitlines() if line.strip()]
+    assert statuses == ["skipped", "skipped"]
