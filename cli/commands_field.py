@@ -62,7 +62,7 @@ def field(
     """
     from ecgrasp.stages.field import run_field
 
-    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)
+    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, spawn=rerun)
     ws = parse_workspace(workspace)
     params = params_from_options(
         method="ellipse",

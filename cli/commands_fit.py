@@ -48,7 +48,7 @@ def fit_ellipses(
     """
     from ecgrasp.stages.fit import run_fit
 
-    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)
+    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, spawn=rerun)
     summary = run_fit(segment, output, rect=rect.value, overwrite=overwrite)
     if json_out:
         emit_json(summary)

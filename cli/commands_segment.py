@@ -95,7 +95,7 @@ def segment(
             f"must be at least --min-cluster-points ({min_cluster_points})",
             param_hint="--max-cluster-points",
         )
-    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)
+    check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, spawn=rerun)
     params = SegmentParams(
         height_min_m=height_min,
         height_max_m=height_max,

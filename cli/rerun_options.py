@@ -4,7 +4,7 @@ A stage command adds the options to its signature::
 
     def detect(..., rerun: RerunFlag = False, rrd: RrdOption = None,
                rerun_url: RerunUrlOption = None) -> None:
-        check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite)  # before the work
+        check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, spawn=rerun)
         summary = run_detect(...)                                                # the work
         emit_to_rerun(rerun=rerun, rrd=rrd, rerun_url=rerun_url, overwrite=overwrite,
                       artifacts=[output_path], log=log_path)

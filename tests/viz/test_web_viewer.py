@@ -125,3 +125,17 @@ def test_view_without_a_display_fails_in_one_line(tmp_path):
     assert r.stderr.count("\n") == 1, r.stderr
     assert "no display" in r.stderr
     assert all(o in r.stderr for o in ("--rrd", "--rerun-url", "--serve-web"))
+
+
+def test_a_stage_with_rerun_and_no_display_stops_before_the_work(tmp_path):
+    out = tmp_path / "plan.json"
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    sample = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap"
+    r = subprocess.run(
+        [ECGRASP, "place", str(sample), "-o", str(out), "--no-detect", "--rerun"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert r.returncode == 1 and "no display" in r.stderr and "--serve-web" in r.stderr
+    assert not out.exists()  # refused before planning: nothing written
