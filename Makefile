@@ -5,8 +5,15 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 SAMPLE := sample_data/experiment3.mcap
+LOCK := requirements/lock.txt
+EXTRAS := dev ray
+TOOLS_VENV := .venv-tools
+PIP_TOOLS := pip==26.3.1 pip-tools==7.7.0
+SOURCES := ecgrasp cli tests bench requirements
+comma := ,
+space := $(empty) $(empty)
 
-.PHONY: setup demo test lint format bench sample-data screenshots clean system-deps
+.PHONY: setup demo test test-latest lock lint format bench sample-data screenshots clean system-deps
 
 setup: system-deps $(STAMP)
 
@@ -23,27 +30,53 @@ system-deps:
 	  fi; \
 	fi
 
-$(STAMP): pyproject.toml
+# The virtualenv is made from the lock (exact versions, hash-checked), then the project itself is
+# installed without resolving anything again; `pip check` confirms the set is consistent.
+# torch==2.13.0+cpu is the CPU build (a looser pin would pull a multi-GB CUDA build).
+$(STAMP): pyproject.toml $(LOCK) requirements/tools.in
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
-	# torch is pinned (==2.13.0) in pyproject.toml: a looser pin would pull a multi-GB CUDA build.
-	$(BIN)/python -m pip install -q -e ".[dev,ray]"
+	$(BIN)/python -m pip install -q --require-hashes -r $(LOCK)
+	$(BIN)/python requirements/check_lock.py
+	$(BIN)/python -m pip install -q --no-deps --no-build-isolation -e .
+	$(BIN)/python -m pip check
 	@touch $(STAMP)
+
+# Refresh the lock from pyproject.toml's ranges (P=NAME upgrades that package only).
+lock:
+	@test -x $(TOOLS_VENV)/bin/pip-compile || \
+	  ($(PYTHON) -m venv $(TOOLS_VENV) && $(TOOLS_VENV)/bin/python -m pip install -q $(PIP_TOOLS))
+	CUSTOM_COMPILE_COMMAND="make lock" $(TOOLS_VENV)/bin/pip-compile --quiet --generate-hashes \
+	  --allow-unsafe --strip-extras --no-emit-index-url --no-emit-find-links \
+	  $(foreach e,$(EXTRAS),--extra $(e)) $(if $(P),--upgrade-package $(P),--upgrade) \
+	  -o $(LOCK) pyproject.toml requirements/tools.in
+
+# The suite in a throw-away virtualenv made from pyproject.toml's ranges alone (today's newest
+# releases within them), to see drift before it bites; prints what differs from the lock.
+test-latest: system-deps
+	@set -e; tmp=$$(mktemp -d /tmp/ecgrasp-latest.XXXXXX); trap 'rm -rf "$$tmp"' EXIT; \
+	$(PYTHON) -m venv "$$tmp/venv"; \
+	"$$tmp/venv/bin/python" -m pip install -q --upgrade pip; \
+	"$$tmp/venv/bin/python" -m pip install -q -e ".[$(subst $(space),$(comma),$(EXTRAS))]"; \
+	"$$tmp/venv/bin/python" requirements/check_lock.py --drift; \
+	"$$tmp/venv/bin/ruff" check $(SOURCES); \
+	"$$tmp/venv/bin/ruff" format --check $(SOURCES); \
+	"$$tmp/venv/bin/python" -m pytest -q
 
 demo: setup
 	$(BIN)/ecgrasp place $(SAMPLE) --overwrite
 
 test: setup
-	$(BIN)/ruff check ecgrasp cli tests bench
-	$(BIN)/ruff format --check ecgrasp cli tests bench
+	$(BIN)/python requirements/check_lock.py
+	$(BIN)/ruff check $(SOURCES)
+	$(BIN)/ruff format --check $(SOURCES)
 	$(BIN)/python -m pytest -q
 
 lint: setup
-	$(BIN)/ruff check ecgrasp cli tests bench
+	$(BIN)/ruff check $(SOURCES)
 
 format: setup
-	$(BIN)/ruff format ecgrasp cli tests bench
-	$(BIN)/ruff check --fix ecgrasp cli tests bench
+	$(BIN)/ruff format $(SOURCES)
+	$(BIN)/ruff check --fix $(SOURCES)
 
 bench: setup
 	$(BIN)/python bench/run_all.py
@@ -56,4 +89,4 @@ sample-data: setup
 	$(BIN)/ecgrasp simulate --layout experiment3 --frames 3 -o $(SAMPLE) --overwrite
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) $(TOOLS_VENV) .pytest_cache .ruff_cache

@@ -52,9 +52,11 @@ def median_columns(a: np.ndarray) -> np.ndarray:
 
 def percentile(a: np.ndarray, q: float | list[float] | tuple[float, ...]):
     """``np.percentile(a, q)`` (method ``"linear"``) of a 1-D float32 or float64 array, bit
-    for bit (numpy's virtual index, weight and two-sided interpolation; a Python float or int
-    ``q`` in [0, 100] gives a scalar of ``a``'s dtype, a list or tuple of them a float64
-    array, as numpy's promotion does), without its overheads (3-4x faster on 4000 values).
+    for bit as numpy ≥ 2.4.1 computes it (the project's lower bound: older numpy's float32
+    results differ by a few units in the last place; numpy's virtual index, weight and two-sided
+    interpolation; a Python float or int ``q`` in [0, 100] gives a scalar of ``a``'s dtype, a
+    list or tuple of them a float64 array, as numpy's promotion does), without its overheads
+    (3-4x faster on 4000 values).
 
     A NaN in ``a``, an empty or other ``a`` and any other ``q`` go to ``np.percentile``.
     """

@@ -205,6 +205,23 @@ def test_cli_layout_list_matches_the_library():
     assert _LAYOUTS == LAYOUT_NAMES
 
 
+def _writer_library(path) -> str:
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return make_reader(f).get_header().library
+
+
+def _messages(path) -> list[tuple[str, int, bytes]]:
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        msgs = [(ch.topic, m.log_time, bytes(m.data)) for _, ch, m in reader.iter_messages()]
+        meta = [(r.name, dict(r.metadata)) for r in reader.iter_metadata()]
+    return [*msgs, *((n, 0, repr(sorted(d.items())).encode()) for n, d in meta)]
+
+
 def test_sample_data_regenerates_byte_identical(tmp_path):
     """sample_data/experiment3.mcap is `make sample-data`; regenerate with that if this fails."""
     out = tmp_path / "experiment3.mcap"
@@ -215,7 +232,14 @@ def test_sample_data_regenerates_byte_identical(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert SAMPLE.stat().st_size <= 5_000_000
-    assert out.read_bytes() == SAMPLE.read_bytes(), "run `make sample-data` and commit the result"
+    if _writer_library(out) == _writer_library(SAMPLE):
+        assert out.read_bytes() == SAMPLE.read_bytes(), (
+            "run `make sample-data` and commit the result"
+        )
+    else:
+        # another mcap release (make test-latest) writes its own name and may chunk
+        # differently: the content must still be the same, message for message
+        assert _messages(out) == _messages(SAMPLE), "run `make sample-data` and commit the result"
     gt = read_ground_truth(SAMPLE)
     assert len(gt.instance_masks) == 3 and gt.metadata["target"] == "apple"
     cup = next(o for o in gt.scene.objects if o.label == "cup")
