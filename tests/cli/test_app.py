@@ -11,19 +11,23 @@ import pytest
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
 
 
-def test_help_imports_no_heavy_library():
+def _heavy_modules_after(args: list[str], modules: tuple[str, ...]) -> str:
+    """Which of ``modules`` a fresh interpreter has imported after running ``ecgrasp ARGS``."""
     code = (
         "import sys\n"
         "from typer.testing import CliRunner\n"
         "from cli.app import app\n"
-        "r = CliRunner().invoke(app, ['--help'])\n"
+        f"r = CliRunner().invoke(app, {args!r})\n"
         "assert r.exit_code == 0, r.output\n"
-        "heavy = sorted(m for m in ('torch', 'open3d', 'rerun', 'cv2', 'mcap_ros2', 'rosbags')"
-        " if m in sys.modules)\n"
-        "print(','.join(heavy))\n"
+        f"print(','.join(sorted(m for m in {modules!r} if m in sys.modules)))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == ""
+    return out.stdout.strip()
+
+
+def test_help_imports_no_heavy_library():
+    heavy = ("torch", "open3d", "rerun", "cv2", "mcap_ros2", "rosbags")
+    assert _heavy_modules_after(["--help"], heavy) == ""
 
 
 def test_every_subcommand_help_has_an_example():
@@ -60,18 +64,8 @@ def test_version_is_the_package_version(flag):
 
 
 def test_version_imports_no_heavy_library():
-    code = (
-        "import sys\n"
-        "from typer.testing import CliRunner\n"
-        "from cli.app import app\n"
-        "r = CliRunner().invoke(app, ['--version'])\n"
-        "assert r.exit_code == 0 and r.stdout.startswith('ecgrasp '), r.output\n"
-        "heavy = sorted(m for m in ('torch', 'open3d', 'rerun', 'cv2', 'numpy', 'mcap')"
-        " if m in sys.modules)\n"
-        "print(','.join(heavy))\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == ""
+    heavy = ("torch", "open3d", "rerun", "cv2", "numpy", "mcap")
+    assert _heavy_modules_after(["--version"], heavy) == ""
 
 
 def test_version_names_a_stale_install(monkeypatch):
