@@ -54,7 +54,7 @@ lock:
 
 # The suite in a throw-away virtualenv made from pyproject.toml's ranges alone (today's newest
 # releases within them), to see drift before it bites; prints what differs from the lock.
-test-latest: system-deps
+test-latest: system-deps coco-ssd-package
 	@set -e; tmp=$$(mktemp -d /tmp/ecgrasp-latest.XXXXXX); trap 'rm -rf "$$tmp"' EXIT; \
 	$(PYTHON) -m venv "$$tmp/venv"; \
 	"$$tmp/venv/bin/python" -m pip install -q --upgrade pip; \
@@ -62,7 +62,7 @@ test-latest: system-deps
 	"$$tmp/venv/bin/python" requirements/check_lock.py --drift; \
 	"$$tmp/venv/bin/ruff" check $(SOURCES); \
 	"$$tmp/venv/bin/ruff" format --check $(SOURCES); \
-	"$$tmp/venv/bin/python" -m pytest -q
+	$(if $(wildcard $(COCO_SSD_TGZ)),ECGRASP_COCO_SSD_TGZ=$(COCO_SSD_TGZ)) "$$tmp/venv/bin/python" -m pytest -q
 
 demo: setup
 	$(BIN)/ecgrasp place $(SAMPLE) --overwrite
