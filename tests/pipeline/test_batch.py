@@ -231,6 +231,10 @@ def test_made_from_digest_is_stable_and_changes_with_every_part(tmp_path, simula
     same_cli = cfg.with_overrides("place", dt_m=0.15).with_overrides("field", mu=1)
     assert cfg.get("field", "mu") == 1.0
     assert made_from(log, **{**base, "config": same_cli})["digest"] == ref["digest"]
+    # a class label in another case picks the same object: the same plan
+    cup = made_from(log, **{**base, "target": "cup"})
+    assert made_from(log, **{**base, "target": " Cup"})["digest"] == cup["digest"]
+    assert cup["parameters"]["target"] == "cup" and cup["digest"] != ref["digest"]
 
     variants = {
         "target": {**base, "target": "id:2"},
