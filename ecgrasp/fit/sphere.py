@@ -326,6 +326,13 @@ def sphere_footprint(
     of 10 % of the radius and more). (A circle fit to an upright cylinder's wall was tried
     too: on those scenes its centre was worse than the rectangle's, 4.8 vs 3.8 mm.)
 
+    A ball is round in every view, and so must the points be (:func:`_round_in_every_view`):
+    their footprint as long as the fitted diameter (0.65-1.25 of it) and at most 2.2 times as
+    long as wide, and 90 % of them within 18 % of the radius of the sphere. Real sensors
+    smooth flat faces far more than the simulated ToF noise: without these tests the upright
+    mustard bottle of the real ``uois`` frame 1 (its front face fits a 0.166 m sphere with a
+    6 % median residual, the face 0.091 m wide) and a tapered cup of frame 7 were spheres.
+
     Parameters
     ----------
     points_table_m : ndarray, (N, 3) float
@@ -417,4 +424,67 @@ def _sphere_accept(
     res = np.abs(np.linalg.norm(upper - c3, axis=1) - rs)
     if median(res) > max_residual * rs or _angular_span(upper[:, :2], c3[:2]) < min_span_rad:
         return None
+    if not _round_in_every_view(upper, res, rs):
+        return None
     return c3[:2], rs
+
+
+#: The roundness tests of :func:`_round_in_every_view` (see :func:`sphere_footprint`).
+#: Data: (1) the tests' own forward model (``tests/fit/viewed_objects.py``: 60 seeded views
+#: each, 5 camera poses, mask points with their flying pixels): the balls (6-14 cm) that the
+#: tests above accept, 56 of 60, have a visible footprint 0.77-1.11 of the fitted diameter long
+#: (the fit runs short of the true radius by the rim's mixed pixels), 1.01-1.41 times as long
+#: as wide, and 90 % of their points within 0.05-0.14 radii of the sphere; lying cylinders
+#: 1.0-3.5 diameters long, boxes, cubes and upright cylinders never pass the tests above.
+#: (2) The 60 balls the tests above accept in the segmented simulated scenes 0-49 (the
+#: benchmark's): length 0.74-1.05, aspect up to 2.13 (a ball partly hidden behind another
+#: object), 90th percentile up to 0.173 radii; all 60 still pass. (3) The real objects the tests
+#: above accepted although no ball: the upright mustard bottle of ``uois`` frame 1 (length
+#: 0.55 of the fitted diameter; aspect 1.94), a tapered cup in frame 7 (90th percentile 0.186
+#: radii: rejected, with little margin; its completed square was close to its footprint
+#: anyway); the mustard bottles of ``uois`` frames 0, 2, 3 and the ``6dof-graspnet`` frame
+#: have length 0.47-0.52, aspect 2.3-2.9.
+ROUND_MIN_EXTENT = 0.65  # visible footprint's length / fitted diameter, at least
+ROUND_MAX_EXTENT = 1.25  # ... and at most: a longer object is no ball of that radius
+ROUND_MAX_ASPECT = 2.2  # visible footprint's length / width, at most (a half disc is 2:1)
+ROUND_MAX_RESIDUAL_Q90 = 0.18  # 90th percentile of the radial residuals / radius, at most
+ROUND_TRIM = 0.005  # share of points left out at each end of an extent (flying pixels)
+
+
+def _round_in_every_view(upper: np.ndarray, residuals_m: np.ndarray, radius_m: float) -> bool:
+    """Whether points (N, 3) that fit a sphere of ``radius_m`` (their radial residuals (N,))
+    are round as a ball is, whichever way it is looked at.
+
+    - Their footprint (the points projected on the table, extents along its principal axes,
+      0.5 % trimmed at each end) spans at least :data:`ROUND_MIN_EXTENT` and at most
+      :data:`ROUND_MAX_EXTENT` of the fitted diameter along its longer axis: one view of a ball
+      shows its whole width across the line of sight; the front face of a bottle or a box fits
+      a sphere as wide as the object is tall (the upright mustard of ``uois`` frame 1: a
+      0.166 m sphere through a face 0.091 m wide).
+    - It is at most :data:`ROUND_MAX_ASPECT` times as long as wide: a ball's visible footprint
+      is a disc or, seen from low down, the front half of one (2:1 at the horizon); a lying
+      bottle's is its length by its diameter, a strip of a sphere's surface (the face of a
+      bottle) longer than wide.
+    - 90 % of the points lie within :data:`ROUND_MAX_RESIDUAL_Q90` radii of the sphere (the
+      height profile is the sphere's everywhere, not only at the median): a cup's rim and
+      inside stand off the sphere through its wall (18.6 % in ``uois`` frame 7).
+    """
+    n = len(upper)
+    k90 = int(0.9 * (n - 1))
+    if kth_smallest(residuals_m, k90) > ROUND_MAX_RESIDUAL_Q90 * radius_m:
+        return False
+    xy = upper[:, :2] - upper[:, :2].mean(axis=0)
+    cov = xy.T @ xy
+    _, vecs = np.linalg.eigh(cov)
+    uv = xy @ vecs  # columns: minor, major axis
+    k = int(ROUND_TRIM * n)
+    ext = []
+    for j in range(2):
+        c = np.partition(uv[:, j], (k, n - 1 - k))
+        ext.append(float(c[n - 1 - k] - c[k]))
+    width, length = min(ext), max(ext)
+    diameter = 2.0 * radius_m
+    return (
+        ROUND_MIN_EXTENT * diameter <= length <= ROUND_MAX_EXTENT * diameter
+        and length <= ROUND_MAX_ASPECT * width
+    )
