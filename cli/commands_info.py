@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
@@ -49,6 +50,13 @@ def _human(d: dict) -> list[str]:
         )
     else:
         lines.append("  extrinsics  none (the table frame will come from the plane)")
+    if d.get("scenes") is not None:
+        spans = [
+            str(s["first_frame"]) if s["frames"] == 1 else f"{s['first_frame']}-{s['last_frame']}"
+            for s in d["scenes"]
+        ]
+        more = f" (+{len(spans) - 12} more)" if len(spans) > 12 else ""
+        lines.append(f"  scenes      {len(spans)}: frames {', '.join(spans[:12])}{more}")
     return lines
 
 
@@ -75,11 +83,14 @@ def info(
         typer.Option("--pair-tolerance-ms", min=0.0, help="Largest colour-depth stamp gap paired."),
     ] = 20.0,
 ) -> None:
-    """Describe a recorded RGB-D log: streams, frames, intrinsics, time span, extrinsics.
+    """Describe a recorded RGB-D log: streams, frames, intrinsics, time span, extrinsics,
+    scenes (runs of frames of one static scene, which `place` may fuse).
 
     Example: ecgrasp info ../shared/realdata/ros/uois_rgbd_ros2 --json
     """
+    from ecgrasp.errors import EcgraspError
     from ecgrasp.io.extrinsics import parse_intrinsics
+    from ecgrasp.io.log_info import log_scenes
     from ecgrasp.io.log_reader import open_log
 
     K = parse_intrinsics(intrinsics) if intrinsics else None
@@ -92,7 +103,13 @@ def info(
         intrinsics=K,
         pair_tolerance_ms=pair_tolerance_ms,
     ) as rgbd:
-        d = rgbd.describe().to_dict()
+        info_rec = rgbd.describe()
+        try:
+            scenes = log_scenes(rgbd)
+        except EcgraspError as err:  # a frame that does not decode: the scan's facts still hold
+            scenes = None
+            info_rec = replace(info_rec, warnings=[*info_rec.warnings, f"scenes not listed: {err}"])
+        d = replace(info_rec, scenes=scenes).to_dict()
     if json_out:
         emit_json(d)
         return

@@ -3,7 +3,14 @@
 import numpy as np
 import pytest
 
-from ecgrasp.fusion import fuse_depth, valid_fraction
+from ecgrasp.fusion import (
+    SCENE_CHANGE_SHARE,
+    fuse_depth,
+    same_scene,
+    scene_change_share,
+    scene_ranges,
+    valid_fraction,
+)
 
 
 def test_median_of_k_frames_cuts_the_noise():
@@ -44,3 +51,56 @@ def test_shape_mismatch_is_refused():
         fuse_depth([np.ones((2, 2)), np.ones((3, 2))])
     with pytest.raises(ValueError, match="at least one"):
         fuse_depth([])
+
+
+# -- scenes ---------------------------------------------------------------------------------
+
+
+def _table_with_box(*, box_at: int, rng: int, noise_m: float = 0.004) -> np.ndarray:
+    """(120, 160) depth: a table sloping from 0.8 to 1.6 m, a 10 cm box at column ``box_at``,
+    time-of-flight-like noise and a few flying pixels along the box's edges."""
+    g = np.random.default_rng(rng)
+    d = np.repeat(np.linspace(1.6, 0.8, 120, dtype=np.float32)[:, None], 160, axis=1)
+    d[40:80, box_at : box_at + 30] -= 0.10
+    d += g.normal(0, noise_m, d.shape).astype(np.float32)
+    edge = np.zeros(d.shape, bool)
+    edge[40:80, [box_at - 1, box_at + 30]] = True
+    flying = edge & (g.random(d.shape) < 0.5)
+    d[flying] = d[flying] - g.uniform(0.02, 0.08, np.count_nonzero(flying))
+    d[g.random(d.shape) < 0.05] = np.nan  # dropouts
+    return d
+
+
+def test_noisy_frames_of_one_scene_agree():
+    frames = [_table_with_box(box_at=60, rng=k) for k in range(5)]
+    shares = [scene_change_share(frames[0], f) for f in frames[1:]]
+    assert max(shares) < 0.1 * SCENE_CHANGE_SHARE
+    assert scene_ranges(frames) == [(0, 4)]
+
+
+def test_a_moved_box_is_another_scene():
+    a = _table_with_box(box_at=60, rng=0)
+    b = _table_with_box(box_at=100, rng=1)
+    assert scene_change_share(a, b) > 5 * SCENE_CHANGE_SHARE
+    assert not same_scene(a, b)
+    assert scene_ranges([a, a, b, b, a]) == [(0, 1), (2, 3), (4, 4)]
+
+
+def test_a_frame_without_depth_joins_the_current_scene():
+    a = _table_with_box(box_at=60, rng=0)
+    empty = np.full(a.shape, np.nan, np.float32)
+    assert scene_ranges([empty, a, empty, a]) == [(0, 3)]
+    assert scene_ranges([]) == []
+
+
+def test_frames_sharing_almost_no_readings_are_not_one_scene():
+    a = _table_with_box(box_at=60, rng=0)
+    b = a.copy()
+    a[:, 80:] = np.nan
+    b[:, :80] = np.nan
+    assert scene_change_share(a, b) == 1.0
+
+
+def test_comparing_frames_of_two_sizes_names_both():
+    with pytest.raises(ValueError, match=r"\(4, 4\) and \(4, 5\)"):
+        scene_change_share(np.ones((4, 4)), np.ones((4, 5)))

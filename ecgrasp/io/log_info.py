@@ -1,6 +1,7 @@
 """What a scan of an RGB-D log found: :class:`StreamInfo` per stream, :class:`LogInfo` overall.
 
-``LogInfo.to_dict()`` is exactly what ``ecgrasp info --json`` prints.
+``LogInfo.to_dict()`` is exactly what ``ecgrasp info --json`` prints; its ``scenes`` come from
+:func:`log_scenes` (a second pass over the frames' depth), which ``describe()`` leaves out.
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ecgrasp.camera import CameraIntrinsics
+from ecgrasp.fusion import scene_ranges
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,7 @@ class LogInfo:
     topics: dict[str, dict[str, Any]]  # every topic: {"type", "count"}
     metadata: dict[str, dict[str, str]]
     warnings: list[str] = field(default_factory=list)
+    scenes: list[tuple[int, int]] | None = None
 
     @property
     def has_extrinsics(self) -> bool:
@@ -114,4 +117,22 @@ class LogInfo:
             "topics": self.topics,
             "metadata": self.metadata,
             "warnings": list(self.warnings),
+            "scenes": None
+            if self.scenes is None
+            else [{"first_frame": a, "last_frame": b, "frames": b - a + 1} for a, b in self.scenes],
         }
+
+
+def log_scenes(log: Any) -> list[tuple[int, int]]:
+    """The scenes of an open log (:class:`~ecgrasp.io.log_reader.RGBDLog`): frame ranges.
+
+    Reads every frame once (one frame in memory at a time) and compares its depth with the
+    first frame of the current scene on 1/16 of the pixels (:func:`ecgrasp.fusion.scene_ranges`);
+    about 2 ms a 640x480 frame on top of decoding it.
+
+    Returns
+    -------
+    list of (first, last)
+        0-based inclusive frame indices, in log order.
+    """
+    return scene_ranges(fr.depth_m for fr in log.frames())

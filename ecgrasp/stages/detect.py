@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ecgrasp.content_seed import frame_rng
 from ecgrasp.errors import ConfigError
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, DisplayMessage, write_artifact
 from ecgrasp.io.atomic import check_output_path
@@ -212,7 +213,8 @@ def run_detect(
     frames : sequence of int, optional
         0-based frames to process (default: all).
     seed : int
-        RANSAC seed of the table ROI; frame k uses ``seed + k``.
+        RANSAC seed of the table ROI, mixed with a hash of each frame's depth
+        (:func:`ecgrasp.content_seed.frame_rng`).
     num_threads : int, optional
         CPU threads of the backend.
     on_frame : callable, optional
@@ -319,7 +321,7 @@ def detect_frame(
         score_threshold=score_threshold,
         iou_threshold=iou_threshold,
         class_ids=class_ids,
-        rng=seed + fr.index,
+        rng=frame_rng(seed, fr.depth_m),
     )
     total_ms = round((time.perf_counter() - t0) * 1000, 3)
     h, w = fr.color_rgb.shape[:2]
