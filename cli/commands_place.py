@@ -179,8 +179,9 @@ def place(
         typer.Option(
             "--fuse",
             min=1,
-            help="Fuse the first K valid frames (median depth) [5]. A log with fewer fuses "
-            "those it has, with a warning when K was asked for (not for the default).",
+            help="Fuse the first K valid frames of the first frame's scene (median depth) [5]. "
+            "A log with fewer fuses those it has, with a warning when K was asked for (not for "
+            "the default); a scene change stops the fusion, with a warning.",
         ),
     ] = None,
     no_detect: Annotated[
@@ -275,7 +276,7 @@ def place(
             json_out=json_out,
         )
         return
-    from ecgrasp.stages.pipeline import TargetMissingError
+    from ecgrasp.stages.pipeline import TargetMissingError, TargetPixelError
 
     try:
         plan, artifacts, written = _place_one(
@@ -291,9 +292,13 @@ def place(
             overwrite=overwrite,
             field_artifact=bool(rerun or rrd or rerun_url),
         )
-    except TargetMissingError as err:
+    except (TargetMissingError, TargetPixelError) as err:
         raise typer.BadParameter(str(err), param_hint="'--target'") from None
-    for w in plan.get("pipeline", {}).get("warnings", []):
+    warnings = plan.get("pipeline", {}).get("warnings", [])
+    snap = plan.get("target_snap")
+    if snap and snap.get("warning") not in warnings:  # planned from an artifact
+        warnings = [*warnings, snap["warning"]]
+    for w in warnings:
         warn(w)
     if json_out:
         emit_json(plan)
@@ -420,6 +425,7 @@ def _place_from_artifact(
         )
     art = read_artifact(path, expect_stage=stage)
     fr = select_frame(art, path, frame)
+    _check_target_pixel(target, fr.arrays.get("labels"))
     artifacts = [art]
     if stage == "segment":
         fr = fit_frame(fr, rect=cfg["fit"].rect)
@@ -446,6 +452,21 @@ def _place_from_artifact(
     plan = result.plan
     plan["input"] = {"path": str(path), "size_bytes": path.stat().st_size}
     return plan, artifacts
+
+
+def _check_target_pixel(target: str | None, labels) -> None:
+    """A ``pixel:U,V`` outside the artifact's label image: TargetPixelError (a usage error),
+    before any planning."""
+    from ecgrasp.place.planner import PixelOutsideImageError, check_pixel_target
+    from ecgrasp.stages.pipeline import TargetPixelError
+
+    if not target or labels is None:
+        return
+    h, w = labels.shape[:2]
+    try:
+        check_pixel_target(target, w, h)
+    except PixelOutsideImageError as err:
+        raise TargetPixelError(str(err)) from None
 
 
 def _batch(

@@ -46,7 +46,7 @@ def segment(
         typer.Option(
             "--workspace",
             help="XMIN,YMIN,XMAX,YMAX in metres: base frame with extrinsics, else table "
-            "frame (default: the table's extent).",
+            "frame (default: the board's extent, the table the objects stand on, less 1 cm).",
         ),
     ] = None,
     cluster_tolerance: Annotated[
@@ -122,9 +122,12 @@ def segment(
     else:
         for f in summary["per_frame"]:
             if f["status"] == "ok":
+                dropped = f.get("detections_dropped")
+                also = "" if not dropped else f", {dropped} detection(s) dropped"
                 say(
-                    f"frame {f['index']}: {f['objects']} objects ({f['detected']} detected, "
-                    f"{f['clustered']} clustered)  {f['timings_ms']['total']:.1f} ms"
+                    f"frame {f['index']}: {f['objects']} objects ({f['detected']} named by "
+                    f"detections, {f['clustered']} clustered{also})  "
+                    f"{f['timings_ms']['total']:.1f} ms"
                 )
             else:
                 say(f"frame {f['index']}: failed: {f['reason']}")

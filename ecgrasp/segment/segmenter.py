@@ -1,5 +1,6 @@
 """One frame's segmentation (BRIEF.md stage 2): table plane, table frame, pass-through filter,
-detected objects from their boxes, untrained objects by clustering what is left.
+the objects by clustering (and its passes), then the detections name the objects they agree
+with (``naming.py``; they never make or merge objects).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
+from ecgrasp.segment.board import Board, workspace_of
 from ecgrasp.segment.cluster import (
     LabelRuns,
     flying_pixels,
@@ -27,13 +29,14 @@ from ecgrasp.segment.cluster import (
 )
 from ecgrasp.segment.coloured import coloured_objects
 from ecgrasp.segment.dark import dark_objects
-from ecgrasp.segment.detected import assign_detections
 from ecgrasp.segment.flat import flat_objects
+from ecgrasp.segment.naming import Naming, NamingParams, name_objects
 from ecgrasp.segment.occlusion import merge_occluded
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
 from ecgrasp.segment.smear import is_smear
 from ecgrasp.segment.stacked import split_stacked
+from ecgrasp.segment.standing import Rejected, not_standing
 from ecgrasp.segment.table_edge import is_table_edge
 from ecgrasp.segment.table_frame import table_frame
 from ecgrasp.segment.touching import split_touching
@@ -44,7 +47,8 @@ class SegmentParams:
     """Options of :func:`segment_frame` (metres, points).
 
     ``workspace_m`` is ``[xmin, ymin, xmax, ymax]`` in the base frame when the frame has
-    extrinsics, else in the table frame; ``None`` = the table's extent.
+    extrinsics, else in the table frame; ``None`` = the board's extent shrunk by
+    ``board_clearance_m`` (the pass-through then tests the table's hull).
     """
 
     height_min_m: float = 0.005
@@ -139,6 +143,26 @@ class SegmentParams:
     # are one (a small object seen past an occluder; ecgrasp/segment/coloured.py); 0
     # disables it
     coloured_min_hue_deg: float = 60.0
+    # detections name the objects found (ecgrasp/segment/naming.py): a box names the object
+    # whose image bounding box it overlaps by this IoU, of which this share of the pixels
+    # lies inside the box (grown by 10 %)
+    name_min_iou: float = 0.5
+    name_min_inside: float = 0.8
+    # the support surface ("board", ecgrasp/segment/board.py) and the rule that an object
+    # stands on it (ecgrasp/segment/standing.py), on the connected clusters before any split:
+    # a cluster whose lowest points (2nd percentile) are more than board_max_foot_m above the
+    # table, its foot neither hidden by anything nearer nor resting on another cluster, is
+    # hanging (an arm, a gripper); one reaching the plane with a lower surface next to its
+    # foot (a depth jump), or its foot more than board_beyond_m outside the board, stands
+    # beyond its edge; a low one (top under board_rim_top_m) lying along the board's
+    # boundary is its rim. False keeps them all (the board still gives the workspace)
+    board_reject: bool = True
+    board_max_foot_m: float = 0.04
+    board_beyond_m: float = 0.03
+    board_rim_top_m: float = 0.03
+    # the default workspace (no ``workspace_m``): the board's largest axis-aligned rectangle
+    # shrunk by this much (the placement's default clearance), so no placement leaves it
+    board_clearance_m: float = 0.01
 
 
 @dataclass
@@ -155,14 +179,15 @@ class SegmentResult:
     T_base_from_table : ndarray, (4, 4) float64 or None
     workspace_table_m : ndarray, (4,) float64
         The workspace rectangle in the table frame (its bounding box when given in the base
-        frame).
+        frame); by default the board's extent shrunk by ``board_clearance_m``.
     labels : ndarray, (H, W) int32
         Instance label image: 0 = table/background, k = object id.
     ids, sources, object_labels, scores, point_counts : ndarrays, (N,)
         Per-object records: int32 id (1..N), "detected"/"clustered", class label or
         "unknown", float32 score (NaN for clustered), int32 pixel count.
     detection_index : ndarray, (N,) int32
-        Row of the detection each object came from (-1 for clustered objects).
+        Row of the detection that names each object (-1 for clustered objects). An object
+        named by a detection has source "detected", the detection's label and score.
     points_table_m : ndarray, (M, 3) float32
         Every object's points in the table frame, concatenated in id order.
     point_object_id : ndarray, (M,) int32
@@ -178,6 +203,14 @@ class SegmentResult:
         Objects cut by ``height_max_m``: readings above the cap stand over their footprint
         (the object goes on above the cap; its height reads as the cap).
     timings_ms : dict of str to float
+    board : Board or None
+        The support surface (:mod:`ecgrasp.segment.board`); None on a failed frame.
+    rejected : Rejected or None
+        The connected clusters dropped for not standing on the board, with their reasons
+        and points (:mod:`ecgrasp.segment.standing`); None with ``board_reject=False``.
+    naming : Naming or None
+        Per detection: the object id it names or -1, and the reason
+        (:class:`ecgrasp.segment.naming.Naming`); None without boxes or on a failed frame.
     """
 
     status: str
@@ -201,6 +234,9 @@ class SegmentResult:
     height_min_m: float = float("nan")
     clipped_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
     timings_ms: dict[str, float] = field(default_factory=dict)
+    naming: Naming | None = None
+    board: Board | None = None
+    rejected: Rejected | None = None
 
     def points_of(self, object_id: int) -> np.ndarray:
         """(K, 3) float32 table-frame points of one object."""
@@ -424,7 +460,8 @@ def segment_frame(
         Extrinsics (base from camera optical frame).
     boxes_xyxy_px : ndarray, (N, 4) float, optional
         Detection boxes in this image's pixels; with ``box_labels`` (N,) str and
-        ``box_scores`` (N,) float.
+        ``box_scores`` (N,) float. They change no object: each names the object it agrees
+        with, or is dropped with its reason (``SegmentResult.naming``).
     params : SegmentParams, optional
     rng : Generator, int or None
         Seeds the RANSAC.
@@ -500,8 +537,8 @@ def segment_frame(
             return _empty_result(
                 shape, "failed", "the table plane has no extent", timings, plane=fit.plane
             )
-        workspace_table = np.array([*hull.min(axis=0), *hull.max(axis=0)])
-        ws_test = workspace_table
+        ws_test = np.array([*hull.min(axis=0), *hull.max(axis=0)])
+        workspace_table = ws_test
     elif T_bt is not None:
         ws_test = np.asarray(p.workspace_m, dtype=np.float64)
         # the base-frame rectangle is tested on base x, y; recorded as its bounding box in
@@ -539,6 +576,30 @@ def segment_frame(
         min_tolerance_m=p.cluster_tolerance_min_m,
     )
     timings["components"] = _ms(t0)
+    # the board, and the connected clusters that do not stand on it (dropped, with a reason)
+    t0 = time.perf_counter()
+    # the board: the plane's inliers and the clusters standing on the table (standing.py)
+    rejected, board = not_standing(
+        comps,
+        pts_table,
+        pts_cam[..., 2],
+        on_table,
+        min_points=p.min_cluster_points,
+        height_min_m=height_min,
+        max_foot_m=p.board_max_foot_m,
+        beyond_m=p.board_beyond_m,
+        rim_top_m=p.board_rim_top_m,
+        plane_threshold_m=p.plane_threshold_m,
+    )
+    if board is not None and p.workspace_m is None:
+        workspace_table = workspace_of(board, clearance_m=p.board_clearance_m)
+    if not p.board_reject:
+        rejected = None
+    elif len(rejected.reasons):
+        gone = rejected.labels > 0
+        comps = np.where(gone, 0, comps)
+        keep &= ~gone
+    timings["board"] = _ms(t0)
     t0 = time.perf_counter()
     labels = np.zeros(shape, dtype=np.int32)
     ids: list[int] = []
@@ -546,28 +607,8 @@ def segment_frame(
     names: list[str] = []
     scores: list[float] = []
     det_index: list[int] = []
+    # detections make no objects: they name the ones the geometry finds (after the passes)
     next_id = 1
-    if boxes_xyxy_px is not None and len(boxes_xyxy_px):
-        boxes = np.asarray(boxes_xyxy_px, dtype=np.float64).reshape(-1, 4)
-        sc = (
-            np.full(len(boxes), np.nan)
-            if box_scores is None
-            else np.asarray(box_scores, dtype=np.float64)
-        )
-        order = np.argsort(-np.nan_to_num(sc, nan=-np.inf), kind="stable")
-        masks, comps = assign_detections(comps, boxes[order], min_points=p.min_cluster_points)
-        for rank, mask in enumerate(masks):
-            if mask is None:
-                continue
-            row = int(order[rank])
-            labels[mask] = next_id
-            ids.append(next_id)
-            sources.append("detected")
-            names.append(str(box_labels[row]) if box_labels is not None else "unknown")
-            scores.append(float(sc[row]))
-            det_index.append(row)
-            next_id += 1
-    timings["detected"] = _ms(t0)
 
     t0 = time.perf_counter()
     rest, _ = relabel_by_size(
@@ -803,6 +844,34 @@ def segment_frame(
         det_index.append(-1)
     timings["cluster"] = _ms(t0)
 
+    # the detections name the objects they agree with (naming.py); the rest are dropped,
+    # each with its reason
+    t0 = time.perf_counter()
+    naming = None
+    if boxes_xyxy_px is not None:
+        boxes = np.asarray(boxes_xyxy_px, dtype=np.float64).reshape(-1, 4)
+        d = len(boxes)
+        box_names = (
+            np.full(d, "unknown") if box_labels is None else np.asarray(box_labels).astype(str)
+        )
+        box_sc = np.full(d, np.nan) if box_scores is None else np.asarray(box_scores, np.float64)
+        naming = name_objects(
+            labels,
+            n_rest,
+            boxes,
+            box_names,
+            box_sc,
+            xy_table_m=pts_table[..., :2],
+            params=NamingParams(min_iou=p.name_min_iou, min_inside=p.name_min_inside),
+        )
+        for i in np.flatnonzero(naming.object_detection >= 0).tolist():
+            row = int(naming.object_detection[i])
+            sources[i] = "detected"
+            names[i] = str(box_names[row])
+            scores[i] = float(box_sc[row])
+            det_index[i] = row
+        timings["detected"] = _ms(t0)
+
     t0 = time.perf_counter()
     flat_labels = labels.ravel()
     order_pix, _ = pixels_by_label(labels, next_id + n_rest - 1)
@@ -836,4 +905,7 @@ def segment_frame(
         height_min_m=float(height_min),
         clipped_ids=clipped,
         timings_ms=timings,
+        naming=naming,
+        board=board,
+        rejected=rejected,
     )

@@ -7,9 +7,11 @@ plan is identical whether the stages run here in one go or one at a time from ar
 
 Frames: a log of a static scene has many noisy frames. ``frame`` picks one; otherwise the first
 ``fuse`` frames with valid depth are fused (per-pixel median, :mod:`ecgrasp.fusion`) before
-segmentation; detection runs on the colour image of the first of them. A log with fewer valid
-frames fuses those it has; when the number was asked for (``--fuse K``, a configuration file),
-the plan's ``pipeline.warnings`` says so (:func:`fuse_warning`).
+segmentation; detection runs on the colour image of the first of them. Only frames of the first
+one's scene are fused (:func:`ecgrasp.fusion.same_scene`): at the first valid frame that shows
+another scene the fusion stops and ``pipeline.warnings`` says so (:func:`scene_warning`). A log
+with fewer valid frames fuses those it has; when the number was asked for (``--fuse K``, a
+configuration file), the plan's ``pipeline.warnings`` says so (:func:`fuse_warning`).
 
 Target: the ``target`` argument (command line), else the configuration's ``pipeline.target``,
 else the log's own metadata (record ``ecgrasp.scene``: ``target`` label and, optionally,
@@ -32,14 +34,19 @@ from ecgrasp.camera import RGBDFrame
 from ecgrasp.config import Config, build_records
 from ecgrasp.detect.labels import label_key, same_label
 from ecgrasp.errors import ConfigError, EcgraspError, LogReadError
-from ecgrasp.fusion import fuse_depth, valid_fraction
+from ecgrasp.fusion import (
+    MIN_VALID_DEPTH_SHARE,
+    SCENE_CHANGE_SHARE,
+    SCENE_TOLERANCE_M,
+    fuse_depth,
+    scene_change_share,
+    valid_fraction,
+)
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, DisplayMessage, write_artifact
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import input_record, tool_version
 from ecgrasp.provenance_digest import MADE_FROM_KEY, made_from
 
-#: A frame is "valid" for fusion when at least this share of its pixels has a depth reading.
-MIN_VALID_DEPTH_SHARE = 0.2
 #: A metadata target position picks the object whose centre is within this distance of it.
 TARGET_POSITION_TOLERANCE_M = 0.05
 #: Artifact file names under ``--save-stages DIR``.
@@ -56,6 +63,25 @@ class TargetMissingError(EcgraspError):
     """No target was given anywhere (command line, configuration, log metadata)."""
 
 
+class TargetPixelError(EcgraspError):
+    """A ``pixel:U,V`` target outside the log's images (a usage error: the CLI exits 2)."""
+
+
+def _check_target_pixel(spec: str | None, info: Any) -> None:
+    """Raise :class:`TargetPixelError` when ``spec`` is a ``pixel:U,V`` outside the log's
+    ``info.width`` x ``info.height`` images (the depth image, which the label image matches)."""
+    from ecgrasp.place.planner import PixelOutsideImageError, check_pixel_target
+
+    if not spec:
+        return
+    try:
+        check_pixel_target(spec, int(info.width), int(info.height))
+    except PixelOutsideImageError as err:
+        raise TargetPixelError(str(err)) from err
+    except ValueError as err:  # malformed: the CLI's option check says so first
+        raise ConfigError(str(err)) from err
+
+
 @dataclass
 class PipelineResult:
     """What :func:`run_pipeline` produced: the plan and, in memory, every stage's artifact."""
@@ -66,23 +92,40 @@ class PipelineResult:
     target_source: str
 
 
-def select_frames(log: Any, *, frame: int | None, fuse: int) -> tuple[RGBDFrame, list[int]]:
+def select_frames(
+    log: Any, *, frame: int | None, fuse: int
+) -> tuple[RGBDFrame, list[int], str | None]:
     """The frame to plan on: frame ``frame``, or the fusion of the first ``fuse`` valid ones.
 
-    Returns the (possibly fused) frame, with the index and timestamp of its first source frame,
-    and the indices of the frames it was made from.
+    Fusion takes the first valid frame (the reference) and the valid frames after it up to the
+    first one of another scene (:func:`ecgrasp.fusion.scene_change_share` above
+    :data:`~ecgrasp.fusion.SCENE_CHANGE_SHARE`). ``frame`` plans on that frame alone.
+
+    Returns
+    -------
+    (RGBDFrame, list of int, str or None)
+        The (possibly fused) frame, with the index and timestamp of its first source frame;
+        the indices of the frames it was made from; the warning when the scene changed before
+        ``fuse`` frames were taken (:func:`scene_warning`), else None.
     """
     if frame is not None:
         for fr in log.frames(indices=[frame]):
-            return fr, [fr.index]
+            return fr, [fr.index], None
         n = log.describe().frame_count
         raise ConfigError(f"--frame {frame}: the log has {n} frames (0-{max(n - 1, 0)})")
     picked: list[RGBDFrame] = []
+    change = None
     for fr in log.frames():
-        if valid_fraction(fr.depth_m) >= MIN_VALID_DEPTH_SHARE:
-            picked.append(fr)
-            if len(picked) >= fuse:
+        if valid_fraction(fr.depth_m) < MIN_VALID_DEPTH_SHARE:
+            continue
+        if picked:
+            share = scene_change_share(picked[0].depth_m, fr.depth_m)
+            if share > SCENE_CHANGE_SHARE:
+                change = scene_warning([f.index for f in picked], fr.index, share)
                 break
+        picked.append(fr)
+        if len(picked) >= fuse:
+            break
     if not picked:
         raise LogReadError(
             f"no frame of {log.path} has depth readings on {MIN_VALID_DEPTH_SHARE:.0%} of its "
@@ -90,10 +133,24 @@ def select_frames(log: Any, *, frame: int | None, fuse: int) -> tuple[RGBDFrame,
         )
     first = picked[0]
     if len(picked) == 1:
-        return first, [first.index]
+        return first, [first.index], change
     fused = fuse_depth([f.depth_m for f in picked])
     extras = {**first.extras, "fused_frames": [f.index for f in picked]}
-    return replace(first, depth_m=fused, extras=extras), [f.index for f in picked]
+    return replace(first, depth_m=fused, extras=extras), [f.index for f in picked], change
+
+
+def scene_warning(used: list[int], changed_at: int, share: float) -> str:
+    """The warning when the scene changes at frame ``changed_at`` after the frames ``used``."""
+    if len(used) == 1:
+        took = f"planned on frame {used[0]} alone"
+    else:
+        took = f"fused frames {', '.join(str(k) for k in used)} only"
+    return (
+        f"the scene changes at frame {changed_at}: {share:.0%} of the depth readings it shares "
+        f"with frame {used[0]} differ by more than {SCENE_TOLERANCE_M * 100:g} cm "
+        f"(one scene: at most {SCENE_CHANGE_SHARE:.0%}); {took}; `ecgrasp info LOG` lists "
+        "the log's scenes and --frame N plans on frame N"
+    )
 
 
 def fuse_warning(requested: int, used: int, *, source: str) -> str | None:
@@ -257,10 +314,14 @@ def run_pipeline(
         info_topic=reader.info_topic,
         extrinsics_path=reader.extrinsics,
     ) as log:
-        fr, used = select_frames(log, frame=frame, fuse=pipe.fuse)
+        # a pixel target outside the image is a usage error, known before any frame is read
+        _check_target_pixel(target or pipe.target, log.describe())
+        fr, used, scene_change = select_frames(log, frame=frame, fuse=pipe.fuse)
         metadata = dict(log.metadata)
         warnings = list(log.warnings)
-    if frame is None and (
+    if scene_change is not None:
+        warnings.append(scene_change)
+    elif frame is None and (
         w := fuse_warning(pipe.fuse, len(used), source=config.source("pipeline", "fuse"))
     ):
         warnings.append(w)
@@ -383,6 +444,8 @@ def run_pipeline(
     )
     timings["place"] = (time.perf_counter() - t0) * 1000
     plan = result.plan
+    if plan.get("target_snap"):  # a pixel target beside an object: said on stderr too
+        warnings.append(plan["target_snap"]["warning"])
     if result.stages and (field_artifact or stage_dir is not None):
         artifacts["field"] = _field_artifact(result, obj_record, plan, planner, provenance_base)
         if stage_dir is not None:

@@ -8,6 +8,15 @@ Per frame the artifact holds (see ``docs/perception.md``):
   ``intrinsics``, ``camera_frame_id``, ``source_log``, ``detections``, ``timings_ms``;
 - table ``objects``: ``id`` int32, ``label`` str, ``score`` float32, ``source`` str,
   ``point_count`` int32, ``detection_index`` int32 (-1 = clustered);
+- meta ``board_outline_table_m`` (K, 2) (the support surface's outline, table frame) and
+  ``board_extent_table_m`` [xmin, ymin, xmax, ymax] (its largest axis-aligned rectangle); table
+  ``rejected`` (clusters that do not stand on the board): ``id`` int32, ``reason`` str,
+  ``low_m``/``top_m`` float32, ``point_count`` int32; table ``rejected_points``:
+  ``rejected_id`` int32, ``point_table_m`` (R, 3) float32;
+- table ``detections`` (with detections): one row per detection, in the detections frame's
+  order: ``detection_index`` int32, ``box_xyxy_px`` (D, 4) float32 (depth-image pixels),
+  ``label`` str, ``score`` float32, ``object_id`` int32 (the object it names, -1 = dropped),
+  ``reason`` str, ``iou`` float32, ``size_m`` float32 (see ``ecgrasp/segment/naming.py``);
 - arrays ``labels`` (H, W) int32, ``points_table_m`` (M, 3) float32 (every object's points in
   the table frame, in id order) and ``point_object_id`` (M,) int32.
 """
@@ -23,10 +32,12 @@ from typing import Any
 
 import numpy as np
 
+from ecgrasp.content_seed import frame_rng
 from ecgrasp.errors import ArtifactError, ConfigError
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_artifact
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import input_record, tool_version
+from ecgrasp.segment.naming import unmatched
 from ecgrasp.segment.segmenter import SegmentParams, SegmentResult, segment_frame
 from ecgrasp.stages.frame_selection import frames_in, wanted_frames
 
@@ -102,6 +113,8 @@ def result_to_frame(
         "source_log": source_log,
         "detections": n_detections,
         "timings_ms": dict(res.timings_ms),
+        "board_outline_table_m": None if res.board is None else _list(res.board.outline_m),
+        "board_extent_table_m": None if res.board is None else _list(res.board.extent_m),
     }
     table = {
         "id": res.ids.astype(np.int32),
@@ -116,8 +129,36 @@ def result_to_frame(
         "points_table_m": res.points_table_m.astype(np.float32),
         "point_object_id": res.point_object_id.astype(np.int32),
     }
+    tables = {"objects": table}
+    rej = res.rejected
+    if rej is not None:
+        tables["rejected"] = {
+            "id": np.arange(1, len(rej.reasons) + 1, dtype=np.int32),
+            "reason": np.asarray(rej.reasons).astype(str),
+            "low_m": np.asarray(rej.low_m, dtype=np.float32),
+            "top_m": np.asarray(rej.top_m, dtype=np.float32),
+            "point_count": np.bincount(rej.point_id, minlength=len(rej.reasons) + 1)[1:].astype(
+                np.int32
+            ),
+        }
+        tables["rejected_points"] = {
+            "rejected_id": rej.point_id.astype(np.int32),
+            "point_table_m": rej.points_table_m.astype(np.float32).reshape(-1, 3),
+        }
+    if res.naming is not None:
+        nm = res.naming
+        tables["detections"] = {
+            "detection_index": np.arange(len(nm.detection_object_id), dtype=np.int32),
+            "box_xyxy_px": nm.boxes_xyxy_px.astype(np.float32).reshape(-1, 4),
+            "label": nm.labels.astype(str),
+            "score": nm.scores.astype(np.float32),
+            "object_id": nm.detection_object_id.astype(np.int32),
+            "reason": nm.detection_reason.astype(str),
+            "iou": nm.detection_iou.astype(np.float32),
+            "size_m": nm.detection_size_m.astype(np.float32),
+        }
     return ArtifactFrame(
-        index=index, log_time_ns=log_time_ns, meta=meta, tables={"objects": table}, arrays=arrays
+        index=index, log_time_ns=log_time_ns, meta=meta, tables=tables, arrays=arrays
     )
 
 
@@ -173,7 +214,9 @@ def run_segment(
         0-based frame indices to process (default: all).
     params : SegmentParams, optional
     seed : int
-        RANSAC seed; frame k uses ``seed + k`` so that any subset gives the same result.
+        RANSAC seed, mixed with a hash of each frame's depth
+        (:func:`ecgrasp.content_seed.frame_rng`): one frame gives one result wherever it is in
+        the log.
 
     Returns
     -------
@@ -289,10 +332,13 @@ def segment_log_frame(
         box_labels=labels,
         box_scores=scores,
         params=params,
-        rng=seed + fr.index,
+        rng=frame_rng(seed, fr.depth_m),
         rgb=rgb,
     )
     res.timings_ms["stage_total"] = round((time.perf_counter() - t0) * 1000, 3)
+    if boxes is not None and res.naming is None:
+        # a failed frame has no objects to name: every detection is dropped, with why
+        res.naming = unmatched(boxes, labels, scores, reason=f"frame failed: {res.reason}")
     record = result_to_frame(
         res,
         index=fr.index,
@@ -310,6 +356,9 @@ def segment_log_frame(
         "objects": len(res.ids),
         "detected": int(np.sum(res.sources == "detected")),
         "clustered": int(np.sum(res.sources == "clustered")),
+        "detections_dropped": (
+            None if res.naming is None else int(np.sum(res.naming.detection_object_id < 0))
+        ),
         "clipped_ids": [int(k) for k in res.clipped_ids],
         "timings_ms": dict(res.timings_ms),
     }

@@ -14,6 +14,8 @@ path                               what
 ``world/camera/depth``             ``DepthImage`` (metres), back-projects in the 3-D view
 ``world/camera/detections``        detector ``Boxes2D`` (COCO class ids)
 ``world/camera/segmentation``      instance labels ``SegmentationImage`` (value = object id)
+``world/camera/naming/named``      segment: detections that name an object (``Boxes2D``)
+``world/camera/naming/dropped``    segment: dropped detections, grey, their reason as label
 ``world/table/plane``              the table plane (a flat mesh over the workspace)
 ``world/table/workspace``          the workspace rectangle (line strip)
 ``world/objects/points``           every object's points, class id = object id
@@ -44,6 +46,8 @@ COLOR = "world/camera/color"
 DEPTH = "world/camera/depth"
 DETECTIONS = "world/camera/detections"
 SEGMENTATION = "world/camera/segmentation"
+NAMING_NAMED = "world/camera/naming/named"
+NAMING_DROPPED = "world/camera/naming/dropped"
 TABLE_PLANE = "world/table/plane"
 WORKSPACE = "world/table/workspace"
 OBJECT_POINTS = "world/objects/points"

@@ -198,3 +198,62 @@ def log_object_points(
         pts, ids = pts[keep], ids[keep]
     rec.log(ent.OBJECT_POINTS, rr.Points3D(pts, class_ids=ids, radii=radius_m))
     return len(pts)
+
+
+BOARD_COLOR = (255, 200, 0)
+REJECTED_COLOR = (110, 110, 110)
+BOARD = "world/table/board"
+REJECTED = "world/rejected"
+
+
+def log_board(
+    rec: rr.RecordingStream,
+    *,
+    outline_table_m: np.ndarray | Sequence[Sequence[float]] | None,
+    rejected_points_table_m: np.ndarray | None = None,
+    rejected_point_ids: np.ndarray | None = None,
+    rejected_reasons: Sequence[str] | np.ndarray | None = None,
+    radius_m: float = 0.002,
+) -> None:
+    """Log the board's outline (a closed line strip at z = 0 of the table frame) and the
+    clusters that do not stand on it (their points in a muted grey, one entity per cluster,
+    labelled with the reason it was dropped).
+
+    Parameters
+    ----------
+    outline_table_m : (K, 2) float, optional
+        The board's outline in the table frame (a segment artifact's ``board_outline_table_m``).
+    rejected_points_table_m : (M, 3) float, optional
+        The rejected clusters' points, table frame, metres.
+    rejected_point_ids : (M,) int
+        The rejected cluster (1..N) of each point.
+    rejected_reasons : (N,) str
+        Why each was dropped.
+    """
+    import rerun as rr
+
+    if outline_table_m is not None:
+        o = np.asarray(outline_table_m, dtype=np.float64)
+        if o.ndim == 2 and o.shape[1] == 2 and len(o) >= 3 and np.isfinite(o).all():
+            strip = np.column_stack([np.vstack([o, o[:1]]), np.zeros(len(o) + 1)])
+            rec.log(
+                BOARD,
+                rr.LineStrips3D([strip], colors=[BOARD_COLOR], labels=["board"], radii=0.0015),
+            )
+    if rejected_points_table_m is None or rejected_reasons is None:
+        return
+    pts = np.asarray(rejected_points_table_m, dtype=np.float32).reshape(-1, 3)
+    pid = np.asarray(rejected_point_ids).reshape(-1)
+    for k, reason in enumerate(np.asarray(rejected_reasons).astype(str).tolist(), start=1):
+        mine = pts[pid == k]
+        if len(mine) > MAX_POINTS // 10:
+            mine = mine[np.linspace(0, len(mine) - 1, MAX_POINTS // 10).astype(np.int64)]
+        rec.log(
+            f"{REJECTED}/{k}",
+            rr.Points3D(mine, colors=[REJECTED_COLOR], radii=radius_m),
+        )
+        centre = mine.mean(axis=0) if len(mine) else np.zeros(3, np.float32)
+        rec.log(
+            f"{REJECTED}/{k}/reason",
+            rr.Points3D([centre], colors=[REJECTED_COLOR], labels=[reason], radii=0.004),
+        )

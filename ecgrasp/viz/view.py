@@ -326,6 +326,7 @@ def _log_objects_frame(
 ) -> None:
     from ecgrasp.viz.log_objects import log_objects
     from ecgrasp.viz.log_segment import (
+        log_board,
         log_instance_labels,
         log_object_classes,
         log_object_points,
@@ -343,9 +344,23 @@ def _log_objects_frame(
             workspace_table_m=fr.meta.get("workspace_table_m"),
             hull_table_m=fr.meta.get("table_hull_table_m"),
         )
+        rej = fr.tables.get("rejected", {})
+        rej_pts = fr.tables.get("rejected_points", {})
+        log_board(
+            rec,
+            outline_table_m=fr.meta.get("board_outline_table_m"),
+            rejected_points_table_m=rej_pts.get("point_table_m"),
+            rejected_point_ids=rej_pts.get("rejected_id"),
+            rejected_reasons=rej.get("reason"),
+        )
     label_image = fr.arrays.get("labels")
     if label_image is not None:
         log_instance_labels(rec, label_image)
+    if stage == "segment" and "detections" in fr.tables:
+        from ecgrasp.viz.log_detections import log_naming
+
+        # which detection names which object, and why the others were dropped
+        log_naming(rec, fr.tables["detections"])
     # Object points: from the artifact when it carries them, else back-projected from the
     # label image and the log's depth.
     pts, pids = _artifact_points(fr, world)

@@ -303,3 +303,69 @@ def test_a_batch_reads_a_configuration_on_stdin_once_for_every_worker(tmp_path):
     assert r2.returncode == 0, r2.stderr
     statuses = [json.loads(line)["status"] for line in r2.stdout.splitlines() if line.strip()]
     assert statuses == ["skipped", "skipped"]
+
+
+def test_a_pixel_outside_the_logs_images_is_a_usage_error_before_any_frame_is_read(
+    tmp_path, depth_log, table_depth, monkeypatch
+):
+    from ecgrasp.stages import pipeline
+    from ecgrasp.stages.pipeline import TargetPixelError
+
+    log = depth_log(tmp_path / "table.mcap", [table_depth] * 2)
+    r = subprocess.run(
+        [
+            ECGRASP,
+            "place",
+            str(log),
+            "--no-detect",
+            "-t",
+            "pixel:512,10",
+            "-o",
+            str(tmp_path / "p"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2
+    assert [x for x in r.stderr.splitlines() if "target pixel" in x] == [
+        "Error: Invalid value for '--target': target pixel (512, 10) is outside the 512x424 "
+        "label image (u in 0..511, v in 0..423)"
+    ]
+    assert not (tmp_path / "p").exists()
+
+    def no_frames(*args, **kwargs):
+        raise AssertionError("frames read before the target pixel was checked")
+
+    monkeypatch.setattr(pipeline, "select_frames", no_frames)
+    with pytest.raises(TargetPixelError, match=r"\(3, 424\) is outside the 512x424"):
+        run_pipeline(log, config=load_config(), detect=False, target="pixel:3,424")
+
+
+def test_a_pixel_beside_an_object_of_the_log_snaps_to_it_and_warns(tmp_path):
+    first = run_pipeline(SAMPLE, config=load_config(), detect=False, target="id:1", frame=0)
+    labels = first.artifacts["fit-ellipses"].frames[0].arrays["labels"]
+    ids = set(first.artifacts["fit-ellipses"].frames[0].tables["objects"]["id"].tolist())
+    # 2 px right of the object's rightmost pixel in its middle row, on nothing, with no other
+    # object pixel as near
+    vs, us = np.nonzero(labels == 1)
+    v = int(np.median(vs))
+    u = int(us[vs == v].max()) + 2
+    near = labels[v - 2 : v + 3, u - 2 : u + 3]
+    assert labels[v, u] == 0 and set(near[near > 0].tolist()) == {1} and 1 in ids
+    out = tmp_path / "p.json"
+    args = ["place", str(SAMPLE), "--no-detect", "--frame", "0", "-t", f"pixel:{u},{v}"]
+    r = subprocess.run(
+        [ECGRASP, *args, "-o", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode in (0, 3), r.stderr
+    plan = json.loads(out.read_text())
+    validate_plan(plan)
+    assert plan["target_id"] == 1
+    snap = plan["target_snap"]
+    nearest = float(np.hypot(us - u, vs - v).min())  # 1.4 or 2 px
+    assert snap["object_id"] == 1 and snap["pixel_px"] == [u, v]
+    assert snap["distance_px"] == pytest.approx(nearest, abs=1e-3) and nearest <= 2.0
+    assert snap["warning"] in plan["pipeline"]["warnings"]
+    assert r.stderr.count(f"warning: target pixel ({u}, {v}) is on no object; took object 1") == 1

@@ -209,12 +209,51 @@ def test_failed_frames_and_missing_frames_are_one_line(tmp_path):
     assert r.stderr.strip() == f"error: {q} has no frame 5 (frames: 0, 1)"
 
 
-def test_pixel_outside_the_label_image_is_one_line(objects):
+def test_pixel_outside_the_label_image_is_a_usage_error_naming_its_size(objects, tmp_path):
+    out = tmp_path / "p.json"
     r = subprocess.run(
-        [ECGRASP, "place", str(objects), "-t", "pixel:900,10"], capture_output=True, text=True
+        [ECGRASP, "place", str(objects), "-t", "pixel:900,10", "-o", str(out)],
+        capture_output=True,
+        text=True,
     )
-    assert r.returncode == 1
-    assert r.stderr.strip() == "error: target pixel (900, 10) is outside the 512x424 label image"
+    assert r.returncode == 2
+    line = (
+        "Invalid value for '--target': target pixel (900, 10) is outside the 512x424 label "
+        "image (u in 0..511, v in 0..423)"
+    )
+    assert [x for x in r.stderr.splitlines() if "target pixel" in x] == [f"Error: {line}"]
+    assert "Traceback" not in r.stderr and not out.exists()
+
+
+def test_a_pixel_beside_an_object_snaps_to_it_and_says_so(objects, tmp_path):
+    # the apple covers columns 250-269 of rows 200-219; (271, 210) is 2 px right of it
+    out = tmp_path / "p.json"
+    r = subprocess.run(
+        [ECGRASP, "place", str(objects), "-t", "pixel:271,210", "-o", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode in (0, 3), r.stderr
+    plan = json.loads(out.read_text())
+    validate_plan(plan)
+    assert plan["target_id"] == 1
+    snap = plan["target_snap"]
+    assert snap["pixel_px"] == [271, 210] and snap["snapped_px"] == [269, 210]
+    assert snap["distance_px"] == 2.0 and snap["radius_px"] == 8.0 and snap["object_id"] == 1
+    assert r.stderr.count("warning: target pixel (271, 210) is on no object; took object 1") == 1
+    assert "2.0 px away (snap radius 8 px)" in r.stderr
+    # further than the radius: not found, no snap
+    r = subprocess.run(
+        [ECGRASP, "place", str(objects), "-t", "pixel:278,210", "-o", str(out), "--overwrite"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 3
+    plan = json.loads(out.read_text())
+    assert plan["status"] == "target_not_found" and "target_snap" not in plan
+    assert plan["reason"] == (
+        "pixel (278, 210) is on no object (table or background); no object pixel within 8 px"
+    )
 
 
 def test_place_never_imports_torch(objects):

@@ -9,11 +9,14 @@ from ecgrasp.place.constraints import PlacementConstraints, check_placement
 from ecgrasp.place.objects_table import objects_table_from_scene
 from ecgrasp.place.plan import validate_plan
 from ecgrasp.place.planner import (
+    PixelOutsideImageError,
     PlannerParams,
     _tie_pick,
+    check_pixel_target,
     plan_placements,
     run_planner,
     scene_from_table,
+    snap_pixel,
 )
 from ecgrasp.simulate import footprint_distance, footprint_inside, named_layout
 
@@ -181,8 +184,11 @@ def test_no_interference_is_just_the_grasp():
     [
         ("banana", "no object is labelled 'banana' (labels: apple, cup)"),
         ("id:7", "no object has id 7 (ids: 1, 2)"),
-        ("pixel:1,1", "pixel (1, 1) is on no object (table or background)"),
-        ("pixel:5,6", "pixel (5, 6) has label 9, which no object has"),
+        (
+            "pixel:1,1",
+            "pixel (1, 1) is on no object (table or background); no object pixel within 8 px",
+        ),
+        ("pixel:5,6", "pixel (5, 6) has label 9, which no object has; no object pixel within 8 px"),
     ],
 )
 def test_target_not_found(target, reason):
@@ -215,7 +221,10 @@ def test_target_by_label_takes_the_highest_score_and_by_pixel_the_object_under_i
         ("", "target is empty"),
         ("id:x", "expected id:N with an integer N"),
         ("pixel:1", "expected pixel:U,V with two numbers"),
-        ("pixel:20,1", "target pixel (20, 1) is outside the 10x10 label image"),
+        (
+            "pixel:20,1",
+            "target pixel (20, 1) is outside the 10x10 label image (u in 0..9, v in 0..9)",
+        ),
     ],
 )
 def test_malformed_targets_raise(target, message):
@@ -224,6 +233,71 @@ def test_malformed_targets_raise(target, message):
         plan_placements(
             tab, target=target, workspace_table_m=WS, labels_image=np.zeros((10, 10), np.int32)
         )
+
+
+def _mug_labels():
+    """A 40x40 label image: a mug body (id 1) with a one-pixel-wide handle, a cup (id 2)."""
+    labels = np.zeros((40, 40), np.int32)
+    labels[10:20, 5:15] = 1  # body
+    labels[12:18, 17] = 1  # thin handle, column 17 (column 16 is the gap inside it)
+    labels[10:20, 28:36] = 2
+    return labels
+
+
+def test_a_pixel_two_off_a_thin_handle_snaps_to_the_mug():
+    tab = table(
+        [(1, "mug", 0.0, 0.0, 0.0, 0.07, 0.07, 0.07), (2, "cup", 0.3, 0.0, 0.0, 0.08, 0.08, 0.1)]
+    )
+    plan = _plan(tab, target="pixel:19,14", labels_image=_mug_labels())
+    assert plan["target_id"] == 1 and plan["status"] != "target_not_found"
+    assert plan["target_snap"] == {
+        "pixel_px": [19, 14],
+        "snapped_px": [17, 14],
+        "distance_px": 2.0,
+        "radius_px": 8.0,
+        "object_id": 1,
+        "warning": "target pixel (19, 14) is on no object; took object 1, whose nearest pixel "
+        "(17, 14) is 2.0 px away (snap radius 8 px)",
+    }
+    # on the object itself: no snap recorded
+    assert "target_snap" not in _plan(tab, target="pixel:17,14", labels_image=_mug_labels())
+
+
+def test_a_snap_takes_the_nearest_object_within_the_radius_and_no_further():
+    tab = table(
+        [(1, "mug", 0.0, 0.0, 0.0, 0.07, 0.07, 0.07), (2, "cup", 0.3, 0.0, 0.0, 0.08, 0.08, 0.1)]
+    )
+    labels = _mug_labels()
+    # (24, 15): 7 px from the handle, 4 px from the cup
+    plan = _plan(tab, target="pixel:24,15", labels_image=labels)
+    assert plan["target_id"] == 2 and plan["target_snap"]["distance_px"] == 4.0
+    # (22, 30): every object pixel is more than 8 px away (the handle's end (17, 17): 13.9 px)
+    plan = _plan(tab, target="pixel:22,30", labels_image=labels)
+    assert plan["status"] == "target_not_found" and "target_snap" not in plan
+    # a diagonal: (20, 22) is 5.8 px from the handle's end (17, 17), 6.7 px from the body's
+    # corner (14, 19), 8.5 px from the cup's (28, 19)
+    snap = snap_pixel(labels, 20, 22, [1, 2])
+    assert snap.object_id == 1 and snap.snapped_px == (17, 17)
+    assert snap.distance_px == pytest.approx(np.hypot(3, 5))
+
+
+def test_a_snap_skips_labels_no_object_has_and_stops_at_the_image_border():
+    labels = np.zeros((10, 10), np.int32)
+    labels[0:3, 0:3] = 9  # a label the fit dropped (too few points)
+    labels[0, 6] = 1
+    assert snap_pixel(labels, 1, 1, [1]).snapped_px == (6, 0)
+    assert snap_pixel(labels, 1, 1, [2]) is None
+    assert snap_pixel(labels, 9, 9, [1], radius_px=8.0) is None  # (6, 0) is 9.5 px away
+
+
+def test_check_pixel_target_names_the_image_size_and_ignores_other_targets():
+    with pytest.raises(PixelOutsideImageError, match=r"outside the 640x480 label image"):
+        check_pixel_target("pixel:640,0", 640, 480)
+    with pytest.raises(PixelOutsideImageError, match=r"\(-1, 5\)"):
+        check_pixel_target(" pixel:-1,5", 640, 480)
+    check_pixel_target("pixel:639.4,479.4", 640, 480)  # rounds to (639, 479): inside
+    check_pixel_target("apple", 1, 1)
+    check_pixel_target("id:3", 1, 1)
 
 
 def test_pixel_target_needs_a_label_image():

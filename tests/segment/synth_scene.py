@@ -23,6 +23,7 @@ class Thing:
     center_xy: tuple[float, float]
     size: tuple[float, float, float]  # box: length, width, height; cylinder: d, d, height
     yaw: float = 0.0
+    base_z: float = 0.0  # height of its bottom above the table (> 0: hanging over it)
 
 
 def camera_pose(
@@ -46,9 +47,16 @@ def render_depth(
     intrinsics: CameraIntrinsics = KINECT_SD,
     noise_m: float = 0.0,
     table_half_m: float | None = 0.8,
+    floor_z_m: float | None = None,
+    extra_tables_m: tuple[tuple[float, float, float, float], ...] = (),
     rng=None,
 ) -> np.ndarray:
-    """(H, W) float32 depth in metres (NaN = nothing hit)."""
+    """(H, W) float32 depth in metres (NaN = nothing hit).
+
+    ``floor_z_m``: an unbounded floor plane at that height (< 0: the table is a board raised
+    on it), seen beyond the table's ``table_half_m`` square; ``extra_tables_m``: more rectangles
+    ``(xmin, ymin, xmax, ymax)`` of the table plane (another table beside it).
+    """
     rng = np.random.default_rng(rng)
     w, h = intrinsics.width, intrinsics.height
     u, v = np.meshgrid(np.arange(w), np.arange(h))
@@ -64,16 +72,22 @@ def render_depth(
         hit = np.isfinite(t) & (t > 0)
         if table_half_m is not None:
             p = o + t[:, None] * d
-            hit &= (np.abs(p[:, 0]) < table_half_m) & (np.abs(p[:, 1]) < table_half_m)
+            on = (np.abs(p[:, 0]) < table_half_m) & (np.abs(p[:, 1]) < table_half_m)
+            for x0, y0, x1, y1 in extra_tables_m:
+                on |= (p[:, 0] > x0) & (p[:, 0] < x1) & (p[:, 1] > y0) & (p[:, 1] < y1)
+            hit &= on
         t_best = np.where(hit, t, t_best)
+        if floor_z_m is not None:
+            tf_ = (floor_z_m - o[2]) / d[:, 2]
+            t_best = np.where(np.isfinite(tf_) & (tf_ > 0), np.minimum(t_best, tf_), t_best)
         for th in things:
             c, s = np.cos(th.yaw), np.sin(th.yaw)
             Rz = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1.0]])  # table -> object
             oo = Rz @ (o - np.array([*th.center_xy, 0.0]))
             dd = d @ Rz.T
             if th.kind == "box":
-                lo = np.array([-th.size[0] / 2, -th.size[1] / 2, 0.0])
-                hi = np.array([th.size[0] / 2, th.size[1] / 2, th.size[2]])
+                lo = np.array([-th.size[0] / 2, -th.size[1] / 2, th.base_z])
+                hi = np.array([th.size[0] / 2, th.size[1] / 2, th.base_z + th.size[2]])
                 t1 = (lo - oo) / dd
                 t2 = (hi - oo) / dd
                 tn = np.nanmax(np.minimum(t1, t2), axis=1)
@@ -88,8 +102,8 @@ def render_depth(
                 disc = b * b - 4 * a * cc
                 ts = (-b - np.sqrt(disc)) / (2 * a)
                 zs = oo[2] + ts * dd[:, 2]
-                side = (disc >= 0) & (ts > 0) & (zs >= 0) & (zs <= th.size[2])
-                tc = (th.size[2] - oo[2]) / dd[:, 2]
+                side = (disc >= 0) & (ts > 0) & (zs >= th.base_z) & (zs <= th.base_z + th.size[2])
+                tc = (th.base_z + th.size[2] - oo[2]) / dd[:, 2]
                 pc = oo[None, :2] + tc[:, None] * dd[:, :2]
                 cap = (tc > 0) & ((pc**2).sum(axis=1) <= r * r)
                 tt = np.minimum(np.where(side, ts, np.inf), np.where(cap, tc, np.inf))

@@ -129,7 +129,11 @@ def test_detections_give_detected_objects(log, seg, tmp_path):
     seg_path, _ = seg
     labels = read_artifact(seg_path).frames[0].arrays["labels"]
     ys, xs = np.nonzero(labels == 1)
-    box = np.array([[xs.min() - 3, ys.min() - 3, xs.max() + 3, ys.max() + 3]], np.float32)
+    # the box of object 1, and a "laptop" over the whole image (covers every object)
+    h, w = labels.shape
+    box = np.array(
+        [[xs.min() - 3, ys.min() - 3, xs.max() + 3, ys.max() + 3], [0, 0, w, h]], np.float32
+    )
     det = tmp_path / "det.npz"
     frames = [
         ArtifactFrame(
@@ -139,9 +143,9 @@ def test_detections_give_detected_objects(log, seg, tmp_path):
             tables={
                 "detections": {
                     "box_xyxy_px": box,
-                    "label": np.array(["cup"]),
-                    "coco_id": np.array([47], np.int32),
-                    "score": np.array([0.8], np.float32),
+                    "label": np.array(["cup", "laptop"]),
+                    "coco_id": np.array([47, 73], np.int32),
+                    "score": np.array([0.8, 0.6], np.float32),
                 }
             },
         )
@@ -150,13 +154,29 @@ def test_detections_give_detected_objects(log, seg, tmp_path):
     write_artifact(det, Artifact("detect", {"stage": "detect"}, frames))
     out = tmp_path / "seg.mcap"
     r = run("segment", str(log), "--detections", str(det), "-o", str(out), "--json",
-            "--frames", "0", "--min-cluster-points", "20")  # fmt: skip
+            "--frames", "0,2", "--min-cluster-points", "20")  # fmt: skip
     assert r.returncode == 0, r.stderr
     f = json.loads(r.stdout)["per_frame"][0]
-    assert (f["detected"], f["clustered"]) == (1, 2)
-    tab = read_artifact(out).frames[0].tables["objects"]
+    assert (f["detected"], f["clustered"], f["detections_dropped"]) == (1, 2, 1)
+    fr = read_artifact(out).frames[0]
+    tab = fr.tables["objects"]
     assert tab["label"][0] == "cup" and tab["source"][0] == "detected"
     assert tab["score"][0] == pytest.approx(0.8)
+    assert tab["detection_index"].tolist() == [0, -1, -1]
+    # every detection is listed, the dropped one with its reason
+    dets = fr.tables["detections"]
+    assert dets["detection_index"].tolist() == [0, 1]
+    assert dets["object_id"].tolist() == [1, -1]
+    assert dets["label"].tolist() == ["cup", "laptop"]
+    np.testing.assert_allclose(dets["box_xyxy_px"], box)
+    assert dets["reason"][0].startswith("named object 1")
+    assert dets["reason"][1].startswith("covers 3 objects")
+    # a failed frame (frame 2: no valid depth) drops them all, saying why
+    failed = read_artifact(out).frames[1]
+    assert failed.meta["status"] == "failed"
+    dets = failed.tables["detections"]
+    assert dets["object_id"].tolist() == [-1, -1]
+    assert all(why == f"frame failed: {failed.meta['reason']}" for why in dets["reason"])
 
 
 def test_frames_without_detections_are_clustered_with_a_warning(log, tmp_path):

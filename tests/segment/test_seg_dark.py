@@ -138,7 +138,7 @@ def test_a_simulated_black_box_is_found_only_with_the_dark_pass():
     assert (without.labels[with_pass.labels == k] == 0).mean() > 0.95  # a new object ...
     assert (f.instance_mask[with_pass.labels == k] == 8).mean() > 0.95  # ... the box alone
     assert len(with_pass.ids) == len(without.ids) + 1
-    # with a detection of another object (its ids come first) the box is found all the same
+    # with a detection of another object (which only names it) the box is found all the same
     ys, xs = np.nonzero(f.instance_mask == 1)
     det = segment_frame(
         f.depth_m,
@@ -148,7 +148,8 @@ def test_a_simulated_black_box_is_found_only_with_the_dark_pass():
         box_scores=np.array([0.9]),
         **kw,
     )
-    assert det.sources[0] == "detected"
+    assert (det.sources == "detected").sum() == 1
+    assert np.array_equal(det.labels, with_pass.labels)
     kd = np.bincount(det.labels[box & (det.labels > 0)]).argmax()
     assert kd > 0 and (det.labels == kd).sum() == (with_pass.labels == k).sum()
 

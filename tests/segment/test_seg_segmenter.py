@@ -85,13 +85,13 @@ def test_the_table_frame_matches_the_rendered_table():
     np.testing.assert_allclose(res.T_table_from_camera[:3, 3], [0, 0, T_tc[2, 3]], atol=0.002)
 
 
-def test_a_detection_box_gives_a_detected_object_cleaned_of_its_neighbour():
+def test_a_detection_box_names_its_clustered_object_and_changes_no_object():
     depth, T_tc = _scene()
     res0 = segment_frame(depth, KINECT_SD, rng=0)
     # the box of object A, grown so that it also covers part of its neighbours
     idx = _truth_match(res0, T_tc, EIGHT)[2][0]
     ys, xs = np.nonzero(res0.labels == res0.ids[idx])
-    box = np.array([[xs.min() - 8, ys.min() - 8, xs.max() + 8, ys.max() + 8]], float)
+    box = np.array([[xs.min() - 3, ys.min() - 3, xs.max() + 3, ys.max() + 3]], float)
     res = segment_frame(
         depth,
         KINECT_SD,
@@ -101,12 +101,13 @@ def test_a_detection_box_gives_a_detected_object_cleaned_of_its_neighbour():
         rng=0,
     )
     assert len(res.ids) == 8
+    # the objects are the clustering's: same ids, same pixels
+    assert np.array_equal(res.labels, res0.labels)
     det = np.flatnonzero(res.sources == "detected")
-    assert det.tolist() == [0]
-    assert res.object_labels[0] == "cup" and res.scores[0] == pytest.approx(0.9)
-    assert res.detection_index.tolist()[0] == 0 and (res.detection_index[1:] == -1).all()
-    # the detected object's pixels are exactly the clustered object's pixels
-    assert np.array_equal(res.labels == 1, res0.labels == res0.ids[idx])
+    assert det.tolist() == [idx]
+    assert res.object_labels[idx] == "cup" and res.scores[idx] == pytest.approx(0.9)
+    assert res.detection_index[idx] == 0 and (np.delete(res.detection_index, idx) == -1).all()
+    assert res.naming.detection_object_id.tolist() == [int(res0.ids[idx])]
 
 
 def test_a_detection_box_over_nothing_gives_no_object():
@@ -114,6 +115,7 @@ def test_a_detection_box_over_nothing_gives_no_object():
     box = np.array([[0, 0, 10, 10]], float)  # image corner: table or nothing
     res = segment_frame(depth, KINECT_SD, boxes_xyxy_px=box, box_labels=np.array(["cup"]), rng=0)
     assert (res.sources == "clustered").all() and len(res.ids) == 8
+    assert res.naming.detection_reason.tolist() == ["no object under it"]
 
 
 def test_no_valid_depth_is_a_failed_frame():

@@ -53,9 +53,14 @@ STRIPS = [(1, (37, 2, 111, 16)), (2, (392, 8, 519, 25)), (7, (434, 67, 613, 108)
 @pytest.mark.parametrize("frame, box", STRIPS)
 def test_the_strips_along_the_uois_tables_far_edges_are_dropped(frame, box):
     d, K, rgb = uois(frame, rgb=True)
-    a = segment_frame(d, K, rng=0, rgb=rgb)
-    b = segment_frame(d, K, rng=0, rgb=rgb, params=SegmentParams(drop_table_edges=False))
+    # the rule alone (the board's rim rule drops some of these strips too: standing.py)
+    alone = SegmentParams(board_reject=False)
+    a = segment_frame(d, K, rng=0, rgb=rgb, params=alone)
+    b = segment_frame(
+        d, K, rng=0, rgb=rgb, params=SegmentParams(drop_table_edges=False, board_reject=False)
+    )
     assert len(a.ids) == len(b.ids) - 1
+    assert len(segment_frame(d, K, rng=0, rgb=rgb).ids) == len(a.ids)  # both rules on
     x0, y0, x1, y1 = box
     inside = b.labels[y0 : y1 + 1, x0 : x1 + 1]
     k = np.bincount(inside[inside > 0]).argmax()

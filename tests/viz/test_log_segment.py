@@ -8,7 +8,11 @@ import viz_scene as sc
 
 from ecgrasp.viz import entities as ent
 from ecgrasp.viz.log_segment import (
+    BOARD,
     MAX_POINTS,
+    REJECTED,
+    REJECTED_COLOR,
+    log_board,
     log_instance_labels,
     log_object_classes,
     log_object_points,
@@ -100,3 +104,31 @@ def test_table_plane_from_the_workspace_when_no_hull(recorded):
     r = recorded(_at0(lambda rec: log_table(rec, workspace_table_m=ws, margin_m=0.05)))
     verts = np.asarray(r.at_frame(ent.TABLE_PLANE, "Mesh3D:vertex_positions", 0))
     assert verts[:, 0].min() == pytest.approx(-0.35) and verts[:, 1].max() == pytest.approx(0.30)
+
+
+def test_the_board_outline_and_the_rejected_clusters_with_their_reasons(recorded):
+    outline = np.array([[0.0, 0.0], [0.5, 0.0], [0.5, 0.4], [0.0, 0.4]])
+    pts = np.array([[0.1, 0.1, 0.12], [0.1, 0.12, 0.13], [0.6, 0.0, 0.05]], np.float32)
+    ids = np.array([1, 1, 2])
+    reasons = ["hanging: lowest point 12.0 cm above the table", "beyond the board's edge"]
+
+    def fn(rec):
+        log_board(
+            rec,
+            outline_table_m=outline,
+            rejected_points_table_m=pts,
+            rejected_point_ids=ids,
+            rejected_reasons=reasons,
+        )
+
+    r = recorded(_at0(fn))
+    (strip,) = r.at_frame(BOARD, "LineStrips3D:strips", 0)
+    # closed, at z = 0 of the table frame
+    np.testing.assert_allclose(np.asarray(strip)[:, :2], np.vstack([outline, outline[:1]]))
+    np.testing.assert_allclose(np.asarray(strip)[:, 2], 0.0)
+    got = np.asarray(r.at_frame(f"{REJECTED}/1", "Points3D:positions", 0))
+    np.testing.assert_allclose(got, pts[:2])
+    assert r.at_frame(f"{REJECTED}/2/reason", "Points3D:labels", 0) == [reasons[1]]
+    (col,) = r.at_frame(f"{REJECTED}/1", "Points3D:colors", 0)
+    rgba = int(col)
+    assert ((rgba >> 24) & 255, (rgba >> 16) & 255, (rgba >> 8) & 255) == REJECTED_COLOR

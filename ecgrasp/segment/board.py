@@ -1,0 +1,206 @@
+"""The support surface ("the board"): the part of the table plane that the objects stand on.
+
+The fitted plane reaches wherever the scene happens to be coplanar with the table (a floor seen
+past it, another table, a strip of the far edge); its hull is not the table. The board is the
+densely observed, connected part of the plane's inliers: the inliers binned on a ``cell_m`` grid
+of the table frame, cells holding at least one (subsampled) inlier, opened (stray coplanar
+pixels) and closed (the gaps between sparse far samples and under thin objects) by squares,
+its holes filled (what the objects hide and shadow inside it), and of the pieces the largest.
+Its boundary is where the plane's inliers end: the board's edge, a depth jump off it, or the
+border of the image.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Board:
+    """The support surface on a grid of the table frame.
+
+    Attributes
+    ----------
+    mask : ndarray, (NY, NX) bool
+        Cells of the board; cell ``[j, i]`` covers ``origin_m + ([i, j] + [0, 1)) * cell_m``.
+    origin_m : ndarray, (2,) float64
+        Table-frame (x, y) of the grid's corner, metres.
+    cell_m : float
+    outline_m : ndarray, (K, 2) float64
+        The board's outline (its outer boundary, simplified), counter-clockwise, table frame.
+    extent_m : ndarray, (4,) float64
+        ``[xmin, ymin, xmax, ymax]``: the largest axis-aligned rectangle of board cells (on
+        2 x 2 cells), one cell in from each side.
+    """
+
+    mask: np.ndarray
+    origin_m: np.ndarray
+    cell_m: float
+    outline_m: np.ndarray
+    extent_m: np.ndarray
+
+    def cells_of(self, xy_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rows, cols, inside-grid) of (N, 2) table-frame points."""
+        ij = np.floor((np.asarray(xy_m, dtype=np.float64) - self.origin_m) / self.cell_m)
+        ij = np.nan_to_num(ij, nan=-1.0).astype(np.int64)
+        ny, nx = self.mask.shape
+        ok = (ij[:, 0] >= 0) & (ij[:, 0] < nx) & (ij[:, 1] >= 0) & (ij[:, 1] < ny)
+        return np.where(ok, ij[:, 1], 0), np.where(ok, ij[:, 0], 0), ok
+
+    def distance_outside(self, xy_m: np.ndarray) -> np.ndarray:
+        """(N,) float64: each point's distance to the board, metres (0 on it; cell accuracy)."""
+        r, c, ok = self.cells_of(xy_m)
+        dist = self._dist_out()
+        return np.where(ok, dist[r, c], float(dist.max()) + self.cell_m)
+
+    def distance_inside(self, xy_m: np.ndarray) -> np.ndarray:
+        """(N,) float64: each point's distance to the board's boundary when on it, else 0."""
+        r, c, ok = self.cells_of(xy_m)
+        return np.where(ok, self._dist_in()[r, c], 0.0)
+
+    def _dist_out(self) -> np.ndarray:
+        return _distance(~self.mask, self.cell_m, border=1)
+
+    def _dist_in(self) -> np.ndarray:
+        return _distance(self.mask, self.cell_m, border=0)
+
+
+def _distance(mask: np.ndarray, cell_m: float, *, border: int) -> np.ndarray:
+    """Distance (m) of each True cell to the nearest False cell; the cells around the grid
+    are ``border`` (1: True, as the mask goes on; 0: False)."""
+    import cv2
+
+    m = np.pad(mask.astype(np.uint8), 1, constant_values=border)
+    d = cv2.distanceTransform(m, cv2.DIST_L2, 3)[1:-1, 1:-1]
+    return d.astype(np.float64) * cell_m
+
+
+def largest_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
+    """The largest axis-aligned rectangle of True cells: ``(row0, col0, row1, col1)``,
+    exclusive ends; all zero when the mask is empty. Histogram method, O(rows x cols)."""
+    ny, nx = mask.shape
+    heights = np.zeros(nx, dtype=np.int64)
+    best = (0, 0, 0, 0, 0)  # area, r0, c0, r1, c1
+    for r in range(ny):
+        heights = np.where(mask[r], heights + 1, 0)
+        if not heights.any():
+            continue
+        stack: list[int] = []
+        h = [*heights.tolist(), 0]
+        for c in range(nx + 1):
+            while stack and h[stack[-1]] >= h[c]:
+                top = stack.pop()
+                left = stack[-1] + 1 if stack else 0
+                area = h[top] * (c - left)
+                if area > best[0]:
+                    best = (area, r + 1 - h[top], left, r + 1, c)
+            stack.append(c)
+    return best[1:]
+
+
+def support_surface(
+    points_table: np.ndarray,
+    table_mask: np.ndarray,
+    *,
+    cell_m: float = 0.01,
+    stride: int = 2,
+    open_cells: int = 3,
+    close_m: float = 0.05,
+) -> Board | None:
+    """The board: the connected, densely observed part of the table plane's inliers.
+
+    Parameters
+    ----------
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres (NaN = none).
+    table_mask : ndarray, (H, W) bool
+        Pixels on the table plane.
+    cell_m : float
+        Grid cell (1 cm: a VGA camera at 1.5 m still puts a few inliers in each).
+    stride : int
+        Every ``stride``-th pixel in each direction is binned.
+    open_cells : int
+        Side (cells, odd) of the opening's square: coplanar specks and strips thinner than it
+        go (3 cm: a far floor line, a shelf edge).
+    close_m : float
+        Side of the closing's square, metres (odd in cells): the board stays one piece across
+        gaps and notches narrower than it (sparse far rows, thin objects, shadows at its edge).
+
+    Returns
+    -------
+    Board or None
+        ``None`` when the plane has no inliers.
+    """
+    import cv2
+
+    m = table_mask[::stride, ::stride]
+    # x and y apart (each a contiguous plane of component-major storage)
+    x = points_table[::stride, ::stride, 0][m]
+    y = points_table[::stride, ::stride, 1][m]
+    ok = np.isfinite(x) & np.isfinite(y)
+    if not ok.all():
+        x, y = x[ok], y[ok]
+    if len(x) < 3:
+        return None
+    pad = int(np.ceil(close_m / cell_m)) + 1
+    lo = (
+        np.array([np.floor(float(x.min()) / cell_m) - pad, np.floor(float(y.min()) / cell_m) - pad])
+        * cell_m
+    )
+    ci = ((x - lo[0]) / cell_m).astype(np.int64)
+    cj = ((y - lo[1]) / cell_m).astype(np.int64)
+    nx, ny = int(ci.max()) + pad + 1, int(cj.max()) + pad + 1
+    grid = np.zeros((ny, nx), dtype=np.uint8)
+    grid[cj, ci] = 1
+    # odd squares (centred: an even one shifts the board by a cell); closed first, so that
+    # the sparse far rows are whole before the opening
+    k = max(1, round(close_m / cell_m)) | 1
+    if k > 1:
+        grid = cv2.morphologyEx(grid, cv2.MORPH_CLOSE, np.ones((k, k), np.uint8))
+    if open_cells > 1:
+        o = open_cells | 1
+        grid = cv2.morphologyEx(grid, cv2.MORPH_OPEN, np.ones((o, o), np.uint8))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(grid, connectivity=8)
+    if n < 2:
+        return None
+    big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    piece = (lab == big).astype(np.uint8)
+    contours, _ = cv2.findContours(piece, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    outer = max(contours, key=cv2.contourArea)
+    filled = np.zeros_like(piece)
+    cv2.drawContours(filled, [outer], -1, 1, thickness=cv2.FILLED)
+    mask = filled.astype(bool)
+    # the outline through the cells' centres, simplified to within half a cell
+    poly = cv2.approxPolyDP(outer, 0.5, True).reshape(-1, 2).astype(np.float64)
+    outline = lo + (poly + 0.5) * cell_m
+    area2 = np.sum(
+        outline[:, 0] * np.roll(outline[:, 1], -1) - np.roll(outline[:, 0], -1) * outline[:, 1]
+    )
+    if area2 < 0:
+        outline = outline[::-1].copy()
+    # the rectangle on cells of 2 x 2 (a coarse cell is the board's when all four are; the
+    # Python scan is 4x shorter)
+    ny2, nx2 = mask.shape[0] // 2, mask.shape[1] // 2
+    coarse = mask[: 2 * ny2, : 2 * nx2].reshape(ny2, 2, nx2, 2).all(axis=(1, 3))
+    r0, c0, r1, c1 = (2 * v for v in largest_rectangle(coarse))
+    # a cell on the border is the board's when any inlier falls in it: one cell in from each
+    # side, the rectangle lies on the board (an empty or 2-cell rectangle: its centre)
+    if r1 - r0 > 2 and c1 - c0 > 2:
+        r0, c0, r1, c1 = r0 + 1, c0 + 1, r1 - 1, c1 - 1
+    extent = np.array(
+        [lo[0] + c0 * cell_m, lo[1] + r0 * cell_m, lo[0] + c1 * cell_m, lo[1] + r1 * cell_m]
+    )
+    return Board(mask=mask, origin_m=lo, cell_m=float(cell_m), outline_m=outline, extent_m=extent)
+
+
+def workspace_of(board: Board, *, clearance_m: float) -> np.ndarray:
+    """(4,) float64 ``[xmin, ymin, xmax, ymax]``: the board's extent shrunk by ``clearance_m``
+    on every side (a footprint inside it keeps that clearance to the board's edge)."""
+    x0, y0, x1, y1 = (float(v) for v in board.extent_m)
+    c = float(clearance_m)
+    if x1 - x0 <= 2 * c or y1 - y0 <= 2 * c:
+        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        return np.array([cx, cy, cx, cy])
+    return np.array([x0 + c, y0 + c, x1 - c, y1 - c])

@@ -1,0 +1,282 @@
+"""Which connected clusters stand on the board, and why the others are no objects.
+
+An object stands on the support surface (ecgrasp/segment/board.py): its lowest points lie near
+the table plane, over the board. The rule is applied to the connected clusters of the
+pass-through's points, before any split or merge, so that an object standing on another
+(stacked, one connected cluster until ``split_stacked`` cuts it) counts with the one it stands
+on. Its *foot* is its points within ``foot_band_m`` of its lowest (2nd percentile of its
+heights); the *ring* the valid pixels within ``ring_px`` of the foot's pixels, not its own. A
+cluster that fails the rule is dropped with a reason:
+
+- ``hanging``: its lowest point is more than ``max_foot_m`` above the table, nothing nearer to
+  the camera hides its foot (``occluded_share`` of the ring: a tall object behind a nearer
+  one is kept) and it rests on no standing cluster (none seen in the ring rises to within
+  ``support_gap_m`` of its lowest point: the top face of a box cut off its sides is kept);
+  an arm, a gripper over the board;
+- ``beyond the board's edge: it stands below the board's plane``: it reaches down to the
+  plane, but the ring shows a lower surface (``below_share`` of it below the plane, more than
+  on it): a depth jump, an object on the floor beside a raised board;
+- ``beyond the board's edge``: it reaches down to the plane and its foot lies more than
+  ``beyond_m`` outside the board (the median point): another coplanar table;
+- ``the board's rim``: it stays low (97.5th percentile of its heights under ``rim_top_m``) and
+  lies along the board's boundary (at least ``rim_share`` of its points within ``rim_m`` of it
+  or outside the board).
+
+The board itself is built from the table's readings and the footprints of the clusters that
+reach down to the plane (the table's far part, read 1-6 cm off the fitted plane in the
+``uois`` frames, comes as such clusters or with the objects standing on it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ecgrasp.segment.board import Board, support_surface
+
+
+@dataclass(frozen=True)
+class Rejected:
+    """The clusters that are not objects.
+
+    Attributes
+    ----------
+    labels : ndarray, (H, W) int32
+        0 = not rejected, k = rejected cluster k (1..N).
+    reasons : ndarray, (N,) str
+        Why each was dropped, e.g. ``"hanging: lowest point 9.0 cm above the table"``.
+    low_m, top_m : ndarray, (N,) float64
+        Its lowest (2nd percentile) and highest (97.5th percentile) height above the table.
+    points_table_m : ndarray, (M, 3) float32
+        Their points in the table frame, metres.
+    point_id : ndarray, (M,) int32
+        The rejected cluster (1..N) of each point.
+    """
+
+    labels: np.ndarray
+    reasons: np.ndarray
+    low_m: np.ndarray
+    top_m: np.ndarray
+    points_table_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    point_id: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+
+
+def _around_foot(
+    foot_rows: np.ndarray,
+    foot_cols: np.ndarray,
+    comps: np.ndarray,
+    k: int,
+    depth_m: np.ndarray,
+    z_table: np.ndarray,
+    *,
+    ring_px: int,
+    height_min_m: float,
+    plane_threshold_m: float,
+    support_from_m: float,
+    min_gap_m: float = 0.02,
+) -> tuple[float, float, float, set[int]]:
+    """What the camera sees next to a cluster's foot: of the valid pixels within ``ring_px``
+    of its foot pixels (not its own), the shares (nearer, on, below) that are nearer to the
+    camera than the foot by ``min_gap_m`` and above the table (an occluder), on the table
+    plane (within ``plane_threshold_m``), and below it (a lower surface beyond a depth jump);
+    and the other clusters seen there at least ``support_from_m`` high (what it may rest on)."""
+    import cv2
+
+    h, w = comps.shape
+    r0, r1 = max(int(foot_rows.min()) - ring_px, 0), min(int(foot_rows.max()) + ring_px + 1, h)
+    c0, c1 = max(int(foot_cols.min()) - ring_px, 0), min(int(foot_cols.max()) + ring_px + 1, w)
+    f = np.zeros((r1 - r0, c1 - c0), dtype=np.uint8)
+    f[foot_rows - r0, foot_cols - c0] = 1
+    k2 = 2 * ring_px + 1
+    ring = cv2.dilate(f, np.ones((k2, k2), np.uint8)).astype(bool)
+    ring &= comps[r0:r1, c0:c1] != k
+    d = depth_m[r0:r1, c0:c1]
+    zt = z_table[r0:r1, c0:c1]
+    with np.errstate(invalid="ignore"):
+        ring &= np.isfinite(d)
+        n = int(ring.sum())
+        if n == 0:
+            return 0.0, 0.0, 0.0, set()
+        d_foot = float(np.median(depth_m[foot_rows, foot_cols]))
+        nearer = int((ring & (d < d_foot - min_gap_m) & (zt > height_min_m)).sum())
+        on = int((ring & (np.abs(zt) <= plane_threshold_m)).sum())
+        below = int((ring & (zt < -plane_threshold_m)).sum())
+        under = np.unique(comps[r0:r1, c0:c1][ring & (zt >= support_from_m)])
+    return nearer / n, on / n, below / n, set(under.tolist()) - {0, k}
+
+
+def not_standing(
+    comps: np.ndarray,
+    pts_table: np.ndarray,
+    depth_m: np.ndarray,
+    surface: np.ndarray,
+    *,
+    min_points: int,
+    height_min_m: float,
+    max_foot_m: float = 0.04,
+    foot_band_m: float = 0.01,
+    beyond_m: float = 0.03,
+    rim_m: float = 0.02,
+    rim_top_m: float = 0.03,
+    rim_share: float = 0.8,
+    occluded_share: float = 0.2,
+    below_share: float = 0.3,
+    support_gap_m: float = 0.02,
+    plane_threshold_m: float = 0.01,
+    ring_px: int = 4,
+) -> tuple[Rejected, Board | None]:
+    """The board, and the connected clusters of ``comps`` (at least ``min_points`` pixels)
+    that do not stand on it (see the module docstring).
+
+    The board (:func:`ecgrasp.segment.board.support_surface`) is built from ``surface`` and
+    the pixels of the clusters whose lowest points lie within ``max_foot_m`` of the plane (what
+    stands on the table hides it; the table's far part, read 1-6 cm off the fitted plane in
+    the ``uois`` frames, comes as such clusters): a cluster that stands on the table out of
+    the board's one piece stands beyond its edge.
+
+    Parameters
+    ----------
+    comps : ndarray, (H, W) int
+        Connected clusters, 0 = none.
+    pts_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    depth_m : ndarray, (H, W) float
+        Camera-frame depth, metres (NaN = none).
+    surface : ndarray, (H, W) bool
+        The readings of the table itself (near its plane).
+    min_points : int
+        Smaller clusters are left alone (the size filter drops them).
+    height_min_m : float
+        The pass-through's height threshold (what counts as above the table).
+
+    Returns
+    -------
+    Rejected
+    Board or None
+        None when there is no surface at all.
+    """
+    shape = comps.shape
+    out = np.zeros(shape, dtype=np.int32)
+    none = Rejected(out, np.zeros(0, dtype="<U1"), np.zeros(0), np.zeros(0))
+    sel = comps > 0
+    if not sel.any():
+        return none, support_surface(pts_table, surface)
+    n = int(comps.max())
+    counts = np.bincount(comps.ravel(), minlength=n + 1)
+    counts[0] = 0
+    counts[counts < max(min_points, 1)] = 0
+    big_lut = counts > 0
+    if not big_lut.any():
+        return none, support_surface(pts_table, surface)
+    # the big clusters' pixels only, found from the flat indices of all cluster pixels
+    flat = np.flatnonzero(sel.ravel())
+    flat = flat[big_lut[comps.ravel().take(flat)]]
+    r = comps.ravel().take(flat)
+    z = pts_table[..., 2].ravel().take(flat).astype(np.float64)
+    # grouped by cluster (a stable sort of 16-bit labels is a radix sort)
+    order = np.argsort(r.astype(np.uint16) if n < 65536 else r, kind="stable")
+    starts = np.concatenate([[0], np.cumsum(counts)])[:-1]
+    big = np.flatnonzero(counts >= max(min_points, 1))
+    big = big[big > 0]
+    if len(big) == 0:
+        return none, support_surface(pts_table, surface)
+    # each cluster's 2nd and 97.5th height percentiles (by rank)
+    low = np.empty(len(big))
+    top = np.empty(len(big))
+    for i, k in enumerate(big.tolist()):
+        zk = z[order[starts[k] : starts[k] + counts[k]]]
+        ranks = [int(0.02 * (counts[k] - 1)), int(0.975 * (counts[k] - 1))]
+        low[i], top[i] = np.partition(zk, ranks)[ranks]
+    rows_all, cols_all = np.divmod(flat, shape[1])
+    by_label = order  # indices into the selected pixels, grouped by label
+    z_table = pts_table[..., 2]
+    reason_of: dict[int, str] = {}
+    feet: dict[int, np.ndarray] = {}
+    # the small clusters (pieces the size filter or the merges handle later) count as standing
+    standing = counts == 0
+    standing[0] = False
+    resting: dict[int, set[int]] = {}
+    for k, lo in zip(big.tolist(), low.tolist(), strict=True):
+        idx = by_label[starts[k] : starts[k] + counts[k]]
+        foot_idx = idx[z[idx] <= lo + foot_band_m]
+        feet[k] = foot_idx
+        nearer, on, below, under = _around_foot(
+            rows_all[foot_idx],
+            cols_all[foot_idx],
+            comps,
+            k,
+            depth_m,
+            z_table,
+            ring_px=ring_px,
+            height_min_m=height_min_m,
+            plane_threshold_m=plane_threshold_m,
+            support_from_m=lo - support_gap_m,
+        )
+        if lo <= max_foot_m:
+            if below >= below_share and below > on and nearer < occluded_share:
+                # next to its foot the camera sees a surface below the board's plane: it
+                # stands on that lower surface, beyond the board's edge (a depth jump)
+                reason_of[k] = "beyond the board's edge: it stands below the board's plane"
+            else:
+                standing[k] = True
+        elif nearer < occluded_share:
+            reason_of[k] = f"hanging: lowest point {100 * lo:.1f} cm above the table"
+            resting[k] = under
+        else:
+            standing[k] = True  # its foot is hidden behind something nearer
+    # a high cluster next to whose foot a standing cluster rises to within support_gap_m of
+    # it rests on that one (stacked, or a top cut off its sides): standing too, in turn
+    changed = True
+    while changed:
+        changed = False
+        for k, under in resting.items():
+            if k in reason_of and any(standing[j] for j in under):
+                del reason_of[k]
+                standing[k] = True
+                changed = True
+    # the board: the table's readings and the footprints of what stands on the table
+    standing[counts == 0] = False  # (the board takes the big ones only)
+    on_board = surface.copy()
+    on_board.ravel()[flat[standing[r]]] = True
+    board = support_surface(pts_table, on_board)
+    if board is None:
+        return none, None
+    xy_all = np.stack(
+        [pts_table[..., 0].ravel().take(flat), pts_table[..., 1].ravel().take(flat)], axis=1
+    ).astype(np.float64)
+    cr, cc, cok = board.cells_of(xy_all)
+    d_out = board._dist_out()
+    dist_out = np.where(cok, d_out[cr, cc], float(d_out.max()) + board.cell_m)
+    dist_in = np.where(cok, board._dist_in()[cr, cc], 0.0)
+    reasons: list[str] = []
+    lows: list[float] = []
+    tops: list[float] = []
+    for k, lo, hi in zip(big.tolist(), low.tolist(), top.tolist(), strict=True):
+        idx = by_label[starts[k] : starts[k] + counts[k]]
+        reason = reason_of.get(k)
+        if (
+            reason is None
+            and lo <= max_foot_m  # (a foot hidden or on another object: where it is unknown)
+            and float(np.median(dist_out[feet[k]])) > beyond_m
+        ):
+            reason = "beyond the board's edge"
+        elif reason is None and hi < rim_top_m and np.mean(dist_in[idx] < rim_m) >= rim_share:
+            reason = "the board's rim"
+        if reason is None:
+            continue
+        reasons.append(reason)
+        lows.append(lo)
+        tops.append(hi)
+        out[rows_all[idx], cols_all[idx]] = len(reasons)
+    gone = out > 0
+    pts = np.stack([pts_table[..., k][gone] for k in range(3)], axis=1).astype(np.float32)
+    rejected = Rejected(
+        out,
+        np.asarray(reasons, dtype=str) if reasons else np.zeros(0, dtype="<U1"),
+        np.asarray(lows, dtype=np.float64),
+        np.asarray(tops, dtype=np.float64),
+        pts.reshape(-1, 3),
+        out[gone].astype(np.int32),
+    )
+    return rejected, board

@@ -1,0 +1,175 @@
+"""The support surface ("board") and the rule that an object stands on it, on rendered scenes:
+a gripper hanging over an object, an object beyond the board's edge (a board raised on a floor;
+a table whose readings end), the default workspace inside the board."""
+
+import functools
+
+import numpy as np
+from synth_scene import (
+    KINECT_SD,
+    Thing,
+    camera_pose,
+    render_depth,
+)
+
+from ecgrasp.segment.board import largest_rectangle, support_surface
+from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.stages.segment import result_to_frame
+from ecgrasp.transforms import apply_transform, invert_transform
+
+OBJECT = Thing("box", (0.0, 0.0), (0.08, 0.06, 0.05))
+# a gripper: a box whose bottom hangs 10 cm above the table, over the object
+GRIPPER = Thing("box", (0.0, 0.0), (0.10, 0.04, 0.06), base_z=0.10)
+BOARD_HALF = 0.35  # the board: a 70 cm square
+# an object on the floor 5 cm below the board, beyond its edge
+ON_FLOOR = Thing("box", (0.0, 0.46), (0.08, 0.08, 0.15), base_z=-0.05)
+
+
+@functools.cache
+def _segment(things, *, table_half=0.8, floor_z=None, extra=(), board_reject=True):
+    T_tc = camera_pose()
+    depth = render_depth(
+        list(things),
+        T_tc,
+        noise_m=0.002,
+        table_half_m=table_half,
+        floor_z_m=floor_z,
+        extra_tables_m=extra,
+        rng=0,
+    )
+    res = segment_frame(depth, KINECT_SD, rng=0, params=SegmentParams(board_reject=board_reject))
+    return res, T_tc
+
+
+def _in_scene(res, T_tc_true, xy_table):
+    """Result table-frame (x, y) -> the renderer's table frame."""
+    T = T_tc_true @ invert_transform(res.T_table_from_camera)
+    xyz = np.column_stack([xy_table, np.zeros(len(xy_table))])
+    return apply_transform(T, xyz)[:, :2]
+
+
+def _footprint_centres(res, T_tc):
+    c = [res.points_of(k)[:, :2].mean(axis=0) for k in res.ids]
+    return _in_scene(res, T_tc, np.array(c).reshape(-1, 2))
+
+
+def test_a_gripper_hanging_over_an_object_is_dropped_as_hanging():
+    res, T_tc = _segment((OBJECT, GRIPPER))
+    assert res.status == "ok"
+    assert len(res.ids) == 1  # the object; the gripper is no object
+    np.testing.assert_allclose(_footprint_centres(res, T_tc)[0], OBJECT.center_xy, atol=0.02)
+    assert res.rejected is not None and len(res.rejected.reasons) == 1
+    reason = str(res.rejected.reasons[0])
+    assert reason.startswith("hanging: lowest point")
+    assert abs(res.rejected.low_m[0] - GRIPPER.base_z) < 0.01
+    # its points are kept for display, in the table frame, about 10-16 cm up
+    z = res.rejected.points_table_m[:, 2]
+    assert len(z) > 100 and z.min() > 0.09 and z.max() < 0.17
+    # without the rule, the object took it in (footprints overlapping: one object, 16 cm tall)
+    old = _segment((OBJECT, GRIPPER), board_reject=False)[0]
+    assert len(old.ids) == 1 and old.points_table_m[:, 2].max() > 0.15
+
+
+def test_an_object_on_the_floor_beyond_a_raised_board_is_dropped():
+    # the board and a second one beside it, raised 5 cm on a floor; between them an object
+    # stands on the floor, reaching 10 cm above the boards (inside the plane's hull)
+    between = Thing("box", (0.45, 0.0), (0.08, 0.08, 0.15), base_z=-0.05)
+    other = ((0.55, -0.35, 0.9, 0.35),)
+    kw = {"table_half": BOARD_HALF, "floor_z": -0.05, "extra": other}
+    res, T_tc = _segment((OBJECT, between), **kw)
+    assert len(res.ids) == 1
+    np.testing.assert_allclose(_footprint_centres(res, T_tc)[0], OBJECT.center_xy, atol=0.02)
+    reasons = [str(r) for r in res.rejected.reasons]
+    assert reasons == ["beyond the board's edge: it stands below the board's plane"]
+    assert len(_segment((OBJECT, between), **kw, board_reject=False)[0].ids) == 2
+    # one on the floor outside the plane's hull is cut by the pass-through, as before
+    res, _ = _segment((OBJECT, ON_FLOOR), table_half=BOARD_HALF, floor_z=-0.05)
+    assert len(res.ids) == 1
+
+
+def test_an_object_past_the_end_of_the_tables_readings_is_dropped():
+    # another, smaller table in the plane, 12 cm past the board's side (the plane's hull
+    # takes it in): an object on it stands beyond the board's edge
+    beyond = Thing("box", (0.6, 0.0), (0.08, 0.08, 0.10))
+    other = ((0.47, -0.35, 0.8, 0.35),)
+    res, T_tc = _segment((OBJECT, beyond), table_half=BOARD_HALF, extra=other)
+    assert len(res.ids) == 1
+    np.testing.assert_allclose(_footprint_centres(res, T_tc)[0], OBJECT.center_xy, atol=0.02)
+    assert [str(r) for r in res.rejected.reasons] == ["beyond the board's edge"]
+
+
+def test_the_board_outline_follows_the_board_and_not_the_floor():
+    res, T_tc = _segment((OBJECT, ON_FLOOR), table_half=BOARD_HALF, floor_z=-0.05)
+    outline = _in_scene(res, T_tc, res.board.outline_m)
+    # the board's visible part: inside the 70 cm square (within two cells)
+    assert np.abs(outline).max() < BOARD_HALF + 0.02
+    # and most of it: the far corners are in view
+    assert outline[:, 1].max() > BOARD_HALF - 0.02
+    assert outline[:, 0].max() > BOARD_HALF - 0.02 and outline[:, 0].min() < -BOARD_HALF + 0.02
+
+
+def test_the_default_workspace_lies_inside_the_board():
+    res, T_tc = _segment((OBJECT,), table_half=BOARD_HALF, floor_z=-0.05)
+    x0, y0, x1, y1 = res.workspace_table_m
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+    got = _in_scene(res, T_tc, corners)
+    # inside the board by the clearance (1 cm), to the cell's accuracy
+    assert np.abs(got).max() <= BOARD_HALF - 0.01 + 0.003
+    # and it is not a sliver: at least half the board's side each way
+    assert x1 - x0 > BOARD_HALF and y1 - y0 > 0.6 * BOARD_HALF
+    # inside the board's cells too
+    r, c, ok = res.board.cells_of(corners * 0.999 + corners.mean(axis=0) * 0.001)
+    assert ok.all() and res.board.mask[r, c].all()
+
+
+def test_a_workspace_given_still_overrides_the_board():
+    T_tc = camera_pose()
+    depth = render_depth([OBJECT], T_tc, table_half_m=BOARD_HALF, floor_z_m=-0.05, rng=0)
+    ws = (-0.5, -0.5, 0.5, 0.5)
+    res = segment_frame(depth, KINECT_SD, rng=0, params=SegmentParams(workspace_m=ws))
+    np.testing.assert_allclose(res.workspace_table_m, ws)
+
+
+def test_objects_on_a_table_with_the_board_rule_are_all_kept():
+    things = (
+        Thing("box", (-0.12, 0.0), (0.10, 0.06, 0.08)),
+        Thing("cylinder", (0.0, 0.02), (0.07, 0.07, 0.12)),
+        Thing("box", (0.12, -0.05), (0.08, 0.06, 0.05), yaw=0.4),
+    )
+    res, _ = _segment(things)
+    assert len(res.ids) == 3 and len(res.rejected.reasons) == 0
+
+
+def test_the_artifact_records_the_board_and_the_rejected_clusters():
+    res, _ = _segment((OBJECT, GRIPPER))
+    fr = result_to_frame(
+        res, index=0, log_time_ns=0, intrinsics={}, camera_frame_id="cam", source_log="x",
+        n_detections=None,
+    )  # fmt: skip
+    outline = np.asarray(fr.meta["board_outline_table_m"])
+    assert outline.ndim == 2 and outline.shape[1] == 2 and len(outline) >= 3
+    assert len(fr.meta["board_extent_table_m"]) == 4
+    rej = fr.tables["rejected"]
+    assert rej["reason"].tolist() == [str(res.rejected.reasons[0])]
+    assert rej["id"].tolist() == [1] and rej["point_count"][0] == len(res.rejected.point_id)
+    pts = fr.tables["rejected_points"]
+    assert pts["point_table_m"].shape == (rej["point_count"][0], 3)
+    assert pts["point_table_m"].dtype == np.float32 and (pts["rejected_id"] == 1).all()
+
+
+def test_largest_rectangle_of_an_l_shape():
+    m = np.zeros((6, 8), bool)
+    m[0:6, 0:3] = True  # 18 cells
+    m[3:6, 0:8] = True  # 24 cells
+    assert largest_rectangle(m) == (3, 0, 6, 8)
+    assert largest_rectangle(np.zeros((3, 3), bool)) == (0, 0, 0, 0)
+
+
+def test_the_board_of_a_plane_cut_by_a_gap_is_the_larger_piece():
+    # two coplanar pieces 20 cm apart: the board is the larger one
+    y, x = np.mgrid[0:60, 0:100].astype(np.float32)
+    xs = np.where(x < 70, x * 0.005, 0.55 + (x - 70) * 0.005)  # 0-0.35 m and 0.55-0.70 m
+    pts = np.stack([xs, y * 0.005, np.zeros_like(xs)], axis=-1)
+    b = support_surface(pts, np.ones(x.shape, bool))
+    assert b.extent_m[2] < 0.36 and b.outline_m[:, 0].max() < 0.37
+    assert b.distance_outside(np.array([[0.6, 0.1]]))[0] > 0.15
