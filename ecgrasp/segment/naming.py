@@ -172,7 +172,8 @@ def name_objects(
     reasons = np.full(d, "", dtype=object)
     ious = np.full(d, np.nan, np.float32)
     sizes = np.full(d, np.nan, np.float32)
-    if d == 0:
+
+    def result() -> Naming:
         return Naming(
             boxes.astype(np.float32),
             names,
@@ -183,6 +184,9 @@ def name_objects(
             ious,
             sizes,
         )
+
+    if d == 0:
+        return result()
     shape = labels.shape
     slices = ndimage.find_objects(labels, max_label=n_objects) if n_objects else []
     totals = np.bincount(labels.ravel(), minlength=n_objects + 1)
@@ -250,16 +254,7 @@ def name_objects(
         obj_det[k - 1] = row
         det_obj[row] = k
         reasons[row] = f"named object {k} (IoU {iou:.2f})"
-    return Naming(
-        boxes.astype(np.float32),
-        names,
-        scores.astype(np.float32),
-        obj_det,
-        det_obj,
-        reasons.astype(str),
-        ious,
-        sizes,
-    )
+    return result()
 
 
 def unmatched(
