@@ -46,7 +46,7 @@ def segment(
         typer.Option(
             "--workspace",
             help="XMIN,YMIN,XMAX,YMAX in metres: base frame with extrinsics, else table "
-            "frame (default: the board's extent, the table the objects stand on, less 1 cm).",
+            "frame (default: the board, the table the objects stand on, less 1 cm: a polygon).",
         ),
     ] = None,
     cluster_tolerance: Annotated[

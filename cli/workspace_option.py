@@ -12,8 +12,8 @@ WorkspaceOpt = Annotated[
         "--workspace",
         metavar="XMIN,YMIN,XMAX,YMAX",
         help="Workspace rectangle (m): for a log, in the base frame when it has extrinsics, else "
-        "in the table frame; for an objects artifact, in its table frame. Default: the board's "
-        "extent (the largest rectangle of the table the objects stand on) shrunk by 1 cm.",
+        "in the table frame; for an objects artifact, in its table frame. Default: the board "
+        "(the part of the table the objects stand on) shrunk by 1 cm, a polygon.",
     ),
 ]
 

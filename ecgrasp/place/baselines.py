@@ -22,6 +22,7 @@ from ecgrasp.field.ellipse import Ellipse
 from ecgrasp.field.potential import build_fields
 from ecgrasp.place.constraints import feasible_mask, feasible_points
 from ecgrasp.place.planner import Proposal, StageContext, _tie_pick, search_field_minimum
+from ecgrasp.place.workspace_polygon import boundary_rho
 
 # rect-apf: repulsion reaches d0 beyond a rectangle; η, k_att as our k_rep, μ (docs/method.md).
 RECT_APF_D0_M = 0.10
@@ -108,6 +109,11 @@ def propose_rsc(ctx: StageContext) -> Proposal | None:
         border = np.minimum.reduce(
             [p[:, 0] - xmin - ex, xmax - ex - p[:, 0], p[:, 1] - ymin - ey, ymax - ey - p[:, 1]]
         )
+        poly = ctx.constraints.polygon()
+        if poly is not None:
+            # the gap to the polygon's boundary, a lower bound: (rho - 1) * b (workspace_polygon)
+            rho = boundary_rho(p, semi_axes_m=g.semi_axes_m, yaw_rad=float(yaw), polygon_m=poly)
+            border = np.minimum(border, (rho - 1.0) * g.b)
         ok[sel] = o
         free[sel] = np.maximum(np.minimum(clr, border), 0.0)
     if not ok.any():

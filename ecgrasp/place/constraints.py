@@ -3,7 +3,9 @@
 A placement of the moved object (its ellipse El_m at centre p and yaw ψ) is *valid* when
 
 1. El_m is clear of every other object's ellipse by at least ``clearance_m``;
-2. El_m lies inside the workspace rectangle [xmin, xmax] × [ymin, ymax];
+2. El_m lies inside the workspace rectangle [xmin, xmax] × [ymin, ymax] and, when the
+   workspace is a polygon (the default: the board shrunk by a clearance), inside that polygon
+   too (exact, :mod:`ecgrasp.place.workspace_polygon`; the rectangle is then its bounding box);
 3. p is at least ``dt_m`` from the target's centre (so the object no longer interferes).
 
 Separation of two ellipses. For convex sets A, B with support functions h_A, h_B (about their
@@ -28,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ecgrasp.field.ellipse import Ellipse
+from ecgrasp.place.workspace_polygon import as_polygon, ellipses_inside, grid_inside
 
 _CHECK_DIRECTIONS = 720
 _MASK_DIRECTIONS = 144
@@ -47,12 +50,38 @@ class PlacementConstraints:
         Dt: minimum distance of the placed centre from the target's centre.
     clearance_m : float
         Minimum gap between the placed footprint and every other footprint.
+    workspace_polygon_table_m : tuple of (x, y) tuples, optional
+        The workspace as a simple polygon (K ≥ 3 vertices, table frame, metres; any sequence
+        or (K, 2) array is accepted and stored as a tuple); the footprint must lie inside it
+        as well as inside ``workspace_table_m`` (then normally its bounding box). None: the
+        rectangle alone.
+    workspace_polygon_slack_m : float
+        Loosens the polygon test so that every centre within this distance of a valid one
+        passes (the search's relaxed mask); 0 for the real constraint.
     """
 
     workspace_table_m: tuple[float, float, float, float]
     target_center_m: tuple[float, float]
     dt_m: float
     clearance_m: float
+    workspace_polygon_table_m: tuple[tuple[float, float], ...] | None = None
+    workspace_polygon_slack_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        poly = self.workspace_polygon_table_m
+        if poly is not None and not isinstance(poly, tuple):
+            P = as_polygon(poly, name="workspace_polygon_table_m")
+            object.__setattr__(
+                self,
+                "workspace_polygon_table_m",
+                tuple((float(x), float(y)) for x, y in P),
+            )
+
+    def polygon(self) -> np.ndarray | None:
+        """The workspace polygon as a (K, 2) float64 array, or None."""
+        if self.workspace_polygon_table_m is None:
+            return None
+        return np.asarray(self.workspace_polygon_table_m, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -130,12 +159,28 @@ def separation_m(e1: Ellipse, e2: Ellipse) -> float:
     return float(separations_m(e1, [e2])[0])
 
 
-def inside_workspace(ellipse: Ellipse, workspace_table_m: Sequence[float]) -> bool:
-    """Whether the ellipse lies inside the (xmin, ymin, xmax, ymax) rectangle (exact)."""
+def inside_workspace(
+    ellipse: Ellipse,
+    workspace_table_m: Sequence[float],
+    polygon_m: np.ndarray | Sequence[Sequence[float]] | None = None,
+) -> bool:
+    """Whether the ellipse lies inside the (xmin, ymin, xmax, ymax) rectangle and, when
+    ``polygon_m`` ((K, 2) table frame, metres) is given, inside that polygon (both exact)."""
     xmin, ymin, xmax, ymax = workspace_table_m
     ex, ey = ellipse.half_extents()
     x, y = ellipse.center_m
-    return bool(xmin + ex <= x <= xmax - ex and ymin + ey <= y <= ymax - ey)
+    if not (xmin + ex <= x <= xmax - ex and ymin + ey <= y <= ymax - ey):
+        return False
+    if polygon_m is None:
+        return True
+    return bool(
+        ellipses_inside(
+            ellipse.center[None, :],
+            semi_axes_m=ellipse.semi_axes_m,
+            yaw_rad=ellipse.yaw_rad,
+            polygon_m=np.asarray(polygon_m, dtype=np.float64),
+        )[0]
+    )
 
 
 def check_placement(
@@ -168,7 +213,7 @@ def check_placement(
             clearance,
             nearest,
         )
-    if not inside_workspace(moved, constraints.workspace_table_m):
+    if not inside_workspace(moved, constraints.workspace_table_m, constraints.polygon()):
         return PlacementCheck(False, "footprint is not inside the workspace", clearance, nearest)
     d = float(np.hypot(*(moved.center - np.asarray(constraints.target_center_m))))
     if d < constraints.dt_m - tolerance_m:
@@ -282,9 +327,27 @@ def feasible_mask(
         prepared = prepare_obstacles(
             semi_axes_m=semi_axes_m, yaw_rad=yaw_rad, others=others, constraints=constraints
         )
-    c = prepared.constraints
     xs = np.asarray(xs, dtype=np.float64)
     ys = np.asarray(ys, dtype=np.float64)
+    mask = _mask_in_rectangle(xs, ys, prepared)
+    poly = prepared.constraints.polygon()
+    if poly is not None and mask.any():
+        # last: only the cells every other constraint leaves are measured against its edges
+        mask = grid_inside(
+            xs,
+            ys,
+            semi_axes_m=prepared.semi_axes_m,
+            yaw_rad=prepared.yaw_rad,
+            polygon_m=poly,
+            slack_m=prepared.constraints.workspace_polygon_slack_m,
+            candidates=mask,
+        )
+    return mask
+
+
+def _mask_in_rectangle(xs: np.ndarray, ys: np.ndarray, prepared: PreparedObstacles) -> np.ndarray:
+    """:func:`feasible_mask` without the workspace polygon."""
+    c = prepared.constraints
     xmin, ymin, xmax, ymax = c.workspace_table_m
     ex, ey = prepared.half_extents_m
     okx = (xs >= xmin + ex) & (xs <= xmax - ex)
@@ -362,6 +425,16 @@ def feasible_points(
     ex, ey = moved.half_extents()
     ok = (p[:, 0] >= xmin + ex) & (p[:, 0] <= xmax - ex)
     ok &= (p[:, 1] >= ymin + ey) & (p[:, 1] <= ymax - ey)
+    poly = constraints.polygon()
+    if poly is not None and ok.any():
+        idx = np.flatnonzero(ok)
+        ok[idx] = ellipses_inside(
+            p[idx],
+            semi_axes_m=semi_axes_m,
+            yaw_rad=yaw_rad,
+            polygon_m=poly,
+            slack_m=constraints.workspace_polygon_slack_m,
+        )
     t = np.asarray(constraints.target_center_m)
     ok &= np.sum((p - t) ** 2, axis=1) >= constraints.dt_m**2
     dirs = _directions(_MASK_DIRECTIONS)

@@ -40,6 +40,7 @@ from ecgrasp.place.constraints import (
     feasible_mask,
     prepare_obstacles,
 )
+from ecgrasp.place.workspace_polygon import as_polygon
 
 METHODS = ("ellipse", "rect-apf", "rsc", "circle")
 PLACE_YAWS = ("keep", "free")
@@ -573,7 +574,12 @@ def _relaxed(c: PlacementConstraints, r: float) -> PlacementConstraints:
     """The constraints loosened by r: every centre within r of a valid one passes."""
     xmin, ymin, xmax, ymax = c.workspace_table_m
     return PlacementConstraints(
-        (xmin - r, ymin - r, xmax + r, ymax + r), c.target_center_m, c.dt_m - r, c.clearance_m - r
+        (xmin - r, ymin - r, xmax + r, ymax + r),
+        c.target_center_m,
+        c.dt_m - r,
+        c.clearance_m - r,
+        c.workspace_polygon_table_m,
+        c.workspace_polygon_slack_m + r,
     )
 
 
@@ -735,6 +741,7 @@ def run_planner(
     *,
     target: str | int,
     workspace_table_m: Sequence[float],
+    workspace_polygon_table_m: np.ndarray | Sequence[Sequence[float]] | None = None,
     params: PlannerParams = PlannerParams(),
     labels_image: np.ndarray | None = None,
     T_base_from_table: np.ndarray | None = None,
@@ -753,6 +760,13 @@ def run_planner(
         raise ValueError(
             f"workspace must be xmin,ymin,xmax,ymax with max > min, got {workspace_table_m}"
         )
+    poly = None
+    if workspace_polygon_table_m is not None:
+        poly = as_polygon(workspace_polygon_table_m, name="workspace polygon")
+    ws_record = {
+        "workspace_table_m": list(ws),
+        "workspace_polygon_table_m": None if poly is None else poly.tolist(),
+    }
     scene = scene_from_table(objects)
     T_bt = None if T_base_from_table is None else np.asarray(T_base_from_table, dtype=np.float64)
     initial = replace(
@@ -782,7 +796,7 @@ def run_planner(
             timings_ms=timings,
             **common,
         )
-        plan["parameters"].update(workspace_table_m=list(ws), target=str(target))
+        plan["parameters"].update(ws_record, target=str(target))
         return PlanResult(plan, [])
     snap_record = None if match.snap is None else match.snap.to_dict()
 
@@ -818,7 +832,7 @@ def run_planner(
         others = [i for i in range(len(scene.ids)) if i != g]
         d_cg = float(np.min(np.hypot(*(xy[others] - xy[g]).T))) if others else 1.0
         constraints = PlacementConstraints(
-            ws, (float(xy[t_row, 0]), float(xy[t_row, 1])), dt, params.clearance_m
+            ws, (float(xy[t_row, 0]), float(xy[t_row, 1])), dt, params.clearance_m, poly
         )
         e_g = scene.ellipses[g]
         if params.place_yaw == "free":
@@ -912,7 +926,7 @@ def run_planner(
         timings_ms=timings,
         **common,
     )
-    plan["parameters"].update(workspace_table_m=list(ws), target=str(target))
+    plan["parameters"].update(ws_record, target=str(target))
     if snap_record is not None:
         plan["target_snap"] = snap_record
     return PlanResult(plan, stages)
@@ -923,6 +937,7 @@ def plan_placements(
     *,
     target: str | int,
     workspace_table_m: Sequence[float],
+    workspace_polygon_table_m: np.ndarray | Sequence[Sequence[float]] | None = None,
     params: PlannerParams = PlannerParams(),
     labels_image: np.ndarray | None = None,
     T_base_from_table: np.ndarray | None = None,
@@ -943,6 +958,11 @@ def plan_placements(
         A class label, ``id:N`` or ``pixel:U,V`` (needs ``labels_image``).
     workspace_table_m : sequence of 4 floats
         (xmin, ymin, xmax, ymax) of the workspace Wm, table frame.
+    workspace_polygon_table_m : (K, 2) array-like, optional
+        Wm as a simple polygon (table frame, metres; the default workspace of a log: the board
+        shrunk by its clearance): every placed footprint lies inside it and inside the
+        rectangle (which should hold it; the field grid covers the rectangle). None: the
+        rectangle alone. Both are recorded in the plan's ``parameters``.
     params : PlannerParams
     labels_image : ndarray of int32, shape (H, W), optional
         The instance label image (value = object id), for ``pixel:U,V``.
@@ -963,6 +983,7 @@ def plan_placements(
         objects,
         target=target,
         workspace_table_m=workspace_table_m,
+        workspace_polygon_table_m=workspace_polygon_table_m,
         params=params,
         labels_image=labels_image,
         T_base_from_table=T_base_from_table,

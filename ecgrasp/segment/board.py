@@ -204,3 +204,72 @@ def workspace_of(board: Board, *, clearance_m: float) -> np.ndarray:
         cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
         return np.array([cx, cy, cx, cy])
     return np.array([x0 + c, y0 + c, x1 - c, y1 - c])
+
+
+def erode_polygon(
+    polygon_m: np.ndarray, distance_m: float, *, cell_m: float = 0.002
+) -> np.ndarray | None:
+    """A simple polygon shrunk by ``distance_m``: the largest piece of the points at least that
+    far inside it, outlined and simplified, counter-clockwise.
+
+    Rasterised on a ``cell_m`` grid: the polygon is filled, each cell's distance to the nearest
+    cell outside it measured (exact Euclidean distance transform), the cells at least
+    ``distance_m + cell_m`` inside kept (a cell's measured distance may exceed its centre's true
+    one by up to a cell) and their outline through the cell centres simplified to within half a
+    cell. So every point of the result is at least ``distance_m`` inside the polygon, and the
+    result falls short of the exact erosion by at most about two cells (4 mm at 2 mm cells).
+
+    Parameters
+    ----------
+    polygon_m : ndarray, (K, 2) float
+        Simple polygon, either orientation, metres.
+    distance_m : float
+        How far to shrink it, metres (≥ 0).
+    cell_m : float
+        Raster cell, metres.
+
+    Returns
+    -------
+    ndarray, (M, 2) float64, or None
+        None when nothing of the polygon is that far inside.
+    """
+    import cv2
+
+    P = np.asarray(polygon_m, dtype=np.float64).reshape(-1, 2)
+    if len(P) < 3:
+        return None
+    pad = 2
+    lo = P.min(axis=0) - pad * cell_m
+    ij = (P - lo) / cell_m - 0.5  # pixel (i, j) has its centre at lo + ([i, j] + 0.5) * cell
+    nx, ny = (np.ceil(P.max(axis=0) - lo) / cell_m).astype(np.int64) + pad + 1
+    raster = np.zeros((int(ny), int(nx)), np.uint8)
+    # fillPoly in 1/256 sub-pixel units: the fill follows the polygon to a sub-cell
+    shift = 8
+    pts = np.round(ij * (1 << shift)).astype(np.int32).reshape(-1, 1, 2)
+    cv2.fillPoly(raster, [pts], 1, lineType=cv2.LINE_8, shift=shift)
+    dist = cv2.distanceTransform(raster, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * cell_m
+    keep = (dist >= float(distance_m) + 2 * cell_m).astype(np.uint8)
+    if not keep.any():
+        return None
+    contours, _ = cv2.findContours(keep, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    outer = max(contours, key=cv2.contourArea)
+    if cv2.contourArea(outer) <= 0:
+        return None
+    poly = cv2.approxPolyDP(outer, 1.0, True).reshape(-1, 2).astype(np.float64)
+    if len(poly) < 3:
+        return None
+    out = lo + (poly + 0.5) * cell_m
+    area2 = np.sum(out[:, 0] * np.roll(out[:, 1], -1) - np.roll(out[:, 0], -1) * out[:, 1])
+    return out if area2 > 0 else out[::-1].copy()
+
+
+def workspace_polygon_of(board: Board, *, clearance_m: float) -> np.ndarray | None:
+    """(K, 2) float64, counter-clockwise: the default workspace, the board's outline shrunk by
+    ``clearance_m`` plus half a cell (:func:`erode_polygon`); None when nothing is left.
+
+    The outline runs through the centres of the border cells, and a border cell is the board's
+    when any inlier falls in it: the board's true edge may lie up to half a cell inside that
+    centre. Shrunk by the extra half cell, a footprint inside the polygon keeps about
+    ``clearance_m`` to the board's edge (the axis-aligned ``extent_m`` goes a cell in instead).
+    """
+    return erode_polygon(board.outline_m, float(clearance_m) + 0.5 * board.cell_m)

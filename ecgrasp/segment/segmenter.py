@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
-from ecgrasp.segment.board import Board, workspace_of
+from ecgrasp.segment.board import Board, workspace_of, workspace_polygon_of
 from ecgrasp.segment.cluster import (
     LabelRuns,
     flying_pixels,
@@ -47,8 +47,8 @@ class SegmentParams:
     """Options of :func:`segment_frame` (metres, points).
 
     ``workspace_m`` is ``[xmin, ymin, xmax, ymax]`` in the base frame when the frame has
-    extrinsics, else in the table frame; ``None`` = the board's extent shrunk by
-    ``board_clearance_m`` (the pass-through then tests the table's hull).
+    extrinsics, else in the table frame; ``None`` = the board shrunk by
+    ``board_clearance_m``, a polygon (the pass-through then tests the table's hull).
     """
 
     height_min_m: float = 0.005
@@ -160,8 +160,9 @@ class SegmentParams:
     board_max_foot_m: float = 0.04
     board_beyond_m: float = 0.03
     board_rim_top_m: float = 0.03
-    # the default workspace (no ``workspace_m``): the board's largest axis-aligned rectangle
-    # shrunk by this much (the placement's default clearance), so no placement leaves it
+    # the default workspace (no ``workspace_m``): the board's outline shrunk by this much (the
+    # placement's default clearance; plus half a cell, board.workspace_polygon_of), so no
+    # placement leaves it
     board_clearance_m: float = 0.01
 
 
@@ -179,7 +180,13 @@ class SegmentResult:
     T_base_from_table : ndarray, (4, 4) float64 or None
     workspace_table_m : ndarray, (4,) float64
         The workspace rectangle in the table frame (its bounding box when given in the base
-        frame); by default the board's extent shrunk by ``board_clearance_m``.
+        frame); by default the bounding box of ``workspace_polygon_table_m`` (the board's
+        extent shrunk by ``board_clearance_m`` when the board has no polygon workspace).
+    workspace_polygon_table_m : ndarray, (K, 2) float64 or None
+        The default workspace: the board's outline shrunk by ``board_clearance_m``
+        (:func:`ecgrasp.segment.board.workspace_polygon_of`), counter-clockwise, table frame;
+        None when a workspace was given (a rectangle), on a failed frame, or when the board is
+        too narrow.
     labels : ndarray, (H, W) int32
         Instance label image: 0 = table/background, k = object id.
     ids, sources, object_labels, scores, point_counts : ndarrays, (N,)
@@ -237,6 +244,7 @@ class SegmentResult:
     naming: Naming | None = None
     board: Board | None = None
     rejected: Rejected | None = None
+    workspace_polygon_table_m: np.ndarray | None = None
 
     def points_of(self, object_id: int) -> np.ndarray:
         """(K, 3) float32 table-frame points of one object."""
@@ -591,8 +599,17 @@ def segment_frame(
         rim_top_m=p.board_rim_top_m,
         plane_threshold_m=p.plane_threshold_m,
     )
+    workspace_polygon = None
     if board is not None and p.workspace_m is None:
+        # the default workspace: the board shrunk by the clearance, a polygon (a board at an
+        # angle to the table frame's axes holds far more than its axis-aligned rectangle);
+        # the rectangle recorded with it is its bounding box (the field grid)
         workspace_table = workspace_of(board, clearance_m=p.board_clearance_m)
+        workspace_polygon = workspace_polygon_of(board, clearance_m=p.board_clearance_m)
+        if workspace_polygon is not None:
+            workspace_table = np.array(
+                [*workspace_polygon.min(axis=0), *workspace_polygon.max(axis=0)]
+            )
     if not p.board_reject:
         rejected = None
     elif len(rejected.reasons):
@@ -908,4 +925,5 @@ def segment_frame(
         naming=naming,
         board=board,
         rejected=rejected,
+        workspace_polygon_table_m=workspace_polygon,
     )

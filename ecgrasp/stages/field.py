@@ -67,6 +67,11 @@ def stage_frame(
         "placement_yaw_rad": rec.yaw_rad,
         "constraints": {
             "workspace_table_m": list(rec.constraints.workspace_table_m),
+            "workspace_polygon_table_m": (
+                None
+                if rec.constraints.workspace_polygon_table_m is None
+                else [list(v) for v in rec.constraints.workspace_polygon_table_m]
+            ),
             "target_center_m": list(rec.constraints.target_center_m),
             "dt_m": rec.constraints.dt_m,
             "clearance_m": rec.constraints.clearance_m,

@@ -1,7 +1,8 @@
 """Stage ``fit-ellipses``: a segment artifact → the objects artifact (interfaces item 4).
 
 Per frame: meta ``status``, ``reason``, ``T_table_from_camera``, ``T_base_from_table``,
-``plane_camera``, ``workspace_table_m``, ``intrinsics``, ``source_log``, ``timings_ms``; table
+``plane_camera``, ``workspace_table_m``, ``workspace_polygon_table_m``, ``intrinsics``,
+``source_log``, ``timings_ms``; table
 ``objects`` (id, label, source, score, point_count, center_table_m, center_base_m, yaw_rad,
 size_m, corners_table_m, ellipse_center_m, ellipse_semi_axes_m, ellipse_yaw_rad); array
 ``labels`` (H, W) int32.
@@ -161,6 +162,7 @@ def fit_frame(seg: ArtifactFrame, *, rect: str = "pca") -> ArtifactFrame:
         "T_base_from_table": T_bt,
         "plane_camera": meta_in.get("plane_camera"),
         "workspace_table_m": meta_in.get("workspace_table_m"),
+        "workspace_polygon_table_m": meta_in.get("workspace_polygon_table_m"),
         "intrinsics": meta_in.get("intrinsics"),
         "source_log": meta_in.get("source_log"),
         "rect": rect,

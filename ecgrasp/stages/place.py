@@ -99,6 +99,9 @@ def plan_record(
     """Run the planner on one objects-artifact record (``path`` names it in error messages)."""
     meta = fr.meta
     ws = workspace_table_m if workspace_table_m is not None else meta.get("workspace_table_m")
+    # the recorded default workspace is the board's polygon (its bounding box in ws); an
+    # explicit rectangle replaces both
+    poly = None if workspace_table_m is not None else meta.get("workspace_polygon_table_m")
     if ws is None:
         raise ArtifactError(f"{path} records no workspace_table_m; pass --workspace X0,Y0,X1,Y1")
     objects = fr.tables.get("objects")
@@ -114,6 +117,7 @@ def plan_record(
             objects,
             target=target,
             workspace_table_m=ws,
+            workspace_polygon_table_m=poly,
             params=params,
             labels_image=fr.arrays.get("labels"),
             T_base_from_table=_matrix(meta.get("T_base_from_table"), "T_base_from_table", path),

@@ -3,7 +3,9 @@
 Per frame the artifact holds (see ``docs/perception.md``):
 
 - meta: ``status`` ("ok"/"failed"), ``reason``, ``plane_camera`` [nx, ny, nz, d],
-  ``T_table_from_camera``, ``T_base_from_table`` (or None), ``workspace_table_m``,
+  ``T_table_from_camera``, ``T_base_from_table`` (or None), ``workspace_table_m`` (the
+  default: the bounding box of ``workspace_polygon_table_m``, the board shrunk by 1 cm, (K, 2)
+  or None when ``--workspace`` gave a rectangle),
   ``table_hull_table_m``, ``plane_inliers``, ``plane_rms_m``, ``height_min_m``,
   ``intrinsics``, ``camera_frame_id``, ``source_log``, ``detections``, ``timings_ms``;
 - table ``objects``: ``id`` int32, ``label`` str, ``score`` float32, ``source`` str,
@@ -102,6 +104,7 @@ def result_to_frame(
         "T_table_from_camera": _finite_or_none(res.T_table_from_camera),
         "T_base_from_table": _finite_or_none(res.T_base_from_table),
         "workspace_table_m": _finite_or_none(res.workspace_table_m),
+        "workspace_polygon_table_m": _list(res.workspace_polygon_table_m),
         "table_hull_table_m": _list(res.table_hull_table_m),
         "plane_inliers": int(res.plane_inliers),
         "plane_rms_m": float(res.plane_rms_m) if np.isfinite(res.plane_rms_m) else None,

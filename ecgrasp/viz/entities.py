@@ -17,7 +17,8 @@ path                               what
 ``world/camera/naming/named``      segment: detections that name an object (``Boxes2D``)
 ``world/camera/naming/dropped``    segment: dropped detections, grey, their reason as label
 ``world/table/plane``              the table plane (a flat mesh over the workspace)
-``world/table/workspace``          the workspace rectangle (line strip)
+``world/table/workspace``          the workspace outline (line strip): its polygon (by default
+                                   the board shrunk by the clearance), else its rectangle
 ``world/objects/points``           every object's points, class id = object id
 ``world/objects/boxes``            oriented 3-D boxes (``Boxes3D`` with quaternions)
 ``world/objects/envelopes``        envelope rectangles Rs on the table (line strips)

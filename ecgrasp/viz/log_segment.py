@@ -64,8 +64,9 @@ def log_table(
     workspace_table_m: Sequence[float] | None,
     hull_table_m: np.ndarray | Sequence[Sequence[float]] | None = None,
     margin_m: float = 0.05,
+    workspace_polygon_table_m: np.ndarray | Sequence[Sequence[float]] | None = None,
 ) -> None:
-    """Log the table plane (z = 0 of the table frame) and the workspace rectangle.
+    """Log the table plane (z = 0 of the table frame) and the workspace outline.
 
     Parameters
     ----------
@@ -77,6 +78,9 @@ def log_table(
         ``table_hull_table_m``); the plane is drawn over it when given.
     margin_m : float
         How far a plane drawn from the workspace extends beyond it.
+    workspace_polygon_table_m : (K, 2) float, optional
+        The workspace as a polygon (the default: the board shrunk by the clearance), table
+        frame; drawn as the workspace outline instead of the rectangle (its bounding box).
     """
     import rerun as rr
 
@@ -114,11 +118,20 @@ def log_table(
             albedo_factor=(*TABLE_COLOR, 255),
         ),
     )
-    if ws is not None:
+    poly = None
+    if workspace_polygon_table_m is not None:
+        q = np.asarray(workspace_polygon_table_m, dtype=np.float64)
+        if q.ndim == 2 and q.shape[1] == 2 and len(q) >= 3 and np.isfinite(q).all():
+            poly = q
+    outline = None
+    if poly is not None:
+        outline = np.column_stack([np.vstack([poly, poly[:1]]), np.zeros(len(poly) + 1)])
+    elif ws is not None:
         x0, y0, x1, y1 = ws
         outline = np.array(
             [[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0], [x0, y0, 0.0]]
         )
+    if outline is not None:
         rec.log(
             ent.WORKSPACE,
             rr.LineStrips3D([outline], colors=[WORKSPACE_COLOR], labels=["workspace"], radii=0.001),

@@ -343,6 +343,7 @@ def _log_objects_frame(
             rec,
             workspace_table_m=fr.meta.get("workspace_table_m"),
             hull_table_m=fr.meta.get("table_hull_table_m"),
+            workspace_polygon_table_m=fr.meta.get("workspace_polygon_table_m"),
         )
         rej = fr.tables.get("rejected", {})
         rej_pts = fr.tables.get("rejected_points", {})

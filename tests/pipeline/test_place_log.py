@@ -55,6 +55,29 @@ def test_sample_log_plan_moves_cup_then_box_and_frees_the_apple(tmp_path):
         place_xy = np.array(m["place"]["center_table_m"][:2])
         assert np.linalg.norm(place_xy - target_xy) >= plan["parameters"]["dt_m"] - 1e-9
         assert m["clearance_m"] >= plan["parameters"]["clearance_m"] - 1e-9
+    # the default workspace: the board shrunk by 1 cm, a polygon inside the recorded box
+    poly = np.asarray(plan["parameters"]["workspace_polygon_table_m"])
+    x0, y0, x1, y1 = plan["parameters"]["workspace_table_m"]
+    assert poly.shape[1] == 2 and len(poly) >= 3
+    np.testing.assert_allclose([*poly.min(axis=0), *poly.max(axis=0)], [x0, y0, x1, y1])
+
+
+def test_an_explicit_workspace_is_the_rectangle_alone(tmp_path):
+    out = tmp_path / "plan.json"
+    ws = [-0.5, -0.7, 0.3, -0.2]
+    r = subprocess.run(
+        [ECGRASP, "place", str(SAMPLE), "-o", str(out), "--workspace", ",".join(map(str, ws))],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    plan = json.loads(out.read_text())
+    assert plan["status"] == "ok" and len(plan["moves"]) == 2
+    assert plan["parameters"]["workspace_polygon_table_m"] is None
+    assert plan["parameters"]["workspace_table_m"] == pytest.approx(ws)
+    for m in plan["moves"]:
+        x, y = m["place"]["center_table_m"][:2]
+        assert ws[0] < x < ws[2] and ws[1] < y < ws[3]
 
 
 def test_in_one_process_equals_stage_by_stage(tmp_path):

@@ -49,13 +49,15 @@ def render_depth(
     table_half_m: float | None = 0.8,
     floor_z_m: float | None = None,
     extra_tables_m: tuple[tuple[float, float, float, float], ...] = (),
+    table_yaw_rad: float = 0.0,
     rng=None,
 ) -> np.ndarray:
     """(H, W) float32 depth in metres (NaN = nothing hit).
 
     ``floor_z_m``: an unbounded floor plane at that height (< 0: the table is a board raised
     on it), seen beyond the table's ``table_half_m`` square; ``extra_tables_m``: more rectangles
-    ``(xmin, ymin, xmax, ymax)`` of the table plane (another table beside it).
+    ``(xmin, ymin, xmax, ymax)`` of the table plane (another table beside it);
+    ``table_yaw_rad``: the table's square turned by that angle about the origin.
     """
     rng = np.random.default_rng(rng)
     w, h = intrinsics.width, intrinsics.height
@@ -72,7 +74,9 @@ def render_depth(
         hit = np.isfinite(t) & (t > 0)
         if table_half_m is not None:
             p = o + t[:, None] * d
-            on = (np.abs(p[:, 0]) < table_half_m) & (np.abs(p[:, 1]) < table_half_m)
+            cy, sy = np.cos(table_yaw_rad), np.sin(table_yaw_rad)
+            qx, qy = cy * p[:, 0] + sy * p[:, 1], -sy * p[:, 0] + cy * p[:, 1]
+            on = (np.abs(qx) < table_half_m) & (np.abs(qy) < table_half_m)
             for x0, y0, x1, y1 in extra_tables_m:
                 on |= (p[:, 0] > x0) & (p[:, 0] < x1) & (p[:, 1] > y0) & (p[:, 1] < y1)
             hit &= on

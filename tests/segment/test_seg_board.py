@@ -12,7 +12,8 @@ from synth_scene import (
     render_depth,
 )
 
-from ecgrasp.segment.board import largest_rectangle, support_surface
+from ecgrasp.place.workspace_polygon import boundary_rho, points_inside
+from ecgrasp.segment.board import erode_polygon, largest_rectangle, support_surface, workspace_of
 from ecgrasp.segment.segmenter import SegmentParams, segment_frame
 from ecgrasp.stages.segment import result_to_frame
 from ecgrasp.transforms import apply_transform, invert_transform
@@ -26,7 +27,7 @@ ON_FLOOR = Thing("box", (0.0, 0.46), (0.08, 0.08, 0.15), base_z=-0.05)
 
 
 @functools.cache
-def _segment(things, *, table_half=0.8, floor_z=None, extra=(), board_reject=True):
+def _segment(things, *, table_half=0.8, floor_z=None, extra=(), board_reject=True, yaw=0.0):
     T_tc = camera_pose()
     depth = render_depth(
         list(things),
@@ -35,6 +36,7 @@ def _segment(things, *, table_half=0.8, floor_z=None, extra=(), board_reject=Tru
         table_half_m=table_half,
         floor_z_m=floor_z,
         extra_tables_m=extra,
+        table_yaw_rad=yaw,
         rng=0,
     )
     res = segment_frame(depth, KINECT_SD, rng=0, params=SegmentParams(board_reject=board_reject))
@@ -122,12 +124,65 @@ def test_the_default_workspace_lies_inside_the_board():
     assert ok.all() and res.board.mask[r, c].all()
 
 
+def test_the_default_workspace_is_the_board_shrunk_by_the_clearance():
+    # a 60 cm board turned by 35 degrees in the table frame (as uois frame 5's), nothing
+    # beyond it: the default workspace is its outline shrunk by 1 cm, far larger than its
+    # axis-aligned rectangle
+    half, yaw = 0.3, np.deg2rad(35.0)
+    res, T_tc = _segment((OBJECT,), table_half=half, yaw=yaw)
+    poly = res.workspace_polygon_table_m
+    assert poly is not None and len(poly) >= 4
+    # the rectangle recorded with it is its bounding box (the field grid)
+    np.testing.assert_allclose(res.workspace_table_m, [*poly.min(axis=0), *poly.max(axis=0)])
+    # inside the true board by the clearance, less the board's cell accuracy (1 cm cells,
+    # outline through the border cells' centres): rotate into the board's own frame
+    got = _in_scene(res, T_tc, poly)
+    c, s = np.cos(yaw), np.sin(yaw)
+    q = got @ np.array([[c, -s], [s, c]])
+    assert np.abs(q).max() <= half - 0.01 + 0.006
+    # and the board's part in view, nearly all of it: area over 80 % of the shrunk square's
+    area = 0.5 * abs(
+        np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
+    )
+    assert area > 0.8 * (2 * (half - 0.01)) ** 2
+    x0, y0, x1, y1 = workspace_of(res.board, clearance_m=0.01)
+    assert area > 1.6 * (x1 - x0) * (y1 - y0)
+    # the artifact records it
+    meta = result_to_frame(
+        res, index=0, log_time_ns=0, intrinsics={}, camera_frame_id="cam", source_log="x",
+        n_detections=None,
+    ).meta  # fmt: skip
+    np.testing.assert_allclose(meta["workspace_polygon_table_m"], poly)
+
+
+def test_the_board_shrunk_by_a_distance_keeps_that_distance_to_its_edges():
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        t = rng.uniform(0, np.pi)
+        R = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+        # an L-shaped board, far from the origin
+        L = np.array([[0, 0], [0.6, 0], [0.6, 0.25], [0.25, 0.25], [0.25, 0.5], [0, 0.5]])
+        board = L @ R.T + rng.uniform(-2, 2, 2)
+        d = rng.uniform(0.005, 0.03)
+        e = erode_polygon(board, d)
+        # every point of its edges (densely) inside the board, d to d + 6 mm from its edge
+        k = np.linspace(0, 1, 20, endpoint=False)[:, None]
+        pts = np.concatenate([a + k * (b - a) for a, b in zip(e, np.roll(e, -1, 0), strict=True)])
+        gap = boundary_rho(pts, semi_axes_m=(1.0, 1.0), yaw_rad=0.0, polygon_m=board)
+        assert points_inside(pts, board).all()
+        assert gap.min() >= d - 1e-9 and np.median(gap) < d + 0.006
+        # simplified: a slanted edge is one edge, not a staircase
+        assert len(e) < 20
+    assert erode_polygon(L * 0.05, 0.02) is None
+
+
 def test_a_workspace_given_still_overrides_the_board():
     T_tc = camera_pose()
     depth = render_depth([OBJECT], T_tc, table_half_m=BOARD_HALF, floor_z_m=-0.05, rng=0)
     ws = (-0.5, -0.5, 0.5, 0.5)
     res = segment_frame(depth, KINECT_SD, rng=0, params=SegmentParams(workspace_m=ws))
     np.testing.assert_allclose(res.workspace_table_m, ws)
+    assert res.workspace_polygon_table_m is None
 
 
 def test_objects_on_a_table_with_the_board_rule_are_all_kept():

@@ -99,6 +99,19 @@ def test_table_plane_over_the_hull_and_the_workspace_outline(recorded):
     assert (o[:, 0].min(), o[:, 1].min(), o[:, 0].max(), o[:, 1].max()) == pytest.approx(ws)
 
 
+def test_a_polygon_workspace_is_drawn_as_its_outline(recorded):
+    # the default workspace of a board turned in the table frame: its polygon, not its box
+    poly = np.array([[0.0, -0.2], [0.3, 0.0], [0.1, 0.3], [-0.2, 0.1]])
+    ws = [-0.2, -0.2, 0.3, 0.3]
+    r = recorded(
+        _at0(lambda rec: log_table(rec, workspace_table_m=ws, workspace_polygon_table_m=poly))
+    )
+    (outline,) = r.at_frame(ent.WORKSPACE, "LineStrips3D:strips", 0)
+    o = np.asarray(outline)
+    np.testing.assert_allclose(o[:, :2], np.vstack([poly, poly[:1]]), atol=1e-6)
+    assert np.all(o[:, 2] == 0.0)
+
+
 def test_table_plane_from_the_workspace_when_no_hull(recorded):
     ws = [-0.3, -0.2, 0.3, 0.25]
     r = recorded(_at0(lambda rec: log_table(rec, workspace_table_m=ws, margin_m=0.05)))
