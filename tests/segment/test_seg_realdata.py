@@ -231,13 +231,38 @@ def test_pcl_grabber_laptop_and_box_are_one_object_each(i, colour):
     laptop = _label_at(res.labels, 250, 225)
     box = _label_at(res.labels, 430, 248)
     assert laptop > 0 and box > 0 and laptop != box
-    # in front of the back wall (rows below 150) there are exactly these two big clusters
+    # on the carpet's near part (rows below 150; the floor beyond the carpet's edge and the
+    # things standing there lie above) there are exactly these two big clusters
     front = [
         k
         for k, n in zip(res.ids, res.point_counts, strict=True)
         if n >= BIG and np.nonzero(res.labels == k)[0].mean() > 150
     ]
     assert sorted(front) == sorted([laptop, box])
+
+
+# The target for these frames, not met (docs/perception.md, Known limitations): the
+# laptop and the box stand on a carpet laid on the floor, and the floor beyond its edge is the
+# board's plane (4 mm lower, no depth jump), so a cardboard box and a chair's base on the floor
+# stand on the board; a blue panel and the chrome foot of its leg stand on the carpet itself.
+@pytest.mark.xfail(
+    strict=True,
+    reason="pcl-grabber: the floor and the carpet the objects stand on are one plane, and a "
+    "chair's panel and leg stand on the carpet (docs/perception.md, Known limitations)",
+)
+@pytest.mark.parametrize("i", range(3))
+def test_pcl_grabber_the_laptop_and_the_box_are_the_only_objects(i):
+    depth, K, rgb = pcl(i, rgb=True)
+    res = segment_frame(depth, K, rng=0, rgb=rgb)
+    laptop = _label_at(res.labels, 250, 225)
+    box = _label_at(res.labels, 430, 248)
+    assert laptop > 0 and box > 0 and laptop != box
+    assert sorted(res.ids.tolist()) == sorted([laptop, box])
+    # and each stands on the board: its lowest points over it
+    for k in (laptop, box):
+        pts = res.points_of(k)
+        foot = pts[pts[:, 2] <= np.percentile(pts[:, 2], 2) + 0.01]
+        assert np.median(res.board.distance_outside(foot[:, :2].astype(np.float64))) == 0.0
 
 
 # blue_mug, white_bowl, white_mug: the rim has no depth readings; the inside and the outer
