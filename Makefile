@@ -66,6 +66,8 @@ test-latest: system-deps coco-ssd-package
 
 demo: setup
 	$(BIN)/ecgrasp place $(SAMPLE) --overwrite
+	@echo "--- the paper's rule (--interference dt): every object within Dt = 0.15 m is moved"
+	$(BIN)/ecgrasp place $(SAMPLE) --interference dt -o $(SAMPLE:.mcap=.dt.plan.json) --overwrite
 
 test: setup coco-ssd-package
 	$(BIN)/python requirements/check_lock.py

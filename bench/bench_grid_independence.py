@@ -21,6 +21,7 @@ sys.path.insert(0, str(ROOT / "tests" / "place"))
 
 from placement_scenes import cluttered  # noqa: E402
 
+from ecgrasp.place.gripper import GripperParams  # noqa: E402
 from ecgrasp.place.planner import PlannerParams, plan_placements  # noqa: E402
 
 RESOLUTIONS = (0.002, 0.005, 0.01)
@@ -40,7 +41,9 @@ def main() -> None:
                 tab,
                 target="apple",
                 workspace_table_m=ws,
-                params=PlannerParams(resolution_m=r, gripper_max_width_m=0.1),
+                params=PlannerParams(
+                    resolution_m=r, interference="dt", gripper=GripperParams(max_opening_m=0.1)
+                ),
             )
             for r in RESOLUTIONS
         }

@@ -33,6 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from ecgrasp.field.potential import Grid, build_fields, resultant_on_grid  # noqa: E402
+from ecgrasp.place.gripper import GripperParams  # noqa: E402
 from ecgrasp.place.objects_table import objects_table_from_scene  # noqa: E402
 from ecgrasp.place.planner import PlannerParams, plan_placements, scene_from_table  # noqa: E402
 from ecgrasp.simulate import footprint_distance, footprint_inside, random_layout  # noqa: E402
@@ -93,7 +94,10 @@ def run_methods(scs, resolution):
                 target=f"id:{sc.target_id}",
                 workspace_table_m=sc.workspace_table_m,
                 params=PlannerParams(
-                    method=method, resolution_m=resolution, gripper_max_width_m=0.2
+                    method=method,
+                    resolution_m=resolution,
+                    interference="dt",
+                    gripper=GripperParams(max_opening_m=0.2),
                 ),
                 rng=i,
             )
@@ -141,7 +145,9 @@ def speed_10_objects(n_scenes: int, repeats: int):
         except Exception:
             continue
         tab = objects_table_from_scene(sc)
-        params = PlannerParams(resolution_m=0.002, gripper_max_width_m=0.2)
+        params = PlannerParams(
+            resolution_m=0.002, interference="dt", gripper=GripperParams(max_opening_m=0.2)
+        )
         best = None
         for _ in range(repeats):
             c0 = time.process_time()

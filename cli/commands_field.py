@@ -11,6 +11,8 @@ from cli.commands_place import (
     EXIT_NOT_PLANNED,
     DtOpt,
     FrameOpt,
+    Interference,
+    InterferenceOpt,
     MuOpt,
     ResolutionOpt,
     TargetOpt,
@@ -33,6 +35,7 @@ def field(
     output: Annotated[
         Path, typer.Option("-o", "--output", help="Field artifact to write (.mcap or .npz).")
     ],
+    interference: InterferenceOpt = Interference.gripper,
     dt: DtOpt = 0.15,
     mu: MuOpt = 1.0,
     clearance: Annotated[
@@ -42,7 +45,7 @@ def field(
     resolution: ResolutionOpt = 0.005,
     gripper_max_width: Annotated[
         float,
-        typer.Option("--gripper-max-width", min=1e-6, help="Widest graspable width (m)."),
+        typer.Option("--gripper-max-width", min=1e-6, help="The gripper's maximum opening (m)."),
     ] = 0.085,
     workspace: WorkspaceOpt = None,
     frame: FrameOpt = None,
@@ -66,6 +69,7 @@ def field(
     ws = parse_workspace(workspace)
     params = params_from_options(
         method="ellipse",
+        interference=interference.value,
         dt_m=dt,
         mu=mu,
         clearance_m=clearance,

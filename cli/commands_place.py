@@ -39,6 +39,18 @@ class PlaceYaw(StrEnum):
     free = "free"
 
 
+class Interference(StrEnum):
+    gripper = "gripper"
+    dt = "dt"
+
+
+INTERFERENCE_HELP = (
+    "gripper (default): move only the objects in the way of the gripper's fingers on their way "
+    "down to a grasp, in the shortest order of clear picks; dt: the paper's rule, every object "
+    "whose centre is within --dt of the target's."
+)
+
+
 class Executor(StrEnum):
     process = "process"
     ray = "ray"
@@ -80,9 +92,12 @@ TargetOpt = Annotated[
 DtOpt = Annotated[
     float,
     typer.Option(
-        "--dt", min=1e-6, help="Dt (m): objects whose centre is nearer the target are moved."
+        "--dt",
+        min=1e-6,
+        help="Dt (m), with --interference dt: objects whose centre is nearer the target are moved.",
     ),
 ]
+InterferenceOpt = Annotated[Interference, typer.Option("--interference", help=INTERFERENCE_HELP)]
 MuOpt = Annotated[float, typer.Option("--mu", min=1e-9, help="μ, weight of the attractive field.")]
 ResolutionOpt = Annotated[
     float, typer.Option("--resolution", min=1e-4, help="Grid step of the field/search (m).")
@@ -95,10 +110,14 @@ FrameOpt = Annotated[
 
 def params_from_options(**kw) -> object:
     from ecgrasp.field.potential import FieldParams
+    from ecgrasp.place.gripper import GripperParams
     from ecgrasp.place.planner import PlannerParams
 
     mu = kw.pop("mu")
-    return PlannerParams(field=FieldParams(mu=mu), **kw)
+    opening = kw.pop("gripper_max_width_m")
+    return PlannerParams(
+        field=FieldParams(mu=mu), gripper=GripperParams(max_opening_m=opening), **kw
+    )
 
 
 InputsArg = Annotated[
@@ -142,9 +161,16 @@ def place(
             help="ellipse (ours, default), rect-apf (Zhao et al.), rsc (Stilman et al.), circle.",
         ),
     ] = None,
+    interference: Annotated[
+        Interference | None, typer.Option("--interference", help=INTERFERENCE_HELP)
+    ] = None,
     dt: Annotated[
         float | None,
-        typer.Option("--dt", min=1e-6, help="Dt (m): objects nearer the target are moved [0.15]."),
+        typer.Option(
+            "--dt",
+            min=1e-6,
+            help="Dt (m), with --interference dt: objects nearer the target are moved [0.15].",
+        ),
     ] = None,
     mu: Annotated[
         float | None, typer.Option("--mu", min=1e-9, help="μ, weight of the attractive field [1].")
@@ -165,7 +191,11 @@ def place(
     ] = None,
     gripper_max_width: Annotated[
         float | None,
-        typer.Option("--gripper-max-width", min=1e-6, help="Widest graspable width (m) [0.085]."),
+        typer.Option(
+            "--gripper-max-width",
+            min=1e-6,
+            help="The gripper's maximum opening (m), gripper.max_opening_m [0.085].",
+        ),
     ] = None,
     workspace: WorkspaceOpt = None,
     frame: Annotated[
@@ -243,12 +273,13 @@ def place(
     overrides = {
         "place": {
             "method": None if method is None else method.value,
+            "interference": None if interference is None else interference.value,
             "dt_m": dt,
             "clearance_m": clearance,
             "resolution_m": resolution,
             "place_yaw": None if place_yaw is None else place_yaw.value,
-            "gripper_max_width_m": gripper_max_width,
         },
+        "gripper": {"max_opening_m": gripper_max_width},
         "field": {"mu": mu},
         "pipeline": {"fuse": fuse, "seed": seed},
         "segment": {"workspace_m": ws},
@@ -586,6 +617,16 @@ def _fmt(v: list[float] | None) -> str:
     return "(" + ", ".join(f"{x:+.3f}" for x in v) + ")" if v else "-"
 
 
+def _in_the_way_heading(plan: dict) -> str:
+    """'in the way: ' with the interference mode's meaning of it."""
+    rec = plan.get("interference", {})
+    if rec.get("mode") == "gripper":
+        return "in the way (of the gripper's fingers): "
+    if rec.get("mode") == "dt":
+        return f"in the way (within Dt = {rec['dt_m']:.3f} m): "
+    return "in the way: "
+
+
 def _say_plan(plan: dict, output: Path | None) -> None:
     say(f"status: {plan['status']}" + (f" ({plan['reason']})" if plan["reason"] else ""))
     labels = {o["id"]: o["label"] for o in plan["objects"]}
@@ -598,7 +639,7 @@ def _say_plan(plan: dict, output: Path | None) -> None:
             key=lambda o: o["distance_to_target_m"],
         )
         say(
-            "in the way: "
+            _in_the_way_heading(plan)
             + (
                 ", ".join(
                     f"object {o['id']} ({o['label']}) at {o['distance_to_target_m']:.3f} m"
@@ -607,18 +648,37 @@ def _say_plan(plan: dict, output: Path | None) -> None:
                 or "nothing"
             )
         )
+        left = plan.get("interference", {}).get("left_within_dt") or []
+        if left:
+            say(
+                "left within Dt: "
+                + "; ".join(
+                    f"object {e['object_id']} ({labels.get(e['object_id'], '?')}), {e['why']}"
+                    for e in left
+                )
+            )
     for m in plan["moves"]:
+        grasp = m["pick"].get("grasp")
+        width = grasp["width_m"] if grasp else m["pick"]["grasp_width_m"]
         say(
             f"move {m['step']}: object {m['object_id']} ({labels[m['object_id']]}) "
             f"{_fmt(m['pick']['center_table_m'][:2])} -> {_fmt(m['place']['center_table_m'][:2])} "
             f"m (table), yaw {m['place']['yaw_rad']:+.3f} rad, "
-            f"width {m['pick']['grasp_width_m']:.3f} m, clearance {m['clearance_m']:.3f} m"
+            f"width {width:.3f} m, clearance {m['clearance_m']:.3f} m"
+            + (f": {m['in_the_way']['reason']}" if m.get("in_the_way") else "")
         )
     g = plan["grasp"]
     if g is not None and plan["status"] in ("ok", "no_interference"):
+        jaws = g.get("gripper")
         say(
             f"grasp: object {g['object_id']} ({labels[g['object_id']]}) at "
-            f"{_fmt(g['center_table_m'][:2])} m (table), width {g['grasp_width_m']:.3f} m"
+            f"{_fmt(g['center_table_m'][:2])} m (table), "
+            + (
+                f"jaws at yaw {jaws['yaw_rad']:+.3f} rad, width {jaws['width_m']:.3f} m, "
+                f"open {jaws['opening_m']:.3f} m"
+                if jaws
+                else f"width {g['grasp_width_m']:.3f} m"
+            )
         )
     if output is not None:
         say(f"wrote {output}")

@@ -24,6 +24,7 @@ from typing import Any
 
 from ecgrasp.errors import ConfigError
 from ecgrasp.field.potential import FieldParams
+from ecgrasp.place.gripper import GripperParams
 from ecgrasp.place.planner import PlannerParams
 from ecgrasp.segment.segmenter import SegmentParams
 
@@ -68,13 +69,15 @@ class PipelineParams:
     seed: int = 0
 
 
-#: section name -> parameter record type. ``place.field`` is PlannerParams' nested FieldParams.
+#: section name -> parameter record type. ``field`` and ``gripper`` are PlannerParams' nested
+#: FieldParams and GripperParams.
 SECTIONS: dict[str, type] = {
     "reader": ReaderParams,
     "detect": DetectParams,
     "segment": SegmentParams,
     "fit": FitParams,
     "field": FieldParams,
+    "gripper": GripperParams,
     "place": PlannerParams,
     "pipeline": PipelineParams,
 }
@@ -97,7 +100,7 @@ def settings() -> list[Setting]:
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):
             if dataclasses.is_dataclass(hints[f.name]):
-                continue  # PlannerParams.field is the [field] section
+                continue  # PlannerParams.field / .gripper are the [field] / [gripper] sections
             default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
             out.append(Setting(section, f.name, default, hints[f.name]))
     return out
@@ -193,8 +196,13 @@ class Config:
     def field_params(self) -> FieldParams:
         return FieldParams(**self.section("field"))
 
+    def gripper(self) -> GripperParams:
+        return GripperParams(**self.section("gripper"))
+
     def planner(self) -> PlannerParams:
-        return PlannerParams(**self.section("place"), field=self.field_params())
+        return PlannerParams(
+            **self.section("place"), field=self.field_params(), gripper=self.gripper()
+        )
 
     def pipeline(self) -> PipelineParams:
         return PipelineParams(**self.section("pipeline"))
@@ -208,6 +216,11 @@ class Config:
             }
         return out
 
+
+#: Settings renamed since they were first read: old (section, key) -> new (section, key).
+RENAMED: dict[tuple[str, str], tuple[str, str]] = {
+    ("place", "gripper_max_width_m"): ("gripper", "max_opening_m"),
+}
 
 #: ``--config -``: the configuration's TOML text comes from standard input.
 STDIN = "-"
@@ -280,6 +293,12 @@ def load_config(
         what = "the configuration on stdin" if stdin else f"configuration file {name}"
         raise ConfigError(f"{what} is not valid TOML: {err}") from err
     annotations = {(s.section, s.key): s.annotation for s in settings()}
+    for old, new in RENAMED.items():
+        # a setting's old name still reads, as the new one (unless that is given as well)
+        table = data.get(old[0])
+        if isinstance(table, dict) and old[1] in table:
+            raw = table.pop(old[1])
+            data.setdefault(new[0], {}).setdefault(new[1], raw)
     for section, table in data.items():
         if section not in SECTIONS:
             raise ConfigError(

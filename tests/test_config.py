@@ -51,7 +51,7 @@ def test_file_overrides_defaults_and_command_line_overrides_file(tmp_path):
     ("text", "message"),
     [
         ("[plaec]\ndt_m = 1\n", "unknown section [plaec]; sections are reader, detect"),
-        ("[place]\ndt = 1\n", "unknown setting place.dt; [place] has method, dt_m"),
+        ("[place]\ndt = 1\n", "unknown setting place.dt; [place] has method, interference, dt_m"),
         ("[place]\ndt_m = 'far'\n", "place.dt_m must be a number, got 'far'"),
         ("[segment]\nmin_cluster_points = 2.5\n", "segment.min_cluster_points must be an integer"),
         ("[segment]\nworkspace_m = [1, 2]\n", "segment.workspace_m must have 4 values, got 2"),
@@ -187,3 +187,25 @@ def test_no_stdin_at_all_is_one_line():
     assert r.stderr == (
         "error: --config -: there is no standard input to read the configuration from\n"
     )
+
+
+def test_the_gripper_section_reaches_the_planner_and_the_old_key_still_reads():
+    cfg = load_config(
+        text=b'[gripper]\nmax_opening_m = 0.11\nfinger_width_m = 0.03\n[place]\ninterference = "dt"\n'
+    )
+    place = build_records(cfg)["place"]
+    assert place.interference == "dt"
+    assert place.gripper.max_opening_m == 0.11 and place.gripper.finger_width_m == 0.03
+    assert place.to_dict()["gripper_max_width_m"] == 0.11  # the plan's key, kept
+    # [place] gripper_max_width_m (before [gripper]) is read as gripper.max_opening_m
+    old = load_config(text=b"[place]\ngripper_max_width_m = 0.1\n", name="old.toml")
+    assert old.get("gripper", "max_opening_m") == 0.1
+    assert old.source("gripper", "max_opening_m") == "file old.toml"
+    both = load_config(
+        text=b"[place]\ngripper_max_width_m = 0.1\n[gripper]\nmax_opening_m = 0.09\n"
+    )
+    assert both.get("gripper", "max_opening_m") == 0.09  # the new name wins
+    with pytest.raises(ConfigError, match="interference must be 'gripper' or 'dt'"):
+        build_records(load_config(text=b'[place]\ninterference = "push"\n'))
+    with pytest.raises(ConfigError, match="gripper.yaw_step_deg"):
+        build_records(load_config(text=b"[gripper]\nyaw_step_deg = 45\n"))

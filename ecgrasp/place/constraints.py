@@ -6,7 +6,11 @@ A placement of the moved object (its ellipse El_m at centre p and yaw ψ) is *va
 2. El_m lies inside the workspace rectangle [xmin, xmax] × [ymin, ymax] and, when the
    workspace is a polygon (the default: the board shrunk by a clearance), inside that polygon
    too (exact, :mod:`ecgrasp.place.workspace_polygon`; the rectangle is then its bounding box);
-3. p is at least ``dt_m`` from the target's centre (so the object no longer interferes).
+3. p is at least ``dt_m`` from the target's centre (so the object no longer interferes);
+4. El_m is clear by ``clearance_m`` of every *keep-out* ellipse: the hand's way down to the
+   target's chosen grasp and to every later pick (``--interference gripper``; each the
+   circumscribed ellipse of the hand's footprint rectangle, :mod:`ecgrasp.place.gripper`).
+   They are obstacles of the mask like the other footprints, without a field.
 
 Separation of two ellipses. For convex sets A, B with support functions h_A, h_B (about their
 centres c_A, c_B) the gap along a unit direction d is g(d) = d·(c_B − c_A) − h_A(d) − h_B(d), and
@@ -58,6 +62,11 @@ class PlacementConstraints:
     workspace_polygon_slack_m : float
         Loosens the polygon test so that every centre within this distance of a valid one
         passes (the search's relaxed mask); 0 for the real constraint.
+    keep_out : tuple of Ellipse
+        Regions the footprint must keep ``clearance_m`` from besides the other footprints
+        (constraint 4); empty by default.
+    keep_out_names : tuple of str
+        What each keep-out is, for the reason of a failed check.
     """
 
     workspace_table_m: tuple[float, float, float, float]
@@ -66,6 +75,8 @@ class PlacementConstraints:
     clearance_m: float
     workspace_polygon_table_m: tuple[tuple[float, float], ...] | None = None
     workspace_polygon_slack_m: float = 0.0
+    keep_out: tuple[Ellipse, ...] = ()
+    keep_out_names: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         poly = self.workspace_polygon_table_m
@@ -215,6 +226,19 @@ def check_placement(
         )
     if not inside_workspace(moved, constraints.workspace_table_m, constraints.polygon()):
         return PlacementCheck(False, "footprint is not inside the workspace", clearance, nearest)
+    if constraints.keep_out:
+        kgaps = separations_m(moved, list(constraints.keep_out))
+        k = int(np.argmin(kgaps))
+        if kgaps[k] < constraints.clearance_m - tolerance_m:
+            names = constraints.keep_out_names
+            what = names[k] if k < len(names) else f"keep-out region {k + 1}"
+            return PlacementCheck(
+                False,
+                f"footprint is {kgaps[k]:.4f} m from {what}, less than the clearance "
+                f"{constraints.clearance_m:.4f} m",
+                clearance,
+                nearest,
+            )
     d = float(np.hypot(*(moved.center - np.asarray(constraints.target_center_m))))
     if d < constraints.dt_m - tolerance_m:
         return PlacementCheck(
@@ -254,6 +278,7 @@ def prepare_obstacles(
     dirs = _directions(_MASK_DIRECTIONS)
     moved = Ellipse((0.0, 0.0), semi_axes_m, yaw_rad)
     h_moved = moved.support(dirs)
+    others = [*others, *constraints.keep_out]  # constraint 4: obstacles of the mask alike
     if others:
         G = np.stack([h_moved + e.support(dirs) for e in others]) + constraints.clearance_m
         centers = np.array([e.center_m for e in others], dtype=np.float64)
@@ -417,7 +442,7 @@ def feasible_points(
     -------
     ok : ndarray of bool, shape (N,)
     clearance_m : ndarray of float64, shape (N,)
-        Lower bound of the smallest gap to another footprint (inf when there is none).
+        Lower bound of the smallest gap to another footprint or keep-out (inf when none).
     """
     p = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
     moved = Ellipse((0.0, 0.0), semi_axes_m, yaw_rad)
@@ -440,7 +465,7 @@ def feasible_points(
     dirs = _directions(_MASK_DIRECTIONS)
     h_moved = moved.support(dirs)
     clearance = np.full(len(p), np.inf)
-    for e in others:
+    for e in [*others, *constraints.keep_out]:
         G = h_moved + e.support(dirs)
         gap = ((p - e.center) @ dirs.T - G[None, :]).max(axis=1)
         clearance = np.minimum(clearance, gap)

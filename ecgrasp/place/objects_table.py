@@ -24,6 +24,7 @@ def objects_table(
     sources: Sequence[str] | None = None,
     scores: Sequence[float] | None = None,
     T_base_from_table: np.ndarray | None = None,
+    round_: Sequence[bool] | None = None,
 ) -> dict[str, np.ndarray]:
     """The columns of an objects table for boxes standing on the table.
 
@@ -40,6 +41,9 @@ def objects_table(
         Default "detected" and NaN.
     T_base_from_table : ndarray (4, 4), optional
         Gives ``center_base_m`` (NaN without it).
+    round_ : sequence of N bools, optional
+        Which footprints are round (a cylinder or sphere: the gripper's width across it is its
+        diameter at every yaw); adds the optional column ``round``.
     """
     n = len(ids)
     xy = np.asarray(centers_xy_table_m, dtype=np.float64).reshape(n, 2)
@@ -64,7 +68,7 @@ def objects_table(
         u, v = sx * hl, sy * hw
         corners[:, k, 0] = xy[:, 0] + c * u - s * v
         corners[:, k, 1] = xy[:, 1] + s * u + c * v
-    return {
+    out = {
         "id": np.asarray(ids, dtype=np.int32).reshape(n),
         "label": np.asarray(list(labels), dtype=str).reshape(n),
         "source": np.asarray(list(sources) if sources is not None else ["detected"] * n, dtype=str),
@@ -83,6 +87,9 @@ def objects_table(
         "ellipse_semi_axes_m": np.column_stack([np.sqrt(2.0) * hl, np.sqrt(2.0) * hw]),
         "ellipse_yaw_rad": yaw.copy(),
     }
+    if round_ is not None:
+        out["round"] = np.asarray(list(round_), dtype=bool).reshape(n)
+    return out
 
 
 def objects_table_from_scene(scene: Any) -> dict[str, np.ndarray]:
@@ -96,4 +103,5 @@ def objects_table_from_scene(scene: Any) -> dict[str, np.ndarray]:
         yaws_rad=[o.yaw_rad for o in objs],
         sizes_m=np.array([o.size_m for o in objs]).reshape(-1, 3),
         T_base_from_table=getattr(scene, "T_base_from_table", None),
+        round_=[getattr(o, "shape", "box") != "box" for o in objs],
     )

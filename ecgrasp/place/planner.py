@@ -1,16 +1,21 @@
-"""Interference selection, placement search and the multi-stage plan (BRIEF.md stage 5).
+"""Interference selection, the moving sequence, placement search and the plan (BRIEF.md stage 5).
 
 :func:`plan_placements` takes the objects table of a ``fit-ellipses`` artifact as data (a dict of
-columns, interfaces item 4) and returns the ``ecgrasp.plan/1`` dict. For each stage:
+columns, interfaces item 4) and returns the ``ecgrasp.plan/1`` dict. Which objects are moved,
+and in what order, is the *interference mode* (``docs/method.md``):
 
-1. interference objects: centre distance to the target (in the table plane, the paper's Dis)
-   below Dt, nearest first; none left → grasp the target;
-2. the nearest is the current grasped object g; it must be graspable top-down across its width
-   (``size_m[1] ≤ gripper_max_width_m``);
-3. the placement method proposes a pose for g (``ellipse``: minimum of the resultant
-   elliptical-cone field over the valid centres of a grid, then refined continuously);
-4. the shared checker (:mod:`ecgrasp.place.constraints`) validates it; g is moved there and
-   becomes a repulsive object for the next stage.
+- ``gripper`` (default): the objects in the way of the gripper's fingers (:mod:`ecgrasp.place.
+  gripper`) on their way down to a grasp of the target; the target's grasp and the sequence
+  of moves (each move itself a clear grasp) with the fewest moves, then the least displacement,
+  then the best clearance (:mod:`ecgrasp.place.sequence`); placements are kept out of the
+  hand's way to every later pick and to the target;
+- ``dt`` (the paper's rule): every object whose centre is within Dt of the target's, nearest
+  first, each grasped across its width (``size_m[1]`` ≤ the gripper's maximum opening).
+
+Each move: the placement method proposes a pose for the moved object g (``ellipse``: minimum
+of the resultant elliptical-cone field over the valid centres of a grid, then refined
+continuously); the shared checker (:mod:`ecgrasp.place.constraints`) validates it; g is moved
+there and becomes a repulsive object for the next stage.
 """
 
 from __future__ import annotations
@@ -40,9 +45,24 @@ from ecgrasp.place.constraints import (
     feasible_mask,
     prepare_obstacles,
 )
+from ecgrasp.place.gripper import (
+    Boxes,
+    Grasp,
+    GripperParams,
+    grasp_yaws,
+    grasps_of,
+    in_the_way,
+    sweep_gaps_m,
+    ways_of,
+    wrap_half_pi,
+)
+from ecgrasp.place.sequence import search_sequences
 from ecgrasp.place.workspace_polygon import as_polygon
 
 METHODS = ("ellipse", "rect-apf", "rsc", "circle")
+INTERFERENCE = ("gripper", "dt")
+#: Shortest sequences whose placements are computed, to pick the least displacement among them.
+_SEQUENCE_CANDIDATES = 3
 PLACE_YAWS = ("keep", "free")
 _FREE_YAW_STEPS = 12  # π/12 = 15° apart; an ellipse is symmetric under a turn by π
 
@@ -55,17 +75,21 @@ class PlannerParams:
     ----------
     method : str
         'ellipse' (ours), 'rect-apf', 'rsc' or 'circle'.
+    interference : str
+        'gripper' (the objects in the fingers' way, the default) or 'dt' (the paper's rule).
     dt_m : float
-        Dt: interference threshold on the centre distance to the target, and the minimum distance
-        of a placed centre from it.
+        Dt (``interference = 'dt'``): interference threshold on the centre distance to the
+        target, and the minimum distance of a placed centre from it. The gripper mode reports
+        the objects left within Dt and does not use it otherwise.
     clearance_m : float
         Minimum gap between a placed footprint and every other footprint.
     resolution_m : float
         Grid step of the placement search (the answer is refined below it).
     place_yaw : str
         'keep' (the object keeps its yaw) or 'free' (the planner picks it, 15° steps).
-    gripper_max_width_m : float
-        Widest object the gripper can grasp across its width.
+    gripper : GripperParams
+        The gripper (section ``[gripper]``); its ``max_opening_m`` is the plan's
+        ``gripper_max_width_m``.
     field : FieldParams
         μ and the other field parameters.
     rsc_samples : int
@@ -73,11 +97,12 @@ class PlannerParams:
     """
 
     method: str = "ellipse"
+    interference: str = "gripper"
     dt_m: float = 0.15
     clearance_m: float = 0.01
     resolution_m: float = 0.005
     place_yaw: str = "keep"
-    gripper_max_width_m: float = 0.085
+    gripper: GripperParams = field(default_factory=GripperParams)
     field: FieldParams = field(default_factory=FieldParams)
     rsc_samples: int = 2000
 
@@ -86,7 +111,9 @@ class PlannerParams:
             raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if self.place_yaw not in PLACE_YAWS:
             raise ValueError(f"place_yaw must be 'keep' or 'free', got {self.place_yaw!r}")
-        for name in ("dt_m", "resolution_m", "gripper_max_width_m"):
+        if self.interference not in INTERFERENCE:
+            raise ValueError(f"interference must be 'gripper' or 'dt', got {self.interference!r}")
+        for name in ("dt_m", "resolution_m"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {v}")
@@ -96,11 +123,13 @@ class PlannerParams:
     def to_dict(self) -> dict[str, Any]:
         return {
             "method": self.method,
+            "interference": self.interference,
             "dt_m": self.dt_m,
             "clearance_m": self.clearance_m,
             "resolution_m": self.resolution_m,
             "place_yaw": self.place_yaw,
-            "gripper_max_width_m": self.gripper_max_width_m,
+            "gripper_max_width_m": self.gripper.max_opening_m,
+            "gripper": self.gripper.to_dict(),
             "mu": self.field.mu,
             "k_rep": self.field.k_rep,
             "kappa": self.field.kappa,
@@ -125,6 +154,7 @@ class SceneState:
     yaws_rad: np.ndarray
     sizes_m: np.ndarray
     ellipses: list[Ellipse]
+    round_: np.ndarray | None = None  # (N,) bool: round footprint (diameter at every yaw)
 
     @property
     def heights_m(self) -> np.ndarray:
@@ -132,6 +162,29 @@ class SceneState:
 
     def xy(self) -> np.ndarray:
         return np.array([e.center_m for e in self.ellipses]).reshape(-1, 2)
+
+    def is_round(self, row: int) -> bool:
+        return bool(self.round_ is not None and self.round_[row])
+
+    def boxes(self) -> Boxes:
+        """The objects' 3-D boxes at their current poses, for the gripper's sweep."""
+        return Boxes(
+            self.centers_table_m[:, :2].copy(),
+            self.yaws_rad.copy(),
+            self.sizes_m[:, :2] / 2,
+            self.sizes_m[:, 2].copy(),
+        )
+
+    def grasps(self, row: int, gripper: GripperParams) -> tuple[list[Grasp], float]:
+        """Every grasp of ``row`` at its current pose, and its narrowest width."""
+        return grasps_of(
+            row,
+            center_xy_m=self.centers_table_m[row, :2],
+            yaw_rad=float(self.yaws_rad[row]),
+            size_m=self.sizes_m[row],
+            round_=self.is_round(row),
+            gripper=gripper,
+        )
 
 
 @dataclass(frozen=True)
@@ -221,6 +274,9 @@ def scene_from_table(objects: Mapping[str, np.ndarray]) -> SceneState:
         if arr.shape != want and not (n == 0 and arr.size == 0):
             raise ValueError(f"objects column {c} has shape {arr.shape}, expected {want}")
     ids = np.asarray(objects["id"], dtype=np.int64).reshape(n)
+    round_ = None
+    if "round" in objects:
+        round_ = np.asarray(objects["round"], dtype=bool).reshape(n)
     if len(set(ids.tolist())) != n:
         raise ValueError("objects table has duplicate ids")
     centers = np.asarray(objects["center_table_m"], dtype=np.float64).reshape(n, 3)
@@ -246,6 +302,7 @@ def scene_from_table(objects: Mapping[str, np.ndarray]) -> SceneState:
         yaws_rad=np.asarray(objects["yaw_rad"], dtype=np.float64).reshape(n).copy(),
         sizes_m=np.asarray(objects["size_m"], dtype=np.float64).reshape(n, 3),
         ellipses=ellipses,
+        round_=round_,
     )
 
 
@@ -580,6 +637,8 @@ def _relaxed(c: PlacementConstraints, r: float) -> PlacementConstraints:
         c.clearance_m - r,
         c.workspace_polygon_table_m,
         c.workspace_polygon_slack_m + r,
+        c.keep_out,
+        c.keep_out_names,
     )
 
 
@@ -667,7 +726,7 @@ def search_field_minimum(
             elif not valid:
                 continue
             d2 = float(np.sum((p - origin) ** 2))
-            dyaw = abs(_wrap_pi(yaw - g.yaw_rad))
+            dyaw = abs(wrap_half_pi(yaw - g.yaw_rad))
             key = (val, d2, dyaw)
             if best is None or _better(key, best[:3]):
                 best = (val, d2, dyaw, p, yaw)
@@ -687,12 +746,6 @@ def _better(a: tuple[float, float, float], b: tuple[float, float, float]) -> boo
     if abs(a[1] - b[1]) > 1e-10:
         return a[1] < b[1]
     return a[2] < b[2]
-
-
-def _wrap_pi(angle: float) -> float:
-    """Angle modulo π into (−π/2, π/2] (an ellipse looks the same after a half turn)."""
-    a = (float(angle) + np.pi / 2) % np.pi - np.pi / 2
-    return a if a != -np.pi / 2 else np.pi / 2
 
 
 def ellipse_fields(ctx: StageContext) -> list[ObjectField]:
@@ -801,50 +854,125 @@ def run_planner(
     snap_record = None if match.snap is None else match.snap.to_dict()
 
     grid = Grid.over(ws, params.resolution_m)
-    propose = _method(params.method)
-    moves: list[dict[str, Any]] = []
-    stages: list[StageRecord] = []
-    moved_rows: set[int] = set()
-    status, reason = "ok", None
-    dt = params.dt_m
-    for step in range(1, len(scene.ids) + 1):
+    base = _Run(scene, t_row, ws, poly, params, grid, rng, T_bt)
+    out = _plan_dt(base) if params.interference == "dt" else _plan_gripper(base)
+    timings.update(out.run.timings)
+    timings["total"] = (time.perf_counter() - t_start) * 1e3
+    plan = build_plan(
+        status=out.status,
+        reason=out.reason,
+        target_row=t_row,
+        moves=out.run.moves,
+        scene=out.run.scene,
+        timings_ms=timings,
+        **common,
+    )
+    plan["parameters"].update(ws_record, target=str(target))
+    moved_ids = {m["object_id"] for m in out.run.moves}
+    for o in plan["objects"]:
+        d = o["distance_to_target_m"]
+        o["within_dt"] = bool(o["id"] != plan["target_id"] and d is not None and d < params.dt_m)
+        if params.interference == "gripper":
+            o["interference"] = o["id"] in moved_ids
+    if out.target_grasp is not None:
+        plan["grasp"]["gripper"] = out.target_grasp.to_dict()
+    plan["interference"] = _interference_record(out, params, initial, t_row, moved_ids)
+    if snap_record is not None:
+        plan["target_snap"] = snap_record
+    return PlanResult(plan, out.run.stages)
+
+
+def _interference_record(
+    out: _Outcome,
+    params: PlannerParams,
+    initial: SceneState,
+    t_row: int,
+    moved_ids: set[int],
+) -> dict[str, Any]:
+    """The plan's ``interference`` record: the mode, the objects left within Dt, the search."""
+    xy = initial.xy()
+    dist = np.hypot(*(xy - xy[t_row]).T)
+    left = []
+    for i in np.argsort(dist, kind="stable"):
+        oid = int(initial.ids[i])
+        if i == t_row or dist[i] >= params.dt_m or oid in moved_ids:
+            continue
+        left.append(
+            {
+                "object_id": oid,
+                "distance_to_target_m": float(dist[i]),
+                "why": out.left_reasons.get(int(i), "not moved: the plan stopped before it"),
+            }
+        )
+    rec: dict[str, Any] = {"mode": params.interference, "dt_m": params.dt_m, "left_within_dt": left}
+    rec.update(out.search)
+    return rec
+
+
+@dataclass
+class _Run:
+    """One attempt at the moves: a copy of the scene and the moves, stages and timings made on
+    it (the gripper mode tries several sequences and keeps the best)."""
+
+    scene: SceneState
+    t_row: int
+    ws: tuple[float, float, float, float]
+    poly: np.ndarray | None
+    params: PlannerParams
+    grid: Grid
+    rng: np.random.Generator
+    T_bt: np.ndarray | None
+    moves: list[dict[str, Any]] = field(default_factory=list)
+    stages: list[StageRecord] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def fork(self) -> _Run:
+        return _Run(
+            _copy_scene(self.scene), self.t_row, self.ws, self.poly, self.params, self.grid,
+            self.rng, self.T_bt, list(self.moves), list(self.stages), dict(self.timings),
+        )  # fmt: skip
+
+    def move(
+        self,
+        g: int,
+        *,
+        dt_m: float,
+        grasp: Grasp,
+        in_the_way: dict[str, Any],
+        keep_out: Sequence[Ellipse] = (),
+        keep_out_names: Sequence[str] = (),
+    ) -> str | None:
+        """Place object row ``g`` (the method's proposal, checked); None when done, else why
+        not. The move is recorded with its pick grasp and why it was in the way."""
+        scene, params = self.scene, self.params
+        step = len(self.moves) + 1
         xy = scene.xy()
-        dist = np.hypot(*(xy - xy[t_row]).T)
-        interf = [i for i in np.argsort(dist, kind="stable") if i != t_row and dist[i] < dt]
-        if not interf:
-            break
-        g = int(interf[0])
-        label = f"object {int(scene.ids[g])} ({scene.labels[g]})"
-        if g in moved_rows:
-            status, reason = (
-                "infeasible",
-                f"{label} is again within Dt of the target after its move",
-            )
-            break
-        width = float(scene.sizes_m[g, 1])
-        if width > params.gripper_max_width_m:
-            status = "infeasible"
-            reason = (
-                f"{label} is {width:.3f} m wide, more than the gripper's "
-                f"{params.gripper_max_width_m:.3f} m: it cannot be grasped to clear the target"
-            )
-            break
+        t = self.t_row
+        label = _name(scene, g)
         others = [i for i in range(len(scene.ids)) if i != g]
         d_cg = float(np.min(np.hypot(*(xy[others] - xy[g]).T))) if others else 1.0
         constraints = PlacementConstraints(
-            ws, (float(xy[t_row, 0]), float(xy[t_row, 1])), dt, params.clearance_m, poly
+            self.ws,
+            (float(xy[t, 0]), float(xy[t, 1])),
+            dt_m,
+            params.clearance_m,
+            self.poly,
+            keep_out=tuple(keep_out),
+            keep_out_names=tuple(keep_out_names),
         )
         e_g = scene.ellipses[g]
         if params.place_yaw == "free":
             yaws = [e_g.yaw_rad + k * np.pi / _FREE_YAW_STEPS for k in range(_FREE_YAW_STEPS)]
         else:
             yaws = [e_g.yaw_rad]
-        ctx = StageContext(g, others, t_row, scene, d_cg, constraints, params, yaws, grid, rng)
+        ctx = StageContext(
+            g, others, t, scene, d_cg, constraints, params, yaws, self.grid, self.rng
+        )
         t0 = time.perf_counter()
-        prop = propose(ctx)
-        timings[f"stage_{step}"] = (time.perf_counter() - t0) * 1e3
+        prop = _method(params.method)(ctx)
+        self.timings[f"stage_{step}"] = (time.perf_counter() - t0) * 1e3
         other_ell = [scene.ellipses[i] for i in others]
-        stages.append(
+        self.stages.append(
             StageRecord(
                 step,
                 int(scene.ids[g]),
@@ -857,21 +985,24 @@ def run_planner(
             )
         )
         if prop is None:
-            status = "infeasible"
-            reason = (
-                f"no valid placement for {label}: every centre in the workspace is closer than "
-                f"Dt = {dt:.3f} m to the target, lets its footprint leave the workspace, or "
-                f"comes within {params.clearance_m:.3f} m of another object"
+            why = []
+            if dt_m > 0:
+                why.append(f"is closer than Dt = {dt_m:.3f} m to the target")
+            why.append("lets its footprint leave the workspace")
+            if keep_out:
+                why.append("comes within the gripper's way to an object still to be grasped")
+            why.append(f"comes within {params.clearance_m:.3f} m of another object")
+            return (
+                f"no valid placement for {label}: every centre in the workspace "
+                + ", ".join(why[:-1])
+                + f" or {why[-1]}"
             )
-            break
         moved_e = e_g.moved(prop.center_m, prop.yaw_rad)
         check = check_placement(moved_e, other_ell, constraints)
         if not check.ok:
-            status = "infeasible"
-            reason = (
+            return (
                 f"method {params.method} proposed an invalid placement for {label}: {check.reason}"
             )
-            break
         dyaw = prop.yaw_rad - e_g.yaw_rad
         pick_c = scene.centers_table_m[g].copy()
         place_c = np.array([prop.center_m[0], prop.center_m[1], pick_c[2]])
@@ -881,55 +1012,347 @@ def run_planner(
         place_c[:2] = np.array(prop.center_m) + np.array(
             [c * off[0] - s * off[1], s * off[0] + c * off[1]]
         )
-        new_yaw = _wrap_pi(scene.yaws_rad[g] + dyaw)
-        moves.append(
+        new_yaw = wrap_half_pi(scene.yaws_rad[g] + dyaw)
+        self.moves.append(
             {
                 "step": step,
                 "object_id": int(scene.ids[g]),
                 "pick": {
                     "center_table_m": [float(v) for v in pick_c],
-                    "center_base_m": _to_base(T_bt, pick_c),
+                    "center_base_m": _to_base(self.T_bt, pick_c),
                     "yaw_rad": float(scene.yaws_rad[g]),
-                    "grasp_width_m": width,
+                    "grasp_width_m": float(scene.sizes_m[g, 1]),
+                    "grasp": grasp.to_dict(),
                 },
                 "place": {
                     "center_table_m": [float(v) for v in place_c],
-                    "center_base_m": _to_base(T_bt, place_c),
+                    "center_base_m": _to_base(self.T_bt, place_c),
                     "yaw_rad": float(new_yaw),
+                    "grasp": grasp.moved((place_c[0], place_c[1]), dyaw).to_dict(),
                 },
                 "field_value": float(prop.field_value),
                 "clearance_m": float(check.clearance_m),
+                "in_the_way": in_the_way,
             }
         )
         scene.ellipses[g] = moved_e
         scene.centers_table_m[g] = place_c
         scene.yaws_rad[g] = new_yaw
-        moved_rows.add(g)
+        return None
 
-    if status == "ok":
-        width = float(scene.sizes_m[t_row, 1])
-        if width > params.gripper_max_width_m:
-            status = "infeasible"
-            reason = (
-                f"the target, object {int(scene.ids[t_row])} ({scene.labels[t_row]}), is "
-                f"{width:.3f} m wide, more than the gripper's {params.gripper_max_width_m:.3f} m"
-            )
-        elif not moves:
-            status = "no_interference"
-    timings["total"] = (time.perf_counter() - t_start) * 1e3
-    plan = build_plan(
-        status=status,
-        reason=reason,
-        target_row=t_row,
-        moves=moves,
-        scene=scene,
-        timings_ms=timings,
-        **common,
+
+@dataclass
+class _Outcome:
+    """An interference mode's result: status, reason, the run kept, the target's grasp, the
+    reasons objects within Dt stayed, and the search record."""
+
+    status: str
+    reason: str | None
+    run: _Run
+    target_grasp: Grasp | None
+    left_reasons: dict[int, str] = field(default_factory=dict)
+    search: dict[str, Any] = field(default_factory=dict)
+
+
+def _copy_scene(scene: SceneState) -> SceneState:
+    return replace(
+        scene,
+        centers_table_m=scene.centers_table_m.copy(),
+        yaws_rad=scene.yaws_rad.copy(),
+        ellipses=list(scene.ellipses),
     )
-    plan["parameters"].update(ws_record, target=str(target))
-    if snap_record is not None:
-        plan["target_snap"] = snap_record
-    return PlanResult(plan, stages)
+
+
+def _name(scene: SceneState, row: int) -> str:
+    return f"object {int(scene.ids[row])} ({scene.labels[row]})"
+
+
+def _plan_dt(run: _Run) -> _Outcome:
+    """The paper's rule: move every object within Dt of the target, nearest first."""
+    scene, params, t_row = run.scene, run.params, run.t_row
+    gp = params.gripper
+    dt = params.dt_m
+    moved_rows: set[int] = set()
+    for _ in range(len(scene.ids)):
+        xy = scene.xy()
+        dist = np.hypot(*(xy - xy[t_row]).T)
+        interf = [i for i in np.argsort(dist, kind="stable") if i != t_row and dist[i] < dt]
+        if not interf:
+            break
+        g = int(interf[0])
+        label = _name(scene, g)
+        if g in moved_rows:
+            reason = f"{label} is again within Dt of the target after its move"
+            return _Outcome("infeasible", reason, run, None)
+        width = float(scene.sizes_m[g, 1])
+        if width > gp.max_opening_m:
+            reason = (
+                f"{label} is {width:.3f} m wide, more than the gripper's "
+                f"{gp.max_opening_m:.3f} m: it cannot be grasped to clear the target"
+            )
+            return _Outcome("infeasible", reason, run, None)
+        why = {
+            "rule": "dt",
+            "distance_to_target_m": float(dist[g]),
+            "reason": f"its centre is {dist[g]:.3f} m from the target's, within Dt = {dt:.3f} m",
+        }
+        reason = run.move(g, dt_m=dt, grasp=across_width(scene, g, gp), in_the_way=why)
+        if reason is not None:
+            return _Outcome("infeasible", reason, run, None)
+        moved_rows.add(g)
+    width = float(scene.sizes_m[t_row, 1])
+    if width > gp.max_opening_m:
+        reason = (
+            f"the target, {_name(scene, t_row)}, is {width:.3f} m wide, more than the "
+            f"gripper's {gp.max_opening_m:.3f} m"
+        )
+        return _Outcome("infeasible", reason, run, None)
+    status = "ok" if run.moves else "no_interference"
+    return _Outcome(status, None, run, across_width(scene, t_row, gp))
+
+
+def across_width(scene: SceneState, row: int, gripper: GripperParams) -> Grasp:
+    """The paper's grasp of ``row``: the jaws across its footprint's width (``size_m[1]``),
+    opened by the margins where the gripper allows."""
+    H = float(scene.sizes_m[row, 2])
+    w = float(scene.sizes_m[row, 1])
+    return Grasp(
+        row,
+        wrap_half_pi(float(scene.yaws_rad[row]) + np.pi / 2),
+        w,
+        min(w + 2 * gripper.opening_margin_m, gripper.max_opening_m),
+        (float(scene.centers_table_m[row, 0]), float(scene.centers_table_m[row, 1])),
+        H - min(H / 2, gripper.finger_length_m),
+        gripper.finger_width_m,
+        gripper.finger_thickness_m,
+        gripper.finger_length_m,
+    )
+
+
+def _hand_keep_out(grasp: Grasp) -> Ellipse:
+    """The circumscribed ellipse of the hand's footprint rectangle (semi-axes √2 × its
+    half-sizes, the smallest ellipse through its corners with its axes)."""
+    hu, hv = grasp.hand_half_extents_m()
+    return Ellipse(grasp.center_xy_m, (np.sqrt(2.0) * hu, np.sqrt(2.0) * hv), grasp.yaw_rad)
+
+
+def _sweep_gap(grasp: Grasp, boxes: Boxes, rows: Sequence[int]) -> float:
+    """The smallest gap between the hand on its way down and the boxes of ``rows``."""
+    gap, _ = sweep_gaps_m(grasp, boxes)
+    sel = [r for r in rows if r != grasp.row]
+    return float(np.min(gap[sel])) if sel else float("inf")
+
+
+def _plan_gripper(run: _Run) -> _Outcome:
+    """Move only what is in the gripper's way: the shortest sequence of clear picks that frees
+    a grasp of the target (fewest moves, then least displacement, then best clearance)."""
+    scene, params, t_row = run.scene, run.params, run.t_row
+    gp, clr = params.gripper, params.clearance_m
+    n = len(scene.ids)
+    t0 = time.perf_counter()
+    boxes = scene.boxes()
+    grasps: dict[int, list[Grasp]] = {}
+    narrowest: dict[int, float] = {}
+    ways: dict[int, list[list[tuple[int, str]]]] = {}
+    # the grasps and sweeps of the target, then of what is in their way, and so on: only the
+    # objects that can matter (most of a table never does)
+    todo = [t_row]
+    while todo:
+        r = todo.pop()
+        if r in ways:
+            continue
+        grasps[r], narrowest[r] = scene.grasps(r, gp)
+        ways[r] = ways_of(grasps[r], boxes, clearance_m=clr)
+        todo.extend(b for w in ways[r] for b, _ in w if b not in ways)
+    blockers = {r: [frozenset(b for b, _ in w) for w in ways[r]] for r in ways}
+    xy = scene.xy()
+    dist = np.hypot(*(xy - xy[t_row]).T)
+    prio = {r: float(dist[r]) for r in range(n)}
+    search_rec: dict[str, Any] = {
+        "target_grasps_tried": len(grasp_yaws(0.0, gp.yaw_step_deg)),
+        "target_grasps_fit": len(grasps[t_row]),
+    }
+    if not grasps[t_row]:
+        run.timings["sequence"] = (time.perf_counter() - t0) * 1e3
+        reason = (
+            f"the target, {_name(scene, t_row)}, is {narrowest[t_row]:.3f} m across at its "
+            f"narrowest, more than the gripper's {gp.max_opening_m:.3f} m opening less "
+            f"2 x {gp.opening_margin_m:.4f} m margin"
+        )
+        return _Outcome("infeasible", reason, run, None, search=search_rec)
+    res = search_sequences(
+        blockers[t_row], {r: blockers[r] for r in blockers if r != t_row}, priority=prio
+    )
+    run.timings["sequence"] = (time.perf_counter() - t0) * 1e3
+    search_rec.update(
+        search="exact" if res.exact else "beam",
+        relevant_ids=[int(scene.ids[r]) for r in res.relevant],
+        states=res.states,
+    )
+    within = [r for r in range(n) if r != t_row and dist[r] < params.dt_m]
+    if not res.candidates:
+        reason = _no_sequence_reason(scene, t_row, grasps, ways, narrowest, gp)
+        return _Outcome("infeasible", reason, run, None, search=search_rec)
+    first = res.candidates[0]
+    if not first.order:
+        kt = max(first.target_grasps, key=lambda k: _sweep_gap(grasps[t_row][k], boxes, range(n)))
+        left = {r: "not in the gripper's way" for r in within}
+        search_rec["sequences_tried"] = 0
+        return _Outcome("no_interference", None, run, grasps[t_row][kt], left, search_rec)
+    best: tuple[tuple[float, float], _Run, Grasp] | None = None
+    first_reason = None
+    tried = 0
+    for cand in res.candidates[:_SEQUENCE_CANDIDATES]:
+        tried += 1
+        attempt = run.fork()
+        got = _try_sequence(attempt, cand.order, cand.target_grasps, grasps, blockers, ways)
+        if isinstance(got, str):
+            first_reason = first_reason or got
+            continue
+        tg, displacement = got
+        final_gap = _sweep_gap(tg, attempt.scene.boxes(), range(n))
+        key = (round(displacement, 9), -final_gap)
+        if best is None or key < best[0]:
+            best = (key, attempt, tg)
+    search_rec["sequences_tried"] = tried
+    run.timings["sequence"] = (time.perf_counter() - t0) * 1e3
+    if best is None:
+        return _Outcome("infeasible", first_reason, run, None, search=search_rec)
+    _, kept, tg = best
+    moved = {m["object_id"] for m in kept.moves}
+    left = {r: "not in the gripper's way" for r in within if int(scene.ids[r]) not in moved}
+    return _Outcome("ok", None, kept, tg, left, search_rec)
+
+
+def _try_sequence(
+    run: _Run,
+    order: tuple[int, ...],
+    target_options: tuple[int, ...],
+    grasps: Mapping[int, list[Grasp]],
+    blockers: Mapping[int, list[frozenset[int]]],
+    ways: Mapping[int, list[list[tuple[int, str]]]],
+) -> tuple[Grasp, float] | str:
+    """Carry out one sequence on ``run``: (the target's grasp, total displacement in metres),
+    or the reason it fails."""
+    scene, params, t_row = run.scene, run.params, run.t_row
+    clr = params.clearance_m
+    n = len(scene.ids)
+    boxes0 = scene.boxes()
+    moved_set = set(order)
+    stay = [r for r in range(n) if r not in moved_set]
+    # the target's grasp: among those this sequence frees, the one with the most room
+    kt = max(target_options, key=lambda k: _sweep_gap(grasps[t_row][k], boxes0, stay))
+    tg = grasps[t_row][kt]
+    # each pick's grasp: among those clear once the earlier moves are made, the most room
+    picks: dict[int, int] = {}
+    for i, r in enumerate(order):
+        done = set(order[:i])
+        ok = [j for j, need in enumerate(blockers[r]) if need <= done]
+        rest = [q for q in range(n) if q not in done]
+        picks[r] = max(ok, key=lambda j: _sweep_gap(grasps[r][j], boxes0, rest))
+    # why each was in the way: of the target's grasp, else of the first later pick it blocks
+    why: dict[int, dict[str, Any]] = {}
+    for i, r in enumerate(order):
+        hit = dict(ways[t_row][kt]).get(r)
+        if hit is not None:
+            why[r] = {
+                "rule": "gripper",
+                "of_object_id": int(scene.ids[t_row]),
+                "prism": hit,
+                "reason": f"its box meets the gripper's {hit} on the way down to the target",
+            }
+            continue
+        for s in order[i + 1 :]:
+            hit = dict(ways[s][picks[s]]).get(r)
+            if hit is not None:
+                why[r] = {
+                    "rule": "gripper",
+                    "of_object_id": int(scene.ids[s]),
+                    "prism": hit,
+                    "reason": f"its box meets the gripper's {hit} on the way down to "
+                    f"{_name(scene, s)}, which is in the way",
+                }
+                break
+    displacement = 0.0
+    for i, r in enumerate(order):
+        g = grasps[r][picks[r]]
+        blocked = in_the_way(g, scene.boxes(), clearance_m=clr)
+        if blocked:
+            return (
+                f"{_name(scene, blocked[0][0])} is in the gripper's way to {_name(scene, r)} "
+                "after the earlier moves"
+            )
+        later = [grasps[s][picks[s]] for s in order[i + 1 :]]
+        keep = [_hand_keep_out(tg)] + [_hand_keep_out(q) for q in later]
+        names = ["the gripper's way to the target"] + [
+            f"the gripper's way to {_name(scene, s)}" for s in order[i + 1 :]
+        ]
+        before = scene.centers_table_m[r, :2].copy()
+        reason = run.move(
+            r,
+            dt_m=0.0,
+            grasp=g,
+            in_the_way=why.get(r, {"rule": "gripper", "reason": "in the way"}),
+            keep_out=keep,
+            keep_out_names=names,
+        )
+        if reason is not None:
+            return reason
+        displacement += float(np.hypot(*(scene.centers_table_m[r, :2] - before)))
+    blocked = in_the_way(tg, scene.boxes(), clearance_m=clr)
+    if blocked:
+        return (
+            f"{_name(scene, blocked[0][0])} is in the gripper's way to the target after the moves"
+        )
+    return tg, displacement
+
+
+def _no_sequence_reason(
+    scene: SceneState,
+    t_row: int,
+    grasps: Mapping[int, list[Grasp]],
+    ways: Mapping[int, list[list[tuple[int, str]]]],
+    narrowest: Mapping[int, float],
+    gp: GripperParams,
+) -> str:
+    """Why no sequence frees the target: the object that cannot be grasped and stands in the
+    way of the most target grasps, else the pick that stays blocked."""
+    k_all = len(grasps[t_row])
+    counts: dict[int, int] = {}
+    for w in ways[t_row]:
+        for r in {b for b, _ in w}:
+            if not grasps[r]:
+                counts[r] = counts.get(r, 0) + 1
+    if counts:
+        r = max(counts, key=lambda q: (counts[q], -q))
+        return (
+            f"{_name(scene, r)} is in the gripper's way to the target at {counts[r]} of its "
+            f"{k_all} grasps and cannot itself be grasped: it is {narrowest[r]:.3f} m across at "
+            f"its narrowest, more than the gripper's {gp.max_opening_m:.3f} m opening less the "
+            "margins"
+        )
+    # a blocker of the target's least blocked grasp that no grasp of its own leaves clear of
+    # what must stay (the target, objects that cannot be grasped)
+    movable = {r for r in grasps if r != t_row and grasps[r]}
+    least = min(ways[t_row], key=len)
+    for b, _ in least:
+        stuck = [
+            next(q for q, _ in w if q not in movable or q == b) for w in ways[b] if
+            any(q not in movable for q, _ in w)
+        ]  # fmt: skip
+        if len(stuck) == len(ways[b]):
+            culprits = sorted(set(stuck), key=stuck.count, reverse=True)
+            what = " or ".join(
+                "the target" if q == t_row else _name(scene, q) for q in culprits[:2]
+            )
+            return (
+                f"{_name(scene, b)} is in the gripper's way to the target and cannot be picked "
+                f"clear: at each of its {len(ways[b])} grasps the gripper would meet {what}"
+            )
+    return (
+        f"no order of moves frees any of the target's {k_all} grasps: the objects in their way "
+        "are hemmed in by objects that cannot be grasped or by each other"
+    )
 
 
 def plan_placements(

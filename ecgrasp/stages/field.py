@@ -75,6 +75,18 @@ def stage_frame(
             "target_center_m": list(rec.constraints.target_center_m),
             "dt_m": rec.constraints.dt_m,
             "clearance_m": rec.constraints.clearance_m,
+            # the gripper's ways the placement keeps clear of (--interference gripper)
+            "keep_out": [
+                {
+                    "center_m": [float(v) for v in e.center_m],
+                    "semi_axes_m": [float(e.a), float(e.b)],
+                    "yaw_rad": float(e.yaw_rad),
+                    "name": name,
+                }
+                for e, name in zip(
+                    rec.constraints.keep_out, rec.constraints.keep_out_names, strict=False
+                )
+            ],
         },
     }
     return ArtifactFrame(index, log_time_ns, meta=meta, tables={"fields": table}, arrays=arrays)

@@ -113,7 +113,7 @@ def _one_error_line(r: subprocess.CompletedProcess) -> str:
 
 
 def test_200_objects_are_all_found_and_planned(tmp_path, many_log):
-    cfg = load_config().with_overrides("place", dt_m=0.05)
+    cfg = load_config().with_overrides("place", dt_m=0.05, interference="dt")
     res = run_pipeline(many_log, config=cfg, detect=False, target="id:1")
     plan = res.plan
     validate_plan(plan)
@@ -125,7 +125,7 @@ def test_200_objects_are_all_found_and_planned(tmp_path, many_log):
     assert "field" not in res.artifacts  # not built unless asked for (it took minutes here)
     # the CLI: the same plan, exit 0, a summary and no traceback
     out = tmp_path / "p.json"
-    r = _place(many_log, out, "-t", "id:1", "--dt", "0.05")
+    r = _place(many_log, out, "-t", "id:1", "--dt", "0.05", "--interference", "dt")
     assert r.returncode == 0, r.stderr
     assert "Traceback" not in r.stderr
     cli_plan = json.loads(out.read_text())

@@ -22,6 +22,9 @@ SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap
 VOLATILE = ("timings_ms", "input", "pipeline", "made_from")
 
 
+PAPER = ["--interference", "dt"]  # the paper's rule: every object within Dt is moved
+
+
 def _stable(plan: dict) -> dict:
     return {k: v for k, v in plan.items() if k not in VOLATILE}
 
@@ -31,10 +34,12 @@ def test_sample_log_plan_moves_cup_then_box_and_frees_the_apple(tmp_path):
 
     out = tmp_path / "plan.json"
     r = subprocess.run(
-        [ECGRASP, "place", str(SAMPLE), "-o", str(out)], capture_output=True, text=True
+        [ECGRASP, "place", str(SAMPLE), "-o", str(out), "--interference", "dt"],
+        capture_output=True,
+        text=True,
     )
     assert r.returncode == 0, r.stderr
-    assert "in the way:" in r.stdout and "grasp: object" in r.stdout
+    assert "in the way (within Dt = 0.150 m): object" in r.stdout and "grasp: object" in r.stdout
     plan = json.loads(out.read_text())
     validate_plan(plan)
     assert plan["status"] == "ok"
@@ -62,11 +67,43 @@ def test_sample_log_plan_moves_cup_then_box_and_frees_the_apple(tmp_path):
     np.testing.assert_allclose([*poly.min(axis=0), *poly.max(axis=0)], [x0, y0, x1, y1])
 
 
+def test_by_default_the_gripper_reaches_the_apple_between_the_cup_and_the_box(tmp_path):
+    from ecgrasp.simulate import read_ground_truth
+    from ecgrasp.simulate.grasp_check import grasp_collisions
+
+    out = tmp_path / "plan.json"
+    r = subprocess.run(
+        [ECGRASP, "place", str(SAMPLE), "-o", str(out)], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
+    assert "in the way (of the gripper's fingers): nothing" in r.stdout
+    assert r.stdout.count("not in the gripper's way") == 2
+    plan = json.loads(out.read_text())
+    validate_plan(plan)
+    # the cup and the box stand within Dt (10 and 14 cm) but out of the fingers' way
+    assert plan["status"] == "no_interference" and plan["moves"] == []
+    assert plan["interference"]["mode"] == "gripper"
+    left = plan["interference"]["left_within_dt"]
+    assert len(left) == 2 and all(e["why"] == "not in the gripper's way" for e in left)
+    truth = read_ground_truth(SAMPLE).scene
+    assert grasp_collisions(truth, plan) == []  # checked on the true footprints
+
+
 def test_an_explicit_workspace_is_the_rectangle_alone(tmp_path):
     out = tmp_path / "plan.json"
     ws = [-0.5, -0.7, 0.3, -0.2]
     r = subprocess.run(
-        [ECGRASP, "place", str(SAMPLE), "-o", str(out), "--workspace", ",".join(map(str, ws))],
+        [
+            ECGRASP,
+            "place",
+            str(SAMPLE),
+            "-o",
+            str(out),
+            "--workspace",
+            ",".join(map(str, ws)),
+            "--interference",
+            "dt",
+        ],
         capture_output=True,
         text=True,
     )
@@ -81,21 +118,23 @@ def test_an_explicit_workspace_is_the_rectangle_alone(tmp_path):
 
 
 def test_in_one_process_equals_stage_by_stage(tmp_path):
-    cfg = load_config()
+    cfg = load_config().with_overrides("place", interference="dt")  # two moves, two stages
     res = run_pipeline(SAMPLE, config=cfg, target=None, save_stages=tmp_path / "st")
     names = sorted(p.name for p in (tmp_path / "st").iterdir())
     assert names == ["detections.mcap", "field.mcap", "objects.mcap", "segment.mcap"]
     target = res.plan["pipeline"]["target"]
     out = tmp_path / "again.json"
     r = CliRunner().invoke(
-        app, ["place", str(tmp_path / "st" / "objects.mcap"), "-t", target, "-o", str(out)]
+        app,
+        ["place", str(tmp_path / "st" / "objects.mcap"), "-t", target, "-o", str(out), *PAPER],
     )
     assert r.exit_code == 0, r.output
     assert _stable(json.loads(out.read_text())) == _stable(json.loads(json.dumps(res.plan)))
     # from the segment artifact too (fit-ellipses runs on the way)
     out2 = tmp_path / "from_segment.json"
     r = CliRunner().invoke(
-        app, ["place", str(tmp_path / "st" / "segment.mcap"), "-t", target, "-o", str(out2)]
+        app,
+        ["place", str(tmp_path / "st" / "segment.mcap"), "-t", target, "-o", str(out2), *PAPER],
     )
     assert r.exit_code == 0, r.output
     assert _stable(json.loads(out2.read_text())) == _stable(json.loads(json.dumps(res.plan)))
@@ -188,7 +227,7 @@ def test_all_nan_depth_raises_a_log_read_error(tmp_path, depth_log):
 
 def test_a_label_the_detector_misses_is_found_by_the_logs_recorded_position(tmp_path):
     res = run_pipeline(SAMPLE, config=load_config(), target="apple", detect=False)
-    assert res.plan["status"] == "ok"
+    assert res.plan["status"] == "no_interference"  # the gripper reaches the apple as it stands
     assert res.plan["pipeline"]["target"].startswith("id:")
     assert "target_center_base_m" in res.plan["pipeline"]["target_source"]
     # a label that is not the log's target stays as given
@@ -259,7 +298,7 @@ def test_one_valid_frame_for_an_explicit_fuse_is_planned_alone(tmp_path, depth_l
 def test_the_logs_target_label_matches_in_any_case():
     res = run_pipeline(SAMPLE, config=load_config(), target="APPLE", detect=False)
     same = run_pipeline(SAMPLE, config=load_config(), target="apple", detect=False)
-    assert res.plan["status"] == "ok"
+    assert res.plan["status"] == "no_interference"
     assert res.plan["pipeline"]["target"] == same.plan["pipeline"]["target"]
     assert res.plan["target_id"] == same.plan["target_id"]
 

@@ -61,6 +61,8 @@ def test_place_writes_and_prints_a_valid_plan(objects, tmp_path):
             "--json",
             "--gripper-max-width",
             "0.1",
+            "--interference",
+            "dt",
         ],
     )
     assert r.exit_code == 0, r.output
@@ -72,6 +74,8 @@ def test_place_writes_and_prints_a_valid_plan(objects, tmp_path):
     assert [m["object_id"] for m in written["moves"]] == [2, 3]  # cup, then box
     assert written["source"] == {"log": "experiment3.mcap", "frame_index": 0, "log_time_ns": 1000}
     assert written["parameters"]["gripper_max_width_m"] == 0.1
+    assert written["parameters"]["interference"] == "dt"
+    assert written["parameters"]["gripper"]["max_opening_m"] == 0.1
     T = named_layout("experiment3").T_base_from_table
     np.testing.assert_allclose(written["frames"]["T_base_from_table"], T)
     for m in written["moves"]:
@@ -82,7 +86,17 @@ def test_place_writes_and_prints_a_valid_plan(objects, tmp_path):
 
 def test_place_human_output_names_the_moves(objects):
     r = runner.invoke(
-        app, ["place", str(objects), "-t", "pixel:260,210", "--gripper-max-width", "0.1"]
+        app,
+        [
+            "place",
+            str(objects),
+            "-t",
+            "pixel:260,210",
+            "--gripper-max-width",
+            "0.1",
+            "--interference",
+            "dt",
+        ],
     )
     assert r.exit_code == 0, r.output
     assert "move 1: object 2 (cup)" in r.stdout and "move 2: object 3 (box)" in r.stdout
@@ -122,6 +136,8 @@ def test_baseline_methods_run_from_the_cli(objects, method):
             "--json",
             "--gripper-max-width",
             "0.1",
+            "--interference",
+            "dt",
             "--seed",
             "3",
         ],
@@ -144,6 +160,8 @@ def test_free_yaw_and_workspace_options_reach_the_plan(objects):
             "--json",
             "--gripper-max-width",
             "0.1",
+            "--interference",
+            "dt",
             "--workspace=-0.5,-0.75,0.2,-0.25",
         ],
     )
@@ -285,6 +303,8 @@ def test_field_artifact_holds_every_stage(objects, tmp_path, suffix):
             "--json",
             "--gripper-max-width",
             "0.1",
+            "--interference",
+            "dt",
             "--resolution",
             "0.01",
         ],
@@ -342,7 +362,7 @@ def test_field_with_nothing_to_move_writes_one_record_without_grids(tmp_path):
 
 @pytest.mark.parametrize("spelling", ["Apple", "APPLE", " apple "])
 def test_class_labels_match_in_any_case(objects, spelling, tmp_path):
-    args = ["-t", spelling, "--json", "--gripper-max-width", "0.1"]
+    args = ["-t", spelling, "--json", "--gripper-max-width", "0.1", "--interference", "dt"]
     r = runner.invoke(app, ["place", str(objects), *args])
     assert r.exit_code == 0, r.output
     plan = json.loads(r.stdout)

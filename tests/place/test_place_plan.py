@@ -22,6 +22,7 @@ def plan():
         tab,
         target="apple",
         workspace_table_m=(-0.5, -0.5, 0.5, 0.5),
+        params=PlannerParams(interference="dt"),  # the cup is 10 cm away: the Dt rule moves it
         T_base_from_table=T,
         source={"log": "a.mcap", "frame_index": 3, "log_time_ns": 99},
     )
@@ -46,7 +47,10 @@ def test_a_plan_has_every_key_of_the_schema(plan):
     }
     assert plan["source"] == {"log": "a.mcap", "frame_index": 3, "log_time_ns": 99}
     m = plan["moves"][0]
-    assert set(m) == {"step", "object_id", "pick", "place", "field_value", "clearance_m"}
+    assert set(m) >= {"step", "object_id", "pick", "place", "field_value", "clearance_m"}
+    # added within ecgrasp.plan/1 (issue 17): why it was moved, the grasps at pick and place
+    assert m["in_the_way"]["rule"] == "dt" and set(m["pick"]["grasp"]) >= {"yaw_rad", "opening_m"}
+    assert plan["interference"]["mode"] == "dt" and plan["grasp"]["gripper"]["finger_boxes"]
     assert m["place"]["center_base_m"][2] == pytest.approx(m["place"]["center_table_m"][2] + 0.7)
     assert set(plan["objects"][0]["ellipse"]) == {"center_m", "semi_axes_m", "yaw_rad"}
 

@@ -6,6 +6,7 @@ from placement_scenes import WS, cluttered, table
 
 from ecgrasp.field.ellipse import Ellipse
 from ecgrasp.place.constraints import PlacementConstraints, check_placement
+from ecgrasp.place.gripper import GripperParams
 from ecgrasp.place.objects_table import objects_table_from_scene
 from ecgrasp.place.plan import validate_plan
 from ecgrasp.place.planner import (
@@ -20,7 +21,10 @@ from ecgrasp.place.planner import (
 )
 from ecgrasp.simulate import footprint_distance, footprint_inside, named_layout
 
-WIDE = PlannerParams(gripper_max_width_m=0.1)  # placement only: no simulated object refused
+WIDE = PlannerParams(
+    interference="dt", gripper=GripperParams(max_opening_m=0.1)
+)  # placement only: no simulated object refused
+PAPER = PlannerParams(interference="dt")  # the paper's rule: every object within Dt is moved
 
 
 def _plan(tab, target="apple", ws=WS, params=None, **kw):
@@ -86,7 +90,7 @@ def test_an_interference_object_wider_than_the_gripper_is_refused():
     tab = table(
         [(1, "apple", 0.0, 0.0, 0.0, 0.07, 0.07, 0.07), (2, "box", 0.1, 0.0, 0.0, 0.14, 0.09, 0.1)]
     )
-    plan = _plan(tab)  # default gripper limit 0.085 m
+    plan = _plan(tab, params=PAPER)  # default gripper limit 0.085 m
     assert plan["status"] == "infeasible"
     assert plan["reason"] == (
         "object 2 (box) is 0.090 m wide, more than the gripper's 0.085 m: it cannot be grasped "
@@ -97,9 +101,13 @@ def test_an_interference_object_wider_than_the_gripper_is_refused():
 
 def test_a_too_wide_target_is_refused():
     tab = table([(1, "box", 0.0, 0.0, 0.0, 0.2, 0.12, 0.1)])
-    plan = _plan(tab, target="box")
+    plan = _plan(tab, target="box", params=PAPER)
     assert plan["status"] == "infeasible"
     assert plan["reason"].startswith("the target, object 1 (box), is 0.120 m wide")
+    # the gripper mode tries every yaw: 12 cm is the box's narrowest
+    plan = _plan(tab, target="box")
+    assert plan["status"] == "infeasible" and plan["interference"]["target_grasps_fit"] == 0
+    assert plan["reason"].startswith("the target, object 1 (box), is 0.120 m across at its")
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -107,7 +115,13 @@ def test_placements_agree_within_3_mm_at_2_5_and_10_mm(seed):
     tab, ws, _ = cluttered(seed)
     out = {}
     for res in (0.002, 0.005, 0.01):
-        plan = _plan(tab, ws=ws, params=PlannerParams(resolution_m=res, gripper_max_width_m=0.1))
+        plan = _plan(
+            tab,
+            ws=ws,
+            params=PlannerParams(
+                resolution_m=res, interference="dt", gripper=GripperParams(max_opening_m=0.1)
+            ),
+        )
         out[res] = plan
     ref = out[0.002]
     for res in (0.005, 0.01):
@@ -128,7 +142,9 @@ def test_every_method_gives_placements_the_checker_accepts(method):
             tab,
             target="apple",
             workspace_table_m=ws,
-            params=PlannerParams(method=method, gripper_max_width_m=0.1),
+            params=PlannerParams(
+                method=method, interference="dt", gripper=GripperParams(max_opening_m=0.1)
+            ),
             rng=seed,
         )
         validate_plan(res.plan)
@@ -157,7 +173,12 @@ def test_ours_moves_less_than_rsc_on_average():
         tab, ws, _ = cluttered(seed, n=7)
         for method, acc in (("ellipse", ours), ("rsc", rsc)):
             p = _plan(
-                tab, ws=ws, params=PlannerParams(method=method, gripper_max_width_m=0.1), rng=seed
+                tab,
+                ws=ws,
+                params=PlannerParams(
+                    method=method, interference="dt", gripper=GripperParams(max_opening_m=0.1)
+                ),
+                rng=seed,
             )
             acc += [
                 np.hypot(
@@ -310,7 +331,7 @@ def test_no_room_is_infeasible_with_the_reason():
     tab = table(
         [(1, "apple", 0.0, 0.0, 0.0, 0.07, 0.07, 0.07), (2, "cup", 0.1, 0.0, 0.0, 0.08, 0.08, 0.1)]
     )
-    plan = _plan(tab, ws=(-0.15, -0.15, 0.15, 0.15))
+    plan = _plan(tab, ws=(-0.15, -0.15, 0.15, 0.15), params=PAPER)
     assert plan["status"] == "infeasible"
     assert plan["reason"].startswith("no valid placement for object 2 (cup)")
 
@@ -324,9 +345,9 @@ def test_free_yaw_turns_an_object_that_only_fits_turned():
         ]
     )
     ws = (-0.6, -0.06, 0.6, 0.06)
-    keep = _plan(tab, ws=ws)
+    keep = _plan(tab, ws=ws, params=PAPER)
     assert keep["status"] == "infeasible"
-    free = _plan(tab, ws=ws, params=PlannerParams(place_yaw="free"))
+    free = _plan(tab, ws=ws, params=PlannerParams(interference="dt", place_yaw="free"))
     assert free["status"] == "ok"
     assert abs(np.sin(free["moves"][0]["place"]["yaw_rad"])) < 0.3
 
@@ -351,8 +372,22 @@ def test_the_moved_object_repels_in_the_next_stage():
 
 def test_rsc_is_reproducible_with_its_seed():
     tab, ws, _ = cluttered(3, n=7)
-    a = _plan(tab, ws=ws, params=PlannerParams(method="rsc", gripper_max_width_m=0.1), rng=5)
-    b = _plan(tab, ws=ws, params=PlannerParams(method="rsc", gripper_max_width_m=0.1), rng=5)
+    a = _plan(
+        tab,
+        ws=ws,
+        params=PlannerParams(
+            method="rsc", interference="dt", gripper=GripperParams(max_opening_m=0.1)
+        ),
+        rng=5,
+    )
+    b = _plan(
+        tab,
+        ws=ws,
+        params=PlannerParams(
+            method="rsc", interference="dt", gripper=GripperParams(max_opening_m=0.1)
+        ),
+        rng=5,
+    )
     assert a["moves"]
     assert a["moves"] == b["moves"]
 
@@ -367,7 +402,7 @@ def test_placement_is_at_least_dt_from_the_target_and_near_the_object():
     tab = table(
         [(1, "apple", 0.0, 0.0, 0.0, 0.07, 0.07, 0.07), (2, "cup", 0.1, 0.0, 0.0, 0.08, 0.08, 0.1)]
     )
-    m = _plan(tab)["moves"][0]
+    m = _plan(tab, params=PAPER)["moves"][0]
     p = np.array(m["place"]["center_table_m"][:2])
     assert np.hypot(*p) >= 0.15 - 1e-6
     # alone on the table, it moves straight away from the target, hardly further than needed

@@ -204,7 +204,7 @@ def test_the_planner_places_on_the_rotated_board_where_the_rectangle_refuses():
     t = CENTRE
     rows = [(1, *t, 0.05, 0.05, 0.1, YAW), (2, *(t - 0.09 * across), 0.24, 0.06, 0.1, YAW)]
     objects = _objects(rows)
-    params = PlannerParams()
+    params = PlannerParams(interference="dt")
     rect = _inscribed_rectangle(BOARD)
     old = run_planner(objects, target="id:1", workspace_table_m=rect, params=params).plan
     new = run_planner(
@@ -244,7 +244,7 @@ def test_every_method_keeps_to_the_polygon():
             target="id:1",
             workspace_table_m=BBOX,
             workspace_polygon_table_m=BOARD,
-            params=PlannerParams(method=method),
+            params=PlannerParams(method=method, interference="dt"),
             rng=0,
         ).plan
         assert plan["status"] == "ok", (method, plan["reason"])

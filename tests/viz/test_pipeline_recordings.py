@@ -24,6 +24,7 @@ SAMPLE = ROOT / "sample_data" / "experiment3.mcap"
 def sample_stages(tmp_path_factory):
     if not SAMPLE.exists():
         pytest.skip(f"{SAMPLE} is missing (make sample-data)")
+    from ecgrasp.place.gripper import GripperParams
     from ecgrasp.place.planner import PlannerParams
     from ecgrasp.simulate import read_ground_truth
     from ecgrasp.stages.field import run_field
@@ -40,7 +41,7 @@ def sample_stages(tmp_path_factory):
     tab = read_artifact(d / "obj.mcap").frames[0].tables["objects"]
     k = int(np.argmin(np.hypot(*(tab["center_table_m"][:, :2] - target_xy).T)))
     target = f"id:{int(tab['id'][k])}"
-    params = PlannerParams(gripper_max_width_m=0.2)
+    params = PlannerParams(interference="dt", gripper=GripperParams(max_opening_m=0.2))
     run_field(d / "obj.mcap", d / "field.mcap", target=target, params=params, frame_index=0)
     run_place(d / "obj.mcap", d / "plan.json", target=target, params=params, frame_index=0)
     out = view_files(

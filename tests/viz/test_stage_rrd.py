@@ -39,7 +39,11 @@ def test_segment_fit_field_and_place_each_write_their_recording(tmp_path):
     )
     _run(["fit-ellipses", str(seg), "-o", str(obj), "--rrd", str(tmp_path / "o.rrd")])
     target = _apple_id(obj)
-    _run(["field", str(obj), "-t", target, "-o", str(fld), "--rrd", str(tmp_path / "f.rrd")])
+    # the paper's rule moves the cup and the box: two stages with fields
+    paper = ["--interference", "dt"]
+    _run(
+        ["field", str(obj), "-t", target, "-o", str(fld), "--rrd", str(tmp_path / "f.rrd"), *paper]
+    )
     _run(
         [
             "place",
@@ -50,6 +54,7 @@ def test_segment_fit_field_and_place_each_write_their_recording(tmp_path):
             str(tmp_path / "p.json"),
             "--rrd",
             str(tmp_path / "p.rrd"),
+            *paper,
         ]
     )
     seg_ents = Recording(tmp_path / "s.rrd").entities

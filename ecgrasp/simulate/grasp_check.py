@@ -1,0 +1,117 @@
+"""An independent check of a plan's grasps against the true scene: does a finger meet an object?
+
+The planner decides what is in the gripper's way from the *estimated* boxes with its own
+separating-axis test (:mod:`ecgrasp.place.gripper`). This module shares none of that: it takes
+the finger boxes the plan records (``moves[k].pick.grasp`` and ``grasp.gripper``) and the
+simulator's *true* footprints (rectangles, or circles for cylinders and spheres), moves the true
+objects as the plan says, and measures each box against each standing object with the exact
+footprint distance of :func:`ecgrasp.simulate.footprint.footprint_distance`. A box meets an
+object when their footprints overlap (distance ≤ 0) and the object's top is above the box's
+bottom (the hand comes down from above to that height).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ecgrasp.simulate.footprint import footprint_distance
+from ecgrasp.simulate.scene import Footprint, Scene, SceneObject
+
+#: A plan object matches the true object nearest its centre within this (perceived plans).
+MATCH_RADIUS_M = 0.05
+
+
+def _match(scene: Scene, plan: Mapping[str, Any]) -> dict[int, SceneObject]:
+    """Plan object id -> the true object nearest its centre (within :data:`MATCH_RADIUS_M`)."""
+    out = {}
+    for o in plan["objects"]:
+        xy = np.asarray(o["center_table_m"][:2], dtype=np.float64)
+        best = min(scene.objects, key=lambda t: math.dist(t.center_xy_table_m, xy))
+        if math.dist(best.center_xy_table_m, xy) <= MATCH_RADIUS_M:
+            out[int(o["id"])] = best
+    return out
+
+
+def _box_footprint(box: Mapping[str, Any]) -> Footprint:
+    length, width = (float(v) for v in box["size_m"])
+    yaw = float(box["yaw_rad"])
+    if width > length:
+        length, width, yaw = width, length, yaw + math.pi / 2
+    return Footprint("rect", tuple(float(v) for v in box["center_table_m"][:2]), yaw, length, width)
+
+
+def _meets(grasp: Mapping[str, Any], standing: list[SceneObject], where: str) -> list[str]:
+    out = []
+    for box in grasp["finger_boxes"]:
+        fp = _box_footprint(box)
+        for obj in standing:
+            if float(obj.size_m[2]) <= float(box["z_min_m"]):
+                continue
+            d = footprint_distance(fp, obj.footprint())
+            if d <= 0:
+                out.append(
+                    f"{where}: {box['name']} meets the true {obj.label} (id {obj.id}), "
+                    f"{-d * 1e3:.1f} mm deep"
+                )
+    return out
+
+
+def grasp_collisions(scene: Scene, plan: Mapping[str, Any]) -> list[str]:
+    """Every finger box of every pick and of the target's grasp that meets a true object.
+
+    Parameters
+    ----------
+    scene : Scene
+        The true scene (table frame) the plan was made on, before any move.
+    plan : mapping
+        An ``ecgrasp.plan/1`` plan with the grasp records of ``--interference`` (any mode).
+
+    Returns
+    -------
+    list of str
+        One line per (box, object) that meet, empty when every grasp is clear. Raises
+        ValueError when a moved object or the target matches no true object, or a grasp record
+        is missing.
+    """
+    match = _match(scene, plan)
+    state = {o.id: o for o in scene.objects}
+    lines: list[str] = []
+    for m in plan["moves"]:
+        oid = int(m["object_id"])
+        if oid not in match:
+            raise ValueError(f"moved object {oid} matches no true object")
+        true = state[match[oid].id]
+        grasp = m["pick"].get("grasp")
+        if grasp is None:
+            raise ValueError(f"move {m['step']} records no pick grasp")
+        standing = [o for k, o in state.items() if k != true.id]
+        lines += _meets(grasp, standing, f"move {m['step']} (pick of object {oid})")
+        # move the true object as the plan moves its estimate (rigidly, about the box centre)
+        pick = np.asarray(m["pick"]["center_table_m"][:2], dtype=np.float64)
+        place = np.asarray(m["place"]["center_table_m"][:2], dtype=np.float64)
+        dyaw = float(m["place"]["yaw_rad"]) - float(m["pick"]["yaw_rad"])
+        c, s = math.cos(dyaw), math.sin(dyaw)
+        off = np.asarray(true.center_xy_table_m) - pick
+        new_xy = place + np.array([c * off[0] - s * off[1], s * off[0] + c * off[1]])
+        state[true.id] = true.moved(tuple(new_xy), true.yaw_rad + dyaw)
+    return lines + _final(plan, match, state)
+
+
+def _final(
+    plan: Mapping[str, Any], match: dict[int, SceneObject], state: dict[int, SceneObject]
+) -> list[str]:
+    """The target's grasp in the final scene (nothing when the plan has no grasp)."""
+    if plan.get("grasp") is None or plan["status"] == "infeasible":
+        return []
+    grasp = plan["grasp"].get("gripper")
+    if grasp is None:
+        raise ValueError("the plan records no gripper grasp of the target")
+    tid = int(plan["target_id"])
+    if tid not in match:
+        raise ValueError(f"the target, object {tid}, matches no true object")
+    standing = [o for k, o in state.items() if k != match[tid].id]
+    return _meets(grasp, standing, "the target's grasp")

@@ -1,0 +1,167 @@
+"""Grasp-aware interference: the moving sequence, and plans checked on the true scenes."""
+
+import numpy as np
+import pytest
+from placement_scenes import WS, table
+
+from ecgrasp.place.plan import validate_plan
+from ecgrasp.place.planner import PlannerParams, plan_placements
+from ecgrasp.place.sequence import search_sequences
+from ecgrasp.simulate import footprint_distance, footprint_inside, named_layout, random_layout
+from ecgrasp.simulate.grasp_check import grasp_collisions
+
+F = frozenset
+
+
+def test_nothing_in_the_way_is_zero_moves():
+    res = search_sequences([F({1}), F()], {1: [F()]})
+    assert [c.order for c in res.candidates] == [()] and res.candidates[0].target_grasps == (1,)
+
+
+def test_a_blocker_of_a_blocker_goes_first():
+    # 1 blocks the target's only grasp; 1's only grasp is blocked by 2; 2 is free
+    res = search_sequences([F({1})], {1: [F({2})], 2: [F()]})
+    assert res.exact and [c.order for c in res.candidates] == [(2, 1)]
+
+
+def test_the_fewest_moves_win_over_the_nearest_grasp():
+    # grasp 0 needs 1 (blocked by 2 and 3), grasp 1 needs 4 alone
+    res = search_sequences(
+        [F({1}), F({4})],
+        {1: [F({2, 3})], 2: [F()], 3: [F()], 4: [F()]},
+        priority={1: 0.05, 2: 0.1, 3: 0.1, 4: 0.2},
+    )
+    assert [(c.order, c.target_grasps) for c in res.candidates] == [((4,), (1,))]
+
+
+def test_an_object_that_cannot_be_grasped_stays_and_its_grasps_are_not_taken():
+    # 5 cannot be grasped (no grasp): grasp 0 of the target is out; grasp 1 needs 1 and 2
+    res = search_sequences([F({5}), F({1, 2})], {1: [F()], 2: [F({1})], 5: []})
+    assert [c.order for c in res.candidates] == [(1, 2)]
+    assert search_sequences([F({5})], {5: []}).candidates == []
+    # the target itself is never moved: a pick it blocks is never clear
+    assert search_sequences([F({1})], {1: [F({0})]}).candidates == []
+
+
+def test_a_crowd_beyond_the_beam_is_searched_by_beam_and_says_so():
+    # 12 objects each blocking one of the target's grasps... every grasp needs 3 of them
+    n = 12
+    target = [F({k, (k + 1) % n, (k + 2) % n}) for k in range(n)]
+    res = search_sequences(target, {k: [F()] for k in range(n)}, beam_width=8)
+    assert not res.exact and res.candidates and len(res.candidates[0].order) == 3
+    exact = search_sequences(target, {k: [F()] for k in range(n)}, beam_width=100)
+    assert exact.exact and len(exact.candidates[0].order) == 3
+
+
+def _valid(scene, plan) -> bool:
+    """A complete plan whose placements keep to the true footprints and workspace, and whose
+    picks and final grasp meet no true object (the independent check)."""
+    objs = {o.id: o for o in scene.objects}
+    for m in plan["moves"]:
+        o = objs[m["object_id"]].moved(
+            tuple(m["place"]["center_table_m"][:2]), m["place"]["yaw_rad"]
+        )
+        if not footprint_inside(o.footprint(), scene.workspace_table_m):
+            return False
+        if any(
+            k != o.id and footprint_distance(o.footprint(), p.footprint()) <= 0
+            for k, p in objs.items()
+        ):
+            return False
+        objs[o.id] = o
+    return plan["status"] in ("ok", "no_interference") and grasp_collisions(scene, plan) == []
+
+
+def _plan(scene, mode, **kw):
+    from ecgrasp.place.objects_table import objects_table_from_scene
+
+    p = plan_placements(
+        objects_table_from_scene(scene),
+        target=f"id:{scene.target_id}",
+        workspace_table_m=scene.workspace_table_m,
+        params=PlannerParams(interference=mode, **kw),
+    )
+    validate_plan(p)
+    return p
+
+
+def test_random_tables_gripper_vs_dt_fewer_moves_never_a_finger_on_an_object():
+    moves = {"dt": 0, "gripper": 0}
+    valid = {"dt": 0, "gripper": 0}
+    for seed in range(12):
+        scene = random_layout(5 + seed % 6, rng=seed, random_camera=False)
+        for mode in moves:
+            plan = _plan(scene, mode)
+            ok = _valid(scene, plan)
+            valid[mode] += ok
+            if ok:
+                moves[mode] += len(plan["moves"])
+            if mode == "gripper" and plan["status"] in ("ok", "no_interference"):
+                # the gripper mode's own plans are never wrong on the truth
+                assert ok, (seed, grasp_collisions(scene, plan))
+    assert valid["gripper"] >= valid["dt"]
+    assert moves["gripper"] <= 0.7 * moves["dt"]
+
+
+def test_a_neighbour_too_wide_to_grasp_beside_the_target_is_left_where_it_stands():
+    # a 14 x 9 cm box 12 cm from the apple, beside it: Dt would have to move it and cannot
+    tab = table(
+        [(1, "apple", 0.0, 0.0, 0.0, 0.07, 0.07, 0.07), (2, "box", 0.0, 0.12, 0.0, 0.14, 0.09, 0.1)]
+    )
+    dt = plan_placements(
+        tab, target="apple", workspace_table_m=WS, params=PlannerParams(interference="dt")
+    )
+    assert dt["status"] == "infeasible" and "0.090 m wide" in dt["reason"]
+    plan = plan_placements(tab, target="apple", workspace_table_m=WS)
+    assert plan["status"] == "no_interference"
+    assert plan["interference"]["left_within_dt"][0]["object_id"] == 2
+    g = plan["grasp"]["gripper"]
+    assert abs(np.sin(g["yaw_rad"])) < 0.3  # the jaws close along x, away from the box
+
+
+def test_hemmed_in_by_objects_that_cannot_be_grasped_is_infeasible_naming_one():
+    # crates (15 cm across at their narrowest, 10 cm tall) 5 mm from the apple on four sides
+    books = [(k, "crate", x, y, yaw, 0.21, 0.15, 0.10) for k, (x, y, yaw) in enumerate(
+        [(0.12, 0.0, np.pi / 2), (-0.12, 0.0, np.pi / 2), (0.0, 0.12, 0.0), (0.0, -0.12, 0.0)],
+        start=2,
+    )]  # fmt: skip
+    tab = table(
+        [(1, "apple", 0.0, 0.0, 0.0, 0.08, 0.08, 0.08), *books], round_=[True] + [False] * 4
+    )
+    plan = plan_placements(tab, target="apple", workspace_table_m=(-0.6, -0.6, 0.6, 0.6))
+    assert plan["status"] == "infeasible"
+    assert "(crate) is in the gripper's way to the target at" in plan["reason"]
+    assert "cannot itself be grasped: it is 0.150 m across" in plan["reason"]
+    # as flat books (3 cm, below the fingertips at 4 cm) they are in nobody's way
+    flat = [(*b[:7], 0.03) for b in books]
+    tab = table([(1, "apple", 0.0, 0.0, 0.0, 0.08, 0.08, 0.08), *flat], round_=[True] + [False] * 4)
+    plan = plan_placements(tab, target="apple", workspace_table_m=(-0.6, -0.6, 0.6, 0.6))
+    assert plan["status"] == "no_interference"
+
+
+def test_the_ring_moves_only_what_blocks_a_grasp_and_says_why():
+    scene = named_layout("ring")
+    dt, plan = _plan(scene, "dt"), _plan(scene, "gripper")
+    assert _valid(scene, dt) and _valid(scene, plan)
+    assert 0 < len(plan["moves"]) < len(dt["moves"]) == 7
+    moved = {m["object_id"] for m in plan["moves"]}
+    for m in plan["moves"]:
+        why = m["in_the_way"]
+        assert why["rule"] == "gripper" and why["prism"] in ("finger 1", "finger 2", "palm")
+        assert why["of_object_id"] == plan["target_id"] or why["of_object_id"] in moved
+        assert len(m["pick"]["grasp"]["finger_boxes"]) == 3
+    for o in plan["objects"]:
+        assert o["interference"] == (o["id"] in moved)
+    left = {e["object_id"] for e in plan["interference"]["left_within_dt"]}
+    assert left == {o["id"] for o in plan["objects"] if o["within_dt"]} - moved
+    assert plan["interference"]["search"] == "exact"
+
+
+@pytest.mark.parametrize("name", ["experiment1", "experiment2", "experiment3"])
+def test_the_papers_experiments_need_no_move_with_the_gripper(name):
+    # the cup, the box: within Dt but 2.4 cm or more from the apple's side, out of the fingers'
+    # way at the grasp with the most room (docs/method.md, where the two modes differ)
+    scene = named_layout(name)
+    plan = _plan(scene, "gripper")
+    assert plan["status"] == "no_interference" and _valid(scene, plan)
+    assert _plan(scene, "dt")["moves"]  # the paper moves them
