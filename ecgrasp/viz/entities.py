@@ -30,6 +30,8 @@ path                               what
 ``world/plan/moves``               one arrow per move, pick → place
 ``world/plan/placed``              each moved footprint (ellipse + rectangle) at its new pose
 ``world/plan/grasp``               the target grasp: centre point and jaw line
+``world/plan/grasp/fingers``       the target grasp's hand: finger 1, finger 2, palm (boxes)
+``world/plan/moves/pick_fingers``  each move's hand where it picks the object (boxes)
 ``plan/summary``                   ``TextDocument`` with the plan in words
 ``summary/<stage>``                ``TextDocument`` per artifact (provenance, per-frame status)
 =================================  =========================================================
@@ -58,6 +60,8 @@ OBJECT_ELLIPSES = "world/objects/ellipses"
 PLAN_MOVES = "world/plan/moves"
 PLAN_PLACED = "world/plan/placed"
 PLAN_GRASP = "world/plan/grasp"
+PLAN_GRASP_FINGERS = "world/plan/grasp/fingers"
+PLAN_PICK_FINGERS = "world/plan/moves/pick_fingers"
 PLAN_SUMMARY = "plan/summary"
 
 FRAME_TIMELINE = "frame"
