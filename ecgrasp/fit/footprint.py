@@ -25,6 +25,7 @@ object in one stacked solve.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -59,6 +60,9 @@ class Footprint:
         Rs's corners, counter-clockwise.
     ellipse_semi_axes_m : ndarray, (2,) float64
         a ≥ b of El (centre = ``center_m[:2]``, yaw = ``yaw_rad``).
+    round_ : bool
+        Fitted as a sphere (round from every side): a gripper's width across it is its
+        diameter at every yaw.
     """
 
     center_m: np.ndarray
@@ -66,6 +70,7 @@ class Footprint:
     size_m: np.ndarray
     corners_m: np.ndarray
     ellipse_semi_axes_m: np.ndarray
+    round_: bool = False
 
 
 def canonical_yaw(yaw_rad: float) -> float:
@@ -350,7 +355,7 @@ def _sphere_params(c_xy: np.ndarray, r: float, height: float) -> _Box:
 
 def _sphere_box(c_xy: np.ndarray, r: float, height: float) -> Footprint:
     """The footprint of a sphere fitted with centre ``c_xy`` (2,), radius ``r``."""
-    return _footprint(_sphere_params(c_xy, r, height))
+    return dataclasses.replace(_footprint(_sphere_params(c_xy, r, height)), round_=True)
 
 
 def _footprint(b: _Box) -> Footprint:
@@ -639,6 +644,7 @@ def fit_footprints(
         n_upper[k] = np.count_nonzero(up)
     batch = n_upper >= 3
     fits: list[Footprint | _Box | None] = [None] * K
+    spheres: set[int] = set()  # the rows fitted as spheres (round: Footprint.round_)
     for k in np.flatnonzero(~batch):
         fits[k] = reference(int(k))
         upper[starts[k] : ends[k]] = False
@@ -695,6 +701,7 @@ def fit_footprints(
                 rnd = _sphere_accept(np.ascontiguousarray(U[:, r].T), top, **_SPHERE_LIMITS)
                 if rnd is not None:
                     fits[ib[j]] = _sphere_params(rnd[0], rnd[1], max(top, 0.0))
+                    spheres.add(ib[j])
     left = [j for j, k in enumerate(ib) if fits[k] is None]
     if method == "pca":
         if len(left) == len(ib):
@@ -717,5 +724,5 @@ def fit_footprints(
         )
     boxes = _footprints([fits[k] for k in ib])  # type: ignore[misc]
     for k, f in zip(ib, boxes, strict=True):
-        fits[k] = f
+        fits[k] = dataclasses.replace(f, round_=True) if k in spheres else f
     return fits  # type: ignore[return-value]

@@ -4,7 +4,7 @@ Per frame: meta ``status``, ``reason``, ``T_table_from_camera``, ``T_base_from_t
 ``plane_camera``, ``workspace_table_m``, ``workspace_polygon_table_m``, ``intrinsics``,
 ``source_log``, ``timings_ms``; table
 ``objects`` (id, label, source, score, point_count, center_table_m, center_base_m, yaw_rad,
-size_m, corners_table_m, ellipse_center_m, ellipse_semi_axes_m, ellipse_yaw_rad); array
+size_m, corners_table_m, ellipse_center_m, ellipse_semi_axes_m, ellipse_yaw_rad, round); array
 ``labels`` (H, W) int32.
 """
 
@@ -43,6 +43,7 @@ def empty_objects_table() -> dict[str, np.ndarray]:
         "ellipse_center_m": np.zeros((0, 2)),
         "ellipse_semi_axes_m": np.zeros((0, 2)),
         "ellipse_yaw_rad": np.zeros(0),
+        "round": np.zeros(0, dtype=bool),
     }
 
 
@@ -122,6 +123,8 @@ def fit_objects(
         "ellipse_center_m": center_t[:, :2].copy(),
         "ellipse_semi_axes_m": np.array([f.ellipse_semi_axes_m for f in fits]),
         "ellipse_yaw_rad": np.array([f.yaw_rad for f in fits]),
+        # fitted as a sphere: the gripper's width across it is its diameter at every yaw
+        "round": np.array([f.round_ for f in fits], dtype=bool).reshape(len(fits)),
     }
 
 

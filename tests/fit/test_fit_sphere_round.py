@@ -31,7 +31,10 @@ def _is_sphere_fit(points):
     f = fit_footprint(points)
     (g,) = fit_footprints(points, np.array([0]), np.array([len(points)]))
     assert np.array_equal(f.size_m, g.size_m) and f.yaw_rad == g.yaw_rad
-    return sphere_footprint(points, _top(points)) is not None
+    is_sphere = sphere_footprint(points, _top(points)) is not None
+    # the footprint says so: round (the gripper's width is its diameter at every yaw)
+    assert f.round_ == g.round_ == is_sphere
+    return is_sphere
 
 
 @pytest.mark.parametrize(
@@ -80,6 +83,7 @@ def test_a_ball_is_still_a_sphere(diameter_m):
         assert r == pytest.approx(diameter_m / 2, rel=0.25)
         f = fit_footprint(pts)
         assert f.yaw_rad == 0.0 and f.size_m[0] == f.size_m[1]  # the square around the ball
+        assert f.round_
 
 
 def _sphere_points(rng, n, radius_m, center):
