@@ -1129,11 +1129,19 @@ def across_width(scene: SceneState, row: int, gripper: GripperParams) -> Grasp:
     )
 
 
-def _hand_keep_out(grasp: Grasp) -> Ellipse:
-    """The circumscribed ellipse of the hand's footprint rectangle (semi-axes √2 × its
-    half-sizes, the smallest ellipse through its corners with its axes)."""
-    hu, hv = grasp.hand_half_extents_m()
-    return Ellipse(grasp.center_xy_m, (np.sqrt(2.0) * hu, np.sqrt(2.0) * hv), grasp.yaw_rad)
+def _hand_keep_out(grasp: Grasp, height_m: float) -> list[Ellipse]:
+    """Where an object ``height_m`` tall may not be set down, for the hand's way to ``grasp``:
+    the circumscribed ellipse (semi-axes √2 × the half-sizes, the smallest through the corners
+    with the rectangle's axes) of each prism whose bottom is below that height (an object lower
+    than the fingertips is in nobody's way; one lower than the palm only in the fingers')."""
+    centres, halves, bottoms = grasp.prisms()
+    return [
+        Ellipse(
+            (float(c[0]), float(c[1])), (np.sqrt(2.0) * h[0], np.sqrt(2.0) * h[1]), grasp.yaw_rad
+        )
+        for c, h, z in zip(centres, halves, bottoms, strict=True)
+        if height_m > z
+    ]
 
 
 def _sweep_gap(grasp: Grasp, boxes: Boxes, rows: Sequence[int]) -> float:
@@ -1282,11 +1290,16 @@ def _try_sequence(
                 f"{_name(scene, blocked[0][0])} is in the gripper's way to {_name(scene, r)} "
                 "after the earlier moves"
             )
-        later = [grasps[s][picks[s]] for s in order[i + 1 :]]
-        keep = [_hand_keep_out(tg)] + [_hand_keep_out(q) for q in later]
-        names = ["the gripper's way to the target"] + [
-            f"the gripper's way to {_name(scene, s)}" for s in order[i + 1 :]
-        ]
+        h = float(scene.sizes_m[r, 2])
+        keep: list[Ellipse] = []
+        names: list[str] = []
+        for q, whose in [
+            (tg, "the target"),
+            *((grasps[s][picks[s]], _name(scene, s)) for s in order[i + 1 :]),
+        ]:
+            ells = _hand_keep_out(q, h)
+            keep += ells
+            names += [f"the gripper's way to {whose}"] * len(ells)
         before = scene.centers_table_m[r, :2].copy()
         reason = run.move(
             r,
