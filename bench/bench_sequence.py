@@ -42,13 +42,8 @@ sys.path.insert(0, str(ROOT))
 
 from ecgrasp.place.objects_table import objects_table_from_scene  # noqa: E402
 from ecgrasp.place.planner import PlannerParams, plan_placements  # noqa: E402
-from ecgrasp.simulate import (  # noqa: E402
-    footprint_distance,
-    footprint_inside,
-    named_layout,
-    random_layout,
-)
-from ecgrasp.simulate.grasp_check import grasp_collisions  # noqa: E402
+from ecgrasp.simulate import named_layout, random_layout  # noqa: E402
+from ecgrasp.simulate.grasp_check import grasp_collisions, placements_clear  # noqa: E402
 
 MODES = ("dt", "gripper")
 
@@ -64,21 +59,6 @@ def scenes(n: int, first_seed: int):
             out.append(random_layout(k, rng=seed, random_camera=False))
         seed += 1
     return out
-
-
-def placements_ok(scene, plan) -> bool:
-    objs = {o.id: o for o in scene.objects}
-    for m in plan["moves"]:
-        o = objs[m["object_id"]].moved(
-            tuple(m["place"]["center_table_m"][:2]), m["place"]["yaw_rad"]
-        )
-        if not footprint_inside(o.footprint(), scene.workspace_table_m):
-            return False
-        for k, other in objs.items():
-            if k != o.id and footprint_distance(o.footprint(), other.footprint()) <= 0:
-                return False
-        objs[o.id] = o
-    return True
 
 
 def displacement_m(plan) -> float:
@@ -103,7 +83,7 @@ def plan_scene(scene, mode: str):
     wall_ms = (time.perf_counter() - t0) * 1e3
     collisions = grasp_collisions(scene, plan) if plan["status"] != "target_not_found" else []
     solved = plan["status"] in ("ok", "no_interference")
-    valid = solved and placements_ok(scene, plan) and not collisions
+    valid = solved and placements_clear(scene, plan) and not collisions
     return {
         "status": plan["status"],
         "reason": plan["reason"],

@@ -190,9 +190,8 @@ def test_no_stdin_at_all_is_one_line():
 
 
 def test_the_gripper_section_reaches_the_planner_and_the_old_key_still_reads():
-    cfg = load_config(
-        text=b'[gripper]\nmax_opening_m = 0.11\nfinger_width_m = 0.03\n[place]\ninterference = "dt"\n'
-    )
+    text = b'[gripper]\nmax_opening_m = 0.11\nfinger_width_m = 0.03\n[place]\ninterference = "dt"\n'
+    cfg = load_config(text=text)
     place = build_records(cfg)["place"]
     assert place.interference == "dt"
     assert place.gripper.max_opening_m == 0.11 and place.gripper.finger_width_m == 0.03
@@ -207,5 +206,5 @@ def test_the_gripper_section_reaches_the_planner_and_the_old_key_still_reads():
     assert both.get("gripper", "max_opening_m") == 0.09  # the new name wins
     with pytest.raises(ConfigError, match="interference must be 'gripper' or 'dt'"):
         build_records(load_config(text=b'[place]\ninterference = "push"\n'))
-    with pytest.raises(ConfigError, match="gripper.yaw_step_deg"):
+    with pytest.raises(ConfigError, match=r"gripper\.yaw_step_deg"):
         build_records(load_config(text=b"[gripper]\nyaw_step_deg = 45\n"))

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ecgrasp.simulate.footprint import footprint_distance
+from ecgrasp.simulate.footprint import footprint_distance, footprint_inside
 from ecgrasp.simulate.scene import Footprint, Scene, SceneObject
 
 #: A plan object matches the true object nearest its centre within this (perceived plans).
@@ -115,3 +115,21 @@ def _final(
         raise ValueError(f"the target, object {tid}, matches no true object")
     standing = [o for k, o in state.items() if k != match[tid].id]
     return _meets(grasp, standing, "the target's grasp")
+
+
+def placements_clear(scene: Scene, plan: Mapping[str, Any]) -> bool:
+    """Whether every move of a plan made on the true ``scene`` (ids as in the scene) sets its
+    object down inside the workspace with its true footprint clear of every other one (as the
+    scene stands at that move)."""
+    objs = {o.id: o for o in scene.objects}
+    for m in plan["moves"]:
+        o = objs[m["object_id"]].moved(
+            tuple(m["place"]["center_table_m"][:2]), m["place"]["yaw_rad"]
+        )
+        if not footprint_inside(o.footprint(), scene.workspace_table_m):
+            return False
+        fp = o.footprint()
+        if any(k != o.id and footprint_distance(fp, p.footprint()) <= 0 for k, p in objs.items()):
+            return False
+        objs[o.id] = o
+    return True

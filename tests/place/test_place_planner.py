@@ -372,22 +372,11 @@ def test_the_moved_object_repels_in_the_next_stage():
 
 def test_rsc_is_reproducible_with_its_seed():
     tab, ws, _ = cluttered(3, n=7)
-    a = _plan(
-        tab,
-        ws=ws,
-        params=PlannerParams(
-            method="rsc", interference="dt", gripper=GripperParams(max_opening_m=0.1)
-        ),
-        rng=5,
+    params = PlannerParams(
+        method="rsc", interference="dt", gripper=GripperParams(max_opening_m=0.1)
     )
-    b = _plan(
-        tab,
-        ws=ws,
-        params=PlannerParams(
-            method="rsc", interference="dt", gripper=GripperParams(max_opening_m=0.1)
-        ),
-        rng=5,
-    )
+    a = _plan(tab, ws=ws, params=params, rng=5)
+    b = _plan(tab, ws=ws, params=params, rng=5)
     assert a["moves"]
     assert a["moves"] == b["moves"]
 

@@ -7,8 +7,8 @@ from placement_scenes import WS, table
 from ecgrasp.place.plan import validate_plan
 from ecgrasp.place.planner import PlannerParams, plan_placements
 from ecgrasp.place.sequence import search_sequences
-from ecgrasp.simulate import footprint_distance, footprint_inside, named_layout, random_layout
-from ecgrasp.simulate.grasp_check import grasp_collisions
+from ecgrasp.simulate import named_layout, random_layout
+from ecgrasp.simulate.grasp_check import grasp_collisions, placements_clear
 
 F = frozenset
 
@@ -55,21 +55,9 @@ def test_a_crowd_beyond_the_beam_is_searched_by_beam_and_says_so():
 
 def _valid(scene, plan) -> bool:
     """A complete plan whose placements keep to the true footprints and workspace, and whose
-    picks and final grasp meet no true object (the independent check)."""
-    objs = {o.id: o for o in scene.objects}
-    for m in plan["moves"]:
-        o = objs[m["object_id"]].moved(
-            tuple(m["place"]["center_table_m"][:2]), m["place"]["yaw_rad"]
-        )
-        if not footprint_inside(o.footprint(), scene.workspace_table_m):
-            return False
-        if any(
-            k != o.id and footprint_distance(o.footprint(), p.footprint()) <= 0
-            for k, p in objs.items()
-        ):
-            return False
-        objs[o.id] = o
-    return plan["status"] in ("ok", "no_interference") and grasp_collisions(scene, plan) == []
+    picks and final grasp meet no true object (the independent checks)."""
+    ok = plan["status"] in ("ok", "no_interference") and placements_clear(scene, plan)
+    return ok and grasp_collisions(scene, plan) == []
 
 
 def _plan(scene, mode, **kw):
