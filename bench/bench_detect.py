@@ -1,14 +1,15 @@
 """Detector speed: the 300x300 network on each backend, and one whole frame per ROI mode.
 
-Per backend (torch, opencv = the exported ONNX in cv2.dnn), 2 CPU threads
-(``torch.set_num_threads(2)``, ``cv2.setNumThreads(2)``): median of one forward
-pass on a preprocessed 300x300 input. Baseline side by side: the reference ONNX
-(``../shared/reference/detector``) in onnxruntime, 2 threads, when onnxruntime is installed (a
-developer tool, not a dependency). Then ``Detector.detect`` on a real 640x480 uois frame
-(resize + network + NMS) with ``--roi full`` / ``table`` (plane fit included) / ``tiles``
-(5 crops in one batch). The machine is shared (2 cores): compare within one run only.
+Per backend (onnxruntime and opencv = the shipped ONNX model in onnxruntime and cv2.dnn,
+torch = the weights file), 2 CPU threads: median of one forward pass on a preprocessed 300x300
+input. Baseline side by side: the reference ONNX (``../shared/reference/detector``) in
+onnxruntime, 2 threads, idle threads not spinning (as ecgrasp's session). Then
+``Detector.detect`` on a real 640x480 uois frame (resize + network + NMS) with ``--roi full``
+/ ``table`` (plane fit included) / ``tiles`` (5 crops in one batch). The machine is shared
+(2 cores): compare within one run only.
 
-Target (issue 6): <= 30 ms median per 300x300 frame for the fastest backend.
+Targets: issue 6, <= 30 ms median per 300x300 frame for the fastest backend; issue 18, the
+default (onnxruntime) within 10 % of the reference ONNX in onnxruntime.
 """
 
 from __future__ import annotations
@@ -63,10 +64,12 @@ def main() -> None:
             ("network 300x300", "reference ONNX, onnxruntime",
              lambda: sess.run(None, {"image": x}), rounds)
         )  # fmt: skip
-    except Exception as err:  # onnxruntime is optional
+    except Exception as err:  # the reference model is in ../shared
         print(f"(no onnxruntime baseline: {type(err).__name__})")
     baseline = bool(cases)
-    dets = {b: load_detector(backend=b) for b in ("torch", "opencv")}
+    dets = {
+        b: load_detector(backend=b, num_threads=THREADS) for b in ("onnxruntime", "opencv", "torch")
+    }
     for b, det in dets.items():
         cases.append(("network 300x300", f"ecgrasp {b}", lambda d=det: d.raw(x), rounds))
 

@@ -26,8 +26,9 @@ class Roi(StrEnum):
 
 
 class Backend(StrEnum):
-    torch = "torch"
+    onnxruntime = "onnxruntime"
     opencv = "opencv"
+    torch = "torch"
 
 
 def detect(
@@ -63,15 +64,21 @@ def detect(
             "to the full frame), the full frame, or overlapping tiles + the full frame.",
         ),
     ] = Roi.table,
-    backend: Annotated[Backend, typer.Option("--backend", help="Inference backend.")] = (
-        Backend.torch
-    ),
+    backend: Annotated[
+        Backend,
+        typer.Option(
+            "--backend",
+            help="Inference backend: onnxruntime (default) or opencv run the shipped ONNX model "
+            "without importing torch; torch runs the weights file.",
+        ),
+    ] = Backend.onnxruntime,
     weights: Annotated[
         Path | None,
         typer.Option(
             "--weights",
-            help="Weights from 'ecgrasp detector convert/train' (default: shipped COCO "
-            "weights); an .onnx from 'detector export' with --backend opencv.",
+            help="Weights from 'ecgrasp detector convert/train' (default: the shipped COCO "
+            "model); an .onnx from 'detector export' (with its .onnx.json class list) with "
+            "--backend onnxruntime or opencv.",
         ),
     ] = None,
     frames: Annotated[
@@ -212,8 +219,15 @@ def export(
     from ecgrasp.io.atomic import check_output_path
 
     check_output_path(output, overwrite=overwrite)
-    det = load_detector(weights)
-    p = export_onnx(det.model, output, overwrite=overwrite)
+    det = load_detector(weights, backend="torch")
+    p = export_onnx(
+        det.model,
+        output,
+        class_names=det.class_names,
+        coco_ids=det.coco_ids,
+        weights_sha256=det.weights_sha256,
+        overwrite=overwrite,
+    )
     out = {"output": str(p), "size_bytes": p.stat().st_size, "weights": str(det.weights_path)}
     if json_out:
         emit_json(out)

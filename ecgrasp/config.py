@@ -49,7 +49,7 @@ class DetectParams:
     # covers the whole table and would swallow the points of every untrained object on it
     exclude: str = "dining table,bench"
     roi: str = "table"
-    backend: str = "torch"
+    backend: str = "onnxruntime"  # the shipped ONNX model: no torch at run time
     weights: str | None = None
 
 

@@ -4,9 +4,12 @@ Pre-processing is the model's training one (TF-OD ``fixed_shape_resizer``): the 
 crop) resized to 300x300 without keeping the aspect ratio, bilinear (``cv2.INTER_LINEAR`` on the
 uint8 image, as the reference), RGB scaled to [-1, 1]. Backends:
 
-- ``torch``: :class:`~ecgrasp.detect.mobilenet_ssdlite.DecodedSSD` on the CPU;
-- ``opencv``: the same network exported to ONNX (:func:`ecgrasp.detect.onnx_export.export_onnx`)
-  run by ``cv2.dnn``.
+- ``onnxruntime`` (default): the network's ONNX export, shipped beside the weights
+  (``weights/ssdlite_mobilenet_v2_coco.onnx``, made by ``ecgrasp detector export``,
+  sha256-pinned), run by onnxruntime: no torch import at run time;
+- ``opencv``: the same ONNX model run by ``cv2.dnn``;
+- ``torch``: :class:`~ecgrasp.detect.mobilenet_ssdlite.DecodedSSD` on the CPU (the weights
+  file; also what ``detector train`` evaluates with).
 
 Both produce per-anchor boxes and scores; :func:`~ecgrasp.detect.postprocess.select_detections`
 turns them into detections.
@@ -25,7 +28,10 @@ import numpy as np
 from ecgrasp.errors import DetectorError
 
 INPUT_SIZE = 300
-BACKENDS = ("torch", "opencv")
+#: ``onnxruntime`` (the default: the shipped ONNX model, no torch at run time), ``opencv``
+#: (the same model in ``cv2.dnn``) and ``torch``.
+BACKENDS = ("onnxruntime", "opencv", "torch")
+DEFAULT_BACKEND = "onnxruntime"
 
 
 @dataclass(frozen=True)
@@ -109,22 +115,42 @@ class Detector:
     coco_ids : list of int
         Index k → COCO id (-1 if not a COCO class).
     backend : str
-        ``"torch"`` or ``"opencv"``.
+        ``"onnxruntime"``, ``"opencv"`` or ``"torch"``.
     weights_path : Path
+        The file the network came from (the ``.onnx`` for the ONNX backends by default).
     weights_sha256 : str
+    model : torch module or None
+        The :class:`~ecgrasp.detect.mobilenet_ssdlite.DecodedSSD` (``torch`` backend, or an ONNX
+        backend built from a weights file); None for an ONNX file.
     """
 
-    def __init__(self, *, checkpoint: Any, backend: str, onnx_path: Path | None = None) -> None:
+    def __init__(
+        self,
+        *,
+        class_names: Sequence[str],
+        coco_ids: Sequence[int],
+        backend: str,
+        weights_path: Path | None,
+        weights_sha256: str,
+        raw: Any,
+        model: Any = None,
+    ) -> None:
+        self.class_names = list(class_names)
+        self.coco_ids = list(coco_ids)
+        self.backend = backend
+        self.weights_path = weights_path
+        self.weights_sha256 = weights_sha256
+        self.model = model
+        self._raw = raw
+
+    @classmethod
+    def from_checkpoint(cls, checkpoint: Any, *, backend: str = "torch") -> Detector:
+        """The detector of a weights file (needs torch); an ONNX backend runs its export."""
         import torch
 
         from ecgrasp.detect.anchors import ssd_anchors
         from ecgrasp.detect.mobilenet_ssdlite import DecodedSSD, SSDLiteMobileNetV2
 
-        self.class_names = list(checkpoint.class_names)
-        self.coco_ids = list(checkpoint.coco_ids)
-        self.backend = backend
-        self.weights_path = checkpoint.path
-        self.weights_sha256 = checkpoint.sha256
         net = SSDLiteMobileNetV2(num_classes=checkpoint.num_classes)
         try:
             net.load_state_dict(checkpoint.state_dict)
@@ -134,19 +160,26 @@ class Detector:
             ) from err
         net.eval()
         # channels-last: oneDNN's depthwise convolutions run ~25 % faster in NHWC on the CPU
-        self.model = (
+        model = (
             DecodedSSD(net, torch.from_numpy(ssd_anchors()))
             .eval()
             .to(memory_format=torch.channels_last)
         )
-        self._cv_net = None
-        if backend == "opencv":
-            from ecgrasp.detect.onnx_export import load_opencv_net, onnx_bytes
+        if backend == "torch":
+            raw = _torch_runner(model)
+        else:
+            from ecgrasp.detect.onnx_export import onnx_bytes
 
-            data = Path(onnx_path).read_bytes() if onnx_path else onnx_bytes(self.model)
-            self._cv_net = load_opencv_net(data)
-        elif backend != "torch":
-            raise DetectorError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+            raw = _onnx_runner(onnx_bytes(model), backend, len(checkpoint.class_names))
+        return cls(
+            class_names=checkpoint.class_names,
+            coco_ids=checkpoint.coco_ids,
+            backend=backend,
+            weights_path=checkpoint.path,
+            weights_sha256=checkpoint.sha256,
+            raw=raw,
+            model=model,
+        )
 
     def class_ids_of(self, names: Sequence[str]) -> np.ndarray:
         """Class indices of ``names`` (matched case-insensitively); DetectorError naming an
@@ -174,26 +207,7 @@ class Detector:
         Returns ``boxes`` (B, 1917, 4) normalised ``(ymin, xmin, ymax, xmax)`` and ``scores``
         (B, 1917, C + 1) float32.
         """
-        if self._cv_net is not None:
-            boxes, scores = [], []
-            for x in batch:
-                self._cv_net.setInput(np.ascontiguousarray(x[None]))
-                b, s = self._cv_net.forward(["boxes", "scores"])
-                s = np.asarray(s)
-                if s.shape[-1] != len(self.class_names):
-                    raise DetectorError(
-                        f"the ONNX model scores {s.shape[-1] - 1} classes but the weights name "
-                        f"{len(self.class_names) - 1}; export it again from the same weights"
-                    )
-                boxes.append(np.asarray(b).reshape(-1, 4))
-                scores.append(s.reshape(-1, s.shape[-1]))
-            return np.stack(boxes).astype(np.float32), np.stack(scores).astype(np.float32)
-        import torch
-
-        with torch.inference_mode():
-            x = torch.from_numpy(np.ascontiguousarray(batch, dtype=np.float32))
-            b, s = self.model(x.contiguous(memory_format=torch.channels_last))
-        return b.numpy(), s.numpy()
+        return self._raw(batch)
 
     def detect(
         self,
@@ -279,10 +293,57 @@ class Detector:
         )
 
 
+def _torch_runner(model: Any) -> Any:
+    def raw(batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        import torch
+
+        with torch.inference_mode():
+            x = torch.from_numpy(np.ascontiguousarray(batch, dtype=np.float32))
+            b, s = model(x.contiguous(memory_format=torch.channels_last))
+        return b.numpy(), s.numpy()
+
+    return raw
+
+
+def _onnx_runner(data: bytes, backend: str, n_classes: int, num_threads: int | None = None):
+    """``raw`` of an ONNX model (fixed batch 1) in onnxruntime or cv2.dnn; checks that it
+    scores ``n_classes`` classes (background included)."""
+    from ecgrasp.detect.onnx_export import load_onnxruntime_session, load_opencv_net
+
+    if backend == "onnxruntime":
+        sess = load_onnxruntime_session(data, num_threads=num_threads)
+
+        def forward(x: np.ndarray) -> tuple[Any, Any]:
+            return tuple(sess.run(["boxes", "scores"], {"image": x}))
+
+    else:
+        net = load_opencv_net(data)
+
+        def forward(x: np.ndarray) -> tuple[Any, Any]:
+            net.setInput(x)
+            return tuple(net.forward(["boxes", "scores"]))
+
+    def raw(batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        boxes, scores = [], []
+        for x in batch:
+            b, s = forward(np.ascontiguousarray(x[None], dtype=np.float32))
+            s = np.asarray(s)
+            if s.shape[-1] != n_classes:
+                raise DetectorError(
+                    f"the ONNX model scores {s.shape[-1] - 1} classes but its class list names "
+                    f"{n_classes - 1}; export it again with `ecgrasp detector export`"
+                )
+            boxes.append(np.asarray(b).reshape(-1, 4))
+            scores.append(s.reshape(-1, s.shape[-1]))
+        return np.stack(boxes).astype(np.float32), np.stack(scores).astype(np.float32)
+
+    return raw
+
+
 def load_detector(
     weights: str | os.PathLike | None = None,
     *,
-    backend: str = "torch",
+    backend: str = DEFAULT_BACKEND,
     num_threads: int | None = None,
 ) -> Detector:
     """Load the detector.
@@ -290,30 +351,44 @@ def load_detector(
     Parameters
     ----------
     weights : path-like, optional
-        A weights file from ``ecgrasp detector convert`` / ``train`` (default: the shipped COCO
-        weights, sha256-checked), or, with ``backend="opencv"``, an ``.onnx`` file from
-        ``ecgrasp detector export``.
-    backend : {"torch", "opencv"}
+        Default: the shipped COCO model, sha256-checked: its ONNX export
+        (``weights/ssdlite_mobilenet_v2_coco.onnx``) for the ONNX backends, which then never
+        import torch, the weights file for ``torch``. Else a weights file from
+        ``ecgrasp detector convert`` / ``train`` (any backend: the ONNX ones export it in
+        memory, with torch), or an ``.onnx`` file from ``ecgrasp detector export`` (ONNX
+        backends; its class list is the ``.onnx.json`` written beside it).
+    backend : {"onnxruntime", "opencv", "torch"}
     num_threads : int, optional
-        CPU threads for the backend (``torch.set_num_threads`` / ``cv2.setNumThreads``).
+        CPU threads for the backend (onnxruntime's intra-op threads, ``cv2.setNumThreads``,
+        ``torch.set_num_threads``).
     """
     if backend not in BACKENDS:
         raise DetectorError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     if num_threads is not None:
         import cv2
-        import torch
 
-        torch.set_num_threads(int(num_threads))
         cv2.setNumThreads(int(num_threads))
+        if backend == "torch":
+            import torch
+
+            torch.set_num_threads(int(num_threads))
+    from ecgrasp.detect.onnx_export import load_onnx_model
+
+    is_onnx = weights is not None and str(weights).lower().endswith(".onnx")
+    if is_onnx and backend == "torch":
+        raise DetectorError(
+            f"{weights} is an ONNX file; use it with --backend onnxruntime or opencv"
+        )
+    if backend != "torch" and (weights is None or is_onnx):
+        model = load_onnx_model(weights)
+        return Detector(
+            class_names=model.class_names,
+            coco_ids=model.coco_ids,
+            backend=backend,
+            weights_path=model.path,
+            weights_sha256=model.sha256,
+            raw=_onnx_runner(model.data, backend, len(model.class_names), num_threads),
+        )
     from ecgrasp.detect.checkpoint import load_checkpoint
 
-    onnx_path = None
-    if weights is not None and str(weights).lower().endswith(".onnx"):
-        if backend != "opencv":
-            raise DetectorError(f"{weights} is an ONNX file; use it with --backend opencv")
-        onnx_path = Path(weights)
-        if not onnx_path.is_file():
-            raise DetectorError(f"ONNX model {onnx_path} not found")
-        weights = None  # class names come from the shipped checkpoint
-    ckpt = load_checkpoint(weights)
-    return Detector(checkpoint=ckpt, backend=backend, onnx_path=onnx_path)
+    return Detector.from_checkpoint(load_checkpoint(weights), backend=backend)

@@ -336,8 +336,8 @@ def train_detector(
     # evaluate with a Detector built from the trained weights (score >= 0.05 for the PR curve)
     from ecgrasp.detect.checkpoint import Checkpoint
 
-    det = Detector(
-        checkpoint=Checkpoint(
+    det = Detector.from_checkpoint(
+        Checkpoint(
             class_names=["background", *names], coco_ids=coco_ids, state_dict=sd, source=source
         ),
         backend="torch",

@@ -179,7 +179,7 @@ def run_detect(
     score_threshold: float = 0.4,
     iou_threshold: float = 0.5,
     roi: str = "table",
-    backend: str = "torch",
+    backend: str = "onnxruntime",
     weights: str | os.PathLike | None = None,
     frames: Sequence[int] | None = None,
     seed: int = 0,
@@ -207,9 +207,9 @@ def run_detect(
     roi : {"table", "full", "tiles"}
         See :mod:`ecgrasp.detect.roi`; ``table`` falls back to the full frame (and says so in
         the frame's ``reason``) when no table plane is found.
-    backend : {"torch", "opencv"}
+    backend : {"onnxruntime", "opencv", "torch"}
     weights : path-like, optional
-        Weights file (default: the shipped COCO weights), or ``.onnx`` with ``opencv``.
+        Default: the shipped COCO model; a weights file, or an ``.onnx`` (ONNX backends).
     frames : sequence of int, optional
         0-based frames to process (default: all).
     seed : int

@@ -42,4 +42,4 @@ def _one_torch_thread():
 def torch_detector():
     from ecgrasp.detect.detector import load_detector
 
-    return load_detector()
+    return load_detector(backend="torch")

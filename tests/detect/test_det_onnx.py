@@ -56,18 +56,23 @@ def test_onnx_file_needs_the_opencv_backend(exported):
     from ecgrasp.detect.detector import load_detector
     from ecgrasp.errors import DetectorError
 
-    with pytest.raises(DetectorError, match="is an ONNX file; use it with --backend opencv"):
+    with pytest.raises(DetectorError, match="is an ONNX file; use it with --backend onnxruntime"):
         load_detector(exported, backend="torch")
 
 
-def test_broken_onnx_is_reported(tmp_path):
+def test_broken_onnx_is_reported(exported, tmp_path):
     from ecgrasp.detect.detector import load_detector
     from ecgrasp.errors import DetectorError
 
     p = tmp_path / "broken.onnx"
     p.write_bytes(b"\x08\x07garbage")
+    (tmp_path / "broken.onnx.json").write_text(
+        (exported.parent / "ssd.onnx.json").read_text().replace('"onnx_sha256"', '"_sha"')
+    )
     with pytest.raises(DetectorError, match="OpenCV cannot load the ONNX model"):
         load_detector(p, backend="opencv")
+    with pytest.raises(DetectorError, match="onnxruntime cannot load the ONNX model"):
+        load_detector(p, backend="onnxruntime")
 
 
 @pytest.mark.realdata("reference/detector")
