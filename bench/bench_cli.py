@@ -1,6 +1,11 @@
-"""Wall time of `ecgrasp --help` (cold process start), the budget being 0.5 s.
+"""Cold process wall times: `ecgrasp --help` (budget 0.5 s) and a whole plan.
 
-Baseline side by side: `python -c pass` (the interpreter's own start-up) in the same run.
+Baseline side by side: `python -c pass` (the interpreter's own start-up) in the same run. Then
+`ecgrasp place sample_data/experiment3.mcap` (a 3-frame log, fused) in a new process each time,
+three ways interleaved run by run: with the detector as users run it (the default backend,
+onnxruntime on the shipped ONNX model), with the detector on the torch backend (the earlier
+default, `[detect] backend = "torch"`), and with `--no-detect`. Issue 18's targets: ≤ 1.0 s
+cold with the detector, and ≤ 1.3x the `--no-detect` run.
 """
 
 from __future__ import annotations
@@ -25,10 +30,35 @@ def _median_wall_s(cmd: list[str], repeats: int) -> float:
     return statistics.median(times)
 
 
+def _place_cold(repeats: int) -> dict[str, float]:
+    import tempfile
+
+    log = ROOT / "sample_data" / "experiment3.mcap"
+    with tempfile.TemporaryDirectory() as tmp:
+        torch_cfg = Path(tmp) / "torch.toml"
+        torch_cfg.write_text('[detect]\nbackend = "torch"\n')
+        base = [str(EXE), "place", str(log), "-o", str(Path(tmp) / "p.json"), "--overwrite"]
+        cases = {
+            "detector (onnxruntime, default)": base,
+            "detector (torch backend)": [*base, "--config", str(torch_cfg)],
+            "--no-detect": [*base, "--no-detect"],
+        }
+        times: dict[str, list[float]] = {k: [] for k in cases}
+        for _ in range(repeats):
+            for k, cmd in cases.items():
+                t0 = time.perf_counter()
+                subprocess.run(
+                    cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+                )
+                times[k].append(time.perf_counter() - t0)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
 def main() -> None:
     repeats = 11
     help_s = _median_wall_s([str(EXE), "--help"], repeats)
     python_s = _median_wall_s([sys.executable, "-c", "pass"], repeats)
+    place = _place_cold(7)
     print(f"{'command':<28}{'median wall (ms)':>18}")
     print(f"{'python -c pass':<28}{python_s * 1e3:>18.1f}")
     print(f"{'ecgrasp --help':<28}{help_s * 1e3:>18.1f}")
@@ -36,11 +66,26 @@ def main() -> None:
         f"ratio ecgrasp/python: {help_s / python_s:.2f}x; budget 500 ms: "
         f"{'met' if help_s < 0.5 else 'NOT met'}"
     )
+    print(f"\n{'place experiment3.mcap, cold':<36}{'median wall (s)':>16}")
+    for k, v in place.items():
+        print(f"{k:<36}{v:>16.2f}")
+    ratio = place["detector (onnxruntime, default)"] / place["--no-detect"]
+    print(
+        f"detector / --no-detect: {ratio:.2f}x (target <= 1.3x); torch backend / default: "
+        f"{place['detector (torch backend)'] / place['detector (onnxruntime, default)']:.2f}x"
+    )
     out = ROOT / "bench" / "results" / "cli.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(
         json.dumps(
-            {"repeats": repeats, "help_median_s": help_s, "python_median_s": python_s}, indent=2
+            {
+                "repeats": repeats,
+                "help_median_s": help_s,
+                "python_median_s": python_s,
+                "place_cold_median_s": place,
+                "place_detector_over_no_detect": ratio,
+            },
+            indent=2,
         )
     )
 
