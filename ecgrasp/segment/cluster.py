@@ -16,6 +16,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ecgrasp.fit.selection import kth_smallest, median, percentile
+from ecgrasp.segment.label_boxes import find_objects
+from ecgrasp.segment.nearest import nearest_distances
 
 # Right, down, down-right, down-left: with their opposites, the 8-neighbourhood.
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -826,8 +828,6 @@ def split_bridged(
         Clusters renumbered 1..k by decreasing size.
     k : int
     """
-    from scipy.spatial import cKDTree
-
     n = int(labels.max()) if labels.size else 0
     if n == 0:
         return labels.astype(np.int32), 0
@@ -911,8 +911,6 @@ def split_bridged(
     n_big = np.bincount(owner[big_all], minlength=n + 1)
     next_label = n + 1
     changed = False
-    from scipy.ndimage import find_objects
-
     slices = find_objects(out)  # (out is still the labels, as int32)
     for k in np.flatnonzero(n_big[1:] >= 2) + 1:
         big = [int(j) for j in big_all[owner[big_all] == k]]
@@ -939,7 +937,7 @@ def split_bridged(
                 near_b = xy[b][np.all((xy[b] > lo[a] - min_gap_m) & (xy[b] < hi[a] + min_gap_m), 1)]
                 if not len(near_a) or not len(near_b):
                     continue
-                d, _ = cKDTree(near_a).query(near_b, k=1, distance_upper_bound=min_gap_m)
+                d = nearest_distances(near_a, near_b, upper_bound=min_gap_m)
                 if np.isfinite(d).any():
                     parts.union(a, b)
         roots = parts.roots()
@@ -1035,9 +1033,6 @@ def merge_fragments(
         Clusters renumbered 1..k by decreasing size (unchanged when nothing merges).
     k : int
     """
-    from scipy.ndimage import find_objects
-    from scipy.spatial import cKDTree
-
     labels = np.asarray(labels, dtype=np.int32)
     n = int(labels.max()) if labels.size else 0
     if n < 2:
@@ -1091,7 +1086,6 @@ def merge_fragments(
             tops[k] = float(percentile(points_table[sl][..., 2][labels[sl] == k], 97.5))
         return tops[k]
 
-    trees: dict[int, cKDTree] = {}
     parent = np.arange(n + 1)
     for s in small:
         s = int(s)
@@ -1125,12 +1119,10 @@ def merge_fragments(
                 near_k = (win == k) & ~mixed[win_sl]
                 if not near_k.any():
                     continue
-                tree = cKDTree(points_table[win_sl][near_k][:, :2].astype(np.float64))
+                ref = points_table[win_sl][near_k][:, :2].astype(np.float64)
             else:
-                if k not in trees:
-                    trees[k] = cKDTree(info_of(k)[0])
-                tree = trees[k]
-            gap = float(tree.query(xy_s, distance_upper_bound=best_gap)[0].min())
+                ref = info_of(k)[0]
+            gap = float(nearest_distances(ref, xy_s, upper_bound=best_gap).min())
             if gap <= best_gap:
                 best, best_gap = k, gap
         if best:

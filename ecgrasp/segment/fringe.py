@@ -44,9 +44,9 @@ def fringe_readings(
     obj_near &= np.isfinite(points_m[..., 2])
     rr, cc = np.nonzero(readings & (cv2.dilate(obj_near.astype(np.uint8), kernel) > 0))
     if len(rr):
-        from scipy.spatial import cKDTree
+        from ecgrasp.segment.nearest import nearest_distances
 
-        d, _ = cKDTree(points_m[obj_near]).query(points_m[rr, cc], k=1, distance_upper_bound=near_m)
+        d = nearest_distances(points_m[obj_near], points_m[rr, cc], upper_bound=near_m)
         near = np.isfinite(d)
         out[rr[near], cc[near]] = True
     return out

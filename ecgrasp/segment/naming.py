@@ -26,9 +26,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from ecgrasp.detect.class_sizes import footprint_range_m
+from ecgrasp.segment.label_boxes import find_objects
 
 
 @dataclass(frozen=True)
@@ -188,7 +188,7 @@ def name_objects(
     if d == 0:
         return result()
     shape = labels.shape
-    slices = ndimage.find_objects(labels, max_label=n_objects) if n_objects else []
+    slices = find_objects(labels, max_label=n_objects) if n_objects else []
     totals = np.bincount(labels.ravel(), minlength=n_objects + 1)
     order = np.argsort(-np.nan_to_num(scores, nan=-np.inf), kind="stable")
     for row in order.tolist():

@@ -40,6 +40,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecgrasp.fit.selection import percentile
+from ecgrasp.segment.label_boxes import find_objects
 
 
 def split_stacked(
@@ -84,7 +85,6 @@ def split_stacked(
         it take n+1..k.
     k : int
     """
-    from scipy.ndimage import find_objects
 
     out = np.asarray(labels).astype(np.int32)
     n = int(out.max()) if out.size else 0

@@ -56,6 +56,7 @@ import numpy as np
 
 from ecgrasp.fit.selection import median, median_columns, percentile
 from ecgrasp.segment.convex import inside_depth
+from ecgrasp.segment.label_boxes import find_objects
 
 # the four image directions (with their opposites, the 8-neighbourhood)
 _DIRS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -181,7 +182,6 @@ def split_touching(
         take n+1..k (the input, as int32, when nothing was split).
     k : int
     """
-    from scipy.ndimage import find_objects
 
     labels = np.asarray(labels)
     n = int(labels.max()) if labels.size else 0
