@@ -193,6 +193,31 @@ def grasp_yaws(yaw_rad: float, step_deg: float) -> np.ndarray:
     return np.array([wrap_half_pi(yaw_rad + k * np.pi / n) for k in range(n)])
 
 
+def grasp_at(
+    row: int,
+    *,
+    center_xy_m: np.ndarray | tuple[float, float],
+    yaw_rad: float,
+    width_m: float,
+    height_m: float,
+    gripper: GripperParams,
+) -> Grasp:
+    """The grasp of an object ``width_m`` wide along the jaw axis ``yaw_rad`` (in (−π/2, π/2])
+    and ``height_m`` tall: opened by the margins on both sides (at most the maximum opening),
+    the fingertips min(H/2, L_f) below its top."""
+    return Grasp(
+        row,
+        float(yaw_rad),
+        float(width_m),
+        min(float(width_m) + 2 * gripper.opening_margin_m, gripper.max_opening_m),
+        (float(center_xy_m[0]), float(center_xy_m[1])),
+        float(height_m) - min(float(height_m) / 2, gripper.finger_length_m),
+        gripper.finger_width_m,
+        gripper.finger_thickness_m,
+        gripper.finger_length_m,
+    )
+
+
 def grasps_of(
     row: int,
     *,
@@ -214,25 +239,18 @@ def grasps_of(
     """
     yaws = grasp_yaws(yaw_rad, gripper.yaw_step_deg)
     widths = width_across(yaws, yaw_rad=yaw_rad, size_m=size_m, round_=round_)
-    H = float(size_m[2])
-    z_tip = H - min(H / 2, gripper.finger_length_m)
-    out = []
-    for th, w in zip(yaws, widths, strict=True):
-        if w > gripper.widest_object_m + 1e-12:
-            continue
-        out.append(
-            Grasp(
-                row,
-                float(th),
-                float(w),
-                float(w + 2 * gripper.opening_margin_m),
-                (float(center_xy_m[0]), float(center_xy_m[1])),
-                float(z_tip),
-                gripper.finger_width_m,
-                gripper.finger_thickness_m,
-                gripper.finger_length_m,
-            )
+    out = [
+        grasp_at(
+            row,
+            center_xy_m=center_xy_m,
+            yaw_rad=float(th),
+            width_m=float(w),
+            height_m=float(size_m[2]),
+            gripper=gripper,
         )
+        for th, w in zip(yaws, widths, strict=True)
+        if w <= gripper.widest_object_m + 1e-12
+    ]
     return out, float(widths.min())
 
 
@@ -352,9 +370,15 @@ def ways_of(
     grasps: list[Grasp], boxes: Boxes, *, clearance_m: float
 ) -> list[list[tuple[int, str]]]:
     """:func:`in_the_way` of many grasps at once."""
-    gap, which = sweeps_gaps_m(grasps, boxes)
+    return ways_from_gaps(*sweeps_gaps_m(grasps, boxes), clearance_m=clearance_m)
+
+
+def ways_from_gaps(
+    gap: np.ndarray, which: np.ndarray, *, clearance_m: float
+) -> list[list[tuple[int, str]]]:
+    """:func:`ways_of` from :func:`sweeps_gaps_m`'s (G, N) gaps and prisms."""
     out = []
-    for i in range(len(grasps)):
+    for i in range(len(gap)):
         rows = np.flatnonzero(gap[i] < clearance_m)
         rows = rows[np.argsort(gap[i, rows], kind="stable")]
         out.append([(int(r), PRISMS[int(which[i, r])]) for r in rows])

@@ -49,11 +49,13 @@ from ecgrasp.place.gripper import (
     Boxes,
     Grasp,
     GripperParams,
+    grasp_at,
     grasp_yaws,
     grasps_of,
     in_the_way,
     sweep_gaps_m,
-    ways_of,
+    sweeps_gaps_m,
+    ways_from_gaps,
     wrap_half_pi,
 )
 from ecgrasp.place.sequence import search_sequences
@@ -1114,18 +1116,13 @@ def _plan_dt(run: _Run) -> _Outcome:
 def across_width(scene: SceneState, row: int, gripper: GripperParams) -> Grasp:
     """The paper's grasp of ``row``: the jaws across its footprint's width (``size_m[1]``),
     opened by the margins where the gripper allows."""
-    H = float(scene.sizes_m[row, 2])
-    w = float(scene.sizes_m[row, 1])
-    return Grasp(
+    return grasp_at(
         row,
-        wrap_half_pi(float(scene.yaws_rad[row]) + np.pi / 2),
-        w,
-        min(w + 2 * gripper.opening_margin_m, gripper.max_opening_m),
-        (float(scene.centers_table_m[row, 0]), float(scene.centers_table_m[row, 1])),
-        H - min(H / 2, gripper.finger_length_m),
-        gripper.finger_width_m,
-        gripper.finger_thickness_m,
-        gripper.finger_length_m,
+        center_xy_m=scene.centers_table_m[row, :2],
+        yaw_rad=wrap_half_pi(float(scene.yaws_rad[row]) + np.pi / 2),
+        width_m=float(scene.sizes_m[row, 1]),
+        height_m=float(scene.sizes_m[row, 2]),
+        gripper=gripper,
     )
 
 
@@ -1144,13 +1141,6 @@ def _hand_keep_out(grasp: Grasp, height_m: float) -> list[Ellipse]:
     ]
 
 
-def _sweep_gap(grasp: Grasp, boxes: Boxes, rows: Sequence[int]) -> float:
-    """The smallest gap between the hand on its way down and the boxes of ``rows``."""
-    gap, _ = sweep_gaps_m(grasp, boxes)
-    sel = [r for r in rows if r != grasp.row]
-    return float(np.min(gap[sel])) if sel else float("inf")
-
-
 def _plan_gripper(run: _Run) -> _Outcome:
     """Move only what is in the gripper's way: the shortest sequence of clear picks that frees
     a grasp of the target (fewest moves, then least displacement, then best clearance)."""
@@ -1162,6 +1152,7 @@ def _plan_gripper(run: _Run) -> _Outcome:
     grasps: dict[int, list[Grasp]] = {}
     narrowest: dict[int, float] = {}
     ways: dict[int, list[list[tuple[int, str]]]] = {}
+    room: dict[int, np.ndarray] = {}  # (G, N) sweep gaps of each grasp to each box, as it stands
     # the grasps and sweeps of the target, then of what is in their way, and so on: only the
     # objects that can matter (most of a table never does)
     todo = [t_row]
@@ -1170,7 +1161,8 @@ def _plan_gripper(run: _Run) -> _Outcome:
         if r in ways:
             continue
         grasps[r], narrowest[r] = scene.grasps(r, gp)
-        ways[r] = ways_of(grasps[r], boxes, clearance_m=clr)
+        room[r], which = sweeps_gaps_m(grasps[r], boxes)
+        ways[r] = ways_from_gaps(room[r], which, clearance_m=clr)
         todo.extend(b for w in ways[r] for b, _ in w if b not in ways)
     blockers = {r: [frozenset(b for b, _ in w) for w in ways[r]] for r in ways}
     xy = scene.xy()
@@ -1203,7 +1195,7 @@ def _plan_gripper(run: _Run) -> _Outcome:
         return _Outcome("infeasible", reason, run, None, search=search_rec)
     first = res.candidates[0]
     if not first.order:
-        kt = max(first.target_grasps, key=lambda k: _sweep_gap(grasps[t_row][k], boxes, range(n)))
+        kt = max(first.target_grasps, key=lambda k: float(room[t_row][k].min()))
         left = {r: "not in the gripper's way" for r in within}
         search_rec["sequences_tried"] = 0
         return _Outcome("no_interference", None, run, grasps[t_row][kt], left, search_rec)
@@ -1213,12 +1205,12 @@ def _plan_gripper(run: _Run) -> _Outcome:
     for cand in res.candidates[:_SEQUENCE_CANDIDATES]:
         tried += 1
         attempt = run.fork()
-        got = _try_sequence(attempt, cand.order, cand.target_grasps, grasps, blockers, ways)
+        got = _try_sequence(attempt, cand.order, cand.target_grasps, grasps, blockers, ways, room)
         if isinstance(got, str):
             first_reason = first_reason or got
             continue
         tg, displacement = got
-        final_gap = _sweep_gap(tg, attempt.scene.boxes(), range(n))
+        final_gap = float(sweep_gaps_m(tg, attempt.scene.boxes())[0].min())
         key = (round(displacement, 9), -final_gap)
         if best is None or key < best[0]:
             best = (key, attempt, tg)
@@ -1239,17 +1231,23 @@ def _try_sequence(
     grasps: Mapping[int, list[Grasp]],
     blockers: Mapping[int, list[frozenset[int]]],
     ways: Mapping[int, list[list[tuple[int, str]]]],
+    room: Mapping[int, np.ndarray],
 ) -> tuple[Grasp, float] | str:
     """Carry out one sequence on ``run``: (the target's grasp, total displacement in metres),
-    or the reason it fails."""
+    or the reason it fails. ``room[r]`` is the (G, N) sweep gaps of row r's grasps in the
+    initial scene (the scene of ``run``)."""
     scene, params, t_row = run.scene, run.params, run.t_row
     clr = params.clearance_m
     n = len(scene.ids)
-    boxes0 = scene.boxes()
     moved_set = set(order)
     stay = [r for r in range(n) if r not in moved_set]
+
+    def most_room(r: int, options: Sequence[int], rows: list[int]) -> int:
+        # the grasp among ``options`` with the largest gap to the boxes of ``rows``
+        return max(options, key=lambda j: float(room[r][j, rows].min()) if rows else np.inf)
+
     # the target's grasp: among those this sequence frees, the one with the most room
-    kt = max(target_options, key=lambda k: _sweep_gap(grasps[t_row][k], boxes0, stay))
+    kt = most_room(t_row, target_options, stay)
     tg = grasps[t_row][kt]
     # each pick's grasp: among those clear once the earlier moves are made, the most room
     picks: dict[int, int] = {}
@@ -1257,7 +1255,7 @@ def _try_sequence(
         done = set(order[:i])
         ok = [j for j, need in enumerate(blockers[r]) if need <= done]
         rest = [q for q in range(n) if q not in done]
-        picks[r] = max(ok, key=lambda j: _sweep_gap(grasps[r][j], boxes0, rest))
+        picks[r] = most_room(r, ok, rest)
     # why each was in the way: of the target's grasp, else of the first later pick it blocks
     why: dict[int, dict[str, Any]] = {}
     for i, r in enumerate(order):

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.segment.nearest import nearest_distances
+
 
 def fringe_readings(
     readings: np.ndarray,
@@ -44,8 +46,6 @@ def fringe_readings(
     obj_near &= np.isfinite(points_m[..., 2])
     rr, cc = np.nonzero(readings & (cv2.dilate(obj_near.astype(np.uint8), kernel) > 0))
     if len(rr):
-        from ecgrasp.segment.nearest import nearest_distances
-
         d = nearest_distances(points_m[obj_near], points_m[rr, cc], upper_bound=near_m)
         near = np.isfinite(d)
         out[rr[near], cc[near]] = True
