@@ -41,6 +41,9 @@ $(STAMP): pyproject.toml $(LOCK) requirements/tools.in
 	$(BIN)/python requirements/check_lock.py
 	$(BIN)/python -m pip install -q --no-deps --no-build-isolation -e .
 	$(BIN)/python -m pip check
+	@# an editable install compiles nothing: write our bytecode now, as `pip install .` would,
+	@# so that a first plan does not compile every module (PYTHONDONTWRITEBYTECODE would forbid it)
+	$(BIN)/python -m compileall -q ecgrasp cli >/dev/null
 	@touch $(STAMP)
 
 # Refresh the lock from pyproject.toml's ranges (P=NAME upgrades that package only).

@@ -22,10 +22,20 @@ ROOT = Path(__file__).resolve().parent.parent
 EXE = Path(sys.executable).parent / "ecgrasp"
 
 
-# as a user's shell runs it: Python keeps the compiled bytecode of ecgrasp's modules (this
-# development machine sets PYTHONDONTWRITEBYTECODE, which would compile every module of ours
-# from source at every start, 0.1-0.15 s of a cold plan); a first untimed run writes it
+# as a user's shell runs it: Python keeps the compiled bytecode of ecgrasp's modules, as a
+# `pip install` or a first run writes it. This development machine sets PYTHONDONTWRITEBYTECODE,
+# under which every module of ours is compiled from source at every start (0.3-0.5 s of a cold
+# plan); `_compile_bytecode` writes it first, as `make setup` does.
 ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def _compile_bytecode() -> None:
+    subprocess.run(
+        [sys.executable, "-m", "compileall", "-q", str(ROOT / "ecgrasp"), str(ROOT / "cli")],
+        check=True,
+        stdout=subprocess.DEVNULL,
+        env=ENV,
+    )
 
 
 def _run(cmd: list[str]) -> None:
@@ -56,18 +66,19 @@ def _place_cold(repeats: int) -> dict[str, float]:
             "--no-detect": [*base, "--no-detect"],
         }
         times: dict[str, list[float]] = {k: [] for k in cases}
+        for cmd in cases.values():
+            _run(cmd)  # untimed: the page cache holds the libraries, as on a user's second run
         for _ in range(repeats):
             for k, cmd in cases.items():
                 t0 = time.perf_counter()
-                subprocess.run(
-                    cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-                )
+                _run(cmd)
                 times[k].append(time.perf_counter() - t0)
     return {k: statistics.median(v) for k, v in times.items()}
 
 
 def main() -> None:
     repeats = 11
+    _compile_bytecode()
     help_s = _median_wall_s([str(EXE), "--help"], repeats)
     python_s = _median_wall_s([sys.executable, "-c", "pass"], repeats)
     place = _place_cold(7)
