@@ -1,0 +1,147 @@
+"""Label and fit hashes of the default segment + fit on fixed frames: the behaviour record.
+
+A speed-up or a refactor of ``ecgrasp.segment`` must leave these unchanged (issues 18 and 19:
+"results byte-identical or documented"). ``python -m tests.segment.behaviour_hashes`` records
+them into ``data/behaviour_hashes.json`` — only when a change of behaviour is intended, and
+said in its commit.
+
+The frames: the 9 real ``uois`` frames with their colour images and without, the 10 real
+``6dof-graspnet`` frames and the 3 ``pcl-grabber`` frames (with colour), when ``../shared`` is
+there; and 12 simulated 8-object scenes (seeds 1000-1011), which need nothing.
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+
+from tests import shared_data
+
+RECORD = Path(__file__).parent / "data" / "behaviour_hashes.json"
+SIM_SEEDS = tuple(range(1000, 1012))
+
+
+def _digest(res, tab) -> str:
+    """sha256 of the label image, the object ids, sources and labels, and the fitted
+    footprints rounded to 1e-6 (m, rad): integers exactly, floats to well under any tolerance."""
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(res.labels, dtype=np.int32).tobytes())
+    h.update(json.dumps([int(i) for i in res.ids]).encode())
+    h.update(json.dumps([str(s) for s in res.sources]).encode())
+    h.update(json.dumps([str(s) for s in res.object_labels]).encode())
+    for key in sorted(tab):
+        col = np.asarray(tab[key])
+        if col.dtype.kind == "f":
+            h.update(key.encode() + np.round(col.astype(np.float64), 6).tobytes())
+        elif col.dtype.kind in "iub":
+            h.update(key.encode() + col.astype(np.int64).tobytes())
+        else:
+            h.update(key.encode() + json.dumps([str(v) for v in col.tolist()]).encode())
+    return h.hexdigest()
+
+
+def run_segment_fit(depth_m, K, *, rgb=None, T_base_from_camera=None, rng=0):
+    from ecgrasp.segment.segmenter import segment_frame
+    from ecgrasp.stages.fit import fit_objects
+
+    res = segment_frame(depth_m, K, T_base_from_camera=T_base_from_camera, rng=rng, rgb=rgb)
+    tab = fit_objects(
+        res.points_table_m,
+        res.point_object_id,
+        {"id": res.ids, "label": res.object_labels, "source": res.sources, "score": res.scores},
+        T_base_from_table=res.T_base_from_table,
+        noise_sigma_m=res.plane_rms_m if np.isfinite(res.plane_rms_m) else 0.0,
+    )
+    return res, tab
+
+
+def _uois(i: int):
+    from ecgrasp.camera import CameraIntrinsics
+
+    cp = json.loads((shared_data.UOIS / "camera_params.json").read_text())
+    K = CameraIntrinsics(640, 480, cp["fx"], cp["fy"], cp["x_offset"], cp["y_offset"])
+    d = np.load(shared_data.UOIS / f"image_{i:04d}.npy", allow_pickle=True).item()
+    return d["depth"].astype(np.float32) / 1000.0, K, d["rgb"]
+
+
+def _graspnet(path: Path):
+    from ecgrasp.camera import CameraIntrinsics
+
+    d = np.load(path, allow_pickle=True, encoding="latin1").item()
+    Km = d["intrinsics_matrix"]
+    K = CameraIntrinsics(640, 480, Km[0, 0], Km[1, 1], Km[0, 2], Km[1, 2])
+    return d["depth"], K, d["image"]
+
+
+def _pcl(path: str):
+    import cv2
+
+    from ecgrasp.camera import CameraIntrinsics
+
+    depth = cv2.imread(path, cv2.IMREAD_UNCHANGED).astype(np.float32) / 1000.0
+    K = CameraIntrinsics(640, 480, 525.0, 525.0, 320.0, 240.0)
+    bgr = cv2.imread(path.replace("_depth.tiff", "_rgb.tiff"), cv2.IMREAD_UNCHANGED)
+    return depth, K, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def real_cases() -> Iterator[tuple[str, Callable[[], str]]]:
+    """(name, compute its digest) for the real frames in ``../shared`` (none when absent)."""
+    if shared_data.UOIS.is_dir():
+        for i in range(9):
+            for colour in (True, False):
+
+                def one(i=i, colour=colour):
+                    d, K, rgb = _uois(i)
+                    return _digest(*run_segment_fit(d, K, rgb=rgb if colour else None))
+
+                yield f"uois/{i}/{'colour' if colour else 'depth'}", one
+    if shared_data.GRASPNET_DIR.is_dir():
+        for path in sorted(shared_data.GRASPNET_DIR.glob("*.npy")):
+
+            def one(path=path):
+                d, K, rgb = _graspnet(path)
+                return _digest(*run_segment_fit(d, K, rgb=rgb))
+
+            yield f"6dof-graspnet/{path.stem}", one
+    if shared_data.PCL_GRABBER.is_dir():
+        for path in sorted(glob.glob(str(shared_data.PCL_GRABBER / "*_depth.tiff"))):
+
+            def one(path=path):
+                d, K, rgb = _pcl(path)
+                return _digest(*run_segment_fit(d, K, rgb=rgb))
+
+            yield f"pcl-grabber/{Path(path).name}", one
+
+
+def sim_cases() -> Iterator[tuple[str, Callable[[], str]]]:
+    """(name, compute its digest) for the simulated scenes (depth only, as the simulator
+    renders no colour)."""
+    from ecgrasp import simulate
+
+    for seed in SIM_SEEDS:
+
+        def one(seed=seed):
+            scene = simulate.random_layout(8, rng=seed, gap_range_m=(0.01, 0.03))
+            fr = simulate.render_frame(scene, rng=seed)
+            res, tab = run_segment_fit(
+                fr.depth_m, fr.intrinsics, T_base_from_camera=fr.T_base_from_camera, rng=seed
+            )
+            return _digest(res, tab)
+
+        yield f"sim/{seed}", one
+
+
+def main() -> None:
+    record = {name: fn() for name, fn in [*real_cases(), *sim_cases()]}
+    RECORD.parent.mkdir(parents=True, exist_ok=True)
+    RECORD.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+    print(f"{len(record)} digests -> {RECORD}")
+
+
+if __name__ == "__main__":
+    main()
