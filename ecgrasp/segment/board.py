@@ -241,7 +241,7 @@ def erode_polygon(
     pad = 2
     lo = P.min(axis=0) - pad * cell_m
     ij = (P - lo) / cell_m - 0.5  # pixel (i, j) has its centre at lo + ([i, j] + 0.5) * cell
-    nx, ny = (np.ceil(P.max(axis=0) - lo) / cell_m).astype(np.int64) + pad + 1
+    nx, ny = np.ceil((P.max(axis=0) - lo) / cell_m).astype(np.int64) + pad + 1
     raster = np.zeros((int(ny), int(nx)), np.uint8)
     # fillPoly in 1/256 sub-pixel units: the fill follows the polygon to a sub-cell
     shift = 8
