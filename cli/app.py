@@ -100,6 +100,7 @@ def main() -> None:
     Usage errors are Click's own (exit 2, with the usage line); anything that is not an
     :class:`~ecgrasp.errors.EcgraspError` is a bug and says so, traceback only under --debug.
     """
+    from cli.output import one_line
     from ecgrasp.errors import EcgraspError
 
     try:
@@ -107,14 +108,16 @@ def main() -> None:
     except EcgraspError as e:
         if state.DEBUG:
             raise
-        sys.stderr.write(f"error: {e}\n")
+        line = one_line(str(e))
+        # bounded: a message that quotes input (a list of topics, a value) stays one screen
+        sys.stderr.write(f"error: {line if len(line) <= 2000 else line[:2000] + ' ...'}\n")
         sys.exit(1)
     except Exception as e:
         if state.DEBUG:
             raise
         sys.stderr.write(
-            f"error: unexpected {type(e).__name__}: {e} (run with --debug for the traceback "
-            "and please report it)\n"
+            f"error: unexpected {type(e).__name__}: {one_line(str(e))[:500]} (run with --debug "
+            "for the traceback and please report it)\n"
         )
         sys.exit(1)
 

@@ -6,6 +6,7 @@ written and printed).
 
 from __future__ import annotations
 
+import sys
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -13,7 +14,7 @@ from typing import Annotated
 import typer
 
 from cli.config_option import ConfigOpt, read_config_option
-from cli.output import OverwriteOpt, emit_json, say, warn
+from cli.output import OverwriteOpt, emit_json, one_line, say, warn
 from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 from cli.rerun_options import (
     RerunFlag,
@@ -266,7 +267,7 @@ def place(
 
     Example: ecgrasp place logs/ -o plans/ --target apple --jobs 2 --json
     """
-    from ecgrasp.batch import expand_inputs
+    from ecgrasp.batch import scan_inputs
 
     check_rerun_options(rrd=rrd, rerun_url=rerun_url, overwrite=overwrite, spawn=rerun)
     ws = parse_workspace(workspace)
@@ -290,10 +291,14 @@ def place(
             "extrinsics": None if extrinsics is None else str(extrinsics),
         },
     }
-    logs = expand_inputs(inputs)
+    found = scan_inputs(inputs)
+    logs = found.logs
+    for path, why in found.skipped:
+        warn(f"skipped {path}: {why}, not a log ecgrasp can read")
     if len(logs) > 1 or (len(inputs) == 1 and _is_log_directory(inputs[0])):
         _batch(
             logs,
+            skipped=len(found.skipped),
             output=output,
             config=config,
             overrides=overrides,
@@ -324,7 +329,7 @@ def place(
             field_artifact=bool(rerun or rrd or rerun_url),
         )
     except (TargetMissingError, TargetPixelError) as err:
-        raise typer.BadParameter(str(err), param_hint="'--target'") from None
+        raise typer.BadParameter(one_line(str(err)), param_hint="'--target'") from None
     warnings = plan.get("pipeline", {}).get("warnings", [])
     snap = plan.get("target_snap")
     if snap and snap.get("warning") not in warnings:  # planned from an artifact
@@ -514,9 +519,9 @@ def _batch(
     executor: str,
     address: str | None,
     json_out: bool,
+    skipped: int = 0,
 ) -> None:
     import json
-    import sys
 
     from ecgrasp.batch import BatchJob, JobSettings, make_jobs, run_batch
     from ecgrasp.errors import ConfigError
@@ -568,7 +573,8 @@ def _batch(
     for r in records:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     summary = ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
-    sys.stderr.write(f"{len(records)} logs: {summary}\n")
+    also = f" ({skipped} entries skipped, listed above)" if skipped else ""
+    sys.stderr.write(f"{len(records)} logs: {summary}{also}\n")
     if counts.get("error"):
         raise typer.Exit(1)
     if counts.get("infeasible") or counts.get("target_not_found"):

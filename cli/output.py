@@ -32,14 +32,24 @@ def emit_json(obj: Any) -> None:
     sys.stdout.flush()
 
 
+def one_line(text: str) -> str:
+    """``text`` safe to print as one terminal line: every control or format character (newline,
+    carriage return, escape, bidirectional overrides, line separators) written as its Python
+    escape, so that a string from a log (a target name, a topic) cannot start a line of its
+    own, forge an ``error:`` line, move the cursor or reorder what the user reads."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def say(line: str) -> None:
     """A human-readable result line on stdout (suppressed by the caller under ``--json``)."""
-    sys.stdout.write(line + "\n")
+    sys.stdout.write(one_line(line) + "\n")
 
 
 def warn(line: str) -> None:
     """A warning on stderr."""
-    sys.stderr.write(f"warning: {line}\n")
+    sys.stderr.write(f"warning: {one_line(line)}\n")
 
 
 def progress(items: Iterable[T], *, label: str, total: int | None = None) -> Iterator[T]:

@@ -12,9 +12,11 @@ Any other existing plan is planned again (and ``overwrite`` re-plans every log).
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import signal
+import stat
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
@@ -58,25 +60,76 @@ class JobSettings:
     config_text: str | None = None
 
 
-def expand_inputs(inputs: Sequence[str | os.PathLike]) -> list[Path]:
+@dataclass(frozen=True)
+class Inputs:
+    """The logs found from the command line's inputs, and the entries passed over.
+
+    Attributes
+    ----------
+    logs : list of Path
+    skipped : list of (Path, str)
+        Entries of a directory of logs that look like logs (``*.mcap``, ``*.bag``) but cannot
+        be read as one, with why: a named pipe, a device, a broken link, a link loop, a
+        directory without ``metadata.yaml``.
+    """
+
+    logs: list[Path]
+    skipped: list[tuple[Path, str]]
+
+
+def _log_entry(c: Path) -> tuple[bool, str | None]:
+    """(is a log, why it is skipped) for an entry of a directory of logs; (False, None) for
+    an entry that is no log at all (a README, a plan)."""
+    from ecgrasp.io.input_path import special_kind
+
+    looks = c.suffix.lower() in (".mcap", ".bag")
+    try:
+        mode = c.stat().st_mode
+    except OSError as err:
+        if not looks:
+            return False, None
+        return False, "a link loop" if err.errno == errno.ELOOP else "a broken link"
+    kind = special_kind(mode)
+    if kind is not None:
+        return False, kind if looks else None
+    if stat.S_ISDIR(mode):
+        if (c / "metadata.yaml").is_file():
+            return True, None
+        return False, "a directory without metadata.yaml" if looks else None
+    return looks, None
+
+
+def scan_inputs(inputs: Sequence[str | os.PathLike]) -> Inputs:
     """Logs named on the command line: files, rosbag2 directories, or directories of logs.
 
     A directory holding ``metadata.yaml`` is one rosbag2 log; any other directory contributes
-    its ``*.mcap`` and ``*.bag`` files and its rosbag2 sub-directories (one level), sorted.
+    its ``*.mcap`` and ``*.bag`` files and its rosbag2 sub-directories (one level), sorted;
+    what looks like a log there but is not a readable file is listed in ``skipped``. A path
+    named on the command line is passed on as it is (opening it says what is wrong with it).
     """
     out: list[Path] = []
+    skipped: list[tuple[Path, str]] = []
     for raw in inputs:
         p = Path(raw)
         if p.is_dir() and not (p / "metadata.yaml").is_file():
-            found = sorted(
-                c
-                for c in p.iterdir()
-                if (c.is_file() and c.suffix.lower() in (".mcap", ".bag"))
-                or (c.is_dir() and (c / "metadata.yaml").is_file())
-            )
+            found = []
+            for c in sorted(p.iterdir()):
+                is_log, why = _log_entry(c)
+                if is_log:
+                    found.append(c)
+                elif why is not None:
+                    skipped.append((c, why))
             if not found:
+                extra = (
+                    " (skipped: "
+                    + "; ".join(f"{c.name}, {why}" for c, why in skipped[:5])
+                    + ("; ..." if len(skipped) > 5 else "")
+                    + ")"
+                    if skipped
+                    else ""
+                )
                 raise ConfigError(
-                    f"{p} is a directory with no .mcap/.bag logs or rosbag2 bags in it"
+                    f"{p} is a directory with no .mcap/.bag logs or rosbag2 bags in it{extra}"
                 )
             out.extend(found)
         else:
@@ -84,11 +137,19 @@ def expand_inputs(inputs: Sequence[str | os.PathLike]) -> list[Path]:
     seen: set[Path] = set()
     unique = []
     for p in out:
-        key = p.resolve()
+        try:
+            key = p.resolve()
+        except (OSError, RuntimeError):  # a link loop (RuntimeError before Python 3.13)
+            key = p.absolute()
         if key not in seen:
             seen.add(key)
             unique.append(p)
-    return unique
+    return Inputs(unique, skipped)
+
+
+def expand_inputs(inputs: Sequence[str | os.PathLike]) -> list[Path]:
+    """:func:`scan_inputs`' logs."""
+    return scan_inputs(inputs).logs
 
 
 def plan_path_for(log: Path, out_dir: Path) -> Path:

@@ -81,6 +81,39 @@ class CameraIntrinsics:
         )
 
 
+#: Largest image side ecgrasp accepts, pixels (the largest supported depth sensors are
+#: 1024 x 1024; colour up to 4096 x 3072; this leaves a margin for others)
+MAX_IMAGE_SIDE_PX = 8192
+#: How far outside the image the principal point may lie, as a fraction of the image's size
+#: (an off-centre crop keeps its principal point; beyond half an image it is no camera)
+PRINCIPAL_POINT_MARGIN = 0.5
+
+
+def intrinsics_problem(K: CameraIntrinsics) -> str | None:
+    """What is wrong with ``K`` as a pinhole camera, naming the field and its value; None when
+    nothing is: the size 1..MAX_IMAGE_SIDE_PX pixels, fx and fy finite and > 0, cx and cy
+    finite and within PRINCIPAL_POINT_MARGIN of the image on each side, distortion finite."""
+    import math
+
+    for name in ("width", "height"):
+        v = getattr(K, name)
+        if not 1 <= v <= MAX_IMAGE_SIDE_PX:
+            return f"{name} = {v} (expected 1 to {MAX_IMAGE_SIDE_PX} pixels)"
+    for name in ("fx", "fy"):
+        v = float(getattr(K, name))
+        if not (math.isfinite(v) and v > 0):
+            return f"{name} = {v:g} (expected a focal length > 0, in pixels)"
+    for name, size in (("cx", K.width), ("cy", K.height)):
+        v = float(getattr(K, name))
+        lo, hi = -PRINCIPAL_POINT_MARGIN * size, (1 + PRINCIPAL_POINT_MARGIN) * size
+        if not (math.isfinite(v) and lo <= v <= hi):
+            return f"{name} = {v:g} (expected a principal point near the {size}-pixel image)"
+    bad = [v for v in K.distortion if not math.isfinite(float(v))]
+    if bad:
+        return f"distortion has the non-finite value {bad[0]}"
+    return None
+
+
 @dataclass(frozen=True, eq=False)
 class RGBDFrame:
     """One registered colour + depth frame from a log.

@@ -36,6 +36,7 @@ import numpy as np
 
 from ecgrasp.errors import ArtifactError
 from ecgrasp.io.atomic import atomic_output
+from ecgrasp.io.input_path import check_input_path
 
 FORMAT = "ecgrasp.artifact/1"
 
@@ -297,11 +298,13 @@ def read_artifact(path: str | os.PathLike, *, expect_stage: str | None = None) -
         If given, the artifact must come from that stage, else :class:`ArtifactError` says which
         stage it does come from.
     """
-    p = Path(path)
-    if not p.exists():
-        raise ArtifactError(f"artifact {p} does not exist")
-    if not p.is_file():
-        raise ArtifactError(f"artifact {p} is not a file")
+    p = check_input_path(
+        path,
+        what="artifact",
+        accepts="a stage artifact (.mcap or .npz) written by ecgrasp",
+        error=ArtifactError,
+        directory=False,
+    )
     art = _read_npz(p) if p.suffix.lower() == ".npz" else _read_mcap(p)
     if expect_stage is not None and art.stage != expect_stage:
         raise ArtifactError(

@@ -5,7 +5,6 @@ Also parses user-given intrinsics (``--intrinsics``), the other calibration a lo
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -44,20 +43,18 @@ def check_rigid(T: np.ndarray, *, what: str) -> np.ndarray:
     return M
 
 
-def _load_structured(path: Path) -> object:
-    text = path.read_text()
-    if path.suffix.lower() == ".json":
-        try:
-            return json.loads(text)
-        except json.JSONDecodeError as err:
-            raise ConfigError(f"{path} is not valid JSON: {err}") from err
-    import yaml  # JSON is YAML too
+def _load_structured(path: Path, *, what: str) -> object:
+    """The YAML or JSON in a calibration file (a regular file, at most 1 MiB)."""
+    from ecgrasp.io.input_path import check_input_path
+    from ecgrasp.io.structured_text import load_json, load_yaml, read_text_bounded
 
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        line = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise ConfigError(f"{path} is not valid YAML/JSON: {line}") from err
+    check_input_path(
+        path, what=what, accepts="a YAML or JSON file", error=ConfigError, directory=False
+    )
+    text = read_text_bounded(path, max_bytes=2**20, error=ConfigError, what=what)
+    if path.suffix.lower() == ".json":
+        return load_json(text, error=ConfigError, what=f"{what} {path}")
+    return load_yaml(text, error=ConfigError, what=f"{what} {path}")  # JSON is YAML too
 
 
 def load_extrinsics(path: str | Path) -> np.ndarray:
@@ -72,9 +69,7 @@ def load_extrinsics(path: str | Path) -> np.ndarray:
         Robot base from camera optical frame, validated rigid.
     """
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"extrinsics file {p} does not exist")
-    data = _load_structured(p)
+    data = _load_structured(p, what="extrinsics file")
     if isinstance(data, dict):
         if "T_base_from_camera" not in data:
             raise ConfigError(
@@ -96,9 +91,7 @@ def parse_intrinsics(spec: str) -> CameraIntrinsics:
     """
     p = Path(spec)
     if p.suffix.lower() in (".json", ".yaml", ".yml") or p.is_file():
-        if not p.is_file():
-            raise ConfigError(f"intrinsics file {p} does not exist")
-        d = _load_structured(p)
+        d = _load_structured(p, what="intrinsics file")
         if not isinstance(d, dict):
             raise ConfigError(f"{p} must hold a mapping with fx, fy, cx, cy")
         if "camera_matrix" in d:

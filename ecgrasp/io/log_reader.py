@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from ecgrasp.camera import CameraIntrinsics, RGBDFrame
-from ecgrasp.errors import LogReadError
+from ecgrasp.camera import CameraIntrinsics, RGBDFrame, intrinsics_problem
+from ecgrasp.errors import ConfigError, LogReadError
 from ecgrasp.io import image_codec, topics
-from ecgrasp.io.extrinsics import chain_static_tf, load_extrinsics
+from ecgrasp.io.extrinsics import chain_static_tf, check_rigid, load_extrinsics
 from ecgrasp.io.log_info import LogInfo, StreamInfo
 from ecgrasp.io.log_scan import (
     COMPRESSED,
@@ -115,11 +115,10 @@ class RGBDLog:
         pair_tolerance_ms: float = DEFAULT_PAIR_TOLERANCE_MS,
         base_frame: str | None = None,
     ) -> None:
+        from ecgrasp.io.input_path import check_input_path
         from ecgrasp.io.mcap_source import file_size
 
-        p = Path(path)
-        if not p.exists():
-            raise LogReadError(f"{p} does not exist; pass a .mcap file, rosbag2 directory or .bag")
+        p = check_input_path(path)
         if not pair_tolerance_ms >= 0:
             raise LogReadError(f"pair tolerance must be >= 0 ms, got {pair_tolerance_ms}")
         self.path = p
@@ -363,6 +362,12 @@ class RGBDLog:
                 f"{iw}x{ih}; pass the camera_info of the depth (registered) image with "
                 "--info-topic"
             )
+        problem = intrinsics_problem(self._intrinsics_out)
+        if problem is not None:
+            fix = "fix it" if source == "option" else "pass --intrinsics fx,fy,cx,cy (pixels)"
+            raise LogReadError(
+                f"the intrinsics from {size_from} are not a camera: {problem}; {fix}"
+            )
         return info_si, source
 
     def _pair(self, scan: LogScan, sel: topics.Selection, tolerance_ms: float) -> None:
@@ -419,7 +424,13 @@ class RGBDLog:
                     "extrinsics (the table frame will come from the plane)"
                 )
                 return None
-            bframe, self._T_base_from_camera = chained
+            bframe, T = chained
+            try:
+                self._T_base_from_camera = check_rigid(
+                    T, what=f"/tf_static's transform from '{bframe}' to '{camera}'"
+                )
+            except ConfigError as err:
+                raise LogReadError(f"{err}; pass --extrinsics FILE instead") from None
             out = {"source": "tf_static", "base_frame": bframe, "camera_frame": camera}
         else:
             return None

@@ -31,15 +31,17 @@ def rosbag2_files(directory: Path) -> list[Path]:
             f"{directory} is a directory without metadata.yaml, so it is not a rosbag2 "
             "recording; pass the .mcap file itself or the bag directory"
         )
-    import yaml
+    from ecgrasp.io.input_path import check_input_path
+    from ecgrasp.io.structured_text import load_yaml, read_text_bounded
 
-    try:
-        meta = yaml.safe_load(meta_path.read_text())
-        info = meta["rosbag2_bagfile_information"]
-    except Exception as err:
+    check_input_path(meta_path, what="rosbag2 metadata", accepts="a YAML file", directory=False)
+    text = read_text_bounded(meta_path, error=LogReadError, what="rosbag2 metadata")
+    meta = load_yaml(text, error=LogReadError, what=str(meta_path))
+    info = meta.get("rosbag2_bagfile_information") if isinstance(meta, dict) else None
+    if not isinstance(info, dict):
         raise LogReadError(
-            f"{meta_path} is not a rosbag2 metadata file ({type(err).__name__})"
-        ) from err
+            f"{meta_path} is not a rosbag2 metadata file (no rosbag2_bagfile_information)"
+        )
     storage = str(info.get("storage_identifier", ""))
     if storage != "mcap":
         raise LogReadError(
@@ -53,19 +55,42 @@ def rosbag2_files(directory: Path) -> list[Path]:
             "(ros2 bag decompress), MCAP chunk compression is read directly"
         )
     rel = info.get("relative_file_paths") or [
-        f["path"] for f in info.get("files", []) if "path" in f
+        f["path"] for f in (info.get("files") or []) if isinstance(f, dict) and "path" in f
     ]
-    # Old rosbag2 releases wrote paths that start with the bag directory's own name.
-    files = [
-        directory / str(r) if (directory / str(r)).is_file() else directory / Path(str(r)).name
-        for r in rel
-    ]
+    if not isinstance(rel, list):
+        raise LogReadError(f"{meta_path}: relative_file_paths is not a list")
+    files = [_bag_file(directory, str(r), meta_path) for r in rel]
     if not files:
         raise LogReadError(f"{meta_path} lists no data files")
     missing = [str(f) for f in files if not f.is_file()]
     if missing:
         raise LogReadError(f"{directory}: metadata.yaml lists missing files: {', '.join(missing)}")
+    for f in files:
+        check_input_path(f, what="rosbag2 data file", accepts="an .mcap file", directory=False)
     return files
+
+
+def _bag_file(directory: Path, rel: str, meta_path: Path) -> Path:
+    """The data file ``rel`` of a rosbag2 directory, which must lie inside it: a path that is
+    absolute or climbs out (``..``, or a link that leads out) is refused, as input must not
+    make us read files it does not hold. Old rosbag2 releases wrote paths that start with the
+    bag directory's own name: ``bag/x.mcap`` is looked up as ``x.mcap`` when that is absent."""
+    r = Path(rel)
+    if r.is_absolute() or ".." in r.parts or not rel.strip():
+        raise LogReadError(
+            f"{meta_path} lists the data file {rel!r}, which is not inside the bag directory; "
+            "refused (the paths must be relative, without ..)"
+        )
+    f = directory / r
+    if not f.is_file() and (directory / r.name).is_file():
+        f = directory / r.name
+    inside = directory.resolve()
+    if f.exists() and inside not in f.resolve().parents:
+        raise LogReadError(
+            f"{meta_path} lists the data file {rel!r}, which leads out of the bag directory "
+            "(a symbolic link); refused"
+        )
+    return f
 
 
 class _File:

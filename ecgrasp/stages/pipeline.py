@@ -182,7 +182,7 @@ def _metadata_target(metadata: dict[str, dict[str, str]]) -> tuple[str | None, l
             v = json.loads(rec["target_center_base_m"])
             if isinstance(v, list) and len(v) == 3 and all(isinstance(x, int | float) for x in v):
                 pos = [float(x) for x in v]
-        except (json.JSONDecodeError, TypeError):
+        except (ValueError, TypeError, RecursionError):  # malformed or nested beyond reading
             pos = None
     return label, pos
 

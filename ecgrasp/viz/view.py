@@ -469,7 +469,15 @@ def blueprint_for(artifacts: Sequence[Artifact]) -> Any:
 
 def read_plan(path: str | os.PathLike) -> dict[str, Any]:
     """Read an ``ecgrasp.plan/1`` JSON file; :class:`ArtifactError` if it is not one."""
-    p = Path(path)
+    from ecgrasp.io.input_path import check_input_path
+
+    p = check_input_path(
+        path,
+        what="plan",
+        accepts="an ecgrasp.plan/1 JSON file",
+        error=ArtifactError,
+        directory=False,
+    )
     try:
         plan = json.loads(p.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
@@ -490,8 +498,6 @@ def load_inputs(paths: Sequence[str | os.PathLike]) -> tuple[list[Artifact], dic
         if pp.suffix.lower() == ".json":
             if plan is not None:
                 raise ArtifactError(f"{pp}: only one plan can be viewed at a time")
-            if not pp.exists():
-                raise ArtifactError(f"plan {pp} does not exist")
             plan = read_plan(pp)
         else:
             art = read_artifact(pp)
@@ -502,8 +508,11 @@ def load_inputs(paths: Sequence[str | os.PathLike]) -> tuple[list[Artifact], dic
 
 
 def source_log_of(artifacts: Sequence[Artifact], plan: Mapping[str, Any] | None) -> Path | None:
-    """The recorded log the artifacts came from, if its path is recorded and exists."""
+    """The recorded log the artifacts came from, if its path is recorded and names a file or
+    directory (a recorded path that is now a FIFO or a device is passed over: opening it could
+    block)."""
     from ecgrasp.io.artifact import artifact_stage
+    from ecgrasp.io.input_path import special_kind
 
     candidates: list[str] = []
     for art in artifacts:
@@ -517,7 +526,11 @@ def source_log_of(artifacts: Sequence[Artifact], plan: Mapping[str, Any] | None)
         candidates.append(plan["source"]["log"])
     for c in candidates:
         p = Path(c)
-        if p.exists() and (p.is_dir() or artifact_stage(p) is None):
+        try:
+            mode = p.stat().st_mode
+        except OSError:  # missing, a link loop, unreadable
+            continue
+        if special_kind(mode) is None and (p.is_dir() or artifact_stage(p) is None):
             return p
     return None
 

@@ -298,12 +298,14 @@ def write_rgbd_log(
     zero_k: bool = False,
     info_size: tuple[int, int] | None = None,
     period_ns: int = SEC // 10,
+    camera: CameraIntrinsics | None = None,
     **writer_kw: Any,
 ) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Write a log of ``n_frames`` random frames; returns the (rgb, depth_mm) ground truth."""
+    """Write a log of ``n_frames`` random frames; returns the (rgb, depth_mm) ground truth.
+    ``camera``: the camera info's intrinsics (default :func:`intrinsics` of the size)."""
     color_t, depth_t, info_t = topics
     truth = []
-    K = intrinsics(*(info_size or (width, height)))
+    K = camera if camera is not None else intrinsics(*(info_size or (width, height)))
     with writer(fmt, path, **writer_kw) as w:
         if tf is not None:
             w.write("/tf_static", TF, tf_fields(tf, t_ns=T0), T0)

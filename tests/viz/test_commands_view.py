@@ -97,7 +97,8 @@ def test_missing_artifact_is_one_line(tmp_path):
         text=True,
     )
     assert r.returncode == 1
-    assert r.stderr.strip() == f"error: artifact {tmp_path / 'nope.mcap'} does not exist"
+    assert r.stderr.count("\n") == 1
+    assert r.stderr.startswith(f"error: artifact {tmp_path / 'nope.mcap'} does not exist; pass ")
     assert not (tmp_path / "a.rrd").exists()
 
 

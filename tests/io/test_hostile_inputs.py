@@ -1,0 +1,230 @@
+"""Hostile inputs (issue 20): streams that would block, links out of a bag, YAML that expands,
+cameras that are no cameras, strings that forge terminal lines. Each is one clear line."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rgbd_logs as logs
+
+from ecgrasp.batch import scan_inputs
+from ecgrasp.camera import CameraIntrinsics, intrinsics_problem
+from ecgrasp.errors import ConfigError, LogReadError
+from ecgrasp.io.input_path import check_input_path
+from ecgrasp.io.log_reader import open_log
+from ecgrasp.io.mcap_source import rosbag2_files
+from ecgrasp.io.structured_text import load_json, load_yaml
+from ecgrasp.viz.view import source_log_of
+
+ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
+
+
+def _fifo(path: Path) -> Path:
+    os.mkfifo(path)
+    return path
+
+
+@pytest.mark.parametrize(
+    "command", [["info"], ["segment", "-o", "seg.mcap"], ["place"], ["detect", "-o", "d.mcap"]]
+)
+def test_a_fifo_is_refused_at_once_not_read(tmp_path, command):
+    fifo = _fifo(tmp_path / "log.mcap")
+    r = subprocess.run(
+        [ECGRASP, command[0], str(fifo), *command[1:]],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=tmp_path,
+    )
+    assert r.returncode == 1
+    assert r.stderr == f"error: log {fifo} is a named pipe (FIFO), not a file ecgrasp can " + (
+        "read; pass a .mcap file, a rosbag2 directory or a ROS 1 .bag file\n"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.mcap"]  # nothing written
+
+
+def test_devices_sockets_and_link_loops_are_named(tmp_path):
+    with pytest.raises(LogReadError, match="is a character device"):
+        check_input_path("/dev/null")
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    with pytest.raises(LogReadError, match="is a loop of symbolic links"):
+        open_log(tmp_path / "a")
+    link = tmp_path / "random.mcap"
+    link.symlink_to("/dev/urandom")
+    with pytest.raises(LogReadError, match=r"random\.mcap is a character device"):
+        open_log(link)
+    with pytest.raises(LogReadError, match="does not exist"):
+        check_input_path(tmp_path / "nope.mcap")
+
+
+def test_a_directory_of_logs_lists_what_it_skips(tmp_path):
+    logs.write_rgbd_log(tmp_path / "good.mcap", n_frames=1)
+    _fifo(tmp_path / "pipe.mcap")
+    (tmp_path / "dangling.bag").symlink_to(tmp_path / "gone.bag")
+    (tmp_path / "loop.mcap").symlink_to(tmp_path / "loop.mcap")
+    (tmp_path / "dir.mcap").mkdir()
+    (tmp_path / "notes.txt").write_text("not a log")
+    found = scan_inputs([tmp_path])
+    assert [p.name for p in found.logs] == ["good.mcap"]
+    assert {p.name: why for p, why in found.skipped} == {
+        "dangling.bag": "a broken link",
+        "dir.mcap": "a directory without metadata.yaml",
+        "loop.mcap": "a link loop",
+        "pipe.mcap": "a named pipe (FIFO)",
+    }
+
+
+def test_batch_prints_the_skipped_entries(tmp_path):
+    src = tmp_path / "in"
+    src.mkdir()
+    _fifo(src / "pipe.mcap")
+    r = subprocess.run([ECGRASP, "place", str(src)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1
+    assert r.stderr == (
+        f"error: {src} is a directory with no .mcap/.bag logs or rosbag2 bags in it "
+        "(skipped: pipe.mcap, a named pipe (FIFO))\n"
+    )
+    logs.write_rgbd_log(src / "a.mcap", n_frames=1)
+    r = subprocess.run(
+        [ECGRASP, "place", str(src), "--no-detect", "-o", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert f"warning: skipped {src / 'pipe.mcap'}: a named pipe (FIFO)" in r.stderr
+    assert "(1 entries skipped, listed above)" in r.stderr
+    assert "1 logs: " in r.stderr  # the one log ran (a 32 x 24 frame has no table: an error)
+
+
+def test_the_viewer_passes_over_a_recorded_log_that_is_a_fifo(tmp_path):
+    fifo = _fifo(tmp_path / "log.mcap")
+    assert source_log_of([], {"source": {"log": str(fifo)}}) is None
+    real = tmp_path / "real.mcap"
+    logs.write_rgbd_log(real, n_frames=1)
+    assert source_log_of([], {"source": {"log": str(real)}}) == real
+
+
+def _bag(tmp_path: Path, files: list[str], extra: str = "") -> Path:
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    logs.write_rgbd_log(bag / "bag_0.mcap", n_frames=1)
+    listed = "\n".join(f"    - {f}" for f in files)
+    (bag / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n"
+        f"  relative_file_paths:\n{listed}\n{extra}"
+    )
+    return bag
+
+
+@pytest.mark.parametrize("rel", ["../outside.mcap", "/etc/passwd", "sub/../../x.mcap"])
+def test_bag_paths_must_stay_inside_the_bag(tmp_path, rel):
+    (tmp_path / "outside.mcap").write_bytes(b"")
+    bag = _bag(tmp_path, [rel])
+    with pytest.raises(LogReadError, match="not inside the bag directory"):
+        rosbag2_files(bag)
+
+
+def test_a_bag_file_linked_out_of_the_bag_is_refused(tmp_path):
+    logs.write_rgbd_log(tmp_path / "elsewhere.mcap", n_frames=1)
+    bag = _bag(tmp_path, ["link.mcap"])
+    (bag / "link.mcap").symlink_to(tmp_path / "elsewhere.mcap")
+    with pytest.raises(LogReadError, match="leads out of the bag directory"):
+        open_log(bag)
+
+
+def test_a_proper_bag_still_reads(tmp_path):
+    bag = _bag(tmp_path, ["bag_0.mcap"])
+    with open_log(bag) as log:
+        assert log.describe().frame_count == 1
+
+
+def test_yaml_aliases_that_expand_are_refused_quickly(tmp_path):
+    # 12 levels of 12 aliases each: 12**12 strings once expanded, in under 1 kB
+    names = "abcdefghijkl"
+    laughs = '  a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n'
+    for prev, name in itertools.pairwise(names):
+        laughs += f"  {name}: &{name} [{', '.join([f'*{prev}'] * 12)}]\n"
+    bag = _bag(tmp_path, ["bag_0.mcap"], extra=laughs)
+    with pytest.raises(LogReadError) as err:
+        open_log(bag)
+    msg = str(err.value)
+    assert "more than 100 YAML aliases" in msg and len(msg) < 300 and "\n" not in msg
+    with pytest.raises(ConfigError, match="nests deeper than 64"):
+        load_yaml("[" * 100 + "]" * 100, error=ConfigError, what="x")
+    assert load_yaml("a: &x 1\nb: *x\n", error=ConfigError, what="x") == {"a": 1, "b": 1}
+
+
+def test_json_nested_too_deep_is_one_error():
+    with pytest.raises(ConfigError, match="nests too deeply"):
+        load_json("[" * 100_000 + "]" * 100_000, error=ConfigError, what="scene metadata")
+    assert load_json('{"a": [1]}', error=ConfigError, what="x") == {"a": [1]}
+
+
+def _K(**kw) -> CameraIntrinsics:
+    return dataclasses.replace(CameraIntrinsics(640, 480, 600.0, 600.0, 319.5, 239.5), **kw)
+
+
+@pytest.mark.parametrize(
+    "change,named",
+    [
+        ({"fx": -600.0}, "fx = -600"),
+        ({"fy": 0.0}, "fy = 0"),
+        ({"fx": math.nan}, "fx = nan"),
+        ({"fy": math.inf}, "fy = inf"),
+        ({"cx": 1e9}, "cx = 1e+09"),
+        ({"cy": -500.0}, "cy = -500"),
+        ({"cx": math.nan}, "cx = nan"),
+        ({"width": 0}, "width = 0"),
+        ({"height": 100_000}, "height = 100000"),
+        ({"distortion": (0.1, math.nan)}, "distortion has the non-finite value nan"),
+    ],
+)
+def test_intrinsics_that_are_no_camera_are_named(change, named):
+    assert named in intrinsics_problem(_K(**change))
+
+
+def test_reasonable_intrinsics_pass():
+    assert intrinsics_problem(_K()) is None
+    assert intrinsics_problem(_K(cx=-100.0, cy=700.0)) is None  # an off-centre crop
+    assert intrinsics_problem(_K(distortion=(0.1, -0.2, 0.0, 0.0, 0.01))) is None
+
+
+@pytest.mark.parametrize(
+    "change,named", [({"fx": -30.0}, "fx = -30"), ({"fy": 0.0}, "fy = 0"), ({"cx": 1e6}, "cx")]
+)
+def test_a_log_with_a_bad_camera_info_is_one_line_naming_the_field(tmp_path, change, named):
+    path = tmp_path / "log.mcap"
+    logs.write_rgbd_log(path, n_frames=1, camera=dataclasses.replace(logs.intrinsics(), **change))
+    with pytest.raises(LogReadError) as err:
+        open_log(path)
+    assert "are not a camera" in str(err.value) and named in str(err.value)
+
+
+def test_non_finite_tf_static_is_refused(tmp_path):
+    T = np.eye(4)
+    T[0, 3] = np.nan
+    path = tmp_path / "log.mcap"
+    logs.write_rgbd_log(path, n_frames=1, tf=[("base_link", "camera_color_optical_frame", T)])
+    with pytest.raises(LogReadError, match=r"/tf_static.*non-finite"):
+        open_log(path)
+
+
+def test_strings_from_input_cannot_forge_terminal_lines(tmp_path):
+    from cli.output import one_line
+
+    assert one_line("cup\nerror: forged\x1b[2J\u202e") == "cup\\nerror: forged\\x1b[2J\\u202e"
+    assert one_line("tasse à café") == "tasse à café"
+    bad = tmp_path / "a\nerror: forged.mcap"
+    r = subprocess.run([ECGRASP, "info", str(bad)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("error: log ")
+    assert "\\nerror: forged.mcap does not exist" in r.stderr
