@@ -100,9 +100,15 @@ def main() -> None:
     Usage errors are Click's own (exit 2, with the usage line); anything that is not an
     :class:`~ecgrasp.errors.EcgraspError` is a bug and says so, traceback only under --debug.
     """
+    import signal
+
     from cli.output import one_line
     from ecgrasp.errors import EcgraspError
+    from ecgrasp.io.atomic import MACHINE_FAULTS
 
+    # SIGTERM (kill, timeout, systemd) unwinds like Ctrl-C: the atomic writers remove their
+    # temporary files on the way out; exit status 143 as for a default SIGTERM
+    signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         app()  # standalone mode: Click prints usage errors and exits 2 by itself
     except EcgraspError as e:
@@ -112,14 +118,38 @@ def main() -> None:
         # bounded: a message that quotes input (a list of topics, a value) stays one screen
         sys.stderr.write(f"error: {line if len(line) <= 2000 else line[:2000] + ' ...'}\n")
         sys.exit(1)
+    except OSError as e:
+        if state.DEBUG:
+            raise
+        if e.errno not in MACHINE_FAULTS:
+            _unexpected(e)
+        # a fault of the machine (permissions, a full or read-only disk), not a bug
+        where = f" {one_line(str(e.filename))}" if e.filename is not None else ""
+        sys.stderr.write(f"error: cannot use{where}: {e.strerror or e}\n")
+        sys.exit(1)
     except Exception as e:
         if state.DEBUG:
             raise
-        sys.stderr.write(
-            f"error: unexpected {type(e).__name__}: {one_line(str(e))[:500]} (run with --debug "
-            "for the traceback and please report it)\n"
-        )
-        sys.exit(1)
+        _unexpected(e)
+
+
+def _unexpected(e: BaseException) -> None:
+    """A bug: one line that says so, then exit 1."""
+    from cli.output import one_line
+
+    sys.stderr.write(
+        f"error: unexpected {type(e).__name__}: {one_line(str(e))[:500]} (run with --debug "
+        "for the traceback and please report it)\n"
+    )
+    sys.exit(1)
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # one unwinding is enough
+    sys.stderr.write("terminated (SIGTERM): no partial output left\n")
+    raise SystemExit(128 + signum)
 
 
 if __name__ == "__main__":

@@ -274,10 +274,31 @@ def _worker_stop(signum: int, frame: Any) -> None:
     raise SystemExit(128 + signum)
 
 
-def _worker_init() -> None:
+def _worker_init(parent_pid: int | None = None) -> None:
     # Ctrl-C is handled by the parent, which cancels the batch and terminates the workers.
     signal.signal(signal.SIGTERM, _worker_stop)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent(parent_pid)
+
+
+def _die_with_parent(parent_pid: int | None) -> None:
+    """Ask Linux to send this worker SIGTERM when its parent dies (``kill -9`` of the batch
+    leaves no workers planning on): ``prctl(PR_SET_PDEATHSIG)``. Elsewhere nothing is done;
+    the pool's own pipes end idle workers there."""
+    import ctypes
+    import ctypes.util
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return
+    pr_set_pdeathsig = 1
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(pr_set_pdeathsig, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    if parent_pid is not None and os.getppid() != parent_pid:
+        raise SystemExit(143)  # the parent died before the request was made
 
 
 def run_job(job: BatchJob, settings: JobSettings) -> dict[str, Any]:
@@ -412,7 +433,10 @@ def _run_processes(
 
     ctx = mp.get_context("spawn")  # no inherited torch/open3d thread state
     pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(jobs)), mp_context=ctx, initializer=_worker_init
+        max_workers=min(workers, len(jobs)),
+        mp_context=ctx,
+        initializer=_worker_init,
+        initargs=(os.getpid(),),
     )
     try:
         with _sigterm_as_interrupt():

@@ -27,7 +27,7 @@ from __future__ import annotations
 import base64
 import json
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from ecgrasp.errors import ArtifactError
-from ecgrasp.io.atomic import atomic_output
+from ecgrasp.io.atomic import atomic_outputs
 from ecgrasp.io.input_path import check_input_path
 
 FORMAT = "ecgrasp.artifact/1"
@@ -196,13 +196,29 @@ def write_artifact(
     Raises :class:`ArtifactError` if the output exists (without ``overwrite``) or cannot be
     written.
     """
-    p = Path(path)
-    with atomic_output(p, overwrite=overwrite) as tmp:
-        if p.suffix.lower() == ".npz":
-            _write_npz(tmp, artifact)
-        else:
-            _write_mcap(tmp, artifact, display)
-    return p
+    return write_artifacts([(path, artifact, display)], overwrite=overwrite)[0]
+
+
+def write_artifacts(
+    items: Sequence[tuple[str | os.PathLike, Artifact, Iterable[DisplayMessage]]],
+    *,
+    overwrite: bool = False,
+) -> list[Path]:
+    """Write several artifacts, all or nothing (:func:`ecgrasp.io.atomic.atomic_outputs`):
+    ``(path, artifact, display messages)`` each; a failure leaves none of them written."""
+    paths = [Path(p) for p, _, _ in items]
+    with atomic_outputs(paths, overwrite=overwrite) as temps:
+        for tmp, p, (_, artifact, display) in zip(temps, paths, items, strict=True):
+            try:
+                if p.suffix.lower() == ".npz":
+                    _write_npz(tmp, artifact)
+                else:
+                    _write_mcap(tmp, artifact, display)
+            except OSError as err:  # a write() names no file: say which one met the fault
+                if err.filename is None:
+                    err.filename = str(tmp)
+                raise
+    return paths
 
 
 def _write_mcap(tmp: Path, artifact: Artifact, display: Iterable[DisplayMessage]) -> None:

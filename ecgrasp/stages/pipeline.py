@@ -42,7 +42,13 @@ from ecgrasp.fusion import (
     scene_change_share,
     valid_fraction,
 )
-from ecgrasp.io.artifact import Artifact, ArtifactFrame, DisplayMessage, write_artifact
+from ecgrasp.io.artifact import (
+    Artifact,
+    ArtifactFrame,
+    DisplayMessage,
+    write_artifact,
+    write_artifacts,
+)
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import input_record, tool_version
 from ecgrasp.provenance_digest import MADE_FROM_KEY, made_from
@@ -411,14 +417,15 @@ def run_pipeline(
 
     if stage_dir is not None:
         # written before planning, so a missing target still leaves the stages to look at
-        for stage, name in STAGE_FILES.items():
-            if stage in artifacts and stage != "field":
-                write_artifact(
-                    stage_dir / name,
-                    artifacts[stage],
-                    overwrite=overwrite,
-                    display=display if stage == "detect" else (),
-                )
+        # all or nothing: a full disk leaves none of them, not some
+        write_artifacts(
+            [
+                (stage_dir / name, artifacts[stage], display if stage == "detect" else ())
+                for stage, name in STAGE_FILES.items()
+                if stage in artifacts and stage != "field"
+            ],
+            overwrite=overwrite,
+        )
 
     if obj_record.meta.get("status") != "ok":
         raise EcgraspError(
