@@ -391,6 +391,12 @@ class RGBDLog:
                 f"{unpaired_c} colour and {unpaired_d} depth images had no partner within "
                 f"{tolerance_ms:g} ms and are skipped"
             )
+        if scan.lost:
+            more = f"; and {len(scan.lost) - 1} more" if len(scan.lost) > 1 else ""
+            self.warnings.append(
+                f"{self.path} has {len(scan.lost)} damaged chunk(s), skipped: their messages "
+                f"are lost, the other chunks' frames are read ({scan.lost[0]}{more})"
+            )
         if scan.damage:
             self.warnings.append(
                 f"{self.path} is truncated or damaged ({scan.damage}); using the {len(pairs)} "

@@ -49,6 +49,8 @@ class LogScan:
     start_time_ns: int
     end_time_ns: int
     damage: str | None
+    #: damaged parts (MCAP chunks) skipped while the scan read on past them
+    lost: list[str] = field(default_factory=list)
 
     @property
     def message_count(self) -> int:
@@ -100,7 +102,7 @@ def scan_log(source: MessageSource) -> LogScan:
                 for ts in tf.transforms:
                     T = transform_from_msg(ts.transform)
                     tf_edges.append((str(ts.header.frame_id), str(ts.child_frame_id), T))
-    return LogScan(scans, tf_edges, t0 or 0, t1 or 0, source.damage)
+    return LogScan(scans, tf_edges, t0 or 0, t1 or 0, source.damage, list(source.lost))
 
 
 @contextlib.contextmanager

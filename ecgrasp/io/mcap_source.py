@@ -117,6 +117,7 @@ class _File:
         self.decoders: dict[int, Any] = {}
         self.summary = None
         self.footer_problem: str | None = None
+        self.bad_chunks: set[int] = set()  # chunk offsets found damaged
         # A damaged record claiming gigabytes must not make the reader allocate them.
         self.record_limit = self.size + 1024
         try:
@@ -164,6 +165,7 @@ class McapSource:
             self.close()
             raise
         self.damage: str | None = None
+        self.lost: list[str] = []  # damaged parts skipped by the last iteration, read on past
         self.metadata: dict[str, dict[str, str]] = {}
         self._stream_metadata: dict[str, dict[str, str]] = {}
         for f in self._files:
@@ -197,6 +199,7 @@ class McapSource:
         the chunk CRCs (a quarter of the read time) for a pass after one that checked them.
         """
         self.damage = None
+        self.lost = []
         wanted = set(topics) if topics is not None else None
         for k, f in enumerate(self._files):
             if f.summary is not None:
@@ -216,23 +219,67 @@ class McapSource:
     def _seeking(
         self, f: _File, k: int, wanted: set[str] | None, check_crcs: bool
     ) -> Iterator[RawMessage]:
-        reader = f.reader if check_crcs else f.fast_reader
+        """The messages of an indexed file in log-time order, chunk by chunk from its chunk
+        index, as the mcap library's ``iter_messages(log_time_order=True)`` yields them (ties:
+        chunk offset, then position in the chunk) — except that a damaged chunk (CRC
+        mismatch, bad compression, a record that does not parse) is skipped and remembered in
+        :attr:`lost`, and the other chunks are read on: one flipped bit loses one chunk."""
+        import heapq
+
+        from mcap.records import Message
+
         channels = f.summary.channels
         schemas = f.summary.schemas
         names = {
             cid: _type_name(schemas.get(ch.schema_id), ch.message_encoding)
             for cid, ch in channels.items()
         }
-        for schema, channel, message in reader.iter_messages(
-            topics=list(wanted) if wanted is not None else None, log_time_order=True
-        ):
-            yield RawMessage(
-                channel.topic,
-                names[channel.id],
-                int(message.log_time),
-                message.data,
-                (k, schema, channel),
-            )
+        ids = (
+            None if wanted is None else {cid for cid, ch in channels.items() if ch.topic in wanted}
+        )
+        # (time, chunk offset, position, item): a chunk enters at its first message's time
+        # with position -1 and is opened when it comes up; its messages then queue
+        queue: list[tuple[int, int, int, Any]] = [
+            (int(ci.message_start_time), int(ci.chunk_start_offset), -1, ci)
+            for ci in f.summary.chunk_indexes
+            if ids is None
+            or not ci.message_index_offsets  # no per-channel index: open it to see
+            or not ids.isdisjoint(ci.message_index_offsets)
+        ]
+        heapq.heapify(queue)
+        while queue:
+            _, offset, pos, item = heapq.heappop(queue)
+            if pos >= 0:
+                yield item
+                continue
+            if offset in f.bad_chunks and not check_crcs:
+                continue  # found damaged by the checked pass: skipped the same way again
+            try:
+                records = _chunk_records(f, item, check_crcs=check_crcs)
+            except Exception as err:
+                f.bad_chunks.add(offset)
+                self.lost.append(f"{f.path.name}: chunk at byte {offset} ({_describe(err)})")
+                continue
+            for i, rec in enumerate(records):
+                if not isinstance(rec, Message) or (ids is not None and rec.channel_id not in ids):
+                    continue
+                channel = channels.get(rec.channel_id)
+                if channel is None:
+                    f.bad_chunks.add(offset)
+                    self.lost.append(
+                        f"{f.path.name}: chunk at byte {offset} (a message on the unknown "
+                        f"channel {rec.channel_id})"
+                    )
+                    break
+                schema = schemas.get(channel.schema_id) if channel.schema_id else None
+                msg = RawMessage(
+                    channel.topic,
+                    names[channel.id],
+                    int(rec.log_time),
+                    rec.data,
+                    (k, schema, channel),
+                )
+                heapq.heappush(queue, (int(rec.log_time), offset, i, msg))
 
     def _streaming(self, f: _File, k: int, check_crcs: bool) -> Iterator[RawMessage]:
         from mcap.records import Channel, DataEnd, Footer, Message, Metadata, Schema
@@ -303,6 +350,50 @@ def _type_name(schema: Any, message_encoding: str) -> str:
     if message_encoding != "cdr":
         return f"{schema.name} ({message_encoding})"
     return normalise_msgtype(schema.name)
+
+
+def _chunk_records(f: _File, ci: Any, *, check_crcs: bool) -> list[Any]:
+    """The records of the chunk a chunk index points to. Every length in the chunk's header is
+    checked against the index and the file before its data is read (a damaged length makes
+    nothing allocate), and the data is read from the file once."""
+    import struct
+
+    from mcap.opcode import Opcode
+    from mcap.records import Chunk
+    from mcap.stream_reader import breakup_chunk
+
+    start, length = int(ci.chunk_start_offset), int(ci.chunk_length)
+    if start < 0 or length < 9 + 40 or start + length > f.size:
+        raise LogReadError(f"its index points outside the file ({start}+{length} bytes)")
+    f.stream.seek(start)
+    head = f.stream.read(9 + 32)
+    if len(head) < 41 or head[0] != Opcode.CHUNK:
+        raise LogReadError("no chunk record where its index points")
+    body, t0, t1, size, crc, n_comp = struct.unpack_from("<QQQQII", head, 1)
+    if body != length - 9 or n_comp > 64:
+        raise LogReadError(f"its lengths disagree with its index ({body} vs {length - 9} bytes)")
+    comp = f.stream.read(n_comp + 8)
+    n_data = int.from_bytes(comp[n_comp:], "little") if len(comp) == n_comp + 8 else -1
+    if n_data != body - 32 - n_comp - 8:
+        raise LogReadError(f"its data length {n_data} disagrees with its record ({body} bytes)")
+    if size > 64 * f.record_limit:
+        raise LogReadError(f"it claims {size} bytes uncompressed")
+    data = f.stream.read(n_data)
+    if len(data) != n_data:
+        raise LogReadError("it is cut short")
+    try:
+        compression = comp[:n_comp].decode("utf-8")
+    except UnicodeDecodeError:
+        raise LogReadError("its compression name is not text") from None
+    chunk = Chunk(
+        compression=compression,
+        data=data,
+        message_end_time=t1,
+        message_start_time=t0,
+        uncompressed_crc=crc,
+        uncompressed_size=size,
+    )
+    return breakup_chunk(chunk, validate_crc=check_crcs)
 
 
 def is_mcap_file(path: Path) -> bool:

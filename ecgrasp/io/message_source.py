@@ -27,6 +27,7 @@ class MessageSource(Protocol):
     kind: str  # "mcap", "rosbag2" or "ros1"
     metadata: dict[str, dict[str, str]]
     damage: str | None  # why the last iteration stopped early, None when it reached the end
+    lost: list[str]  # damaged parts the last iteration skipped and read on past
 
     def messages(
         self, topics: Collection[str] | None = None, *, check_crcs: bool = True

@@ -45,6 +45,7 @@ class Ros1BagSource:
             )
         self.metadata: dict[str, dict[str, str]] = {}
         self.damage: str | None = None
+        self.lost: list[str] = []
         self._reader = Reader(self.path)
         try:
             self._reader.open()

@@ -122,7 +122,7 @@ def test_truncated_mcap_yields_the_frames_before_the_damage(tmp_path, capsys, mo
     assert code == 0 and "warning: " in err and "is truncated or damaged" in err
 
 
-def test_damaged_chunk_in_an_indexed_mcap_stops_there_with_a_warning(tmp_path):
+def test_damaged_chunk_in_an_indexed_mcap_is_skipped_and_the_rest_read(tmp_path):
     path = tmp_path / "log.mcap"
     truth = _chunked_log(path)
     data = bytearray(path.read_bytes())
@@ -134,8 +134,13 @@ def test_damaged_chunk_in_an_indexed_mcap_stops_there_with_a_warning(tmp_path):
     with open_log(path) as log:
         frames = list(log.frames())
         warnings = log.warnings
-    assert len(frames) == 3
-    assert any("truncated or damaged" in w for w in warnings)
+    # the frames of every intact chunk: all but the 4th (its depth is left without a partner)
+    assert len(frames) == 5
+    for f, k in zip(frames, [0, 1, 2, 4, 5], strict=True):
+        np.testing.assert_array_equal(f.color_rgb, truth[k][0])
+        np.testing.assert_array_equal(f.depth_m, logs.expected_depth_m(truth[k][1]))
+    assert any("1 damaged chunk(s), skipped" in w and "CRCValidationError" in w for w in warnings)
+    assert "0 colour and 1 depth images had no partner within 20 ms and are skipped" in warnings
 
 
 def test_truncated_mcap_with_nothing_readable(tmp_path, capsys, monkeypatch):
