@@ -523,12 +523,20 @@ def _batch(
 ) -> None:
     import json
 
-    from ecgrasp.batch import BatchJob, JobSettings, make_jobs, run_batch
+    from ecgrasp.batch import BatchJob, JobSettings, make_jobs, run_batch, workers_within_budget
     from ecgrasp.errors import ConfigError
 
     # read once here (stdin and pipes cannot be read again), carried to every worker as text
     source = read_config_option(config)
-    _config_from(source, overrides)  # a bad configuration fails once, before any job
+    cfg = _config_from(source, overrides)  # a bad configuration fails once, before any job
+    if executor != "ray":  # (a cluster's nodes keep their own books)
+        jobs, fewer = workers_within_budget(
+            min(jobs, len(logs)),
+            max_image_pixels=cfg.get("reader", "max_image_pixels"),
+            budget_gb=cfg.get("pipeline", "memory_budget_gb"),
+        )
+        if fewer:
+            warn(fewer)
     if output is not None:
         if output.exists() and not output.is_dir():
             raise ConfigError(f"-o {output}: with several logs, -o must be a directory")

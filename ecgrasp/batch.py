@@ -274,6 +274,41 @@ def _worker_stop(signum: int, frame: Any) -> None:
     raise SystemExit(128 + signum)
 
 
+#: a plan's peak memory: a base (libraries, the detector) plus bytes per pixel of the frame
+#: (measured: 0.2 GB at 0.3 Mpx, 1.13 GB at 11 Mpx; README, issue 20's note)
+PLAN_BASE_BYTES = 180e6
+PLAN_BYTES_PER_PIXEL = 86.0
+
+
+def workers_within_budget(
+    jobs: int, *, max_image_pixels: int, budget_gb: float | None
+) -> tuple[int, str | None]:
+    """How many workers fit the memory budget: ``(workers, why fewer)``, ``why`` None when
+    all ``jobs`` fit. Each worker may peak at ``PLAN_BASE_BYTES + PLAN_BYTES_PER_PIXEL *
+    max_image_pixels``; the budget defaults to 80 % of the machine's physical memory."""
+    per_worker = PLAN_BASE_BYTES + PLAN_BYTES_PER_PIXEL * max_image_pixels
+    if budget_gb is None:
+        try:
+            total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        except (ValueError, OSError, AttributeError):
+            return jobs, None
+        budget = 0.8 * total
+        source = f"80 % of this machine's {total / 1e9:.1f} GB"
+    else:
+        if not budget_gb > 0:
+            raise ConfigError(f"pipeline.memory_budget_gb must be > 0, got {budget_gb}")
+        budget = budget_gb * 1e9
+        source = "pipeline.memory_budget_gb"
+    fit = max(1, int(budget // per_worker))
+    if fit >= jobs:
+        return jobs, None
+    return fit, (
+        f"--jobs {jobs} would need up to {jobs * per_worker / 1e9:.1f} GB ({per_worker / 1e9:.2f}"
+        f" GB a worker for frames up to {max_image_pixels / 1e6:.1f} Mpx); running {fit} at a "
+        f"time within the memory budget of {budget / 1e9:.1f} GB ({source})"
+    )
+
+
 def _worker_init(parent_pid: int | None = None) -> None:
     # Ctrl-C is handled by the parent, which cancels the batch and terminates the workers.
     signal.signal(signal.SIGTERM, _worker_stop)

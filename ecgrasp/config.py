@@ -37,6 +37,9 @@ class ReaderParams:
     depth_topic: str | None = None
     info_topic: str | None = None
     extrinsics: str | None = None
+    # per-image budget, pixels (Azure Kinect colour 4096 x 3072 with 7 % to spare; a plan on
+    # a frame this size peaks at about 1.35 GB): a log over it is refused from its headers
+    max_image_pixels: int = 13_500_000
 
 
 @dataclass(frozen=True)
@@ -67,6 +70,9 @@ class PipelineParams:
     target: str | None = None
     fuse: int = 5
     seed: int = 0
+    # total memory a batch's workers may take, GB (None: 80 % of this machine's memory); with
+    # each worker's peak bounded by [reader] max_image_pixels, --jobs is lowered to fit
+    memory_budget_gb: float | None = None
 
 
 #: section name -> parameter record type. ``field`` and ``gripper`` are PlannerParams' nested

@@ -30,6 +30,11 @@ from ecgrasp.errors import LogReadError
 # Larger than any RGB-D camera (Kinect v2 HD is 1920x1080, Azure Kinect 4096x3072).
 MAX_SIDE_PX = 16384
 MAX_PIXELS = 8192 * 8192
+#: Default per-image budget of a log's frames, pixels: the largest frame of a supported sensor
+#: (Azure Kinect colour, 4096 x 3072 = 12.6 Mpx) with 7 % to spare; a plan on a frame this
+#: size peaks at about 1.35 GB (~86 bytes a pixel over a 180 MB base). ``[reader]
+#: max_image_pixels`` in the configuration changes it.
+DEFAULT_MAX_IMAGE_PIXELS = 13_500_000
 
 
 class Encoding(NamedTuple):
@@ -272,13 +277,22 @@ def _tiff_size(b: bytes) -> tuple[int, int] | None:
     return None
 
 
-def _imdecode(payload: bytes, *, what: str) -> np.ndarray:
+def _imdecode(
+    payload: bytes, *, what: str, expect_size: tuple[int, int] | None = None
+) -> np.ndarray:
     import cv2
 
     size = encoded_image_size(payload)
     if size is None:
         raise LogReadError(f"{what} is not a PNG, JPEG or TIFF image (cannot read its header)")
     check_size(*size, what=what)
+    if expect_size is not None and tuple(size) != tuple(expect_size):
+        # refused from its header, before decoding: a later frame cannot claim more memory
+        # than the first one, which the budget admitted
+        raise LogReadError(
+            f"{what} is {size[0]}x{size[1]} but the first one was "
+            f"{expect_size[0]}x{expect_size[1]}; ecgrasp needs a fixed image size per stream"
+        )
     img = cv2.imdecode(np.frombuffer(payload, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise LogReadError(f"{what} could not be decoded (damaged PNG/JPEG/TIFF data)")
@@ -286,14 +300,20 @@ def _imdecode(payload: bytes, *, what: str) -> np.ndarray:
 
 
 def decode_compressed(
-    *, format: str, data: bytes | np.ndarray, role: str, what: str = "image"
+    *,
+    format: str,
+    data: bytes | np.ndarray,
+    role: str,
+    what: str = "image",
+    expect_size: tuple[int, int] | None = None,
 ) -> np.ndarray:
-    """Decode a ``sensor_msgs/CompressedImage`` into RGB uint8 or depth metres (see module)."""
+    """Decode a ``sensor_msgs/CompressedImage`` into RGB uint8 or depth metres (see module).
+    ``expect_size`` (width, height): refuse another size from the header, before decoding."""
     payload = data if isinstance(data, bytes) else bytes(memoryview(data))
     fmt = format.lower()
     if "compresseddepth" in fmt:
-        return _decode_compressed_depth(format, payload, what=what)
-    img = _imdecode(payload, what=what)
+        return _decode_compressed_depth(format, payload, what=what, expect_size=expect_size)
+    img = _imdecode(payload, what=what, expect_size=expect_size)
     if role == "depth":
         if img.ndim != 2:
             raise LogReadError(
@@ -317,7 +337,9 @@ def decode_compressed(
     return to_color_rgb(img, "rgb8" if stored_rgb else "bgr8")
 
 
-def _decode_compressed_depth(format: str, payload: bytes, *, what: str) -> np.ndarray:
+def _decode_compressed_depth(
+    format: str, payload: bytes, *, what: str, expect_size: tuple[int, int] | None = None
+) -> np.ndarray:
     """compressed_depth_image_transport: 12-byte ConfigHeader then PNG (or RVL: refused)."""
     if "rvl" in format.lower():
         raise LogReadError(f"{what} uses compressedDepth RVL ({format!r}), which is not supported")
@@ -329,7 +351,7 @@ def _decode_compressed_depth(format: str, payload: bytes, *, what: str) -> np.nd
             raise LogReadError(f"{what} compressedDepth message is shorter than its header")
         header = _COMPRESSED_DEPTH_HEADER.unpack_from(payload)
         png = payload[_COMPRESSED_DEPTH_HEADER.size :]
-    img = _imdecode(png, what=what)
+    img = _imdecode(png, what=what, expect_size=expect_size)
     if img.ndim != 2 or img.dtype != np.uint16:
         raise LogReadError(f"{what} compressedDepth PNG is not 16-bit single-channel")
     original = format.split(";")[0].strip()

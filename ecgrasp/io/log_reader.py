@@ -114,6 +114,7 @@ class RGBDLog:
         intrinsics: CameraIntrinsics | None = None,
         pair_tolerance_ms: float = DEFAULT_PAIR_TOLERANCE_MS,
         base_frame: str | None = None,
+        max_image_pixels: int = image_codec.DEFAULT_MAX_IMAGE_PIXELS,
     ) -> None:
         from ecgrasp.io.input_path import check_input_path
         from ecgrasp.io.mcap_source import file_size
@@ -121,6 +122,11 @@ class RGBDLog:
         p = check_input_path(path)
         if not pair_tolerance_ms >= 0:
             raise LogReadError(f"pair tolerance must be >= 0 ms, got {pair_tolerance_ms}")
+        if not (isinstance(max_image_pixels, int) and max_image_pixels > 0):
+            raise LogReadError(
+                f"max_image_pixels must be a positive integer, got {max_image_pixels}"
+            )
+        self._max_image_pixels = max_image_pixels
         self.path = p
         self.warnings: list[str] = []
         self._source = _open_source(p)
@@ -271,6 +277,7 @@ class RGBDLog:
         self._color_si, self._depth_si = firsts[sel.color], firsts[sel.depth]
         for si, role in ((self._color_si, "color"), (self._depth_si, "depth")):
             self._check_decodable(si, role)
+            self._check_budget(si, role)
         return sel
 
     @staticmethod
@@ -292,6 +299,17 @@ class RGBDLog:
         elif role == "depth" and image_codec.compressed_role(si.encoding, si.topic) != "depth":
             raise LogReadError(f"{what} has format {si.encoding!r}, which is not depth")
         image_codec.check_size(si.width, si.height, what=what)
+
+    def _check_budget(self, si: StreamInfo, role: str) -> None:
+        """The stream's image size (from its first header) within the per-image budget."""
+        if si.width * si.height > self._max_image_pixels:
+            what = f"the {'colour' if role == 'color' else 'depth'} image on {si.topic}"
+            raise LogReadError(
+                f"{what} is {si.width}x{si.height} = {si.width * si.height / 1e6:.1f} Mpx, over "
+                f"the per-image budget of {self._max_image_pixels / 1e6:.1f} Mpx (checked from "
+                "its header, before decoding); raise [reader] max_image_pixels if the camera is"
+                " real"
+            )
 
     def _check_registration(self) -> None:
         """Depth must be in the colour camera's frame; resize colour of another resolution."""
@@ -516,7 +534,13 @@ class RGBDLog:
                 role=role,
                 what=what,
             )
-        img = image_codec.decode_compressed(format=str(m.format), data=m.data, role=role, what=what)
+        img = image_codec.decode_compressed(
+            format=str(m.format),
+            data=m.data,
+            role=role,
+            what=what,
+            expect_size=(si.width, si.height),
+        )
         if (img.shape[1], img.shape[0]) != (si.width, si.height):
             raise LogReadError(
                 f"{what} is {img.shape[1]}x{img.shape[0]} but the first one was "
@@ -561,6 +585,7 @@ def open_log(
     intrinsics: CameraIntrinsics | None = None,
     pair_tolerance_ms: float = DEFAULT_PAIR_TOLERANCE_MS,
     base_frame: str | None = None,
+    max_image_pixels: int = image_codec.DEFAULT_MAX_IMAGE_PIXELS,
 ) -> RGBDLog:
     """Open an RGB-D log for reading (use as a context manager).
 
@@ -579,6 +604,10 @@ def open_log(
         Largest colour-depth stamp gap paired into one frame.
     base_frame : str, optional
         The TF frame to express the camera in (default ``base_link``/``base``/``world``/root).
+    max_image_pixels : int
+        Per-image budget (width x height of each stream, checked from the first message's
+        header before anything is decoded; every later frame must have the same size, also
+        checked from its header): bounds the memory a log can make ecgrasp use.
 
     Returns
     -------
@@ -602,4 +631,5 @@ def open_log(
         intrinsics=intrinsics,
         pair_tolerance_ms=pair_tolerance_ms,
         base_frame=base_frame,
+        max_image_pixels=max_image_pixels,
     )

@@ -21,6 +21,10 @@ from ecgrasp.errors import LogReadError
 from ecgrasp.io.message_source import RawMessage, normalise_msgtype
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: Largest uncompressed chunk read, bytes: decompression allocates the size a chunk claims, so
+#: a damaged size must not claim gigabytes. Writers cut chunks at 1-8 MiB (a single image of
+#: the per-image budget, 13.5 Mpx at 4 bytes a pixel, is 54 MB).
+MAX_CHUNK_BYTES = 256 * 2**20
 
 
 def rosbag2_files(directory: Path) -> list[Path]:
@@ -376,8 +380,11 @@ def _chunk_records(f: _File, ci: Any, *, check_crcs: bool) -> list[Any]:
     n_data = int.from_bytes(comp[n_comp:], "little") if len(comp) == n_comp + 8 else -1
     if n_data != body - 32 - n_comp - 8:
         raise LogReadError(f"its data length {n_data} disagrees with its record ({body} bytes)")
-    if size > 64 * f.record_limit:
-        raise LogReadError(f"it claims {size} bytes uncompressed")
+    if size > MAX_CHUNK_BYTES:
+        raise LogReadError(
+            f"it claims {size} bytes uncompressed, over the {MAX_CHUNK_BYTES >> 20} MiB a chunk "
+            "is read to"
+        )
     data = f.stream.read(n_data)
     if len(data) != n_data:
         raise LogReadError("it is cut short")

@@ -319,6 +319,7 @@ def run_pipeline(
         depth_topic=reader.depth_topic,
         info_topic=reader.info_topic,
         extrinsics_path=reader.extrinsics,
+        max_image_pixels=reader.max_image_pixels,
     ) as log:
         # a pixel target outside the image is a usage error, known before any frame is read
         _check_target_pixel(target or pipe.target, log.describe())

@@ -228,3 +228,63 @@ def test_strings_from_input_cannot_forge_terminal_lines(tmp_path):
     assert r.returncode == 1
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("error: log ")
     assert "\\nerror: forged.mcap does not exist" in r.stderr
+
+
+def _compressed_log(path: Path, width: int, height: int) -> None:
+    """A log whose colour is a PNG of width x height (all black: a few kB however large)."""
+    import cv2
+
+    ok, png = cv2.imencode(".png", np.zeros((height, width, 3), np.uint8))
+    assert ok
+    K = logs.intrinsics(32, 24)
+    fid = "camera_color_optical_frame"
+    color_t, depth_t, info_t = logs.REALSENSE
+    with logs.writer("mcap", path) as w:
+        t = logs.T0
+        w.write(
+            color_t, logs.COMPRESSED, logs.compressed_fields(png, "png", t_ns=t, frame_id=fid), t
+        )
+        w.write(info_t, logs.INFO, logs.camera_info_fields(K, t_ns=t, frame_id=fid), t)
+        _, depth = logs.scene(32, 24)
+        w.write(depth_t, logs.IMAGE, logs.image_fields(depth, "16UC1", t_ns=t, frame_id=fid), t)
+
+
+def test_a_small_log_of_huge_compressed_images_is_refused_from_its_headers(tmp_path):
+    path = tmp_path / "bomb.mcap"
+    _compressed_log(path, 8192, 6144)  # 50.3 Mpx in a log of some 200 kB
+    assert path.stat().st_size < 2**20
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    with pytest.raises(LogReadError) as err:
+        open_log(path)
+    assert "8192x6144 = 50.3 Mpx, over the per-image budget of 13.5 Mpx" in str(err.value)
+    assert "max_image_pixels" in str(err.value)
+    grown_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before
+    assert grown_kb < 200_000  # nothing of the 167 MB image was decoded
+    with open_log(path, max_image_pixels=60_000_000) as log:  # the budget is the user's
+        assert log.describe().color.width == 8192
+
+
+def test_a_later_frame_larger_than_the_first_is_refused_before_decoding():
+    import cv2
+
+    from ecgrasp.io.image_codec import decode_compressed
+
+    _, png = cv2.imencode(".png", np.zeros((600, 800, 3), np.uint8))
+    with pytest.raises(LogReadError, match="is 800x600 but the first one was 64x48"):
+        decode_compressed(format="png", data=png.tobytes(), role="color", expect_size=(64, 48))
+
+
+def test_jobs_are_lowered_to_the_memory_budget():
+    from ecgrasp.batch import workers_within_budget
+
+    assert workers_within_budget(2, max_image_pixels=13_500_000, budget_gb=64) == (2, None)
+    n, why = workers_within_budget(8, max_image_pixels=13_500_000, budget_gb=4.0)
+    assert n == 2  # 1.34 GB a worker
+    assert why.startswith("--jobs 8 would need up to 10.7 GB (1.34 GB a worker")
+    assert "running 2 at a time within the memory budget of 4.0 GB" in why
+    assert workers_within_budget(8, max_image_pixels=300_000, budget_gb=1.0)[0] == 4
+    assert workers_within_budget(3, max_image_pixels=13_500_000, budget_gb=0.5)[0] == 1
+    with pytest.raises(ConfigError, match="memory_budget_gb must be > 0"):
+        workers_within_budget(2, max_image_pixels=1, budget_gb=0.0)
