@@ -46,48 +46,124 @@ class Ros1BagSource:
         self.metadata: dict[str, dict[str, str]] = {}
         self.damage: str | None = None
         self.lost: list[str] = []
+        self._typestore = get_typestore(Stores.ROS1_NOETIC)
+        self._get_types = get_types_from_msg
+        self._bad_chunks: set[int] = set()
+        #: None: read through the bag's index (rosbags); else why it is read chunk by chunk
+        self.no_index: str | None = None
         self._reader = Reader(self.path)
         try:
             self._reader.open()
         except Exception as err:  # rosbags raises ReaderError, and asserts on some damage
             msg = _first_line(err)
-            if "not indexed" in msg or "index" in msg.lower():
-                raise LogReadError(
-                    f"{self.path} has no readable index ({msg}); the recording was probably cut "
-                    f"off: run 'rosbag reindex {self.path}' and retry"
-                ) from err
-            raise LogReadError(f"{self.path} is not a readable ROS 1 bag: {msg}") from err
-        self._typestore = get_typestore(Stores.ROS1_NOETIC)
-        for conn in self._reader.connections:
-            if conn.msgtype in self._typestore.fielddefs:
-                continue
-            # An unusable definition only matters if that topic is decoded (and then says so).
             with contextlib.suppress(Exception):
-                self._typestore.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+                self._reader.close()
+            if not self._chunks_readable():
+                if "not indexed" in msg or "index" in msg.lower():
+                    raise LogReadError(
+                        f"{self.path} has no readable index ({msg}) and no readable chunk; "
+                        f"run 'rosbag reindex {self.path}' and retry"
+                    ) from err
+                raise LogReadError(f"{self.path} is not a readable ROS 1 bag: {msg}") from err
+            # a recording cut off before its index: read chunk by chunk (ros1_records.py)
+            self.no_index = msg
+            return
+        for conn in self._reader.connections:
+            self._register(conn.msgtype, conn.msgdef.data)
+
+    def _register(self, msgtype: str, msgdef: str) -> None:
+        if msgtype in self._typestore.fielddefs:
+            return
+        # An unusable definition only matters if that topic is decoded (and then says so).
+        with contextlib.suppress(Exception):
+            self._typestore.register(self._get_types(msgdef, msgtype))
+
+    def _chunks_readable(self) -> bool:
+        """Whether a chunk-by-chunk read finds any message (a bag without an index)."""
+        from ecgrasp.io.ros1_records import ChunkScan, scan_chunks
+
+        with self.path.open("rb") as fh:
+            return next(scan_chunks(fh, ChunkScan()), None) is not None
 
     def close(self) -> None:
-        self._reader.close()
-
-    @property
-    def connections(self) -> list[Any]:
-        return list(self._reader.connections)
+        with contextlib.suppress(Exception):
+            self._reader.close()
 
     def messages(
         self, topics: Collection[str] | None = None, *, check_crcs: bool = True
     ) -> Iterator[RawMessage]:
-        """Stream messages in time order; stops at a damaged chunk, setting :attr:`damage`.
+        """Stream messages in time order. A chunk that does not decompress or parse is skipped
+        and named in :attr:`lost` (its messages are lost, the others read); a bag without a
+        readable index is read chunk by chunk (file order) up to where it was cut off, which
+        :attr:`damage` then says.
 
         ROS 1 bags carry no checksums; ``check_crcs`` exists for the common interface.
         """
         self.damage = None
-        conns = [c for c in self._reader.connections if topics is None or c.topic in topics]
+        self.lost = []
+        if self.no_index is not None:
+            yield from self._scanned(topics)
+        else:
+            yield from self._indexed(topics)
+
+    def _indexed(self, topics: Collection[str] | None) -> Iterator[RawMessage]:
+        """Through the index, as rosbags' ``Reader.messages`` (the index entries of the wanted
+        connections merged by time), but a damaged chunk is skipped instead of ending it."""
+        import heapq
+        import io
+
+        from ecgrasp.io.ros1_records import OP_MSG_DATA, RecordError, _op, _u32, read_record
+
+        r = self._reader
+        conns = {c.id: c for c in r.connections if topics is None or c.topic in topics}
         if not conns:
             return
-        try:
-            for conn, t_ns, raw in self._reader.messages(connections=conns):
-                yield RawMessage(conn.topic, conn.msgtype, int(t_ns), raw, conn)
-        except Exception as err:
-            self.damage = _first_line(err)
+        current: tuple[int, io.BytesIO | None] = (-1, None)
+        for entry in heapq.merge(*(r.indexes[cid] for cid in conns)):
+            pos = entry.chunk_pos
+            if pos in self._bad_chunks:
+                continue
+            try:
+                if current[0] != pos:
+                    chunk = r.chunks[pos]
+                    r.bio.seek(chunk.datapos)
+                    current = (pos, io.BytesIO(chunk.decompressor(r.bio.read(chunk.datasize))))
+                buf = current[1]
+                buf.seek(entry.offset)
+                while True:  # connection records may precede the message
+                    rec = read_record(buf)
+                    if rec is None:
+                        raise RecordError("the index points past the chunk's end")
+                    fields, data = rec
+                    if _op(fields) == OP_MSG_DATA:
+                        break
+                conn = conns.get(_u32(fields, "conn"))
+                if conn is None:
+                    raise RecordError("a message of another connection where the index points")
+            except Exception as err:  # bz2/lz4 errors, RecordError, a short read
+                self._bad_chunks.add(pos)
+                self.lost.append(f"chunk at byte {pos} ({_first_line(err)})")
+                current = (-1, None)
+                continue
+            yield RawMessage(conn.topic, conn.msgtype, int(entry.time), data, conn)
+
+    def _scanned(self, topics: Collection[str] | None) -> Iterator[RawMessage]:
+        from ecgrasp.io.message_source import normalise_msgtype
+        from ecgrasp.io.ros1_records import ChunkScan, scan_chunks
+
+        scan = ChunkScan()
+        with self.path.open("rb") as fh:
+            for cid, t_ns, data in scan_chunks(fh, scan):
+                c = scan.connections.get(cid)
+                if c is None or (topics is not None and c.topic not in topics):
+                    continue
+                msgtype = normalise_msgtype(c.msgtype)
+                self._register(msgtype, c.msgdef)
+                yield RawMessage(c.topic, msgtype, t_ns, data, c)
+        self.lost = list(scan.skipped)
+        self.damage = f"no readable index ({self.no_index}), read chunk by chunk" + (
+            f"; stopped {scan.stopped}" if scan.stopped else ""
+        )
 
     def decode(self, message: RawMessage) -> Any:
         try:

@@ -94,3 +94,30 @@ def _image_times_in_chunk(path: Path, ci) -> set[int]:
         }
     finally:
         src.close()
+
+
+@pytest.mark.realdata
+def test_the_bag_reader_matches_rosbags_and_a_bag_one_byte_short_keeps_every_frame(tmp_path):
+    from rosbags.rosbag1 import Reader
+
+    from ecgrasp.io.ros1_bag import Ros1BagSource
+
+    shared_data.require("realdata")
+    bag = shared_data.ROS / "uois_rgbd_ros1.bag"
+    with Reader(bag) as r:
+        expected = [(c.topic, t, bytes(d[:32])) for c, t, d in r.messages()]
+    src = Ros1BagSource(bag)
+    try:
+        got = [(m.topic, m.log_time_ns, bytes(m.data[:32])) for m in src.messages()]
+    finally:
+        src.close()
+    assert got == expected
+    short = tmp_path / "short.bag"
+    short.write_bytes(bag.read_bytes()[:-1])
+    with open_log(bag) as log:
+        intact = [(f.log_time_ns, f.depth_m.tobytes()) for f in log.frames()]
+    with open_log(short) as log:
+        frames = [(f.log_time_ns, f.depth_m.tobytes()) for f in log.frames()]
+        warnings = list(log.warnings)
+    assert len(intact) == 9 and frames == intact
+    assert any("no readable index" in w for w in warnings)

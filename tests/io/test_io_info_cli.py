@@ -457,7 +457,7 @@ def test_mcap_magic_followed_by_garbage(tmp_path, capsys, monkeypatch):
     )
 
 
-def test_damaged_bz2_chunk_in_a_bag_keeps_the_frames_before_it(tmp_path, capsys, monkeypatch):
+def test_damaged_bz2_chunk_in_a_bag_loses_only_its_frame(tmp_path, capsys, monkeypatch):
     p = tmp_path / "log.bag"
     truth = logs.write_rgbd_log(p, fmt="ros1", n_frames=6, chunk_threshold=1)
     data = bytearray(p.read_bytes())
@@ -469,12 +469,43 @@ def test_damaged_bz2_chunk_in_a_bag_keeps_the_frames_before_it(tmp_path, capsys,
     with open_log(p) as log:
         frames = list(log.frames())
         warnings = list(log.warnings)
-    assert 1 <= len(frames) < 6
+    # the 13th chunk held frame 4's colour image: every other frame is read
+    assert len(frames) == 5
+    for f, k in zip(frames, [0, 1, 2, 3, 5], strict=True):
+        np.testing.assert_array_equal(f.color_rgb, truth[k][0])
+    assert any("1 damaged chunk(s), skipped" in w for w in warnings), warnings
+    code, _, err = run(["info", p], capsys, monkeypatch)
+    assert code == 0 and "warning: " in err and "damaged chunk" in err
+
+
+def test_a_bag_cut_before_its_index_is_read_chunk_by_chunk(tmp_path):
+    full = tmp_path / "full.bag"
+    truth = logs.write_rgbd_log(full, fmt="ros1", n_frames=6, chunk_threshold=1)
+    data = full.read_bytes()
+    one_short = tmp_path / "one_short.bag"
+    one_short.write_bytes(data[:-1])  # the index is damaged, every chunk intact
+    with open_log(one_short) as log:
+        frames = list(log.frames())
+        warnings = list(log.warnings)
+    assert len(frames) == 6
     for f in frames:
         np.testing.assert_array_equal(f.color_rgb, truth[f.index][0])
-    assert any("is truncated or damaged" in w for w in warnings), warnings
-    code, _, err = run(["info", p], capsys, monkeypatch)
-    assert code == 0 and "warning: " in err
+        np.testing.assert_array_equal(f.depth_m, logs.expected_depth_m(truth[f.index][1]))
+    assert any("no readable index" in w and "read chunk by chunk" in w for w in warnings)
+    # cut inside the 4th frame's chunks: the three frames before the cut
+    bz2_starts = [i for i in range(len(data)) if data[i : i + 4] == b"BZh9"]
+    cut = tmp_path / "cut.bag"
+    cut.write_bytes(data[: bz2_starts[10] + 20])
+    with open_log(cut) as log:
+        frames = list(log.frames())
+        warnings = list(log.warnings)
+    assert [f.log_time_ns for f in frames] == [f.log_time_ns for f in _frames_of(full)][:3]
+    assert any("truncated or damaged" in w and "stopped at byte" in w for w in warnings)
+
+
+def _frames_of(path):
+    with open_log(path) as log:
+        return list(log.frames())
 
 
 def test_topic_option_of_the_wrong_type_or_reserved(tmp_path, capsys, monkeypatch):
