@@ -263,6 +263,11 @@ class Detector:
             x0, y0, x1, y1 = (0, 0, w, h) if c is None else (int(v) for v in c)
             x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
             if x1 - x0 < 2 or y1 - y0 < 2:
+                if c is None:
+                    raise DetectorError(
+                        f"the colour image is {w}x{h}: too small to detect objects in "
+                        "(at least 2x2 pixels)"
+                    )
                 raise DetectorError(f"crop {c} is empty inside the {w}x{h} image")
             boxes_list.append((x0, y0, x1, y1))
             parts.append(img[y0:y1, x0:x1])

@@ -359,6 +359,11 @@ class RGBDLog:
             )
             source, size_from = "option", "--intrinsics"
         else:
+            if info_si is None and scan.damage:
+                raise LogReadError(
+                    f"{self.path} is truncated or damaged ({scan.damage}) before any camera_info "
+                    f"for {self._depth_si.topic} was read; pass --intrinsics fx,fy,cx,cy"
+                )
             if info_si is None:
                 raise LogReadError(
                     f"no camera_info topic for {self._depth_si.topic} in {self.path} "

@@ -288,3 +288,30 @@ def test_jobs_are_lowered_to_the_memory_budget():
     assert workers_within_budget(3, max_image_pixels=13_500_000, budget_gb=0.5)[0] == 1
     with pytest.raises(ConfigError, match="memory_budget_gb must be > 0"):
         workers_within_budget(2, max_image_pixels=1, budget_gb=0.0)
+
+
+def test_messages_name_the_right_cause(tmp_path):
+    from ecgrasp.detect.detector import load_detector
+    from ecgrasp.errors import DetectorError
+
+    det = load_detector()
+    with pytest.raises(DetectorError, match="the colour image is 1x1: too small to detect"):
+        det.detect(np.zeros((1, 1, 3), np.uint8))
+    # a log cut before its camera info: the cut is the cause, not a missing topic
+    full = tmp_path / "full.mcap"
+    fid = "camera_color_optical_frame"
+    color_t, depth_t, info_t = logs.REALSENSE
+    rgb, depth = logs.scene(32, 24)
+    with logs.writer("mcap", full, compression="none", chunk_size=1) as w:
+        t = logs.T0
+        w.write(color_t, logs.IMAGE, logs.image_fields(rgb, "rgb8", t_ns=t, frame_id=fid), t)
+        w.write(depth_t, logs.IMAGE, logs.image_fields(depth, "16UC1", t_ns=t, frame_id=fid), t)
+        K = logs.intrinsics()
+        w.write(info_t, logs.INFO, logs.camera_info_fields(K, t_ns=t, frame_id=fid), t)
+    data = full.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: data.index(b"/camera/color/camera_info") - 1])
+    with pytest.raises(LogReadError) as err:
+        open_log(cut)
+    assert "is truncated or damaged" in str(err.value)
+    assert "before any camera_info for /camera/aligned_depth_to_color" in str(err.value)
