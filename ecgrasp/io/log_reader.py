@@ -396,6 +396,12 @@ class RGBDLog:
     def _pair(self, scan: LogScan, sel: topics.Selection, tolerance_ms: float) -> None:
         c_ns = scan.topics[sel.color].pairing_stamps_ns()
         d_ns = scan.topics[sel.depth].pairing_stamps_ns()
+        for t in (sel.color, sel.depth):
+            if scan.topics[t].negative_stamps:
+                self.warnings.append(
+                    f"header stamps on {t} are negative (before 1970): paired by the log's "
+                    "record times instead"
+                )
         pairs = pair_by_stamp(c_ns, d_ns, tolerance_ns=round(tolerance_ms * 1e6))
         if not pairs:
             if scan.damage:

@@ -35,9 +35,17 @@ class TopicScan:
     stamps_ns: list[int] = field(default_factory=list)
     log_times_ns: list[int] = field(default_factory=list)
 
+    @property
+    def negative_stamps(self) -> bool:
+        """Some header stamp lies before 1970: no clock a camera driver uses."""
+        return any(s < 0 for s in self.stamps_ns)
+
     def pairing_stamps_ns(self) -> list[int]:
-        """Header stamps, or log times when the driver left every stamp at zero."""
-        return self.stamps_ns if any(self.stamps_ns) else self.log_times_ns
+        """Header stamps, or log times when the driver left every stamp at zero or some stamp
+        is negative (a damaged or uninitialised clock)."""
+        if self.negative_stamps or not any(self.stamps_ns):
+            return self.log_times_ns
+        return self.stamps_ns
 
 
 @dataclass

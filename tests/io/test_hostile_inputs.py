@@ -315,3 +315,26 @@ def test_messages_name_the_right_cause(tmp_path):
         open_log(cut)
     assert "is truncated or damaged" in str(err.value)
     assert "before any camera_info for /camera/aligned_depth_to_color" in str(err.value)
+
+
+def test_negative_header_stamps_pair_by_record_time(tmp_path):
+    path = tmp_path / "neg.mcap"
+    fid = "camera_color_optical_frame"
+    color_t, depth_t, info_t = logs.REALSENSE
+    rgb, depth = logs.scene(32, 24)
+    with logs.writer("mcap", path) as w:
+        t = logs.T0
+        for topic, arr, enc in ((color_t, rgb, "rgb8"), (depth_t, depth, "16UC1")):
+            f = logs.image_fields(arr, enc, t_ns=t, frame_id=fid)
+            f["header"]["stamp"] = {"sec": -5, "nanosec": 0}
+            w.write(topic, logs.IMAGE, f, t)
+        w.write(
+            info_t, logs.INFO, logs.camera_info_fields(logs.intrinsics(), t_ns=t, frame_id=fid), t
+        )
+    with open_log(path) as log:
+        (frame,) = log.frames()
+        warnings = log.warnings
+    assert frame.log_time_ns == logs.T0
+    assert any(
+        "are negative (before 1970): paired by the log's record times" in w for w in warnings
+    )
