@@ -15,15 +15,24 @@ ROS 1 logs. Mutations (seeded, ``--seed``):
   ``absurd`` logs (image headers of 100000 x 100000, steps that overflow 32 bits, 0 x 0, camera
   info of 100000 x 100000) for MCAP and ROS 1.
 
+Then ``--hostile`` seeded hostile inputs (issue 20), round-robin over :data:`HOSTILE`'s classes:
+a named pipe, a link to a character device, a link loop, rosbag2 metadata with an alias bomb or
+nesting thousands deep, bag data paths that climb out or links that lead out of the bag, camera
+infos with a focal length <= 0 or non-finite or a principal point far outside the image,
+non-finite ``/tf_static``, compressed images over the per-image budget (a few kB of PNG for up to
+50 Mpx), negative header stamps. Each class has the words its one-line error must contain; an
+error without them (or a read where an error is due) is a ``misleading`` finding.
+
 Every case runs in a worker process with ``signal.alarm`` (``--timeout`` s) and an address-space
 limit (``--mem-gib``), watched by the parent (a case that does not answer in ``timeout + 10`` s
 is a hang; the worker is restarted). Outcomes: ``read`` (frames decoded, shapes consistent),
 ``error`` (an EcgraspError of one line), or a finding: ``crash`` (any other exception, e.g. a
 MemoryError from allocating an absurd image), ``hang``, ``multiline`` (an error message of more
-than one line), ``noise`` (stray output on stdout/stderr), ``bad_frame``. There must be none.
+than one line), ``noise`` (stray output on stdout/stderr), ``bad_frame``, ``misleading`` (a
+hostile input's error names the wrong cause). There must be none.
 Prints cases/s per seed and mutation, writes ``bench/results/fuzz.json``, exits 1 on a finding.
 
-Run: ``.venv/bin/python bench/bench_fuzz.py [--cases 600] [--timeout 20]``.
+Run: ``.venv/bin/python bench/bench_fuzz.py [--cases 600] [--hostile 220] [--timeout 20]``.
 """
 
 from __future__ import annotations
@@ -45,7 +54,22 @@ ROOT = Path(__file__).resolve().parents[1]
 REALDATA = ROOT.parent / "shared" / "realdata" / "ros"
 MUTATIONS = ("truncate", "flip", "run", "splice", "schema", "size")
 SCHEMA_WORDS = (b"uint32", b"height", b"width", b"encoding", b"Image", b"string", b"uint8[]")
-FINDINGS = ("crash", "hang", "multiline", "noise", "bad_frame")
+FINDINGS = ("crash", "hang", "multiline", "noise", "bad_frame", "misleading")
+#: hostile inputs (issue 20) by class, each with the words its one-line error must contain
+#: (None: it must read, with a warning)
+HOSTILE = {
+    "fifo": "is a named pipe (FIFO)",
+    "device": "is a character device",
+    "link_loop": "is a loop of symbolic links",
+    "yaml_aliases": "YAML aliases",
+    "yaml_depth": "nests deeper than",
+    "bag_path_escape": "not inside the bag directory",
+    "bag_link_out": "leads out of the bag directory",
+    "bad_intrinsics": "are not a camera",
+    "bad_tf": "/tf_static",
+    "over_budget": "over the per-image budget",
+    "negative_stamps": None,
+}
 ABSURD = 100_000
 
 
@@ -273,6 +297,108 @@ def _special_logs(dir_: Path) -> list[tuple[str, Path]]:
     return out
 
 
+def _hostile_case(kind: str, case_dir: Path, g: np.random.Generator) -> Path:
+    """One seeded hostile input of class ``kind`` (:data:`HOSTILE`) under ``case_dir``."""
+    import rgbd_logs as logs
+
+    from ecgrasp.camera import CameraIntrinsics
+
+    if kind == "fifo":
+        p = case_dir / f"pipe{g.integers(1000)}.mcap"
+        os.mkfifo(p)
+        return p
+    if kind == "device":
+        p = case_dir / "dev.mcap"
+        p.symlink_to(str(g.choice(["/dev/null", "/dev/zero", "/dev/urandom"])))
+        return p
+    if kind == "link_loop":
+        names = [case_dir / f"l{k}.bag" for k in range(int(g.integers(1, 4)))]
+        for a, b in zip(names, names[1:] + names[:1], strict=True):
+            a.symlink_to(b)
+        return names[0]
+    if kind.startswith("yaml") or kind.startswith("bag_"):
+        bag = case_dir / "bag"
+        bag.mkdir()
+        logs.write_rgbd_log(bag / "bag_0.mcap", n_frames=1)
+        files = "    - bag_0.mcap\n"
+        extra = ""
+        if kind == "yaml_aliases":
+            n = int(g.integers(13, 40))  # 8 levels of n: more than the 100 aliases allowed
+            extra = "  a0: &a0 [lol, lol]\n" + "".join(
+                f"  a{k}: &a{k} [{', '.join([f'*a{k - 1}'] * n)}]\n" for k in range(1, 9)
+            )
+        elif kind == "yaml_depth":
+            d = int(g.integers(70, 5000))
+            extra = "  deep: " + "[" * d + "]" * d + "\n"
+        elif kind == "bag_path_escape":
+            files = f"    - {g.choice(['../x.mcap', '/etc/hostname', 'a/../../x.mcap'])}\n"
+        elif kind == "bag_link_out":
+            logs.write_rgbd_log(case_dir / "outside.mcap", n_frames=1)
+            (bag / "out.mcap").symlink_to(case_dir / "outside.mcap")
+            files = "    - out.mcap\n"
+        (bag / "metadata.yaml").write_text(
+            "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n"
+            f"  relative_file_paths:\n{files}{extra}"
+        )
+        return bag
+    fmt = str(g.choice(["mcap", "ros1"]))
+    p = case_dir / ("log.mcap" if fmt == "mcap" else "log.bag")
+    if kind == "bad_intrinsics":
+        K = logs.intrinsics()
+        field = str(g.choice(["fx", "fy", "cx", "cy"]))
+        scale = float(g.uniform(0.5, 2.0))
+        if field in ("fx", "fy"):  # no focal length <= 0 or non-finite
+            value = float(g.choice([-30.0, 0.0, np.nan, np.inf, -np.inf, -1e9])) * scale
+        else:  # no principal point non-finite or half an image or more outside it
+            value = float(g.choice([np.nan, np.inf, -np.inf, 1e9, -1e9, 100.0, -50.0])) * scale
+        bad = CameraIntrinsics(**{**K.to_dict(), field: value})
+        logs.write_rgbd_log(p, fmt=fmt, n_frames=1, camera=bad)
+    elif kind == "bad_tf":
+        T = np.eye(4)
+        T[int(g.integers(3)), int(g.integers(4))] = float(g.choice([np.nan, np.inf, -np.inf]))
+        logs.write_rgbd_log(
+            p, fmt=fmt, n_frames=1, tf=[("base_link", "camera_color_optical_frame", T)]
+        )
+    elif kind == "over_budget":
+        import cv2
+
+        w = int(g.integers(4300, 8192)) // 4 * 4
+        _, png = cv2.imencode(".png", np.zeros((w * 3 // 4, w, 3), np.uint8))
+        fid = "camera_color_optical_frame"
+        color_t, depth_t, info_t = logs.REALSENSE
+        _, depth = logs.scene(32, 24)
+        with logs.writer(fmt, p) as wr:
+            t = logs.T0
+            wr.write(
+                color_t,
+                logs.COMPRESSED,
+                logs.compressed_fields(png, "png", t_ns=t, frame_id=fid),
+                t,
+            )
+            info = logs.camera_info_fields(logs.intrinsics(), t_ns=t, frame_id=fid)
+            wr.write(info_t, logs.INFO, info, t)
+            wr.write(
+                depth_t, logs.IMAGE, logs.image_fields(depth, "16UC1", t_ns=t, frame_id=fid), t
+            )
+    elif kind == "negative_stamps":
+        fid = "camera_color_optical_frame"
+        color_t, depth_t, info_t = logs.REALSENSE
+        rgb, depth = logs.scene(32, 24, rng=int(g.integers(1000)))
+        sec = -int(g.integers(1, 2**31 - 1))
+        with logs.writer(fmt, p) as wr:
+            t = logs.T0
+            for topic, arr, enc in ((color_t, rgb, "rgb8"), (depth_t, depth, "16UC1")):
+                f = logs.image_fields(arr, enc, t_ns=t, frame_id=fid)
+                if fmt == "mcap":
+                    f["header"]["stamp"] = {"sec": sec, "nanosec": 0}
+                wr.write(topic, logs.IMAGE, f, t)
+            info = logs.camera_info_fields(logs.intrinsics(), t_ns=t, frame_id=fid)
+            wr.write(info_t, logs.INFO, info, t)
+    else:
+        raise ValueError(kind)
+    return p
+
+
 def _size_offsets(data: bytes) -> list[int]:
     """Offsets of little-endian (height, width) uint32 pairs of the images in ``data``."""
     offs = []
@@ -386,6 +512,7 @@ def _seed_bytes(seed_path: Path) -> bytes:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=600, help="mutated cases over all seeds")
+    ap.add_argument("--hostile", type=int, default=220, help="hostile inputs over the classes")
     ap.add_argument("--timeout", type=int, default=20, help="seconds per case before a hang")
     ap.add_argument("--mem-gib", type=float, default=4.0, help="address-space limit per worker")
     ap.add_argument("--seed", type=int, default=0)
@@ -409,6 +536,8 @@ def main() -> int:
         per_seed = max(args.cases // max(len(seeds), 1), 1)
         for name, p in seeds:
             plan.extend((name, p, MUTATIONS[k % len(MUTATIONS)]) for k in range(per_seed))
+        kinds = list(HOSTILE)
+        plan.extend(("hostile", work, kinds[k % len(kinds)]) for k in range(args.hostile))
         # warm the worker (imports) so that the first case's time is not the import time
         worker.run(seeds[-1][1])
         cache: dict[Path, bytes] = {}
@@ -419,6 +548,8 @@ def main() -> int:
             case_dir.mkdir()
             if kind is None:
                 path = seed_path
+            elif name == "hostile":
+                path = _hostile_case(kind, case_dir, g)
             else:
                 if seed_path not in cache:
                     cache[seed_path] = _seed_bytes(seed_path)
@@ -426,6 +557,13 @@ def main() -> int:
             t0 = time.perf_counter()
             rec = worker.run(path)
             st["seconds"] += time.perf_counter() - t0
+            if name == "hostile" and rec["outcome"] in ("read", "error"):
+                want = HOSTILE[kind]
+                said = rec.get("detail", "")
+                if (want is None and rec["outcome"] != "read") or (
+                    want is not None and (rec["outcome"] != "error" or want not in said)
+                ):
+                    rec = {**rec, "outcome": "misleading", "detail": f"expected {want!r}: {said}"}
             st["cases"] += 1
             st["outcomes"][rec["outcome"]] = st["outcomes"].get(rec["outcome"], 0) + 1
             if rec["outcome"] in FINDINGS:

@@ -165,7 +165,8 @@ def chain_static_tf(
         parent, T_parent_from_frame = parent_of[frame]
         if parent in seen:  # a cycle: stop at the last sane frame
             break
-        ancestors.append((parent, T_parent_from_frame @ ancestors[-1][1]))
+        with np.errstate(invalid="ignore", over="ignore"):  # non-finite: check_rigid says so
+            ancestors.append((parent, T_parent_from_frame @ ancestors[-1][1]))
         seen.add(parent)
         frame = parent
     names = [name for name, _ in ancestors]

@@ -55,7 +55,9 @@ def _camera_info_intrinsics(
 ) -> CameraIntrinsics:
     """Intrinsics of a CameraInfo (ROS 2 ``k``/``d`` or ROS 1 ``K``/``D``); size 0 → given."""
     K = [float(v) for v in _attr(info_msg, "k", "K")]
-    if len(K) != 9 or K[0] == 0.0:
+    if len(K) != 9:
+        raise LogReadError(f"camera_info on {info_si.topic} has {len(K)} numbers in K, not 9")
+    if not any(K):  # (a zero focal length alone is named by intrinsics_problem)
         raise LogReadError(
             f"camera_info on {info_si.topic} is uncalibrated (K is all zero); pass "
             "--intrinsics fx,fy,cx,cy (pixels) or a calibration file"

@@ -112,7 +112,13 @@ class Ros1BagSource:
         import heapq
         import io
 
-        from ecgrasp.io.ros1_records import OP_MSG_DATA, RecordError, _op, _u32, read_record
+        from ecgrasp.io.ros1_records import (
+            OP_MSG_DATA,
+            RecordError,
+            field_u32,
+            read_record,
+            record_op,
+        )
 
         r = self._reader
         conns = {c.id: c for c in r.connections if topics is None or c.topic in topics}
@@ -135,9 +141,9 @@ class Ros1BagSource:
                     if rec is None:
                         raise RecordError("the index points past the chunk's end")
                     fields, data = rec
-                    if _op(fields) == OP_MSG_DATA:
+                    if record_op(fields) == OP_MSG_DATA:
                         break
-                conn = conns.get(_u32(fields, "conn"))
+                conn = conns.get(field_u32(fields, "conn"))
                 if conn is None:
                     raise RecordError("a message of another connection where the index points")
             except Exception as err:  # bz2/lz4 errors, RecordError, a short read

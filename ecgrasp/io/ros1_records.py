@@ -95,21 +95,24 @@ def read_record(fh: IO[bytes], *, limit: int = MAX_RECORD_BYTES) -> tuple[dict, 
     return _fields(header), data
 
 
-def _op(fields: dict[str, bytes]) -> int:
+def record_op(fields: dict[str, bytes]) -> int:
+    """The record's ``op`` code (one byte)."""
     op = fields.get("op")
     if op is None or len(op) != 1:
         raise RecordError("a record has no op")
     return op[0]
 
 
-def _u32(fields: dict[str, bytes], name: str) -> int:
+def field_u32(fields: dict[str, bytes], name: str) -> int:
+    """The uint32 (little endian) header field ``name``."""
     v = fields.get(name)
     if v is None or len(v) != 4:
         raise RecordError(f"a record has no {name}")
     return struct.unpack("<I", v)[0]
 
 
-def _time_ns(fields: dict[str, bytes]) -> int:
+def field_time_ns(fields: dict[str, bytes]) -> int:
+    """A message record's ``time`` field (uint32 sec, uint32 nsec), nanoseconds."""
     v = fields.get("time")
     if v is None or len(v) != 8:
         raise RecordError("a message has no time")
@@ -139,7 +142,7 @@ def decompress(compression: str, data: bytes, size: int) -> bytes:
 
 
 def _connection(fields: dict[str, bytes], data: bytes) -> Ros1Connection:
-    conn = _u32(fields, "conn")
+    conn = field_u32(fields, "conn")
     topic = fields.get("topic", b"").decode("utf-8", "replace")
     info = _fields(data)
     msgtype = info.get("type", b"").decode("utf-8", "replace")
@@ -160,12 +163,12 @@ def chunk_messages(records: bytes, scan: ChunkScan) -> list[tuple[int, int, byte
         if rec is None:
             return out
         fields, data = rec
-        op = _op(fields)
+        op = record_op(fields)
         if op == OP_CONNECTION:
             c = _connection(fields, data)
             scan.connections.setdefault(c.id, c)
         elif op == OP_MSG_DATA:
-            out.append((_u32(fields, "conn"), _time_ns(fields), data))
+            out.append((field_u32(fields, "conn"), field_time_ns(fields), data))
 
 
 def scan_chunks(fh: IO[bytes], scan: ChunkScan) -> Iterator[tuple[int, int, bytes]]:
@@ -190,14 +193,14 @@ def scan_chunks(fh: IO[bytes], scan: ChunkScan) -> Iterator[tuple[int, int, byte
             return
         fields, data = rec
         try:
-            op = _op(fields)
+            op = record_op(fields)
         except RecordError as err:
             scan.stopped = f"at byte {at}: {err}"
             return
         if op == OP_CHUNK:
             try:
                 compression = fields.get("compression", b"none").decode("ascii")
-                records = decompress(compression, data, _u32(fields, "size"))
+                records = decompress(compression, data, field_u32(fields, "size"))
                 messages = chunk_messages(records, scan)
             except (RecordError, UnicodeDecodeError, OSError, ValueError, EOFError) as err:
                 scan.skipped.append(f"chunk at byte {at} ({err})")
