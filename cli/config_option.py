@@ -32,7 +32,7 @@ def is_stdin(path: Path | None) -> bool:
 
 def read_config_option(path: Path | None) -> tuple[bytes, str] | None:
     """The ``--config`` content, read once, and its name (``-`` for stdin); None without one."""
-    from ecgrasp.config import STDIN, read_config_bytes
+    from ecgrasp.config import MAX_CONFIG_BYTES, STDIN, read_config_bytes
     from ecgrasp.errors import ConfigError
 
     if path is None:
@@ -43,7 +43,12 @@ def read_config_option(path: Path | None) -> tuple[bytes, str] | None:
         raise ConfigError("--config -: there is no standard input to read the configuration from")
     if sys.stdin.isatty():
         sys.stderr.write("reading the configuration from stdin (end it with Ctrl-D)\n")
-    return sys.stdin.buffer.read(), STDIN
+    data = sys.stdin.buffer.read(MAX_CONFIG_BYTES + 1)
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"--config -: over {MAX_CONFIG_BYTES >> 20} MiB on stdin; that is no configuration"
+        )
+    return data, STDIN
 
 
 def load_config_option(path: Path | None) -> Any:

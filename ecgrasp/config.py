@@ -230,6 +230,8 @@ RENAMED: dict[tuple[str, str], tuple[str, str]] = {
 
 #: ``--config -``: the configuration's TOML text comes from standard input.
 STDIN = "-"
+#: Largest configuration read, bytes (ours are a few kB; a stream is not read past this)
+MAX_CONFIG_BYTES = 2**20
 
 
 def read_config_bytes(path: str | os.PathLike) -> bytes:
@@ -245,7 +247,14 @@ def read_config_bytes(path: str | os.PathLike) -> bytes:
     if p.is_dir():
         raise ConfigError(f"configuration file {p} is a directory; give a TOML file")
     try:
-        return p.read_bytes()
+        with p.open("rb") as fh:  # a stream (/dev/zero, an endless pipe) is read no further
+            data = fh.read(MAX_CONFIG_BYTES + 1)
+        if len(data) > MAX_CONFIG_BYTES:
+            raise ConfigError(
+                f"configuration file {p} is over {MAX_CONFIG_BYTES >> 20} MiB; that is no "
+                "configuration"
+            )
+        return data
     except FileNotFoundError:
         raise ConfigError(f"configuration file {p} does not exist") from None
     except OSError as err:

@@ -7,7 +7,6 @@ dict) and logs everything frame by frame; :func:`view_files` reads them from fil
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -478,10 +477,11 @@ def read_plan(path: str | os.PathLike) -> dict[str, Any]:
         error=ArtifactError,
         directory=False,
     )
-    try:
-        plan = json.loads(p.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ArtifactError(f"cannot read plan {p}: {err}") from err
+    from ecgrasp.io.structured_text import load_json, read_text_bounded
+
+    # a plan is some kB to a few MB (moves, fields' minima); bounded so a wrong file is no OOM
+    text = read_text_bounded(p, max_bytes=256 * 2**20, error=ArtifactError, what="plan")
+    plan = load_json(text, error=ArtifactError, what=f"plan {p}")
     if not isinstance(plan, dict) or not str(plan.get("schema", "")).startswith(PLAN_SCHEMA_PREFIX):
         raise ArtifactError(f'{p} is JSON but not an ecgrasp plan (no "schema": "ecgrasp.plan/1")')
     return plan

@@ -338,3 +338,13 @@ def test_negative_header_stamps_pair_by_record_time(tmp_path):
     assert any(
         "are negative (before 1970): paired by the log's record times" in w for w in warnings
     )
+
+
+def test_an_endless_configuration_stream_is_read_no_further():
+    r = subprocess.run(
+        [ECGRASP, "config", "--config", "/dev/zero"], capture_output=True, text=True, timeout=60
+    )
+    assert r.returncode == 1
+    assert (
+        r.stderr == "error: configuration file /dev/zero is over 1 MiB; that is no configuration\n"
+    )

@@ -153,7 +153,7 @@ def test_two_plans(tmp_path):
 def test_unreadable_plan(tmp_path):
     p = tmp_path / "bad.json"
     p.write_text("{not json")
-    with pytest.raises(ArtifactError, match="cannot read plan"):
+    with pytest.raises(ArtifactError, match=r"plan .*bad\.json is not valid JSON"):
         load_inputs([p])
 
 
