@@ -31,7 +31,14 @@ ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 def _compile_bytecode() -> None:
     subprocess.run(
-        [sys.executable, "-m", "compileall", "-q", str(ROOT / "ecgrasp"), str(ROOT / "cli")],
+        [
+            sys.executable,
+            "-m",
+            "compileall",
+            "-q",
+            str(ROOT / "ecgrasp"),
+            str(ROOT / "ecgrasp_cli"),
+        ],
         check=True,
         stdout=subprocess.DEVNULL,
         env=ENV,
@@ -97,7 +104,7 @@ def main() -> None:
         f"detector / --no-detect: {ratio:.2f}x (target <= 1.3x); torch backend / default: "
         f"{place['detector (torch backend)'] / place['detector (onnxruntime, default)']:.2f}x"
     )
-    out = ROOT / "bench" / "results" / "cli.json"
+    out = ROOT / "bench" / "results" / "ecgrasp_cli.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(
         json.dumps(

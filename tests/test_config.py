@@ -82,7 +82,7 @@ def test_config_command_prints_values_and_sources(tmp_path):
 
     from typer.testing import CliRunner
 
-    from cli.app import app
+    from ecgrasp_cli.app import app
 
     p = tmp_path / "c.toml"
     p.write_text("[place]\nclearance_m = 0.02\n")
@@ -145,7 +145,7 @@ def test_a_directory_is_not_a_configuration_file(tmp_path):
 def test_config_command_reads_stdin():
     from typer.testing import CliRunner
 
-    from cli.app import app
+    from ecgrasp_cli.app import app
 
     r = CliRunner().invoke(
         app, ["config", "--config", "-", "--json"], input="[place]\ndt_m = 0.2\n"

@@ -19,15 +19,15 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from cli.app import app
 from ecgrasp.config import load_config
 from ecgrasp.errors import ArtifactError
 from ecgrasp.io.artifact import read_artifact, write_artifact
+from ecgrasp_cli.app import app
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data" / "experiment3.mcap"
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
-SOURCES = sorted([*(ROOT / "ecgrasp").rglob("*.py"), *(ROOT / "cli").rglob("*.py")])
+SOURCES = sorted([*(ROOT / "ecgrasp").rglob("*.py"), *(ROOT / "ecgrasp_cli").rglob("*.py")])
 
 
 def _hostile(marker: Path) -> dict[str, str]:

@@ -86,7 +86,7 @@ def test_no_test_turns_the_projects_own_code_into_a_skip():
                 name == "importorskip"
                 and isinstance(arg, ast.Constant)
                 and isinstance(arg.value, str)
-                and arg.value.split(".")[0] in ("ecgrasp", "cli")
+                and arg.value.split(".")[0] in ("ecgrasp", "ecgrasp_cli")
             ):
                 offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}: {arg.value}")
     assert offenders == []

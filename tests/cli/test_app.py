@@ -16,7 +16,7 @@ def _heavy_modules_after(args: list[str], modules: tuple[str, ...]) -> str:
     code = (
         "import sys\n"
         "from typer.testing import CliRunner\n"
-        "from cli.app import app\n"
+        "from ecgrasp_cli.app import app\n"
         f"r = CliRunner().invoke(app, {args!r})\n"
         "assert r.exit_code == 0, r.output\n"
         f"print(','.join(sorted(m for m in {modules!r} if m in sys.modules)))\n"
@@ -33,7 +33,7 @@ def test_help_imports_no_heavy_library():
 def test_every_subcommand_help_has_an_example():
     from typer.main import get_command
 
-    from cli.app import app
+    from ecgrasp_cli.app import app
 
     group = get_command(app)
     names = list(group.commands)
@@ -72,7 +72,7 @@ def test_version_names_a_stale_install(monkeypatch):
     import importlib.metadata
 
     import ecgrasp
-    from cli.app import version_line
+    from ecgrasp_cli.app import version_line
 
     monkeypatch.setattr(importlib.metadata, "version", lambda name: "0.0.1")
     assert version_line() == (

@@ -1,4 +1,4 @@
-"""``ecgrasp detect`` and ``ecgrasp detector`` end to end (CliRunner on cli.app.app)."""
+"""``ecgrasp detect`` and ``ecgrasp detector`` end to end (CliRunner on ecgrasp_cli.app.app)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import shared_data
 from detect_logs import load_reference_image, write_log
 from typer.testing import CliRunner
 
-from cli.app import app
 from ecgrasp.detect.postprocess import box_iou
+from ecgrasp_cli.app import app
 
 runner = CliRunner()
 

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from cli.app import app
 from ecgrasp.io.artifact import read_artifact
+from ecgrasp_cli.app import app
 
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap"
 BASE = ["--frames", "0", "--roi", "full", "--score", "0.2", "--threads", "1", "--json"]

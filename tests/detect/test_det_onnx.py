@@ -7,7 +7,7 @@ import pytest
 from detect_logs import load_reference_image
 from typer.testing import CliRunner
 
-from cli.app import app
+from ecgrasp_cli.app import app
 
 runner = CliRunner()
 

@@ -84,7 +84,7 @@ def test_the_default_backend_never_imports_torch(command, tmp_path):
     code = (
         "import sys\n"
         "from typer.testing import CliRunner\n"
-        "from cli.app import app\n"
+        "from ecgrasp_cli.app import app\n"
         f"r = CliRunner().invoke(app, [{command!r}, 'sample_data/experiment3.mcap', '-o', "
         f"{str(out)!r}])\n"
         "assert r.exit_code == 0, r.output\n"

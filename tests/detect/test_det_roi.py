@@ -95,8 +95,8 @@ def test_roi_table_without_a_table_falls_back_to_the_full_frame(tmp_path):
     from detect_logs import load_reference_image, write_log
     from typer.testing import CliRunner
 
-    from cli.app import app
     from ecgrasp.io.artifact import read_artifact
+    from ecgrasp_cli.app import app
 
     log = write_log(tmp_path / "flat.mcap", [load_reference_image("coffee.png")], with_table=False)
     out = tmp_path / "det.npz"

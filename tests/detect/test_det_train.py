@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from cli.app import app
 from ecgrasp.detect.dataset import read_coco_dataset, write_coco_dataset
 from ecgrasp.detect.metrics import average_precision
 from ecgrasp.detect.postprocess import box_iou
 from ecgrasp.errors import ConfigError
+from ecgrasp_cli.app import app
 
 runner = CliRunner()
 

@@ -74,17 +74,17 @@ def test_several_artifacts_are_written_all_or_nothing(tmp_path, monkeypatch):
 
 
 def test_the_cli_reports_a_machine_fault_in_one_line(monkeypatch, capsys):
-    import cli.app
+    import ecgrasp_cli.app
 
     def rofs():
         raise OSError(errno.EROFS, os.strerror(errno.EROFS), "/mnt/ro/plan.json")
 
-    monkeypatch.setattr(cli.app, "app", rofs)
+    monkeypatch.setattr(ecgrasp_cli.app, "app", rofs)
     with pytest.raises(SystemExit) as ex:
-        cli.app.main()
+        ecgrasp_cli.app.main()
     assert ex.value.code == 1
     assert capsys.readouterr().err == "error: cannot use /mnt/ro/plan.json: Read-only file system\n"
-    assert signal.getsignal(signal.SIGTERM) is cli.app._on_sigterm
+    assert signal.getsignal(signal.SIGTERM) is ecgrasp_cli.app._on_sigterm
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
@@ -93,9 +93,9 @@ def test_sigterm_removes_the_temporary_file(tmp_path):
         f"""
         import os, signal, time
         from pathlib import Path
-        import cli.app
+        import ecgrasp_cli.app
         from ecgrasp.io.atomic import atomic_output
-        signal.signal(signal.SIGTERM, cli.app._on_sigterm)
+        signal.signal(signal.SIGTERM, ecgrasp_cli.app._on_sigterm)
         with atomic_output(Path({str(tmp_path / "plan.json")!r})) as tmp:
             tmp.write_text("half a plan")
             Path({str(tmp_path / "ready")!r}).write_text("")

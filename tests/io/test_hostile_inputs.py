@@ -219,7 +219,7 @@ def test_non_finite_tf_static_is_refused(tmp_path):
 
 
 def test_strings_from_input_cannot_forge_terminal_lines(tmp_path):
-    from cli.output import one_line
+    from ecgrasp_cli.output import one_line
 
     assert one_line("cup\nerror: forged\x1b[2J\u202e") == "cup\\nerror: forged\\x1b[2J\\u202e"
     assert one_line("tasse à café") == "tasse à café"

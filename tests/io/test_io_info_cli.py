@@ -21,7 +21,7 @@ ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
 
 def run(args: list[str], capsys, monkeypatch) -> tuple[int, str, str]:
     """Run the console entry point in-process; returns (exit code, stdout, stderr)."""
-    from cli import app as app_module
+    from ecgrasp_cli import app as app_module
 
     monkeypatch.setattr(sys, "argv", ["ecgrasp", *map(str, args)])
     code = 0

@@ -403,7 +403,7 @@ def test_a_plan_of_another_version_or_without_made_from_is_planned_again(
 def test_plans_of_single_place_and_of_an_artifact_record_made_from(tmp_path, two_logs):
     from typer.testing import CliRunner
 
-    from cli.app import app
+    from ecgrasp_cli.app import app
 
     log = two_logs[0]
     stages = tmp_path / "stages"

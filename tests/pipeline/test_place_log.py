@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from cli.app import app
 from ecgrasp.config import load_config
 from ecgrasp.errors import LogReadError
 from ecgrasp.place.plan import validate_plan
 from ecgrasp.stages.pipeline import TargetMissingError, run_pipeline
+from ecgrasp_cli.app import app
 
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap"

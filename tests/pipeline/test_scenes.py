@@ -11,7 +11,6 @@ import pytest
 import shared_data
 from typer.testing import CliRunner
 
-from cli.app import app
 from ecgrasp.config import load_config
 from ecgrasp.detect.detector import Detections
 from ecgrasp.io.log_info import log_scenes
@@ -20,6 +19,7 @@ from ecgrasp.segment.segmenter import SegmentParams
 from ecgrasp.stages.detect import detect_frame
 from ecgrasp.stages.pipeline import run_pipeline
 from ecgrasp.stages.segment import segment_log_frame
+from ecgrasp_cli.app import app
 
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap"
 

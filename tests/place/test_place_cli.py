@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from cli.app import app
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_artifact
 from ecgrasp.place.objects_table import objects_table_from_scene
 from ecgrasp.place.plan import validate_plan
 from ecgrasp.simulate import named_layout
+from ecgrasp_cli.app import app
 
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
 runner = CliRunner()
@@ -278,7 +278,7 @@ def test_place_never_imports_torch(objects):
     code = (
         "import sys\n"
         "from typer.testing import CliRunner\n"
-        "from cli.app import app\n"
+        "from ecgrasp_cli.app import app\n"
         f"r = CliRunner().invoke(app, ['place', {str(objects)!r}, '-t', 'apple', '--json',"
         " '--gripper-max-width', '0.1'])\n"
         "assert r.exit_code == 0, r.output\n"

@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from cli.app import app
 from ecgrasp.errors import ArtifactError, ConfigError, LogReadError
 from ecgrasp.io.log_reader import open_log
 from ecgrasp.simulate import LAYOUT_NAMES, named_layout, random_layout, read_ground_truth
 from ecgrasp.simulate.kinect import SD_INTRINSICS
 from ecgrasp.simulate.recorder import EPOCH_NS, FRAME_PERIOD_NS, depth_to_16uc1, record_scene
 from ecgrasp.simulate.render import cast_view, render_frame
+from ecgrasp_cli.app import app
 
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap"
@@ -200,7 +200,7 @@ def test_cli_usage_errors(tmp_path, args, message):
 
 
 def test_cli_layout_list_matches_the_library():
-    from cli.commands_simulate import _LAYOUTS
+    from ecgrasp_cli.commands_simulate import _LAYOUTS
 
     assert _LAYOUTS == LAYOUT_NAMES
 

@@ -13,8 +13,8 @@ import viz_scene as sc
 from typer.testing import CliRunner
 from viz_rrd import Recording
 
-from cli.app import app
 from ecgrasp.io.artifact import write_artifact
+from ecgrasp_cli.app import app
 
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")
 
@@ -121,7 +121,7 @@ def test_view_of_a_real_log_alone(tmp_path):
 
 
 def test_emit_to_rerun_does_nothing_unless_asked(tmp_path):
-    from cli.rerun_options import emit_to_rerun
+    from ecgrasp_cli.rerun_options import emit_to_rerun
 
     assert emit_to_rerun(artifacts=[sc.objects_artifact(1)]) is None
     out = emit_to_rerun(
@@ -132,8 +132,8 @@ def test_emit_to_rerun_does_nothing_unless_asked(tmp_path):
 
 
 def test_check_rerun_options_before_the_work(tmp_path):
-    from cli.rerun_options import check_rerun_options
     from ecgrasp.errors import ArtifactError, ConfigError
+    from ecgrasp_cli.rerun_options import check_rerun_options
 
     (tmp_path / "x.rrd").write_bytes(b"")
     with pytest.raises(ArtifactError, match="already exists"):

@@ -7,9 +7,9 @@ import sys
 
 CODE = r"""
 import importlib, pkgutil, sys
-import ecgrasp, cli
+import ecgrasp, ecgrasp_cli
 names = []
-for pkg in (ecgrasp, cli):
+for pkg in (ecgrasp, ecgrasp_cli):
     for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + "."):
         if m.name.startswith("ecgrasp.viz."):
             continue

@@ -67,7 +67,7 @@ def test_view_of_an_old_rrd_is_one_line_and_exit_1(tmp_path):
     old = tmp_path / "old.rrd"
     _with_version(good, old, installed_rerun_version()[1] - 1)
     r = subprocess.run(
-        [sys.executable, "-m", "cli.app", "view", str(old)], capture_output=True, text=True
+        [sys.executable, "-m", "ecgrasp_cli.app", "view", str(old)], capture_output=True, text=True
     )
     assert r.returncode == 1
     assert r.stderr.count("\n") == 1 and "was written by rerun" in r.stderr
@@ -78,7 +78,7 @@ def test_an_rrd_is_viewed_alone(tmp_path):
     good = tmp_path / "a.rrd"
     _write_rrd(good)
     r = subprocess.run(
-        [sys.executable, "-m", "cli.app", "view", str(good), str(tmp_path / "plan.json")],
+        [sys.executable, "-m", "ecgrasp_cli.app", "view", str(good), str(tmp_path / "plan.json")],
         capture_output=True,
         text=True,
     )

@@ -9,10 +9,10 @@ import numpy as np
 from typer.testing import CliRunner
 from viz_rrd import Recording
 
-from cli.app import app
 from ecgrasp.io.artifact import read_artifact
 from ecgrasp.simulate import read_ground_truth
 from ecgrasp.viz import entities as ent
+from ecgrasp_cli.app import app
 
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap"
 

@@ -10,7 +10,7 @@ import sys
 
 import typer
 
-from cli import state
+from ecgrasp_cli import state
 
 app = typer.Typer(
     name="ecgrasp",
@@ -69,7 +69,7 @@ def _root(
     state.DEBUG = debug
 
 
-# Each module cli/commands_<name>.py defines ``register(app)``; the order here is the order
+# Each module ecgrasp_cli/commands_<name>.py defines ``register(app)``; the order here is the order
 # of the subcommands in ``ecgrasp --help``.
 _COMMAND_MODULES: list[str] = [
     "commands_info",
@@ -88,7 +88,7 @@ def _register() -> None:
     import importlib
 
     for name in _COMMAND_MODULES:
-        importlib.import_module(f"cli.{name}").register(app)
+        importlib.import_module(f"ecgrasp_cli.{name}").register(app)
 
 
 _register()
@@ -102,9 +102,9 @@ def main() -> None:
     """
     import signal
 
-    from cli.output import one_line
     from ecgrasp.errors import EcgraspError
     from ecgrasp.io.atomic import MACHINE_FAULTS
+    from ecgrasp_cli.output import one_line
 
     # SIGTERM (kill, timeout, systemd) unwinds like Ctrl-C: the atomic writers remove their
     # temporary files on the way out; exit status 143 as for a default SIGTERM
@@ -135,7 +135,7 @@ def main() -> None:
 
 def _unexpected(e: BaseException) -> None:
     """A bug: one line that says so, then exit 1."""
-    from cli.output import one_line
+    from ecgrasp_cli.output import one_line
 
     sys.stderr.write(
         f"error: unexpected {type(e).__name__}: {one_line(str(e))[:500]} (run with --debug "

@@ -8,8 +8,8 @@ from typing import Annotated
 
 import typer
 
-from cli.output import JsonOpt, emit_json, say, warn
-from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
+from ecgrasp_cli.output import JsonOpt, emit_json, say, warn
+from ecgrasp_cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
 
 
 def _human(d: dict) -> list[str]:

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from cli.output import JsonOpt, OverwriteOpt, emit_json, progress, say
+from ecgrasp_cli.output import JsonOpt, OverwriteOpt, emit_json, progress, say
 
 
 class Resolution(StrEnum):

@@ -13,17 +13,17 @@ from typing import Annotated
 
 import typer
 
-from cli.config_option import ConfigOpt, read_config_option
-from cli.output import OverwriteOpt, emit_json, one_line, say, warn
-from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
-from cli.rerun_options import (
+from ecgrasp_cli.config_option import ConfigOpt, read_config_option
+from ecgrasp_cli.output import OverwriteOpt, emit_json, one_line, say, warn
+from ecgrasp_cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
+from ecgrasp_cli.rerun_options import (
     RerunFlag,
     RerunUrlOption,
     RrdOption,
     check_rerun_options,
     emit_to_rerun,
 )
-from cli.workspace_option import WorkspaceOpt, parse_workspace
+from ecgrasp_cli.workspace_option import WorkspaceOpt, parse_workspace
 
 EXIT_NOT_PLANNED = 3
 

@@ -8,8 +8,8 @@ from typing import Annotated
 
 import typer
 
-from cli.output import JsonOpt, OverwriteOpt, emit_json, say
-from cli.rerun_options import (
+from ecgrasp_cli.output import JsonOpt, OverwriteOpt, emit_json, say
+from ecgrasp_cli.rerun_options import (
     RerunFlag,
     RerunUrlOption,
     RrdOption,

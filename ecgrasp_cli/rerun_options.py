@@ -22,7 +22,7 @@ from typing import Annotated, Any
 
 import typer
 
-from cli.output import warn
+from ecgrasp_cli.output import warn
 
 RerunFlag = Annotated[
     bool,

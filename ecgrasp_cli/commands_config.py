@@ -6,8 +6,8 @@ from typing import Annotated
 
 import typer
 
-from cli.config_option import ConfigOpt, load_config_option
-from cli.output import emit_json, say
+from ecgrasp_cli.config_option import ConfigOpt, load_config_option
+from ecgrasp_cli.output import emit_json, say
 
 
 def register(app: typer.Typer) -> None:

@@ -8,9 +8,9 @@ from typing import Annotated
 
 import typer
 
-from cli.output import JsonOpt, OverwriteOpt, emit_json, say, warn
-from cli.reader_options import ColorTopicOpt, DepthTopicOpt, InfoTopicOpt
-from cli.rerun_options import (
+from ecgrasp_cli.output import JsonOpt, OverwriteOpt, emit_json, say, warn
+from ecgrasp_cli.reader_options import ColorTopicOpt, DepthTopicOpt, InfoTopicOpt
+from ecgrasp_cli.rerun_options import (
     RerunFlag,
     RerunUrlOption,
     RrdOption,

@@ -8,10 +8,10 @@ from typing import Annotated, Any
 
 import typer
 
-from cli.output import JsonOpt, emit_json, say, warn
-from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
-from cli.rerun_options import RerunFlag, RerunUrlOption, RrdOption, check_rerun_options
 from ecgrasp.viz.ports import DEFAULT_VIEWER_PORT, DEFAULT_WEB_PORT
+from ecgrasp_cli.output import JsonOpt, emit_json, say, warn
+from ecgrasp_cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
+from ecgrasp_cli.rerun_options import RerunFlag, RerunUrlOption, RrdOption, check_rerun_options
 
 
 def view(

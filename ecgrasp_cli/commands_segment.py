@@ -7,16 +7,16 @@ from typing import Annotated
 
 import typer
 
-from cli.output import JsonOpt, OverwriteOpt, emit_json, say, warn
-from cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
-from cli.rerun_options import (
+from ecgrasp_cli.output import JsonOpt, OverwriteOpt, emit_json, say, warn
+from ecgrasp_cli.reader_options import ColorTopicOpt, DepthTopicOpt, ExtrinsicsOpt, InfoTopicOpt
+from ecgrasp_cli.rerun_options import (
     RerunFlag,
     RerunUrlOption,
     RrdOption,
     check_rerun_options,
     emit_to_rerun,
 )
-from cli.workspace_option import parse_workspace
+from ecgrasp_cli.workspace_option import parse_workspace
 
 
 def segment(

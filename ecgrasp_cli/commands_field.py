@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from cli.commands_place import (
+from ecgrasp_cli.commands_place import (
     EXIT_NOT_PLANNED,
     DtOpt,
     FrameOpt,
@@ -18,15 +18,15 @@ from cli.commands_place import (
     TargetOpt,
     params_from_options,
 )
-from cli.output import JsonOpt, OverwriteOpt, emit_json, say
-from cli.rerun_options import (
+from ecgrasp_cli.output import JsonOpt, OverwriteOpt, emit_json, say
+from ecgrasp_cli.rerun_options import (
     RerunFlag,
     RerunUrlOption,
     RrdOption,
     check_rerun_options,
     emit_to_rerun,
 )
-from cli.workspace_option import WorkspaceOpt, parse_workspace
+from ecgrasp_cli.workspace_option import WorkspaceOpt, parse_workspace
 
 
 def field(
