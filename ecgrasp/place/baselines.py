@@ -21,7 +21,7 @@ import numpy as np
 from ecgrasp.field.ellipse import Ellipse
 from ecgrasp.field.potential import build_fields
 from ecgrasp.place.constraints import feasible_mask, feasible_points
-from ecgrasp.place.planner import Proposal, StageContext, _tie_pick, search_field_minimum
+from ecgrasp.place.search import Proposal, StageContext, search_field_minimum, tie_pick
 from ecgrasp.place.workspace_polygon import boundary_rho
 
 # rect-apf: repulsion reaches d0 beyond a rectangle; η, k_att as our k_rep, μ (docs/method.md).
@@ -70,7 +70,7 @@ def propose_rect_apf(ctx: StageContext) -> Proposal | None:
         if not mask.any():
             continue
         Fm = np.where(mask, F, np.inf)
-        k = _tie_pick(Fm.ravel(), d2.ravel())
+        k = tie_pick(Fm.ravel(), d2.ravel())
         iy, ix = np.unravel_index(k, F.shape)
         key = (float(Fm[iy, ix]), float(d2[iy, ix]))
         if best is None or key[0] < best[0][0] - 1e-9 * (1 + abs(best[0][0])):

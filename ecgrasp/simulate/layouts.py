@@ -14,6 +14,7 @@ import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.errors import ConfigError
+from ecgrasp.place.dt import DT_M as PAPER_DT_M
 from ecgrasp.simulate import kinect
 from ecgrasp.simulate.footprint import footprint_distance, footprint_inside
 from ecgrasp.simulate.scene import (
@@ -28,7 +29,7 @@ from ecgrasp.transforms import apply_transform, invert_transform, make_transform
 
 #: Interference threshold of the paper's experiments: objects whose centre is closer than this to
 #: the target's centre are in the way.
-DT_M = 0.15
+DT_M = PAPER_DT_M  # re-exported: the simulator's ground truth uses the paper's Dt
 
 T_BASE_FROM_TABLE = make_transform(np.eye(3), np.array([0.0, 0.0, TABLE_TOP_Z_BASE_M]))
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 import numpy as np
 
@@ -366,9 +365,3 @@ class Scene:
     def with_objects(self, objects: tuple[SceneObject, ...] | list[SceneObject]) -> Scene:
         """A copy with other objects (same ids), e.g. after a planner moved one."""
         return replace(self, objects=tuple(objects))
-
-    def to_dict(self) -> dict[str, Any]:
-        """The ground-truth JSON payload (every object in the base and table frames)."""
-        from ecgrasp.simulate.truth import scene_to_dict
-
-        return scene_to_dict(self)

@@ -13,7 +13,7 @@ The JSON payload on ``/ecgrasp/ground_truth`` (one message, schema ``ecgrasp.gro
 - ``objects``: per object ``id``, ``label``, ``shape``, ``yaw_rad``, ``size_m`` [l, w, h],
   ``height_m``, ``center_table_m`` / ``center_base_m`` ([x, y, z], z = height / 2 above the
   table), ``corners_table_m`` (footprint rectangle, CCW), ``color_rgb``, ``interferes``
-  (centre within :data:`~ecgrasp.simulate.layouts.DT_M` of the target's; false for the target).
+  (centre within :data:`~ecgrasp.place.dt.DT_M` of the target's; false for the target).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ecgrasp.errors import LogReadError
+from ecgrasp.place.dt import DT_M
 from ecgrasp.simulate.scene import Scene, SceneObject
 from ecgrasp.transforms import apply_transform
 
@@ -38,8 +39,6 @@ SCENE_METADATA = "ecgrasp.scene"
 
 def scene_to_dict(scene: Scene, *, dt_m: float | None = None) -> dict[str, Any]:
     """The ground-truth payload of a scene (see the module docstring)."""
-    from ecgrasp.simulate.layouts import DT_M
-
     dt = DT_M if dt_m is None else dt_m
     target_xy = scene.target.center_xy_table_m
     objects = []

@@ -12,13 +12,13 @@ from ecgrasp.place.plan import validate_plan
 from ecgrasp.place.planner import (
     PixelOutsideImageError,
     PlannerParams,
-    _tie_pick,
     check_pixel_target,
     plan_placements,
     run_planner,
     scene_from_table,
     snap_pixel,
 )
+from ecgrasp.place.search import tie_pick
 from ecgrasp.simulate import footprint_distance, footprint_inside, named_layout
 
 WIDE = PlannerParams(
@@ -384,7 +384,7 @@ def test_rsc_is_reproducible_with_its_seed():
 def test_equal_minima_go_to_the_closest():
     values = np.array([3.0, 1.0, 1.0, 1.0 + 1e-9, 2.0])
     d2 = np.array([0.0, 4.0, 1.0, 0.5, 0.0])
-    assert _tie_pick(values, d2) == 3
+    assert tie_pick(values, d2) == 3
 
 
 def test_placement_is_at_least_dt_from_the_target_and_near_the_object():
