@@ -31,7 +31,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ecgrasp.fit.selection import upper_quantile
 from ecgrasp.fit.sphere import (
     _centred_sphere_normal_equations,
     _sphere_accept,
@@ -40,6 +39,7 @@ from ecgrasp.fit.sphere import (
     _sphere_shape_surely_rejected,
     _upper_columns,
 )
+from ecgrasp.stats import upper_quantile
 
 SQRT2 = float(np.sqrt(2.0))
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.fit.selection import kth_smallest, median
+from ecgrasp.stats import kth_smallest, median
 
 
 def _sphere_fit(p: np.ndarray) -> tuple[np.ndarray, float]:

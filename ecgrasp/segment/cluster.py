@@ -15,9 +15,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ecgrasp.fit.selection import kth_smallest, median, percentile
 from ecgrasp.segment.label_boxes import find_objects
 from ecgrasp.segment.nearest import nearest_distances
+from ecgrasp.stats import kth_smallest, median, percentile
 
 # Right, down, down-right, down-left: with their opposites, the 8-neighbourhood.
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))

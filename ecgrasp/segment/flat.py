@@ -50,9 +50,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.fit.selection import median, median_columns, percentile
 from ecgrasp.segment.convex import inside_depth
 from ecgrasp.segment.passthrough import passthrough_mask
+from ecgrasp.stats import MAD_TO_SIGMA, median, median_columns, percentile
 
 
 def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
@@ -62,7 +62,7 @@ def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
     if len(x) == 0:
         return float("nan")
     med = median(x)
-    return 1.4826 * float(median(np.abs(x - med)))
+    return MAD_TO_SIGMA * float(median(np.abs(x - med)))
 
 
 class _Cells:
@@ -156,7 +156,7 @@ def _cells(points_table_m, depth_m, occupied, rgb, *, height_min_m, colour_sigma
     )
     res_t = np.ascontiguousarray(c.colour_residual(t_idx).T)  # (3, K): rows contiguous
     mad = median_columns(np.abs(res_t - median_columns(res_t.T)[:, None]).T)
-    c.inv_sig = 1.0 / np.maximum(1.4826 * mad, 1.0)
+    c.inv_sig = 1.0 / np.maximum(MAD_TO_SIGMA * mad, 1.0)
     return c
 
 

@@ -39,8 +39,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.fit.selection import percentile
 from ecgrasp.segment.label_boxes import find_objects
+from ecgrasp.stats import percentile
 
 
 def split_stacked(

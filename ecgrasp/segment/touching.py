@@ -54,9 +54,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.fit.selection import median, median_columns, percentile
 from ecgrasp.segment.convex import inside_depth
 from ecgrasp.segment.label_boxes import find_objects
+from ecgrasp.stats import MAD_TO_SIGMA, median, median_columns, percentile
 
 # the four image directions (with their opposites, the 8-neighbourhood)
 _DIRS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -120,7 +120,7 @@ def crease_pixels(
         v = v[np.isfinite(v)]
         if len(v) >= 20:
             mad = float(median(np.abs(v - median(v))))
-            thr = max(thr, noise_sigmas * 1.4826 * mad)
+            thr = max(thr, noise_sigmas * MAD_TO_SIGMA * mad)
     with np.errstate(invalid="ignore"):
         for c, sag in sags:
             out[c] |= sag > thr  # NaN (outside the cluster) is False

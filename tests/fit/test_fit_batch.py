@@ -6,7 +6,6 @@ import pytest
 import shared_data
 
 from ecgrasp.fit.footprint import _batch_pca_yaws, fit_footprint, fit_footprints, pca_yaw
-from ecgrasp.fit.selection import kth_smallest
 from ecgrasp.fit.sphere import (
     _sphere_accept,
     _sphere_normal_equations,
@@ -14,6 +13,7 @@ from ecgrasp.fit.sphere import (
     _sphere_shape_surely_rejected,
 )
 from ecgrasp.stages.fit import fit_objects
+from ecgrasp.stats import kth_smallest
 
 LIMITS = {"max_center_offset": 0.35, "max_height_diff": 0.25, "max_radius_m": 0.15}
 SHAPE = {"max_residual": 0.07, "min_span_rad": np.radians(100.0)}

@@ -14,9 +14,9 @@ import shared_data
 from viewed_objects import object_points
 
 from ecgrasp.fit.footprint import fit_footprint, fit_footprints
-from ecgrasp.fit.selection import upper_quantile
 from ecgrasp.fit.sphere import ROUND_MAX_ASPECT, ROUND_MIN_EXTENT, sphere_footprint
 from ecgrasp.simulate.scene import SceneObject
+from ecgrasp.stats import upper_quantile
 
 EYES = [(-0.15, 0.0, 0.70), (-0.15, 0.1, 0.45), (0.2, 0.1, 0.9), (-0.5, -0.05, 0.6)]
 PLACES = [((-0.3, -0.45), 0.0), ((0.0, -0.6), 0.7), ((-0.15, -0.4), -1.2), ((-0.35, -0.6), 1.57)]

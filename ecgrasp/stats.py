@@ -1,8 +1,13 @@
-"""Order statistics by selection (``np.partition``: O(N), where ``np.quantile`` sorts)."""
+"""Statistics shared by the segmentation and the fit: order statistics by selection
+(``np.partition``: O(N), where ``np.quantile`` sorts) and the robust noise scale."""
 
 from __future__ import annotations
 
 import numpy as np
+
+#: A normal distribution's standard deviation per median absolute deviation: 1 / Φ⁻¹(3/4),
+#: so that ``MAD_TO_SIGMA * MAD`` estimates σ robustly
+MAD_TO_SIGMA = 1.4826
 
 
 def kth_smallest(a: np.ndarray, k: int) -> float:

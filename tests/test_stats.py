@@ -1,10 +1,10 @@
-"""The order statistics of ecgrasp.fit.selection give numpy's numbers bit for bit (same value
+"""The order statistics of ecgrasp.stats give numpy's numbers bit for bit (same value
 and dtype) on float32 and float64 arrays: ties, tiny spreads, odd and even lengths, NaN."""
 
 import numpy as np
 import pytest
 
-from ecgrasp.fit.selection import kth_smallest, median, median_columns, percentile
+from ecgrasp.stats import kth_smallest, median, median_columns, percentile
 
 
 def _arrays(seed, count=600):
