@@ -23,6 +23,8 @@ non-finite ``/tf_static``, compressed images over the per-image budget (a few kB
 50 Mpx), negative header stamps. Each class has the words its one-line error must contain; an
 error without them (or a read where an error is due) is a ``misleading`` finding.
 
+``--jobs`` worker processes (default: one per core) run the cases in parallel, each case with its
+own seeded random stream (``[seed, case index]``), so a case is the same whatever ran beside it.
 Every case runs in a worker process with ``signal.alarm`` (``--timeout`` s) and an address-space
 limit (``--mem-gib``), watched by the parent (a case that does not answer in ``timeout + 10`` s
 is a hang; the worker is restarted). Outcomes: ``read`` (frames decoded, shapes consistent),
@@ -32,7 +34,8 @@ than one line), ``noise`` (stray output on stdout/stderr), ``bad_frame``, ``misl
 hostile input's error names the wrong cause). There must be none.
 Prints cases/s per seed and mutation, writes ``bench/results/fuzz.json``, exits 1 on a finding.
 
-Run: ``.venv/bin/python bench/bench_fuzz.py [--cases 600] [--hostile 220] [--timeout 20]``.
+Run: ``.venv/bin/python bench/bench_fuzz.py [--cases 600] [--hostile 220] [--jobs N]``; the
+issue-20 run is ``--cases 3000 --hostile 7100`` (10,116 cases).
 """
 
 from __future__ import annotations
@@ -45,7 +48,9 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -516,14 +521,15 @@ def main() -> int:
     ap.add_argument("--timeout", type=int, default=20, help="seconds per case before a hang")
     ap.add_argument("--mem-gib", type=float, default=4.0, help="address-space limit per worker")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--jobs", type=int, default=os.cpu_count() or 1, help="worker processes run in parallel"
+    )
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "fuzz.json")
     args = ap.parse_args()
     if args.worker:
         return _worker(args.mem_gib, args.timeout)
 
-    g = np.random.default_rng(args.seed)
-    worker = Worker(args.mem_gib, args.timeout)
     stats: dict[str, dict] = {}
     findings: list[dict] = []
     t_all = time.perf_counter()
@@ -538,12 +544,20 @@ def main() -> int:
             plan.extend((name, p, MUTATIONS[k % len(MUTATIONS)]) for k in range(per_seed))
         kinds = list(HOSTILE)
         plan.extend(("hostile", work, kinds[k % len(kinds)]) for k in range(args.hostile))
-        # warm the worker (imports) so that the first case's time is not the import time
-        worker.run(seeds[-1][1])
-        cache: dict[Path, bytes] = {}
-        for i, (name, seed_path, kind) in enumerate(plan):
-            key = f"{name}/{kind or 'generated'}"
-            st = stats.setdefault(key, {"cases": 0, "seconds": 0.0, "outcomes": {}})
+        cache = {p: _seed_bytes(p) for name, p, kind in plan if kind and name != "hostile"}
+        local = threading.local()
+        workers: list[Worker] = []
+        lock = threading.Lock()
+
+        def one(i: int) -> tuple[int, str, float, dict]:
+            name, seed_path, kind = plan[i]
+            w = getattr(local, "worker", None)
+            if w is None:  # one worker process per thread, warmed (imports) before timing
+                w = local.worker = Worker(args.mem_gib, args.timeout)
+                with lock:
+                    workers.append(w)
+                w.run(seeds[-1][1])
+            g = np.random.default_rng([args.seed, i])  # each case its own seeded stream
             case_dir = work / f"c{i}"
             case_dir.mkdir()
             if kind is None:
@@ -551,12 +565,10 @@ def main() -> int:
             elif name == "hostile":
                 path = _hostile_case(kind, case_dir, g)
             else:
-                if seed_path not in cache:
-                    cache[seed_path] = _seed_bytes(seed_path)
                 path = _write_case(seed_path, mutate(cache[seed_path], kind, g), case_dir)
             t0 = time.perf_counter()
-            rec = worker.run(path)
-            st["seconds"] += time.perf_counter() - t0
+            rec = w.run(path)
+            seconds = time.perf_counter() - t0
             if name == "hostile" and rec["outcome"] in ("read", "error"):
                 want = HOSTILE[kind]
                 said = rec.get("detail", "")
@@ -564,21 +576,29 @@ def main() -> int:
                     want is not None and (rec["outcome"] != "error" or want not in said)
                 ):
                     rec = {**rec, "outcome": "misleading", "detail": f"expected {want!r}: {said}"}
-            st["cases"] += 1
-            st["outcomes"][rec["outcome"]] = st["outcomes"].get(rec["outcome"], 0) + 1
             if rec["outcome"] in FINDINGS:
-                findings.append({"case": key, "index": i, **rec})
                 keep = ROOT / "bench" / "results" / "fuzz_findings"
                 keep.mkdir(parents=True, exist_ok=True)
                 dst = keep / f"{i:04d}_{name}_{kind}{seed_path.suffix}"
                 if path.is_dir():
-                    shutil.copytree(path, dst, dirs_exist_ok=True)
-                else:
+                    shutil.copytree(path, dst, dirs_exist_ok=True, symlinks=True)
+                elif path.is_file():
                     shutil.copy(path, dst)
             shutil.rmtree(case_dir, ignore_errors=True)
-            if (i + 1) % 50 == 0:
-                print(f"  {i + 1}/{len(plan)} cases", file=sys.stderr, flush=True)
-    worker.close()
+            return i, f"{name}/{kind or 'generated'}", seconds, rec
+
+        with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+            for done, (i, key, seconds, rec) in enumerate(pool.map(one, range(len(plan))), 1):
+                st = stats.setdefault(key, {"cases": 0, "seconds": 0.0, "outcomes": {}})
+                st["seconds"] += seconds
+                st["cases"] += 1
+                st["outcomes"][rec["outcome"]] = st["outcomes"].get(rec["outcome"], 0) + 1
+                if rec["outcome"] in FINDINGS:
+                    findings.append({"case": key, "index": i, **rec})
+                if done % 500 == 0:
+                    print(f"  {done}/{len(plan)} cases", file=sys.stderr, flush=True)
+        for w in workers:
+            w.close()
     wall = time.perf_counter() - t_all
 
     print(f"\nreader fuzz: {sum(s['cases'] for s in stats.values())} cases, seed {args.seed}")
@@ -605,6 +625,7 @@ def main() -> int:
         "wall_s": round(wall, 1),
         "cases_per_s": round(total / wall, 2),
         "timeout_s": args.timeout,
+        "jobs": args.jobs,
         "mem_gib": args.mem_gib,
         "per_case": {
             k: {**v, "cases_per_s": round(v["cases"] / v["seconds"], 2) if v["seconds"] else None}
