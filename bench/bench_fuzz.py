@@ -159,6 +159,9 @@ def _worker(mem_gib: float, timeout_s: int) -> int:
         if noise and rec["outcome"] in ("read", "error"):
             rec["outcome"] = "noise"
             rec["detail"] = noise.decode("utf-8", "replace")
+        # the worker's peak resident memory so far (KiB on Linux): a case that made it grow
+        # past the others shows here first
+        rec["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
         proto.write(json.dumps(rec) + "\n")
     return 0
 
@@ -589,7 +592,10 @@ def main() -> int:
 
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
             for done, (i, key, seconds, rec) in enumerate(pool.map(one, range(len(plan))), 1):
-                st = stats.setdefault(key, {"cases": 0, "seconds": 0.0, "outcomes": {}})
+                st = stats.setdefault(
+                    key, {"cases": 0, "seconds": 0.0, "outcomes": {}, "peak_rss_mb": 0.0}
+                )
+                st["peak_rss_mb"] = max(st["peak_rss_mb"], float(rec.get("peak_rss_mb", 0.0)))
                 st["seconds"] += seconds
                 st["cases"] += 1
                 st["outcomes"][rec["outcome"]] = st["outcomes"].get(rec["outcome"], 0) + 1
@@ -614,7 +620,9 @@ def main() -> int:
     total = sum(s["cases"] for s in stats.values())
     print(
         f"total: {total} cases in {wall:.0f} s ({total / wall:.1f} cases/s), "
-        f"{len(findings)} findings (crash/hang/multi-line error/stray output/bad frame)"
+        f"{len(findings)} findings (crash/hang/multi-line error/stray output/bad frame/"
+        f"misleading); worker peak memory "
+        f"{max((v['peak_rss_mb'] for v in stats.values()), default=0.0):.0f} MB"
     )
     for f in findings[:20]:
         print(f"  FINDING {f['case']} #{f['index']}: {f['outcome']}: {f.get('detail', '')}")
@@ -626,6 +634,7 @@ def main() -> int:
         "cases_per_s": round(total / wall, 2),
         "timeout_s": args.timeout,
         "jobs": args.jobs,
+        "peak_rss_mb": max((v["peak_rss_mb"] for v in stats.values()), default=0.0),
         "mem_gib": args.mem_gib,
         "per_case": {
             k: {**v, "cases_per_s": round(v["cases"] / v["seconds"], 2) if v["seconds"] else None}
