@@ -39,22 +39,15 @@ sys.path.insert(0, str(ROOT))
 
 from ecgrasp.camera import CameraIntrinsics, back_project  # noqa: E402
 from ecgrasp.segment.segmenter import segment_frame  # noqa: E402
-from ecgrasp.stages.fit import fit_objects  # noqa: E402
+from tests.segment.behaviour_hashes import run_segment_fit  # noqa: E402
 
 REAL = ROOT / ".." / "shared" / "realdata" / "uois"
 GRASPNET = ROOT / ".." / "shared" / "realdata" / "6dof-graspnet"
 
 
 def ours(depth, K, T_bc=None, rng=0, rgb=None):
-    res = segment_frame(depth, K, T_base_from_camera=T_bc, rng=rng, rgb=rgb)
-    tab = fit_objects(
-        res.points_table_m,
-        res.point_object_id,
-        {"id": res.ids, "label": res.object_labels, "source": res.sources, "score": res.scores},
-        T_base_from_table=res.T_base_from_table,
-        noise_sigma_m=res.plane_rms_m if np.isfinite(res.plane_rms_m) else 0.0,
-    )
-    return res, tab
+    """The default segment + fit, as the behaviour record runs it."""
+    return run_segment_fit(depth, K, rgb=rgb, T_base_from_camera=T_bc, rng=rng)
 
 
 def open3d_pipeline(depth, K):

@@ -76,3 +76,53 @@ def require(*names: str) -> None:
     gone = missing(names or ("realdata",))
     if gone:
         pytest.skip(skip_reason(gone))
+
+
+# -- the real still frames, loaded as the tests use them: (depth_m, intrinsics, rgb) -------------
+
+
+def uois_frame(i: int):
+    """uois frame ``i`` (0-8): depth in metres (float32), its CameraIntrinsics, RGB uint8."""
+    import json
+
+    import numpy as np
+
+    from ecgrasp.camera import CameraIntrinsics
+
+    cp = json.loads((UOIS / "camera_params.json").read_text())
+    K = CameraIntrinsics(640, 480, cp["fx"], cp["fy"], cp["x_offset"], cp["y_offset"])
+    d = np.load(UOIS / f"image_{i:04d}.npy", allow_pickle=True).item()
+    return d["depth"].astype(np.float32) / 1000.0, K, d["rgb"]
+
+
+def pcl_grabber_paths() -> list[str]:
+    """The pcl-grabber depth TIFFs, sorted (their RGB TIFFs lie beside them)."""
+    import glob
+
+    return sorted(glob.glob(str(PCL_GRABBER / "*_depth.tiff")))
+
+
+def pcl_grabber_frame(path: str):
+    """A pcl-grabber frame from its depth TIFF: depth in metres (the TIFF is in mm), the
+    OpenNI intrinsics (fx = fy = 525, cx = 320, cy = 240), RGB uint8."""
+    import cv2
+    import numpy as np
+
+    from ecgrasp.camera import CameraIntrinsics
+
+    depth = cv2.imread(path, cv2.IMREAD_UNCHANGED).astype(np.float32) / 1000.0
+    K = CameraIntrinsics(640, 480, 525.0, 525.0, 320.0, 240.0)
+    bgr = cv2.imread(path.replace("_depth.tiff", "_rgb.tiff"), cv2.IMREAD_UNCHANGED)
+    return depth, K, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def graspnet_frame(path: Path):
+    """A 6dof-graspnet frame (``<object>.npy``): depth in metres, intrinsics, RGB uint8."""
+    import numpy as np
+
+    from ecgrasp.camera import CameraIntrinsics
+
+    d = np.load(path, allow_pickle=True, encoding="latin1").item()
+    Km = d["intrinsics_matrix"]
+    K = CameraIntrinsics(640, 480, Km[0, 0], Km[1, 1], Km[0, 2], Km[1, 2])
+    return d["depth"], K, d["image"]

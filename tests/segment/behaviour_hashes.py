@@ -12,7 +12,6 @@ there; and 12 simulated 8-object scenes (seeds 1000-1011), which need nothing.
 
 from __future__ import annotations
 
-import glob
 import hashlib
 import json
 from collections.abc import Callable, Iterator
@@ -60,35 +59,6 @@ def run_segment_fit(depth_m, K, *, rgb=None, T_base_from_camera=None, rng=0):
     return res, tab
 
 
-def _uois(i: int):
-    from ecgrasp.camera import CameraIntrinsics
-
-    cp = json.loads((shared_data.UOIS / "camera_params.json").read_text())
-    K = CameraIntrinsics(640, 480, cp["fx"], cp["fy"], cp["x_offset"], cp["y_offset"])
-    d = np.load(shared_data.UOIS / f"image_{i:04d}.npy", allow_pickle=True).item()
-    return d["depth"].astype(np.float32) / 1000.0, K, d["rgb"]
-
-
-def _graspnet(path: Path):
-    from ecgrasp.camera import CameraIntrinsics
-
-    d = np.load(path, allow_pickle=True, encoding="latin1").item()
-    Km = d["intrinsics_matrix"]
-    K = CameraIntrinsics(640, 480, Km[0, 0], Km[1, 1], Km[0, 2], Km[1, 2])
-    return d["depth"], K, d["image"]
-
-
-def _pcl(path: str):
-    import cv2
-
-    from ecgrasp.camera import CameraIntrinsics
-
-    depth = cv2.imread(path, cv2.IMREAD_UNCHANGED).astype(np.float32) / 1000.0
-    K = CameraIntrinsics(640, 480, 525.0, 525.0, 320.0, 240.0)
-    bgr = cv2.imread(path.replace("_depth.tiff", "_rgb.tiff"), cv2.IMREAD_UNCHANGED)
-    return depth, K, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-
-
 def real_cases() -> Iterator[tuple[str, Callable[[], str]]]:
     """(name, compute its digest) for the real frames in ``../shared`` (none when absent)."""
     if shared_data.UOIS.is_dir():
@@ -96,7 +66,7 @@ def real_cases() -> Iterator[tuple[str, Callable[[], str]]]:
             for colour in (True, False):
 
                 def one(i=i, colour=colour):
-                    d, K, rgb = _uois(i)
+                    d, K, rgb = shared_data.uois_frame(i)
                     return _digest(*run_segment_fit(d, K, rgb=rgb if colour else None))
 
                 yield f"uois/{i}/{'colour' if colour else 'depth'}", one
@@ -104,15 +74,15 @@ def real_cases() -> Iterator[tuple[str, Callable[[], str]]]:
         for path in sorted(shared_data.GRASPNET_DIR.glob("*.npy")):
 
             def one(path=path):
-                d, K, rgb = _graspnet(path)
+                d, K, rgb = shared_data.graspnet_frame(path)
                 return _digest(*run_segment_fit(d, K, rgb=rgb))
 
             yield f"6dof-graspnet/{path.stem}", one
     if shared_data.PCL_GRABBER.is_dir():
-        for path in sorted(glob.glob(str(shared_data.PCL_GRABBER / "*_depth.tiff"))):
+        for path in shared_data.pcl_grabber_paths():
 
             def one(path=path):
-                d, K, rgb = _pcl(path)
+                d, K, rgb = shared_data.pcl_grabber_frame(path)
                 return _digest(*run_segment_fit(d, K, rgb=rgb))
 
             yield f"pcl-grabber/{Path(path).name}", one

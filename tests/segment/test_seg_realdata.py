@@ -6,9 +6,6 @@ anchor pixel per object (each must fall in its own cluster) and the number of cl
 least 1500 pixels (a split object would add one, a merge remove one).
 """
 
-import glob
-import json
-
 import numpy as np
 import pytest
 import shared_data
@@ -23,24 +20,13 @@ BIG = 1500  # pixels: every object in these VGA frames is bigger; noise blobs ar
 
 
 def uois(i, *, rgb=False):
-    cp = json.loads((shared_data.UOIS / "camera_params.json").read_text())
-    K = CameraIntrinsics(640, 480, cp["fx"], cp["fy"], cp["x_offset"], cp["y_offset"])
-    d = np.load(shared_data.UOIS / f"image_{i:04d}.npy", allow_pickle=True).item()
-    if rgb:
-        return d["depth"].astype(np.float32) / 1000.0, K, d["rgb"]
-    return d["depth"].astype(np.float32) / 1000.0, K
+    d, K, colour = shared_data.uois_frame(i)
+    return (d, K, colour) if rgb else (d, K)
 
 
 def pcl(i, *, rgb=False):
-    import cv2
-
-    p = sorted(glob.glob(str(shared_data.PCL_GRABBER / "*_depth.tiff")))[i]
-    depth = cv2.imread(p, cv2.IMREAD_UNCHANGED).astype(np.float32) / 1000.0
-    K = CameraIntrinsics(640, 480, 525.0, 525.0, 320.0, 240.0)
-    if rgb:
-        bgr = cv2.imread(p.replace("_depth.tiff", "_rgb.tiff"), cv2.IMREAD_UNCHANGED)
-        return depth, K, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-    return depth, K
+    d, K, colour = shared_data.pcl_grabber_frame(shared_data.pcl_grabber_paths()[i])
+    return (d, K, colour) if rgb else (d, K)
 
 
 # frame -> camera's distance from the table plane (m), checked on the overlays
