@@ -23,6 +23,9 @@ from dataclasses import dataclass
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
 CAMERA_INFO_TYPE = "sensor_msgs/msg/CameraInfo"
 RESERVED_PREFIX = "/ecgrasp/"
+#: The metadata record in which logs written by ecgrasp (``ecgrasp simulate``) carry their
+#: scene: ``target``, ``target_center_base_m``; ``place LOG`` reads its target from it
+SCENE_METADATA = "ecgrasp.scene"
 
 # Suffixes that image_transport appends to a base image topic.
 _TRANSPORT_SUFFIXES = ("/compressedDepth", "/compressed")

@@ -24,9 +24,10 @@ from typing import Any
 
 import numpy as np
 
+from ecgrasp.io.topics import SCENE_METADATA
 from ecgrasp.simulate import kinect
 from ecgrasp.simulate.scene import Scene
-from ecgrasp.simulate.truth import MASK_TOPIC, SCENE_METADATA, TRUTH_TOPIC, scene_to_dict
+from ecgrasp.simulate.truth import MASK_TOPIC, TRUTH_TOPIC, scene_to_dict
 from ecgrasp.transforms import invert_transform
 
 #: 2024-01-01T00:00:00Z, the start of every simulated recording.

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ecgrasp.errors import LogReadError
+from ecgrasp.io.topics import SCENE_METADATA
 from ecgrasp.place.dt import DT_M
 from ecgrasp.simulate.scene import Scene, SceneObject
 from ecgrasp.transforms import apply_transform
@@ -34,7 +35,6 @@ from ecgrasp.transforms import apply_transform
 FORMAT = "ecgrasp.ground_truth/1"
 TRUTH_TOPIC = "/ecgrasp/ground_truth"
 MASK_TOPIC = "/ecgrasp/ground_truth/instance_mask"
-SCENE_METADATA = "ecgrasp.scene"
 
 
 def scene_to_dict(scene: Scene, *, dt_m: float | None = None) -> dict[str, Any]:

@@ -51,8 +51,8 @@ from ecgrasp.io.artifact import (
 )
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import input_record, tool_version
+from ecgrasp.io.topics import SCENE_METADATA
 from ecgrasp.provenance_digest import MADE_FROM_KEY, made_from
-from ecgrasp.simulate.truth import SCENE_METADATA  # the record ecgrasp's logs carry their scene in
 
 #: A metadata target position picks the object whose centre is within this distance of it.
 TARGET_POSITION_TOLERANCE_M = 0.05
