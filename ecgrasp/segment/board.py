@@ -79,25 +79,74 @@ def _distance(mask: np.ndarray, cell_m: float, *, border: int) -> np.ndarray:
 
 def largest_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
     """The largest axis-aligned rectangle of True cells: ``(row0, col0, row1, col1)``,
-    exclusive ends; all zero when the mask is empty. Histogram method, O(rows x cols)."""
-    ny, nx = mask.shape
-    heights = np.zeros(nx, dtype=np.int64)
-    best = (0, 0, 0, 0, 0)  # area, r0, c0, r1, c1
-    for r in range(ny):
-        heights = np.where(mask[r], heights + 1, 0)
-        if not heights.any():
-            continue
-        stack: list[int] = []
-        h = [*heights.tolist(), 0]
-        for c in range(nx + 1):
-            while stack and h[stack[-1]] >= h[c]:
-                top = stack.pop()
-                left = stack[-1] + 1 if stack else 0
-                area = h[top] * (c - left)
-                if area > best[0]:
-                    best = (area, r + 1 - h[top], left, r + 1, c)
-            stack.append(c)
-    return best[1:]
+    exclusive ends; all zero when the mask is empty.
+
+    The histogram method for every row at once: ``h[r, c]`` is the run of True cells ending at
+    row ``r`` in column ``c``; the widest rectangle of height ``h[r, c]`` with its bottom on row
+    ``r`` spans from the nearest column to its left that is lower (``L``, exclusive) to the
+    nearest to its right that is no higher (``R``, exclusive), the bounds a row-by-row stack
+    scan pops it with. Both are found for all cells together by binary lifting on a table of
+    range minima (``min h[j : j + 2^k]``): O(rows x cols x log cols) in numpy. Of equal areas
+    the one the stack scan meets first wins: lowest ``r``, then lowest ``R``, then highest
+    ``c``.
+    """
+    m = np.asarray(mask, dtype=bool)
+    nx = m.shape[1]
+    if not m.any():
+        return (0, 0, 0, 0)
+    # heights: runs of True down each column (cumulative count minus its value at the last False)
+    csum = np.cumsum(m, axis=0, dtype=np.int32)
+    h = csum - np.maximum.accumulate(np.where(m, 0, csum), axis=0)
+    # padded with a column of -1 on each side (lower than any cell: every search ends there)
+    width = nx + 2
+    hp = np.pad(h, ((0, 0), (1, 1)), constant_values=-1).ravel()
+    # minima[k][i] = min(hp[i : i + 2^k]) along a row (windows past the row's end: -1)
+    minima = [hp]
+    while (1 << len(minima)) <= width:
+        prev, step = minima[-1], 1 << (len(minima) - 1)
+        nxt = np.full_like(prev, -1)
+        nxt[:-step] = np.minimum(prev[:-step], prev[step:])
+        minima.append(nxt)
+    # only cells that may hold the best: h times the run of True cells through it in its row
+    # bounds its area, and each run's lowest height times its length is an area one can have
+    hf = h.ravel()
+    cells = np.flatnonzero(m.ravel())
+    r_of, c_of = np.divmod(cells, nx)
+    new_run = np.ones(len(cells), dtype=bool)
+    new_run[1:] = (cells[1:] != cells[:-1] + 1) | (c_of[1:] == 0)
+    run_start = np.flatnonzero(new_run)
+    run_len = np.diff(np.append(run_start, len(cells)))
+    run_of = np.cumsum(new_run) - 1
+    h_cells = hf[cells]
+    floor = int((np.minimum.reduceat(h_cells, run_start) * run_len).max())
+    cand = np.flatnonzero(h_cells * run_len[run_of] >= floor)
+    r_c, c_c, h_c = r_of[cand], c_of[cand], h_cells[cand]
+    # flat indices into the padded rows of each candidate's right and left search positions
+    first = r_c * width
+    end = first + width  # one past its row's last padded column
+    right = first + c_c + 2  # padded column c + 1
+    left = first + c_c  # padded column c - 1
+    for k in range(len(minima) - 1, -1, -1):
+        step = 1 << k
+        # right: skip a window wholly higher than the cell (it stays inside the row: the
+        # sentinel at the row's end is lower than anything)
+        win = minima[k].take(np.minimum(right, end - 1))
+        right += step * ((win > h_c) & (right + step <= end))
+        # left: skip a window (left - step, left] wholly as high as the cell or higher
+        start = left - (step - 1)
+        win = minima[k].take(np.maximum(start, first))
+        left -= step * ((win >= h_c) & (start >= first))
+    # back to unpadded columns: L in -1 .. nx - 1, R in 0 .. nx
+    left, right = left - first - 1, right - first - 1
+    area = h_c * (right - left - 1)
+    best = int(area.max())
+    if best <= 0:
+        return (0, 0, 0, 0)
+    # of equal areas, the stack scan's first: lowest row, then lowest R, then highest column
+    top = np.flatnonzero(area == best)
+    i = top[np.lexsort((-c_c[top], right[top], r_c[top]))[0]]
+    r, hh = int(r_c[i]), int(h_c[i])
+    return (r + 1 - hh, int(left[i]) + 1, r + 1, int(right[i]))
 
 
 def support_surface(

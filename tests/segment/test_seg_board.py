@@ -220,6 +220,40 @@ def test_largest_rectangle_of_an_l_shape():
     assert largest_rectangle(np.zeros((3, 3), bool)) == (0, 0, 0, 0)
 
 
+def _largest_rectangle_by_stack(mask):
+    """The row-by-row histogram stack scan (the reference): the first largest area met."""
+    ny, nx = mask.shape
+    heights = np.zeros(nx, dtype=np.int64)
+    best = (0, 0, 0, 0, 0)
+    for r in range(ny):
+        heights = np.where(mask[r], heights + 1, 0)
+        stack: list[int] = []
+        h = [*heights.tolist(), 0]
+        for c in range(nx + 1):
+            while stack and h[stack[-1]] >= h[c]:
+                top = stack.pop()
+                left = stack[-1] + 1 if stack else 0
+                if h[top] * (c - left) > best[0]:
+                    best = (h[top] * (c - left), r + 1 - h[top], left, r + 1, c)
+            stack.append(c)
+    return best[1:]
+
+
+def test_largest_rectangle_equals_the_stack_scan_ties_included():
+    rng = np.random.default_rng(7)
+    for t in range(1500):
+        ny, nx = (int(v) for v in rng.integers(1, 14, 2))
+        m = rng.random((ny, nx)) < rng.uniform(0.2, 1.0)
+        if t % 5 == 0:
+            m[:] = True  # every rectangle of the full width ties with others
+        assert largest_rectangle(m) == _largest_rectangle_by_stack(m), m.astype(int)
+    # a board-sized mask with a notch and a cut corner
+    m = np.ones((150, 140), bool)
+    m[:20, :50] = False
+    m[100:, 90:] = False
+    assert largest_rectangle(m) == _largest_rectangle_by_stack(m) == (20, 0, 150, 90)
+
+
 def test_the_board_of_a_plane_cut_by_a_gap_is_the_larger_piece():
     # two coplanar pieces 20 cm apart: the board is the larger one
     y, x = np.mgrid[0:60, 0:100].astype(np.float32)
