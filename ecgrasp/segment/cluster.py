@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ecgrasp.segment.label_boxes import find_objects
-from ecgrasp.segment.nearest import nearest_distances
+from ecgrasp.segment.nearest import nearest_distances, within_distance
 from ecgrasp.stats import kth_smallest, median, percentile
 
 # Right, down, down-right, down-left: with their opposites, the 8-neighbourhood.
@@ -937,8 +937,7 @@ def split_bridged(
                 near_b = xy[b][np.all((xy[b] > lo[a] - min_gap_m) & (xy[b] < hi[a] + min_gap_m), 1)]
                 if not len(near_a) or not len(near_b):
                     continue
-                d = nearest_distances(near_a, near_b, upper_bound=min_gap_m)
-                if np.isfinite(d).any():
+                if within_distance(near_a, near_b, distance=min_gap_m).any():
                     parts.union(a, b)
         roots = parts.roots()
         groups = sorted(set(roots.tolist()))

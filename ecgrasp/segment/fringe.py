@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.segment.nearest import nearest_distances
+from ecgrasp.segment.nearest import within_distance
 
 
 def fringe_readings(
@@ -46,7 +46,6 @@ def fringe_readings(
     obj_near &= np.isfinite(points_m[..., 2])
     rr, cc = np.nonzero(readings & (cv2.dilate(obj_near.astype(np.uint8), kernel) > 0))
     if len(rr):
-        d = nearest_distances(points_m[obj_near], points_m[rr, cc], upper_bound=near_m)
-        near = np.isfinite(d)
+        near = within_distance(points_m[obj_near], points_m[rr, cc], distance=near_m)
         out[rr[near], cc[near]] = True
     return out

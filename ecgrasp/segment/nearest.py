@@ -11,8 +11,63 @@ each query point looks up the 3^D cells' runs and takes the smallest distance am
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 
 import numpy as np
+
+
+class _Grid:
+    """The reference points sorted into cells of side ``cell`` (counted from 1, so that the
+    neighbour offsets -1..1 stay >= 0), and the query points' cells."""
+
+    def __init__(self, ref: np.ndarray, q: np.ndarray, cell: float) -> None:
+        origin = np.minimum(ref.min(axis=0), q.min(axis=0))
+        c_ref = np.floor((ref - origin) / cell).astype(np.int64) + 1
+        self.c_q = np.floor((q - origin) / cell).astype(np.int64) + 1
+        size = np.maximum(c_ref.max(axis=0), self.c_q.max(axis=0)) + 2
+        self.strides = np.cumprod(np.concatenate([[1], size[:-1]])).astype(np.int64)
+        key = c_ref @ self.strides
+        order = np.argsort(key, kind="stable")
+        self.keys, self.pts = key[order], ref[order]
+        self.q = q
+
+    def offsets(self) -> Iterator[np.ndarray]:
+        """The 3^D neighbour offsets, the query's own cell first."""
+        dim = self.q.shape[1]
+        yield np.zeros(dim, dtype=np.int64)
+        for off in itertools.product((-1, 0, 1), repeat=dim):
+            if any(off):
+                yield np.asarray(off, dtype=np.int64)
+
+    def min_d2(self, off: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(queries, their smallest squared distance) to the reference points in the cell
+        ``off`` from theirs, of the queries ``which`` (indices) that have any there."""
+        kq = (self.c_q[which] + off) @ self.strides
+        lo = np.searchsorted(self.keys, kq, side="left")
+        cnt = np.searchsorted(self.keys, kq, side="right") - lo
+        has = np.flatnonzero(cnt)
+        if len(has) == 0:
+            return has, np.zeros(0)
+        c = cnt[has]
+        starts = np.cumsum(c) - c
+        # every (query, candidate) pair of these cells, query by query
+        qi = np.repeat(which[has], c)
+        ri = np.arange(int(c.sum())) - np.repeat(starts, c) + np.repeat(lo[has], c)
+        diff = self.pts[ri] - self.q[qi]
+        d2 = diff[:, 0] * diff[:, 0]
+        for k in range(1, diff.shape[1]):
+            d2 = d2 + diff[:, k] * diff[:, k]
+        return which[has], np.minimum.reduceat(d2, starts)
+
+
+def _checked(reference, query, bound: float, what: str) -> tuple[np.ndarray, np.ndarray]:
+    ref = np.asarray(reference, dtype=np.float64)
+    q = np.asarray(query, dtype=np.float64)
+    if ref.ndim != 2 or q.ndim != 2 or ref.shape[1] != q.shape[1]:
+        raise ValueError(f"reference {ref.shape} and query {q.shape} must be (N, D) and (M, D)")
+    if not bound >= 0:
+        raise ValueError(f"{what} must be >= 0, got {bound}")
+    return ref, q
 
 
 def nearest_distances(
@@ -36,43 +91,51 @@ def nearest_distances(
         differences, as ``scipy.spatial.cKDTree.query(query, k=1, distance_upper_bound=...)``
         gives it), +inf where no reference point is nearer than ``upper_bound``.
     """
-    ref = np.asarray(reference, dtype=np.float64)
-    q = np.asarray(query, dtype=np.float64)
-    if ref.ndim != 2 or q.ndim != 2 or ref.shape[1] != q.shape[1]:
-        raise ValueError(f"reference {ref.shape} and query {q.shape} must be (N, D) and (M, D)")
-    if not upper_bound >= 0:
-        raise ValueError(f"upper_bound must be >= 0, got {upper_bound}")
-    m, dim = q.shape
-    out = np.full(m, np.inf)
-    if len(ref) == 0 or m == 0 or upper_bound == 0:
+    ref, q = _checked(reference, query, upper_bound, "upper_bound")
+    out = np.full(len(q), np.inf)
+    if len(ref) == 0 or len(q) == 0 or upper_bound == 0:
         return out
-    cell = float(upper_bound)
-    origin = np.minimum(ref.min(axis=0), q.min(axis=0))
-    # cells counted from 1, so that the neighbour offsets -1..1 stay >= 0
-    c_ref = np.floor((ref - origin) / cell).astype(np.int64) + 1
-    c_q = np.floor((q - origin) / cell).astype(np.int64) + 1
-    size = np.maximum(c_ref.max(axis=0), c_q.max(axis=0)) + 2
-    strides = np.cumprod(np.concatenate([[1], size[:-1]])).astype(np.int64)
-    key = c_ref @ strides
-    order = np.argsort(key, kind="stable")
-    keys, pts = key[order], ref[order]
-    best2 = np.full(m, np.inf)
-    for off in itertools.product((-1, 0, 1), repeat=dim):
-        kq = (c_q + np.asarray(off, dtype=np.int64)) @ strides
-        lo = np.searchsorted(keys, kq, side="left")
-        cnt = np.searchsorted(keys, kq, side="right") - lo
-        has = np.flatnonzero(cnt)
-        if len(has) == 0:
-            continue
-        c = cnt[has]
-        starts = np.cumsum(c) - c
-        # every (query, candidate) pair of these cells, query by query
-        qi = np.repeat(has, c)
-        ri = np.arange(int(c.sum())) - np.repeat(starts, c) + np.repeat(lo[has], c)
-        diff = pts[ri] - q[qi]
-        d2 = diff[:, 0] * diff[:, 0]
-        for k in range(1, dim):
-            d2 = d2 + diff[:, k] * diff[:, k]
-        best2[has] = np.minimum(best2[has], np.minimum.reduceat(d2, starts))
+    grid = _Grid(ref, q, float(upper_bound))
+    every = np.arange(len(q))
+    best2 = np.full(len(q), np.inf)
+    for off in grid.offsets():
+        i, d2 = grid.min_d2(off, every)
+        best2[i] = np.minimum(best2[i], d2)
     d = np.sqrt(best2)
     return np.where(d < upper_bound, d, np.inf)
+
+
+def within_distance(reference: np.ndarray, query: np.ndarray, *, distance: float) -> np.ndarray:
+    """Which query points have a reference point nearer than ``distance``.
+
+    Exactly ``np.isfinite(nearest_distances(reference, query, upper_bound=distance))``, but a
+    query stops being tested once one is found: its own cell first, then the neighbours (most
+    queries of the passes are answered in their own cell, and the cells of dense surfaces hold
+    hundreds of points).
+
+    Parameters
+    ----------
+    reference, query : ndarray, (N, D) and (M, D) float
+        As :func:`nearest_distances`.
+    distance : float
+        The bound (≥ 0; 0: none is).
+
+    Returns
+    -------
+    ndarray, (M,) bool
+    """
+    ref, q = _checked(reference, query, distance, "distance")
+    found = np.zeros(len(q), dtype=bool)
+    if len(ref) == 0 or len(q) == 0 or distance == 0:
+        return found
+    grid = _Grid(ref, q, float(distance))
+    open_ = np.arange(len(q))
+    for off in grid.offsets():
+        i, d2 = grid.min_d2(off, open_)
+        hit = i[np.sqrt(d2) < distance]
+        if len(hit):
+            found[hit] = True
+            open_ = open_[~found[open_]]
+            if len(open_) == 0:
+                break
+    return found

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from ecgrasp.segment.nearest import nearest_distances
+from ecgrasp.segment.nearest import nearest_distances, within_distance
 
 
 @pytest.mark.parametrize("dim", [1, 2, 3])
@@ -19,6 +19,9 @@ def test_the_distances_are_the_k_d_trees(dim, seed):
         want, _ = cKDTree(ref).query(q, k=1, distance_upper_bound=bound)
         got = nearest_distances(ref, q, upper_bound=bound)
         np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(
+            within_distance(ref, q, distance=bound), np.isfinite(want), strict=True
+        )
 
 
 def test_empty_sets_and_bad_input():
@@ -29,3 +32,10 @@ def test_empty_sets_and_bad_input():
     assert nearest_distances(np.zeros((3, 2)), np.zeros((0, 2)), upper_bound=1.0).shape == (0,)
     with pytest.raises(ValueError, match="must be"):
         nearest_distances(np.zeros((3, 2)), np.zeros((3, 3)), upper_bound=1.0)
+
+
+def test_within_distance_of_empty_sets_and_bad_input():
+    assert within_distance(np.zeros((0, 2)), np.zeros((3, 2)), distance=1.0).tolist() == [False] * 3
+    assert within_distance(np.zeros((3, 2)), np.zeros((0, 2)), distance=1.0).dtype == bool
+    with pytest.raises(ValueError, match="distance must be >= 0"):
+        within_distance(np.zeros((3, 2)), np.zeros((3, 2)), distance=-1.0)
