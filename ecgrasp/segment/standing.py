@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ecgrasp.segment.board import Board, support_surface
+from ecgrasp.stats import median
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,7 @@ def _around_foot(
         n = int(ring.sum())
         if n == 0:
             return 0.0, 0.0, 0.0, set()
-        d_foot = float(np.median(depth_m[foot_rows, foot_cols]))
+        d_foot = float(median(depth_m[foot_rows, foot_cols]))
         nearer = int((ring & (d < d_foot - min_gap_m) & (zt > height_min_m)).sum())
         on = int((ring & (np.abs(zt) <= plane_threshold_m)).sum())
         below = int((ring & (zt < -plane_threshold_m)).sum())
@@ -162,17 +163,18 @@ def not_standing(
     sel = comps > 0
     if not sel.any():
         return none, support_surface(pts_table, surface)
-    n = int(comps.max())
-    counts = np.bincount(comps.ravel(), minlength=n + 1)
+    # the big clusters' pixels only, found from the flat indices of all cluster pixels
+    flat = np.flatnonzero(sel.ravel())
+    r = comps.ravel().take(flat)
+    n = int(r.max())
+    counts = np.bincount(r, minlength=n + 1)
     counts[0] = 0
     counts[counts < max(min_points, 1)] = 0
     big_lut = counts > 0
     if not big_lut.any():
         return none, support_surface(pts_table, surface)
-    # the big clusters' pixels only, found from the flat indices of all cluster pixels
-    flat = np.flatnonzero(sel.ravel())
-    flat = flat[big_lut[comps.ravel().take(flat)]]
-    r = comps.ravel().take(flat)
+    keep = big_lut.take(r)
+    flat, r = flat[keep], r[keep]
     z = pts_table[..., 2].ravel().take(flat).astype(np.float64)
     # grouped by cluster (a stable sort of 16-bit labels is a radix sort)
     order = np.argsort(r.astype(np.uint16) if n < 65536 else r, kind="stable")
@@ -242,13 +244,27 @@ def not_standing(
     board = support_surface(pts_table, on_board)
     if board is None:
         return none, None
-    xy_all = np.stack(
-        [pts_table[..., 0].ravel().take(flat), pts_table[..., 1].ravel().take(flat)], axis=1
-    ).astype(np.float64)
-    cr, cc, cok = board.cells_of(xy_all)
-    d_out = board._dist_out()
-    dist_out = np.where(cok, d_out[cr, cc], float(d_out.max()) + board.cell_m)
-    dist_in = np.where(cok, board._dist_in()[cr, cc], 0.0)
+    # the board's distances only where a rule reads them: the feet of the clusters that
+    # reach down to the plane (beyond its edge?), all points of the low ones (its rim?)
+    foot_of = [k for k, lo in zip(big.tolist(), low.tolist(), strict=True) if lo <= max_foot_m]
+    low_of = [k for k, hi in zip(big.tolist(), top.tolist(), strict=True) if hi < rim_top_m]
+    need = [feet[k] for k in foot_of if k not in reason_of]
+    need += [by_label[starts[k] : starts[k] + counts[k]] for k in low_of]
+    dist_out = np.zeros(len(flat))
+    dist_in = np.zeros(len(flat))
+    if need:
+        mark = np.zeros(len(flat), dtype=bool)
+        for at in need:
+            mark[at] = True
+        at = np.flatnonzero(mark)
+        xy = np.stack(
+            [pts_table[..., 0].ravel().take(flat[at]), pts_table[..., 1].ravel().take(flat[at])],
+            axis=1,
+        ).astype(np.float64)
+        cr, cc, cok = board.cells_of(xy)
+        d_out = board._dist_out()
+        dist_out[at] = np.where(cok, d_out[cr, cc], float(d_out.max()) + board.cell_m)
+        dist_in[at] = np.where(cok, board._dist_in()[cr, cc], 0.0)
     reasons: list[str] = []
     lows: list[float] = []
     tops: list[float] = []
@@ -258,7 +274,7 @@ def not_standing(
         if (
             reason is None
             and lo <= max_foot_m  # (a foot hidden or on another object: where it is unknown)
-            and float(np.median(dist_out[feet[k]])) > beyond_m
+            and float(median(dist_out[feet[k]])) > beyond_m
         ):
             reason = "beyond the board's edge"
         elif reason is None and hi < rim_top_m and np.mean(dist_in[idx] < rim_m) >= rim_share:
