@@ -11,7 +11,6 @@ each query point looks up the 3^D cells' runs and takes the smallest distance am
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterator
 
 import numpy as np
 
@@ -31,33 +30,39 @@ class _Grid:
         self.keys, self.pts = key[order], ref[order]
         self.q = q
 
-    def offsets(self) -> Iterator[np.ndarray]:
-        """The 3^D neighbour offsets, the query's own cell first."""
+    def offsets(self) -> tuple[np.ndarray, np.ndarray]:
+        """(own, around): the query's own cell's offset (1, D) and the other 3^D - 1."""
         dim = self.q.shape[1]
-        yield np.zeros(dim, dtype=np.int64)
-        for off in itertools.product((-1, 0, 1), repeat=dim):
-            if any(off):
-                yield np.asarray(off, dtype=np.int64)
+        every = np.array(list(itertools.product((-1, 0, 1), repeat=dim)), dtype=np.int64)
+        own = ~every.any(axis=1)
+        return every[own], every[~own]
 
-    def min_d2(self, off: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(queries, their smallest squared distance) to the reference points in the cell
-        ``off`` from theirs, of the queries ``which`` (indices) that have any there."""
-        kq = (self.c_q[which] + off) @ self.strides
+    def min_d2(self, offsets: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(queries, their smallest squared distance) to the reference points in the cells
+        ``offsets`` (K, D) from theirs, of the queries ``which`` (indices) that have any
+        there; all K cells in one vectorised pass (a loop over them costs more than the
+        distances on the passes' small sets)."""
+        n_off = len(offsets)
+        kq = ((self.c_q[which] @ self.strides)[:, None] + offsets @ self.strides).ravel()
         lo = np.searchsorted(self.keys, kq, side="left")
         cnt = np.searchsorted(self.keys, kq, side="right") - lo
-        has = np.flatnonzero(cnt)
+        has = np.flatnonzero(cnt)  # (query, offset) pairs, query-major
         if len(has) == 0:
             return has, np.zeros(0)
         c = cnt[has]
         starts = np.cumsum(c) - c
         # every (query, candidate) pair of these cells, query by query
-        qi = np.repeat(which[has], c)
+        qi = np.repeat(which[has // n_off], c)
         ri = np.arange(int(c.sum())) - np.repeat(starts, c) + np.repeat(lo[has], c)
         diff = self.pts[ri] - self.q[qi]
         d2 = diff[:, 0] * diff[:, 0]
         for k in range(1, diff.shape[1]):
             d2 = d2 + diff[:, k] * diff[:, k]
-        return which[has], np.minimum.reduceat(d2, starts)
+        per_cell = np.minimum.reduceat(d2, starts)
+        # the smallest over each query's cells: the runs of ``has`` of one query
+        q_of = has // n_off
+        first = np.flatnonzero(np.concatenate([[True], q_of[1:] != q_of[:-1]]))
+        return which[q_of[first]], np.minimum.reduceat(per_cell, first)
 
 
 def _checked(reference, query, bound: float, what: str) -> tuple[np.ndarray, np.ndarray]:
@@ -96,11 +101,9 @@ def nearest_distances(
     if len(ref) == 0 or len(q) == 0 or upper_bound == 0:
         return out
     grid = _Grid(ref, q, float(upper_bound))
-    every = np.arange(len(q))
     best2 = np.full(len(q), np.inf)
-    for off in grid.offsets():
-        i, d2 = grid.min_d2(off, every)
-        best2[i] = np.minimum(best2[i], d2)
+    i, d2 = grid.min_d2(np.concatenate(grid.offsets()), np.arange(len(q)))
+    best2[i] = d2
     d = np.sqrt(best2)
     return np.where(d < upper_bound, d, np.inf)
 
@@ -109,9 +112,8 @@ def within_distance(reference: np.ndarray, query: np.ndarray, *, distance: float
     """Which query points have a reference point nearer than ``distance``.
 
     Exactly ``np.isfinite(nearest_distances(reference, query, upper_bound=distance))``, but a
-    query stops being tested once one is found: its own cell first, then the neighbours (most
-    queries of the passes are answered in their own cell, and the cells of dense surfaces hold
-    hundreds of points).
+    query answered in its own cell is not tested on (most queries of the passes are, and the
+    cells of dense surfaces hold hundreds of points); the others then in their neighbours.
 
     Parameters
     ----------
@@ -129,13 +131,11 @@ def within_distance(reference: np.ndarray, query: np.ndarray, *, distance: float
     if len(ref) == 0 or len(q) == 0 or distance == 0:
         return found
     grid = _Grid(ref, q, float(distance))
-    open_ = np.arange(len(q))
-    for off in grid.offsets():
-        i, d2 = grid.min_d2(off, open_)
-        hit = i[np.sqrt(d2) < distance]
-        if len(hit):
-            found[hit] = True
-            open_ = open_[~found[open_]]
-            if len(open_) == 0:
-                break
+    own, around = grid.offsets()
+    i, d2 = grid.min_d2(own, np.arange(len(q)))
+    found[i[np.sqrt(d2) < distance]] = True
+    rest = np.flatnonzero(~found)
+    if len(rest):
+        i, d2 = grid.min_d2(around, rest)
+        found[i[np.sqrt(d2) < distance]] = True
     return found
