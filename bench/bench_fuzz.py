@@ -20,8 +20,16 @@ a named pipe, a link to a character device, a link loop, rosbag2 metadata with a
 nesting thousands deep, bag data paths that climb out or links that lead out of the bag, camera
 infos with a focal length <= 0 or non-finite or a principal point far outside the image,
 non-finite ``/tf_static``, compressed images over the per-image budget (a few kB of PNG for up to
-50 Mpx), negative header stamps. Each class has the words its one-line error must contain; an
-error without them (or a read where an error is due) is a ``misleading`` finding.
+50 Mpx), negative header stamps, and tables at 0.3-13.4 Mpx, within the budget (``at_budget``,
+compressed PNG colour and depth: they must read). Each class has the words its one-line error
+must contain; an error without them (or a read where an error is due) is a ``misleading``
+finding.
+
+``--place``: every log that reads is then planned in the worker as ``ecgrasp place LOG --target
+id:1`` would (the default pipeline, detector on; the plan validated against ``ecgrasp.plan/1``;
+an EcgraspError such as "no target" is an expected outcome). A case after which the worker's peak
+resident memory first exceeds :data:`MEMORY_BUDGET_MB` (1.5 GB, issue 20) is an
+``over_memory`` finding.
 
 ``--jobs`` worker processes (default: one per core) run the cases in parallel, each case with its
 own seeded random stream (``[seed, case index]``), so a case is the same whatever ran beside it.
@@ -31,11 +39,11 @@ is a hang; the worker is restarted). Outcomes: ``read`` (frames decoded, shapes 
 ``error`` (an EcgraspError of one line), or a finding: ``crash`` (any other exception, e.g. a
 MemoryError from allocating an absurd image), ``hang``, ``multiline`` (an error message of more
 than one line), ``noise`` (stray output on stdout/stderr), ``bad_frame``, ``misleading`` (a
-hostile input's error names the wrong cause). There must be none.
+hostile input's error names the wrong cause), ``over_memory``. There must be none.
 Prints cases/s per seed and mutation, writes ``bench/results/fuzz.json``, exits 1 on a finding.
 
-Run: ``.venv/bin/python bench/bench_fuzz.py [--cases 600] [--hostile 220] [--jobs N]``; the
-issue-20 run is ``--cases 3000 --hostile 7100`` (10,116 cases).
+Run: ``.venv/bin/python bench/bench_fuzz.py [--cases 600] [--hostile 220] [--jobs N] [--place]``;
+the issue-20 run is ``--cases 3000 --hostile 7100 --place`` (10,116 cases).
 """
 
 from __future__ import annotations
@@ -59,7 +67,9 @@ ROOT = Path(__file__).resolve().parents[1]
 REALDATA = ROOT.parent / "shared" / "realdata" / "ros"
 MUTATIONS = ("truncate", "flip", "run", "splice", "schema", "size")
 SCHEMA_WORDS = (b"uint32", b"height", b"width", b"encoding", b"Image", b"string", b"uint8[]")
-FINDINGS = ("crash", "hang", "multiline", "noise", "bad_frame", "misleading")
+FINDINGS = ("crash", "hang", "multiline", "noise", "bad_frame", "misleading", "over_memory")
+#: issue 20: the peak resident memory of ``place`` on any input, with the defaults
+MEMORY_BUDGET_MB = 1536
 #: hostile inputs (issue 20) by class, each with the words its one-line error must contain
 #: (None: it must read, with a warning)
 HOSTILE = {
@@ -74,6 +84,7 @@ HOSTILE = {
     "bad_tf": "/tf_static",
     "over_budget": "over the per-image budget",
     "negative_stamps": None,
+    "at_budget": None,
 }
 ABSURD = 100_000
 
@@ -83,7 +94,25 @@ ABSURD = 100_000
 # --------------------------------------------------------------------------------------------
 
 
-def _worker(mem_gib: float, timeout_s: int) -> int:
+def _place_case(path: str, cfg) -> dict:
+    """``ecgrasp place LOG --target id:1`` in this process (the default pipeline, detector on):
+    the plan validated against ``ecgrasp.plan/1``; an EcgraspError is an expected outcome."""
+    from ecgrasp.errors import EcgraspError
+    from ecgrasp.place.plan import validate_plan
+    from ecgrasp.stages.pipeline import run_pipeline
+
+    try:
+        result = run_pipeline(path, config=cfg, target="id:1")
+        validate_plan(result.plan)
+        return {"place": "plan", "place_status": str(result.plan.get("status"))}
+    except EcgraspError as err:
+        msg = str(err)
+        if "\n" in msg.strip():
+            return {"outcome": "multiline", "detail": f"place: {msg[:300]}"}
+        return {"place": "error", "place_detail": msg[:300]}
+
+
+def _worker(mem_gib: float, timeout_s: int, place: bool) -> int:
     import resource
     import signal
     import traceback
@@ -98,8 +127,11 @@ def _worker(mem_gib: float, timeout_s: int) -> int:
     sys.stdout = os.fdopen(1, "w", buffering=1)
     sys.stderr = os.fdopen(2, "w", buffering=1)
 
+    from ecgrasp.config import load_config
     from ecgrasp.errors import EcgraspError
     from ecgrasp.io.log_reader import open_log
+
+    cfg = load_config()
 
     class _Hang(BaseException):
         pass
@@ -115,6 +147,7 @@ def _worker(mem_gib: float, timeout_s: int) -> int:
         cap.seek(0)
         cap.truncate()
         rec: dict = {"frames": 0}
+        rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         signal.alarm(timeout_s)
         try:
             with open_log(path) as log:
@@ -138,6 +171,8 @@ def _worker(mem_gib: float, timeout_s: int) -> int:
                         break
                     rec["frames"] += 1
             rec.setdefault("outcome", "read")
+            if place and rec["outcome"] == "read" and rec["frames"]:
+                rec.update(_place_case(path, cfg))
         except EcgraspError as err:
             msg = str(err)
             rec["outcome"] = "multiline" if "\n" in msg.strip() else "error"
@@ -162,6 +197,12 @@ def _worker(mem_gib: float, timeout_s: int) -> int:
         # the worker's peak resident memory so far (KiB on Linux): a case that made it grow
         # past the others shows here first
         rec["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+        if rec["peak_rss_mb"] > MEMORY_BUDGET_MB >= rss_before and rec["outcome"] in (
+            "read",
+            "error",
+        ):
+            rec["outcome"] = "over_memory"
+            rec["detail"] = f"peak {rec['peak_rss_mb']:.0f} MB > {MEMORY_BUDGET_MB} MB"
         proto.write(json.dumps(rec) + "\n")
     return 0
 
@@ -169,7 +210,7 @@ def _worker(mem_gib: float, timeout_s: int) -> int:
 class Worker:
     """A worker process with a watchdog; restarted after a hang."""
 
-    def __init__(self, mem_gib: float, timeout_s: int) -> None:
+    def __init__(self, mem_gib: float, timeout_s: int, place: bool) -> None:
         self.args = [
             sys.executable,
             __file__,
@@ -178,6 +219,7 @@ class Worker:
             str(mem_gib),
             "--timeout",
             str(timeout_s),
+            *(["--place"] if place else []),
         ]
         self.timeout_s = timeout_s
         self.proc: subprocess.Popen | None = None
@@ -388,6 +430,45 @@ def _hostile_case(kind: str, case_dir: Path, g: np.random.Generator) -> Path:
             wr.write(
                 depth_t, logs.IMAGE, logs.image_fields(depth, "16UC1", t_ns=t, frame_id=fid), t
             )
+    elif kind == "at_budget":
+        import cv2
+
+        # a table seen from above at 0.3-13.4 Mpx (4:3), within the per-image budget: it must
+        # read, and with --place be planned within the memory budget
+        w = int(g.integers(632, 4226)) // 4 * 4
+        h = w * 3 // 4
+        K = CameraIntrinsics(
+            width=w, height=h, fx=0.9 * w, fy=0.9 * w, cx=w / 2 - 0.5, cy=h / 2 - 0.5
+        )
+        # a plane 1 m away tilted by 30 degrees: 1 / z = (n_y y' + n_z) / d, and a box 6 cm high
+        yy = (np.arange(h, dtype=np.float64)[:, None] - K.cy) / K.fy
+        z = 1.0 / (np.sin(np.radians(30)) * yy + np.cos(np.radians(30)))
+        z = np.broadcast_to(z, (h, w)).copy()
+        r0, r1, c0, c1 = h * 2 // 5, h * 3 // 5, w * 2 // 5, w * 3 // 5
+        z[r0:r1, c0:c1] -= 0.06
+        # its side facing the camera (below its top in the image): from the top down to the table
+        band = max(h // 20, 2)
+        ramp = np.linspace(0.0, 1.0, band)[:, None]
+        top = z[r1 - 1, c0:c1]
+        z[r1 : r1 + band, c0:c1] = top + ramp * (z[r1 : r1 + band, c0:c1] - top)
+        depth_mm = np.round(z * 1000).astype(np.uint16)
+        rgb = np.full((h, w, 3), 150, np.uint8)
+        rgb[r0 : r1 + band, c0:c1] = (200, 40, 40)
+        _, png_c = cv2.imencode(".png", rgb[:, :, ::-1])
+        _, png_d = cv2.imencode(".png", depth_mm)
+        head = np.array([0], "<i4").tobytes() + np.array([0.0, 0.0], "<f4").tobytes()
+        color_t, depth_t, info_t = logs.KINECT2_SD
+        with logs.writer(fmt, p) as wr:
+            t = logs.T0
+            f_c = logs.compressed_fields(
+                png_c.tobytes(), "bgr8; png compressed bgr8", t_ns=t, frame_id="ir"
+            )
+            wr.write(color_t + "/compressed", logs.COMPRESSED, f_c, t)
+            f_d = logs.compressed_fields(
+                head + png_d.tobytes(), "16UC1; compressedDepth png", t_ns=t, frame_id="ir"
+            )
+            wr.write(depth_t + "/compressedDepth", logs.COMPRESSED, f_d, t)
+            wr.write(info_t, logs.INFO, logs.camera_info_fields(K, t_ns=t, frame_id="ir"), t)
     elif kind == "negative_stamps":
         fid = "camera_color_optical_frame"
         color_t, depth_t, info_t = logs.REALSENSE
@@ -527,11 +608,16 @@ def main() -> int:
     ap.add_argument(
         "--jobs", type=int, default=os.cpu_count() or 1, help="worker processes run in parallel"
     )
+    ap.add_argument(
+        "--place",
+        action="store_true",
+        help="also plan every log that reads (place --target id:1, detector on) in the worker",
+    )
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "fuzz.json")
     args = ap.parse_args()
     if args.worker:
-        return _worker(args.mem_gib, args.timeout)
+        return _worker(args.mem_gib, args.timeout, args.place)
 
     stats: dict[str, dict] = {}
     findings: list[dict] = []
@@ -556,7 +642,7 @@ def main() -> int:
             name, seed_path, kind = plan[i]
             w = getattr(local, "worker", None)
             if w is None:  # one worker process per thread, warmed (imports) before timing
-                w = local.worker = Worker(args.mem_gib, args.timeout)
+                w = local.worker = Worker(args.mem_gib, args.timeout, args.place)
                 with lock:
                     workers.append(w)
                 w.run(seeds[-1][1])
@@ -599,6 +685,9 @@ def main() -> int:
                 st["seconds"] += seconds
                 st["cases"] += 1
                 st["outcomes"][rec["outcome"]] = st["outcomes"].get(rec["outcome"], 0) + 1
+                if "place" in rec:  # --place: plans made / expected errors of the planned logs
+                    pl = st.setdefault("place", {})
+                    pl[rec["place"]] = pl.get(rec["place"], 0) + 1
                 if rec["outcome"] in FINDINGS:
                     findings.append({"case": key, "index": i, **rec})
                 if done % 500 == 0:
@@ -608,20 +697,26 @@ def main() -> int:
     wall = time.perf_counter() - t_all
 
     print(f"\nreader fuzz: {sum(s['cases'] for s in stats.values())} cases, seed {args.seed}")
-    print(f"{'seed/mutation':<34} {'cases':>5} {'cases/s':>8} {'read':>5} {'error':>6} findings")
+    print(
+        f"{'seed/mutation':<34} {'cases':>5} {'cases/s':>8} {'read':>5} {'error':>6} "
+        f"{'plans':>5} {'place errors':>12} findings"
+    )
     for key, st in stats.items():
         o = st["outcomes"]
+        pl = st.get("place", {})
         bad = sum(v for k, v in o.items() if k in FINDINGS)
         rate = st["cases"] / st["seconds"] if st["seconds"] else 0.0
         print(
             f"{key:<34} {st['cases']:>5} {rate:>8.1f} {o.get('read', 0):>5} "
-            f"{o.get('error', 0):>6} {bad}"
+            f"{o.get('error', 0):>6} {pl.get('plan', 0):>5} {pl.get('error', 0):>12} {bad}"
         )
     total = sum(s["cases"] for s in stats.values())
     print(
         f"total: {total} cases in {wall:.0f} s ({total / wall:.1f} cases/s), "
         f"{len(findings)} findings (crash/hang/multi-line error/stray output/bad frame/"
-        f"misleading); worker peak memory "
+        f"misleading/over {MEMORY_BUDGET_MB} MB); "
+        f"{sum(s.get('place', {}).get('plan', 0) for s in stats.values())} plans made; "
+        f"worker peak memory "
         f"{max((v['peak_rss_mb'] for v in stats.values()), default=0.0):.0f} MB"
     )
     for f in findings[:20]:
@@ -636,6 +731,8 @@ def main() -> int:
         "jobs": args.jobs,
         "peak_rss_mb": max((v["peak_rss_mb"] for v in stats.values()), default=0.0),
         "mem_gib": args.mem_gib,
+        "place": args.place,
+        "memory_budget_mb": MEMORY_BUDGET_MB,
         "per_case": {
             k: {**v, "cases_per_s": round(v["cases"] / v["seconds"], 2) if v["seconds"] else None}
             for k, v in stats.items()
@@ -643,6 +740,11 @@ def main() -> int:
         "findings": findings,
         "note": (
             "shared, loaded 2-core machine; cases/s = open_log + describe + all frames per case"
+            + (
+                ", then the default place (--target id:1) on each log that read"
+                if args.place
+                else ""
+            )
         ),
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
