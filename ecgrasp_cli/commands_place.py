@@ -226,7 +226,8 @@ def place(
         typer.Option(
             "--save-stages",
             file_okay=False,
-            help="Also write every stage's artifact (detections, segment, objects, field) here.",
+            help="Also write every stage's artifact (detections, segment, objects, field) here, "
+            "with the plan, all or nothing; the stages alone when no plan can be made.",
         ),
     ] = None,
     jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="Worker processes (batch).")] = 1,
@@ -421,6 +422,7 @@ def _place_one(
             save_stages=save_stages,
             overwrite=overwrite,
             field_artifact=field_artifact,
+            plan_output=out,  # with the stage files, all or nothing
         )
         plan, artifacts = result.plan, list(result.artifacts.values())
     else:
@@ -439,9 +441,10 @@ def _place_one(
         from ecgrasp.provenance_digest import MADE_FROM_KEY, made_from
 
         plan[MADE_FROM_KEY] = made_from(path, config=cfg, target=target, frame=frame, detect=None)
-    if out is not None:
+    # (a log's plan run_pipeline wrote, with its stage files)
+    if stage is not None and out is not None:
         write_plan(out, plan, overwrite=overwrite)
-    else:
+    elif stage is not None:
         validate_plan(plan)
     return plan, artifacts, out
 

@@ -203,18 +203,27 @@ def write_artifacts(
     items: Sequence[tuple[str | os.PathLike, Artifact, Iterable[DisplayMessage]]],
     *,
     overwrite: bool = False,
+    texts: Sequence[tuple[str | os.PathLike, str]] = (),
 ) -> list[Path]:
-    """Write several artifacts, all or nothing (:func:`ecgrasp.io.atomic.atomic_outputs`):
-    ``(path, artifact, display messages)`` each; a failure leaves none of them written."""
-    paths = [Path(p) for p, _, _ in items]
+    """Write several artifacts, and ``texts`` (``(path, UTF-8 text)``, e.g. the plan JSON),
+    all or nothing (:func:`ecgrasp.io.atomic.atomic_outputs`): ``(path, artifact, display
+    messages)`` each; a failure leaves none of them written. Returns every path written."""
+    paths = [Path(p) for p, _, _ in items] + [Path(p) for p, _ in texts]
     with atomic_outputs(paths, overwrite=overwrite) as temps:
-        for tmp, p, (_, artifact, display) in zip(temps, paths, items, strict=True):
+        for tmp, p, (_, artifact, display) in zip(temps, paths, items, strict=False):
             try:
                 if p.suffix.lower() == ".npz":
                     _write_npz(tmp, artifact)
                 else:
                     _write_mcap(tmp, artifact, display)
             except OSError as err:  # a write() names no file: say which one met the fault
+                if err.filename is None:
+                    err.filename = str(tmp)
+                raise
+        for tmp, (_, text) in zip(temps[len(items) :], texts, strict=True):
+            try:
+                tmp.write_text(text, encoding="utf-8")
+            except OSError as err:
                 if err.filename is None:
                     err.filename = str(tmp)
                 raise

@@ -46,7 +46,6 @@ from ecgrasp.io.artifact import (
     Artifact,
     ArtifactFrame,
     DisplayMessage,
-    write_artifact,
     write_artifacts,
 )
 from ecgrasp.io.atomic import check_output_path
@@ -254,6 +253,7 @@ def run_pipeline(
     save_stages: str | os.PathLike | None = None,
     overwrite: bool = False,
     field_artifact: bool = False,
+    plan_output: str | os.PathLike | None = None,
 ) -> PipelineResult:
     """Plan from a recorded log in one process.
 
@@ -276,6 +276,10 @@ def run_pipeline(
         Also build the ``field`` artifact in memory (every object's field on the grid at
         every plan stage, for Rerun); always built with ``save_stages``. Off by default: with
         many objects it costs far more time and memory than the plan (200 objects: minutes).
+    plan_output : path-like, optional
+        Write the plan JSON here. With ``save_stages``, the stage files and the plan are written
+        together, all or nothing (a full disk leaves none of them); when the run stops before a
+        plan (perception failed, no such target), the stage files alone, to look at.
 
     Returns
     -------
@@ -285,7 +289,6 @@ def run_pipeline(
     """
     from ecgrasp.io.log_reader import open_log
     from ecgrasp.stages.fit import fit_frame
-    from ecgrasp.stages.place import plan_record
     from ecgrasp.stages.segment import clipped_warning, segment_log_frame
 
     recs = build_records(config)
@@ -307,6 +310,8 @@ def run_pipeline(
         stage_dir.mkdir(parents=True, exist_ok=True)
         for name in STAGE_FILES.values():
             check_output_path(stage_dir / name, overwrite=overwrite)
+    if plan_output is not None:
+        check_output_path(plan_output, overwrite=overwrite)
 
     log_p = Path(log_path)
     # taken before reading: a log rewritten while it is planned is planned again next time
@@ -416,21 +421,80 @@ def run_pipeline(
     )
     timings["fit"] = (time.perf_counter() - t0) * 1000
 
+    stage_items: list[tuple[Path, Artifact, Any]] = []
     if stage_dir is not None:
-        # written before planning, so a missing target still leaves the stages to look at
-        # all or nothing: a full disk leaves none of them, not some
-        write_artifacts(
-            [
-                (stage_dir / name, artifacts[stage], display if stage == "detect" else ())
-                for stage, name in STAGE_FILES.items()
-                if stage in artifacts and stage != "field"
-            ],
-            overwrite=overwrite,
+        stage_items = [
+            (stage_dir / name, artifacts[stage], display if stage == "detect" else ())
+            for stage, name in STAGE_FILES.items()
+            if stage in artifacts and stage != "field"
+        ]
+    try:
+        plan = _plan_from(
+            obj_record,
+            fr_index=fr.index,
+            log_p=log_p,
+            target=target,
+            pipe=pipe,
+            planner=planner,
+            metadata=metadata,
+            field=field_artifact or stage_dir is not None,
+            objects_path=stage_dir / STAGE_FILES["fit-ellipses"] if stage_dir else log_p,
+            artifacts=artifacts,
+            provenance_base=provenance_base,
+            warnings=warnings,
+            timings=timings,
+            pipeline={"frames": used, "fused": len(used) > 1, "detector": detect},
+            configuration=config.to_dict(),
         )
+    except EcgraspError:
+        # no plan: the stages made so far are written (all or nothing) to look at
+        if stage_items:
+            write_artifacts(stage_items, overwrite=overwrite)
+        raise
+    target_source = plan["pipeline"]["target_source"]
+    plan["input"] = input_record(log_p)
+    plan[MADE_FROM_KEY] = made
+    if stage_items or plan_output is not None:
+        from ecgrasp.stages.place import plan_text
+
+        if "field" in artifacts and stage_dir is not None:
+            stage_items.append((stage_dir / STAGE_FILES["field"], artifacts["field"], ()))
+        # one log's outputs land together: the stage files and the plan, or none of them
+        write_artifacts(
+            stage_items,
+            overwrite=overwrite,
+            texts=[(Path(plan_output), plan_text(plan))] if plan_output is not None else (),
+        )
+    return PipelineResult(
+        plan=plan, artifacts=artifacts, display=display, target_source=target_source
+    )
+
+
+def _plan_from(
+    obj_record: ArtifactFrame,
+    *,
+    fr_index: int,
+    log_p: Path,
+    target: str | None,
+    pipe: Any,
+    planner: Any,
+    metadata: dict[str, Any],
+    field: bool,
+    objects_path: Path,
+    artifacts: dict[str, Artifact],
+    provenance_base: dict[str, Any],
+    warnings: list[str],
+    timings: dict[str, float],
+    pipeline: dict[str, Any],
+    configuration: dict[str, Any],
+) -> dict[str, Any]:
+    """The plan of the fitted objects (and, with ``field``, ``artifacts["field"]``); raises an
+    EcgraspError when there is none to make (perception failed, no such target)."""
+    from ecgrasp.stages.place import plan_record
 
     if obj_record.meta.get("status") != "ok":
         raise EcgraspError(
-            f"perception failed on frame {fr.index} of {log_p}: {obj_record.meta.get('reason')}"
+            f"perception failed on frame {fr_index} of {log_p}: {obj_record.meta.get('reason')}"
             "; try another frame with --frame or check the depth stream"
         )
     spec, target_source = resolve_target(
@@ -439,9 +503,7 @@ def run_pipeline(
         config_target=pipe.target,
         metadata=metadata,
     )
-
     t0 = time.perf_counter()
-    objects_path = stage_dir / STAGE_FILES["fit-ellipses"] if stage_dir else log_p
     result = plan_record(
         obj_record,
         path=objects_path,
@@ -454,30 +516,20 @@ def run_pipeline(
     plan = result.plan
     if plan.get("target_snap"):  # a pixel target beside an object: said on stderr too
         warnings.append(plan["target_snap"]["warning"])
-    if result.stages and (field_artifact or stage_dir is not None):
+    if result.stages and field:
         artifacts["field"] = _field_artifact(result, obj_record, plan, planner, provenance_base)
-        if stage_dir is not None:
-            write_artifact(
-                stage_dir / STAGE_FILES["field"], artifacts["field"], overwrite=overwrite
-            )
     plan["timings_ms"] = {
         **plan.get("timings_ms", {}),
         **{f"pipeline_{k}": round(v, 3) for k, v in timings.items()},
     }
     plan["pipeline"] = {
-        "frames": used,
-        "fused": len(used) > 1,
-        "detector": detect,
+        **pipeline,
         "target": spec,
         "target_source": target_source,
         "warnings": warnings,
-        "configuration": config.to_dict(),
+        "configuration": configuration,
     }
-    plan["input"] = input_record(log_p)
-    plan[MADE_FROM_KEY] = made
-    return PipelineResult(
-        plan=plan, artifacts=artifacts, display=display, target_source=target_source
-    )
+    return plan
 
 
 def _field_artifact(

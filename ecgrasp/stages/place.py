@@ -134,12 +134,18 @@ def plan_record(
     return result
 
 
+def plan_text(plan: dict[str, Any]) -> str:
+    """The plan file's text: the plan validated against ``ecgrasp.plan/1``, as indented JSON."""
+    validate_plan(plan)
+    return json.dumps(plan, indent=2, allow_nan=False) + "\n"
+
+
 def write_plan(path: str | os.PathLike, plan: dict[str, Any], *, overwrite: bool) -> Path:
     """Write the plan JSON atomically (validated first)."""
-    validate_plan(plan)
+    text = plan_text(plan)
     p = Path(path)
     with atomic_output(p, overwrite=overwrite) as tmp:
-        tmp.write_text(json.dumps(plan, indent=2, allow_nan=False) + "\n")
+        tmp.write_text(text)
     return p
 
 

@@ -1,6 +1,6 @@
 """Faults of the machine are not bugs (issue 20): a full or read-only disk is one line naming
 the path; SIGTERM leaves no temporary file; a killed batch takes its workers with it; the
-stage files of ``--save-stages`` are written all or nothing."""
+stage files of ``--save-stages`` and the plan are written all or nothing."""
 
 from __future__ import annotations
 
@@ -161,3 +161,56 @@ def test_a_worker_dies_with_its_killed_parent(tmp_path):
     if alive:
         os.kill(child, signal.SIGKILL)
     assert not alive
+
+
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap"
+
+
+def test_save_stages_and_the_plan_land_together_or_not_at_all(tmp_path, monkeypatch):
+    from ecgrasp.config import load_config
+    from ecgrasp.stages.pipeline import run_pipeline
+
+    stages, plan = tmp_path / "st", tmp_path / "plan.json"
+    real = Path.write_text
+
+    def full_at_the_plan(self, *a, **k):  # the disk fills up at the last file, the plan
+        if self.name.startswith(".plan.json."):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(Path, "write_text", full_at_the_plan)
+    cfg = load_config().with_overrides("place", interference="dt")  # a plan with a field
+    run = dict(config=cfg, detect=False, save_stages=stages, plan_output=plan)
+    with pytest.raises(ArtifactError, match=r"cannot write .*plan\.json: No space left"):
+        run_pipeline(SAMPLE, **run)
+    assert list(stages.iterdir()) == [] and not plan.exists()  # no stage without its plan
+    monkeypatch.setattr(Path, "write_text", real)
+    res = run_pipeline(SAMPLE, **run)
+    assert (
+        sorted(p.name for p in stages.iterdir())
+        == [
+            "detections.mcap",
+            "field.mcap",
+            "objects.mcap",
+            "segment.mcap",
+        ][1:]
+    )  # (no detector: no detections artifact)
+    import json
+
+    assert json.loads(plan.read_text())["target_id"] == res.plan["target_id"]
+
+
+def test_without_a_plan_the_stage_files_are_still_written(tmp_path):
+    import rgbd_logs as logs
+
+    from ecgrasp.config import load_config
+    from ecgrasp.errors import EcgraspError
+    from ecgrasp.stages.pipeline import run_pipeline
+
+    log = tmp_path / "tiny.mcap"
+    logs.write_rgbd_log(log, n_frames=1)  # random depth: no table, so no plan
+    stages, plan = tmp_path / "st", tmp_path / "plan.json"
+    with pytest.raises(EcgraspError, match=r"perception failed|no target given"):
+        run_pipeline(log, config=load_config(), detect=False, save_stages=stages, plan_output=plan)
+    assert sorted(p.name for p in stages.iterdir()) == ["objects.mcap", "segment.mcap"]
+    assert not plan.exists()
