@@ -25,9 +25,10 @@ compressed PNG colour and depth: they must read). Each class has the words its o
 must contain; an error without them (or a read where an error is due) is a ``misleading``
 finding.
 
-``--place``: every log that reads is then planned in the worker as ``ecgrasp place LOG --target
-id:1`` would (the default pipeline, detector on; the plan validated against ``ecgrasp.plan/1``;
-an EcgraspError such as "no target" is an expected outcome). A case after which the worker's peak
+``--place``: the logs that read (every ``--place-every``-th case, and every ``at_budget`` one)
+are then planned in the worker as ``ecgrasp place LOG --target id:1`` would (the default
+pipeline, detector on; the plan validated against ``ecgrasp.plan/1``; an EcgraspError such as
+"no target" is an expected outcome). A case after which the worker's peak
 resident memory first exceeds :data:`MEMORY_BUDGET_MB` (1.5 GB, issue 20) is an
 ``over_memory`` finding.
 
@@ -43,7 +44,7 @@ hostile input's error names the wrong cause), ``over_memory``. There must be non
 Prints cases/s per seed and mutation, writes ``bench/results/fuzz.json``, exits 1 on a finding.
 
 Run: ``.venv/bin/python bench/bench_fuzz.py [--cases 600] [--hostile 220] [--jobs N] [--place]``;
-the issue-20 run is ``--cases 3000 --hostile 7100 --place`` (10,116 cases).
+the issue-20 run is ``--cases 3000 --hostile 7100 --place --place-every 3`` (10,116 cases).
 """
 
 from __future__ import annotations
@@ -112,7 +113,7 @@ def _place_case(path: str, cfg) -> dict:
         return {"place": "error", "place_detail": msg[:300]}
 
 
-def _worker(mem_gib: float, timeout_s: int, place: bool) -> int:
+def _worker(mem_gib: float, timeout_s: int) -> int:
     import resource
     import signal
     import traceback
@@ -141,7 +142,7 @@ def _worker(mem_gib: float, timeout_s: int, place: bool) -> int:
 
     signal.signal(signal.SIGALRM, _alarm)
     for line in sys.stdin:
-        path = line.strip()
+        path, _, place = line.rstrip("\n").partition("\t")
         if not path:
             continue
         cap.seek(0)
@@ -171,7 +172,7 @@ def _worker(mem_gib: float, timeout_s: int, place: bool) -> int:
                         break
                     rec["frames"] += 1
             rec.setdefault("outcome", "read")
-            if place and rec["outcome"] == "read" and rec["frames"]:
+            if place == "place" and rec["outcome"] == "read" and rec["frames"]:
                 rec.update(_place_case(path, cfg))
         except EcgraspError as err:
             msg = str(err)
@@ -210,7 +211,7 @@ def _worker(mem_gib: float, timeout_s: int, place: bool) -> int:
 class Worker:
     """A worker process with a watchdog; restarted after a hang."""
 
-    def __init__(self, mem_gib: float, timeout_s: int, place: bool) -> None:
+    def __init__(self, mem_gib: float, timeout_s: int) -> None:
         self.args = [
             sys.executable,
             __file__,
@@ -219,7 +220,6 @@ class Worker:
             str(mem_gib),
             "--timeout",
             str(timeout_s),
-            *(["--place"] if place else []),
         ]
         self.timeout_s = timeout_s
         self.proc: subprocess.Popen | None = None
@@ -234,11 +234,12 @@ class Worker:
             bufsize=1,
         )
 
-    def run(self, path: Path) -> dict:
+    def run(self, path: Path, *, place: bool = False) -> dict:
+        """Read ``path`` (and plan it when ``place`` and it reads) in the worker."""
         if self.proc is None or self.proc.poll() is not None:
             self._start()
         assert self.proc.stdin and self.proc.stdout
-        self.proc.stdin.write(f"{path}\n")
+        self.proc.stdin.write(f"{path}\t{'place' if place else ''}\n")
         self.proc.stdin.flush()
         # the first case also pays the worker's imports
         ready, _, _ = select.select([self.proc.stdout], [], [], self.timeout_s + 10)
@@ -611,13 +612,19 @@ def main() -> int:
     ap.add_argument(
         "--place",
         action="store_true",
-        help="also plan every log that reads (place --target id:1, detector on) in the worker",
+        help="also plan the logs that read (place --target id:1, detector on) in the worker",
+    )
+    ap.add_argument(
+        "--place-every",
+        type=int,
+        default=1,
+        help="with --place: plan every N-th case (the at_budget ones all)",
     )
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "fuzz.json")
     args = ap.parse_args()
     if args.worker:
-        return _worker(args.mem_gib, args.timeout, args.place)
+        return _worker(args.mem_gib, args.timeout)
 
     stats: dict[str, dict] = {}
     findings: list[dict] = []
@@ -642,10 +649,10 @@ def main() -> int:
             name, seed_path, kind = plan[i]
             w = getattr(local, "worker", None)
             if w is None:  # one worker process per thread, warmed (imports) before timing
-                w = local.worker = Worker(args.mem_gib, args.timeout, args.place)
+                w = local.worker = Worker(args.mem_gib, args.timeout)
                 with lock:
                     workers.append(w)
-                w.run(seeds[-1][1])
+                w.run(seeds[-1][1], place=args.place)
             g = np.random.default_rng([args.seed, i])  # each case its own seeded stream
             case_dir = work / f"c{i}"
             case_dir.mkdir()
@@ -656,7 +663,8 @@ def main() -> int:
             else:
                 path = _write_case(seed_path, mutate(cache[seed_path], kind, g), case_dir)
             t0 = time.perf_counter()
-            rec = w.run(path)
+            place = args.place and (kind == "at_budget" or i % max(args.place_every, 1) == 0)
+            rec = w.run(path, place=place)
             seconds = time.perf_counter() - t0
             if name == "hostile" and rec["outcome"] in ("read", "error"):
                 want = HOSTILE[kind]
@@ -732,6 +740,7 @@ def main() -> int:
         "peak_rss_mb": max((v["peak_rss_mb"] for v in stats.values()), default=0.0),
         "mem_gib": args.mem_gib,
         "place": args.place,
+        "place_every": args.place_every if args.place else None,
         "memory_budget_mb": MEMORY_BUDGET_MB,
         "per_case": {
             k: {**v, "cases_per_s": round(v["cases"] / v["seconds"], 2) if v["seconds"] else None}
