@@ -13,33 +13,34 @@ import numpy as np
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.segment.board import Board, workspace_of, workspace_polygon_of
 from ecgrasp.segment.cluster import (
-    LabelRuns,
     flying_pixels,
     grid_components,
     label_runs,
     merge_fragments,
-    merge_overlapping,
-    merge_rims,
     merged_runs,
     pixels_by_label,
     relabel_by_size,
     sparse_clusters,
-    split_bridged,
     top_height,
 )
 from ecgrasp.segment.coloured import coloured_objects
 from ecgrasp.segment.dark import dark_objects
 from ecgrasp.segment.flat import flat_objects
 from ecgrasp.segment.naming import Naming, NamingParams, name_objects
-from ecgrasp.segment.occlusion import merge_occluded
+from ecgrasp.segment.passes import merge_fragments as merge_fragments_pass
+from ecgrasp.segment.passes import merge_occluded as merge_occluded_pass
+from ecgrasp.segment.passes import merge_overlapping as merge_overlapping_pass
+from ecgrasp.segment.passes import merge_rims as merge_rims_pass
+from ecgrasp.segment.passes import split_bridged as split_bridged_pass
+from ecgrasp.segment.passes import split_stacked as split_stacked_pass
+from ecgrasp.segment.passes import split_touching as split_touching_pass
+from ecgrasp.segment.passes.box import ClusterBox, RewritePass
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
 from ecgrasp.segment.smear import is_smear
-from ecgrasp.segment.stacked import split_stacked
 from ecgrasp.segment.standing import Rejected, not_standing
 from ecgrasp.segment.table_edge import is_table_edge
 from ecgrasp.segment.table_frame import table_frame
-from ecgrasp.segment.touching import split_touching
 
 
 @dataclass(frozen=True)
@@ -444,6 +445,64 @@ def _kept_clusters(
     return ok, area
 
 
+def rewrite_passes(p: SegmentParams, *, colour: bool) -> list[RewritePass]:
+    """The rewrite passes of the clusters' box, in order, as ``p`` sets them (a pass whose
+    parameters are off is left out; the colour passes need the colour image)."""
+    bridged = p.split_bridged_gap_m > 0 and not p.drop_flying_pixels
+    steps: list[RewritePass | None] = [
+        merge_overlapping_pass.Params(min_overlap=p.merge_overlap) if p.merge_overlap > 0 else None,
+        split_bridged_pass.Params(
+            min_gap_m=p.split_bridged_gap_m,
+            min_points=p.min_cluster_points,
+            tolerance_m=p.cluster_tolerance_m,
+            spacing_factor=p.cluster_spacing_factor,
+            min_tolerance_m=p.cluster_tolerance_min_m,
+        )
+        if bridged
+        else None,
+        # after the cut: the two halves of a hollow object stand apart, but on one rim
+        merge_rims_pass.Params() if p.merge_rims else None,
+        merge_fragments_pass.Params(
+            max_area_m2=p.merge_fragments_area_m2,
+            min_spacing_m=0.9 * p.cluster_tolerance_m / p.cluster_spacing_factor,
+        )
+        if p.merge_fragments_area_m2 > 0
+        else None,
+        merge_occluded_pass.Params(max_seen_through=p.merge_occluded_max_seen)
+        if p.merge_occluded_max_seen > 0
+        else None,
+        split_touching_pass.Params(min_part_area_m2=p.split_touching_area_m2)
+        if colour and p.split_touching_area_m2 > 0
+        else None,
+        split_stacked_pass.Params(min_face_area_m2=p.split_stacked_face_m2)
+        if colour and p.split_stacked_face_m2 > 0
+        else None,
+    ]
+    return [s for s in steps if s is not None]
+
+
+def _rewrite(
+    labels: np.ndarray,
+    box: ClusterBox,
+    passes: list[RewritePass],
+    timings: dict[str, float],
+) -> np.ndarray:
+    """Run the rewrite passes in order on the box's labels, each timed by its name; the label
+    runs (``cluster.label_runs``) are shared while the labels stay the same, and regrouped
+    after a change for the passes still to come that read them."""
+    runs = label_runs(labels, box.points_table_m) if any(s.uses_runs for s in passes) else None
+    for i, step in enumerate(passes):
+        t0 = time.perf_counter()
+        new = step.run(labels, box, runs if step.uses_runs else None)
+        if any(s.uses_runs for s in passes[i + 1 :]) and not np.array_equal(new, labels):
+            # after a merge: regrouped from the runs of the old labels (the same arrays)
+            merged = merged_runs(runs, labels, new)
+            runs = merged if merged is not None else label_runs(new, box.points_table_m)
+        labels = new
+        timings[step.name] = _ms(t0)
+    return labels
+
+
 def segment_frame(
     depth_m: np.ndarray,
     intrinsics: CameraIntrinsics,
@@ -632,17 +691,8 @@ def segment_frame(
         comps, min_points=p.min_cluster_points, max_points=p.max_cluster_points
     )
     mixed = None  # the mixed pixels, where the merge steps found them
-    touching = rgb is not None and p.split_touching_area_m2 > 0
-    stacked = rgb is not None and p.split_stacked_face_m2 > 0
-    if rest.any() and (
-        p.merge_overlap > 0
-        or touching
-        or stacked
-        or p.merge_rims
-        or p.merge_fragments_area_m2 > 0
-        or (p.split_bridged_gap_m > 0 and not p.drop_flying_pixels)
-        or p.merge_occluded_max_seen > 0
-    ):
+    rewrites = rewrite_passes(p, colour=rgb is not None)
+    if rest.any() and rewrites:
         # these steps work on the clusters' bounding box (1 pixel margin) only
         rows = np.flatnonzero(rest.any(axis=1))
         cols = np.flatnonzero(rest.any(axis=0))
@@ -650,104 +700,19 @@ def segment_frame(
             slice(max(rows[0] - 1, 0), rows[-1] + 2),
             slice(max(cols[0] - 1, 0), cols[-1] + 2),
         )
-        sub = rest[box]
-        pts_box = pts_table[box]
-        # the merge steps share one label_runs() while the labels stay the same
-        runs = label_runs(sub, pts_box)
-
-        def runs_of(new: np.ndarray, old: np.ndarray) -> LabelRuns | None:
-            if np.array_equal(new, old):
-                return runs
-            # after a merge: regrouped from the runs of ``old`` (the same arrays)
-            merged = merged_runs(runs, old, new)
-            return merged if merged is not None else label_runs(new, pts_box)
-
-        if p.merge_overlap > 0:
-            before = sub
-            sub, _ = merge_overlapping(sub, pts_box, min_overlap=p.merge_overlap, runs=runs)
-            runs = runs_of(sub, before)
-        depth_box = pts_cam[..., 2][box]
-        mixed_box = None
-        if p.split_bridged_gap_m > 0 and not p.drop_flying_pixels:
-            mixed_box = flying_pixels(depth_box)
-            before = sub
-            sub, _ = split_bridged(
-                sub,
-                pts_box,
-                mixed_box & (sub > 0),
-                min_points=p.min_cluster_points,
-                min_gap_m=p.split_bridged_gap_m,
-                tolerance_m=p.cluster_tolerance_m,
-                depth_m=depth_box,
-                focal_px=0.5 * (intrinsics.fx + intrinsics.fy),
-                spacing_factor=p.cluster_spacing_factor,
-                min_tolerance_m=p.cluster_tolerance_min_m,
-            )
-            runs = runs_of(sub, before)
-        # after the cut: the two halves of a hollow object stand apart, but on one rim
-        if p.merge_rims:
-            before = sub
-            sub, _ = merge_rims(sub, pts_box, runs=runs)
-            runs = runs_of(sub, before)
-        if p.merge_fragments_area_m2 > 0:
-            if mixed_box is None:
-                mixed_box = flying_pixels(depth_box)
-            before = sub
-            sub, _ = merge_fragments(
-                sub,
-                pts_box,
-                mixed_box,
-                depth_box,
-                fx=intrinsics.fx,
-                fy=intrinsics.fy,
-                max_area_m2=p.merge_fragments_area_m2,
-                min_spacing_m=0.9 * p.cluster_tolerance_m / p.cluster_spacing_factor,
-            )
-            runs = runs_of(sub, before)
-        if p.merge_occluded_max_seen > 0:
-            sub, _ = merge_occluded(
-                sub,
-                pts_box,
-                pts_cam[..., 2],
-                T_camera_from_table=np.linalg.inv(T_tc),
-                fx=intrinsics.fx,
-                fy=intrinsics.fy,
-                cx=intrinsics.cx,
-                cy=intrinsics.cy,
-                origin_px=(box[0].start, box[1].start),
-                max_seen_through=p.merge_occluded_max_seen,
-                runs=runs,
-            )
-        rgb_box = np.asarray(rgb)[box] if touching or stacked else None
-        if touching:
-            t_touch = time.perf_counter()
-            sub, _ = split_touching(
-                sub,
-                pts_box,
-                depth_box,
-                rgb_box,
-                fx=intrinsics.fx,
-                fy=intrinsics.fy,
-                min_part_area_m2=p.split_touching_area_m2,
-            )
-            timings["touching"] = _ms(t_touch)
-        if stacked:
-            t_stack = time.perf_counter()
-            sub, _ = split_stacked(
-                sub,
-                pts_box,
-                depth_box,
-                rgb_box,
-                fx=intrinsics.fx,
-                fy=intrinsics.fy,
-                min_face_area_m2=p.split_stacked_face_m2,
-            )
-            timings["stacked"] = _ms(t_stack)
-        rest = np.zeros_like(rest)
-        rest[box] = sub
-        if mixed_box is not None:
+        view = ClusterBox(
+            slices=box,
+            points_table_m=pts_table[box],
+            depth_m=pts_cam[..., 2][box],
+            frame_depth_m=pts_cam[..., 2],
+            rgb=np.asarray(rgb)[box] if rgb is not None else None,
+            intrinsics=intrinsics,
+            T_table_from_camera=T_tc,
+        )
+        rest[box] = _rewrite(rest[box], view, rewrites, timings)
+        if view.mixed_if_found is not None:
             mixed = np.zeros(shape, dtype=bool)
-            mixed[box] = mixed_box
+            mixed[box] = view.mixed_if_found
     n_rest = int(rest.max()) if rest.size else 0
     if p.sparse_cell_m > 0:
         sparse, n_sparse = sparse_clusters(

@@ -1,0 +1,99 @@
+"""The rewrite passes of the clusters' box: one interface, the list from the configuration,
+each timed by its name."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ecgrasp.segment.passes.box import ClusterBox
+from ecgrasp.segment.segmenter import SegmentParams, rewrite_passes, segment_frame
+from ecgrasp.simulate import random_layout, render_frame
+
+ALL = [
+    "merge_overlapping",
+    "split_bridged",
+    "merge_rims",
+    "merge_fragments",
+    "merge_occluded",
+    "touching",
+    "stacked",
+]
+
+
+def test_the_default_list_and_its_order():
+    assert [s.name for s in rewrite_passes(SegmentParams(), colour=True)] == ALL
+    # the colour passes need the colour image
+    assert [s.name for s in rewrite_passes(SegmentParams(), colour=False)] == ALL[:5]
+
+
+@pytest.mark.parametrize(
+    ("option", "off", "name"),
+    [
+        ("merge_overlap", 0.0, "merge_overlapping"),
+        ("split_bridged_gap_m", 0.0, "split_bridged"),
+        ("drop_flying_pixels", True, "split_bridged"),
+        ("merge_rims", False, "merge_rims"),
+        ("merge_fragments_area_m2", 0.0, "merge_fragments"),
+        ("merge_occluded_max_seen", 0.0, "merge_occluded"),
+        ("split_touching_area_m2", 0.0, "touching"),
+        ("split_stacked_face_m2", 0.0, "stacked"),
+    ],
+)
+def test_an_option_at_its_off_value_leaves_its_pass_out(option, off, name):
+    p = dataclasses.replace(SegmentParams(), **{option: off})
+    names = [s.name for s in rewrite_passes(p, colour=True)]
+    assert name not in names and names == [n for n in ALL if n != name]
+
+
+def test_every_pass_is_frozen_params_with_the_interface():
+    for step in rewrite_passes(SegmentParams(), colour=True):
+        assert dataclasses.is_dataclass(step) and step.__dataclass_params__.frozen
+        assert isinstance(step.name, str) and isinstance(step.uses_runs, bool)
+        assert callable(step.run)
+    # the thresholds come from the configuration, derived ones computed once
+    p = SegmentParams()
+    by_name = {s.name: s for s in rewrite_passes(p, colour=True)}
+    assert by_name["merge_overlapping"].min_overlap == p.merge_overlap
+    assert by_name["merge_fragments"].min_spacing_m == pytest.approx(
+        0.9 * p.cluster_tolerance_m / p.cluster_spacing_factor
+    )
+
+
+def test_each_pass_is_timed_by_name_and_an_identity_pass_changes_nothing(monkeypatch):
+    scene = random_layout(6, rng=3, gap_range_m=(0.01, 0.03))
+    fr = render_frame(scene, rng=3)
+    res = segment_frame(fr.depth_m, fr.intrinsics, rgb=fr.color_rgb, rng=0)
+    assert set(ALL) <= set(res.timings_ms)
+    assert all(res.timings_ms[n] >= 0 for n in ALL)
+    # a pass gets the box's labels and returns new ones of the same shape: the identity pass
+    # in place of the list leaves the clustering as it comes from the components
+
+    @dataclasses.dataclass(frozen=True)
+    class Same:
+        name = "same"
+        uses_runs = True
+
+        def run(self, labels, box, runs):
+            assert isinstance(box, ClusterBox) and box.points_table_m.shape[:2] == labels.shape
+            assert runs is not None
+            return labels
+
+    from ecgrasp.segment import segmenter
+
+    off = dataclasses.replace(
+        SegmentParams(),
+        merge_overlap=0.0,
+        split_bridged_gap_m=0.0,
+        merge_rims=False,
+        merge_fragments_area_m2=0.0,
+        merge_occluded_max_seen=0.0,
+        split_touching_area_m2=0.0,
+        split_stacked_face_m2=0.0,
+    )
+    bare = segment_frame(fr.depth_m, fr.intrinsics, params=off, rng=0)
+    monkeypatch.setattr(segmenter, "rewrite_passes", lambda p, colour: [Same()])
+    same = segment_frame(fr.depth_m, fr.intrinsics, params=off, rng=0)
+    assert np.array_equal(same.labels, bare.labels) and "same" in same.timings_ms
