@@ -20,13 +20,11 @@ from ecgrasp.segment.cluster import (
     merged_runs,
     pixels_by_label,
     relabel_by_size,
-    sparse_clusters,
     top_height,
 )
-from ecgrasp.segment.coloured import coloured_objects
-from ecgrasp.segment.dark import dark_objects
-from ecgrasp.segment.flat import flat_objects
+from ecgrasp.segment.context import FrameContext
 from ecgrasp.segment.naming import Naming, NamingParams, name_objects
+from ecgrasp.segment.passes import find_coloured, find_dark, find_flat, find_sparse
 from ecgrasp.segment.passes import merge_fragments as merge_fragments_pass
 from ecgrasp.segment.passes import merge_occluded as merge_occluded_pass
 from ecgrasp.segment.passes import merge_overlapping as merge_overlapping_pass
@@ -35,6 +33,7 @@ from ecgrasp.segment.passes import split_bridged as split_bridged_pass
 from ecgrasp.segment.passes import split_stacked as split_stacked_pass
 from ecgrasp.segment.passes import split_touching as split_touching_pass
 from ecgrasp.segment.passes.box import ClusterBox, RewritePass
+from ecgrasp.segment.passes.find import FindPass
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
 from ecgrasp.segment.smear import is_smear
@@ -352,12 +351,6 @@ def _ms(t0: float) -> float:
     return round((time.perf_counter() - t0) * 1000.0, 3)
 
 
-def _every_object(rest: np.ndarray, labels: np.ndarray, next_id: int) -> np.ndarray:
-    """(H, W) int: every object found so far, each its own id: the clusters ``rest`` at
-    ``rest + next_id - 1`` over the detected objects ``labels`` (no detections: ``rest``)."""
-    return rest if next_id == 1 else np.where(rest > 0, rest + (next_id - 1), labels)
-
-
 def _add_objects(rest: np.ndarray, n_rest: int, new: np.ndarray, n_new: int) -> int:
     """Write the new objects ``new`` (1..n_new, 0 = none) into ``rest`` after its n_rest
     clusters, in place; the new count."""
@@ -378,15 +371,13 @@ def _kept_clusters(
     *,
     rgb: np.ndarray | None,
     every: np.ndarray | None,
-    id_offset: int,
     table_hull_m: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Which clustered objects 1..n_rest are objects: (n_rest,) bool, and their seen areas
     ((n_rest + 1,) m^2, or None when ``min_cluster_area_m2`` is 0).
 
     ``rest`` holds the clusters (``sel`` = ``rest > 0``), ``every`` every object found so far
-    with the clusters at ``rest + id_offset`` (what the colour tests see around them; only
-    with ``rgb``)."""
+    (what the colour tests see around them; only with ``rgb``)."""
     ok = np.ones(n_rest, dtype=bool)
     r_sel, z_sel = rest[sel], pts_table[..., 2][sel]
     allpix = np.bincount(r_sel, minlength=n_rest + 1)
@@ -423,7 +414,7 @@ def _kept_clusters(
                 for k in small:
                     if ok[k - 1] and is_smear(
                         every,
-                        k + id_offset,
+                        k,
                         pts_cam,
                         pts_table[..., 2],
                         rgb,
@@ -438,9 +429,7 @@ def _kept_clusters(
         low = np.flatnonzero(ok & (n_high[1:] <= (0.025 * allpix[1:]).astype(np.int64))) + 1
         for k in low:
             rows, cols = pixels_of(k)
-            if is_table_edge(
-                rows, cols, pts_table[rows, cols, :2], every, k + id_offset, rgb, table_hull_m
-            ):
+            if is_table_edge(rows, cols, pts_table[rows, cols, :2], every, k, rgb, table_hull_m):
                 ok[k - 1] = False
     return ok, area
 
@@ -501,6 +490,49 @@ def _rewrite(
         labels = new
         timings[step.name] = _ms(t0)
     return labels
+
+
+def find_passes(p: SegmentParams, *, colour: bool, after_filter: bool = False) -> list[FindPass]:
+    """The find passes, in order, as ``p`` sets them: those before the size filter (sparse
+    readings, dark objects), or with ``after_filter`` those after it (coloured and flat
+    objects, in the readings the filter left free). The colour passes need the colour image."""
+    if after_filter:
+        steps: list[FindPass | None] = [
+            find_coloured.Params(min_hue_deg=p.coloured_min_hue_deg)
+            if colour and p.coloured_min_hue_deg > 0
+            else None,
+            find_flat.Params(min_area_m2=p.flat_min_area_m2, peel_outside_m=p.flat_peel_m)
+            if colour and p.flat_min_area_m2 > 0
+            else None,
+        ]
+    else:
+        steps = [
+            find_sparse.Params(cell_m=p.sparse_cell_m, min_points=p.min_cluster_points)
+            if p.sparse_cell_m > 0
+            else None,
+            find_dark.Params(max_luma_ratio=p.dark_max_luma_ratio)
+            if colour and p.dark_max_luma_ratio > 0
+            else None,
+        ]
+    return [s for s in steps if s is not None]
+
+
+def _find(
+    objects: np.ndarray,
+    n: int,
+    frame: FrameContext,
+    passes: list[FindPass],
+    timings: dict[str, float],
+) -> int:
+    """Run the find passes in order, each on the kept readings no object holds yet, adding
+    their objects to ``objects`` (in place, after its ``n``) and timing each by its name;
+    the new count."""
+    for step in passes:
+        t0 = time.perf_counter()
+        new, n_new = step.run(objects, frame.keep & (objects == 0), frame)
+        n = _add_objects(objects, n, new, n_new)
+        timings[step.name] = _ms(t0)
+    return n
 
 
 def segment_frame(
@@ -677,14 +709,12 @@ def segment_frame(
         keep &= ~gone
     timings["board"] = _ms(t0)
     t0 = time.perf_counter()
-    labels = np.zeros(shape, dtype=np.int32)
     ids: list[int] = []
     sources: list[str] = []
     names: list[str] = []
     scores: list[float] = []
     det_index: list[int] = []
     # detections make no objects: they name the ones the geometry finds (after the passes)
-    next_id = 1
 
     t0 = time.perf_counter()
     rest, _ = relabel_by_size(
@@ -714,33 +744,21 @@ def segment_frame(
             mixed = np.zeros(shape, dtype=bool)
             mixed[box] = view.mixed_if_found
     n_rest = int(rest.max()) if rest.size else 0
-    if p.sparse_cell_m > 0:
-        sparse, n_sparse = sparse_clusters(
-            pts_table,
-            keep & (labels == 0) & (rest == 0),
-            (labels > 0) | (rest > 0),
-            cell_m=p.sparse_cell_m,
-            min_points=p.min_cluster_points,
-        )
-        if n_sparse:
-            sel_sparse = sparse > 0
-            rest[sel_sparse] = sparse[sel_sparse] + n_rest
-            n_rest += n_sparse
-    if rgb is not None and p.dark_max_luma_ratio > 0:
-        t_dark = time.perf_counter()
-        dark, n_dark = dark_objects(
-            _every_object(rest, labels, next_id),
-            pts_table,
-            keep & (labels == 0) & (rest == 0),
-            np.asarray(rgb),
-            on_table,
-            max_luma_ratio=p.dark_max_luma_ratio,
-        )
-        n_rest = _add_objects(rest, n_rest, dark, n_dark)
-        timings["dark"] = _ms(t_dark)
+    frame = FrameContext(
+        points_table_m=pts_table,
+        depth_m=pts_cam[..., 2],
+        rgb=None if rgb is None else np.asarray(rgb),
+        intrinsics=intrinsics,
+        on_table=on_table,
+        keep=keep,
+        height_min_m=float(height_min),
+        workspace_m=ws_test,
+        xy_m=xy_ws,
+        hull_m=hull,
+    )
+    n_rest = _find(rest, n_rest, frame, find_passes(p, colour=rgb is not None), timings)
     if n_rest:
         sel = rest > 0
-        every = None if rgb is None else _every_object(rest, labels, next_id)
         ok, area = _kept_clusters(
             rest,
             n_rest,
@@ -750,8 +768,7 @@ def segment_frame(
             intrinsics,
             p,
             rgb=None if rgb is None else np.asarray(rgb),
-            every=every,
-            id_offset=next_id - 1,
+            every=None if rgb is None else rest,
             table_hull_m=hull,
         )
         lut = np.zeros(n_rest + 1, dtype=np.int32)
@@ -782,44 +799,12 @@ def segment_frame(
                 )
                 rest[b2] = sub
     # after the size filter: the readings of the small clusters it dropped are free again
-    if rgb is not None and p.coloured_min_hue_deg > 0:
-        t_col = time.perf_counter()
-        col, n_col = coloured_objects(
-            _every_object(rest, labels, next_id),
-            pts_table,
-            pts_cam[..., 2],
-            keep & (labels == 0) & (rest == 0),
-            np.asarray(rgb),
-            on_table,
-            min_hue_deg=p.coloured_min_hue_deg,
-        )
-        n_rest = _add_objects(rest, n_rest, col, n_col)
-        timings["coloured"] = _ms(t_col)
-    if rgb is not None and p.flat_min_area_m2 > 0:
-        t_flat = time.perf_counter()
-        flat, n_flat = flat_objects(
-            pts_table,
-            pts_cam[..., 2],
-            rest if next_id == 1 else np.maximum(labels, rest),  # (no detections: rest)
-            np.asarray(rgb),
-            fx=intrinsics.fx,
-            fy=intrinsics.fy,
-            height_min_m=height_min,
-            clusters=rest,
-            peel_outside_m=p.flat_peel_m,
-            min_area_m2=p.flat_min_area_m2,
-            workspace_m=ws_test,
-            xy_m=xy_ws,
-            polygon_m=hull if len(hull) >= 3 else None,
-        )
-        if n_flat:
-            rest[flat > 0] = flat[flat > 0] + n_rest
-            n_rest += n_flat
-        timings["flat"] = _ms(t_flat)
-    sel = rest > 0
-    labels[sel] = rest[sel] + (next_id - 1)
+    n_rest = _find(
+        rest, n_rest, frame, find_passes(p, colour=rgb is not None, after_filter=True), timings
+    )
+    labels = rest
     for k in range(n_rest):
-        ids.append(next_id + k)
+        ids.append(1 + k)
         sources.append("clustered")
         names.append("unknown")
         scores.append(float("nan"))
@@ -856,12 +841,12 @@ def segment_frame(
 
     t0 = time.perf_counter()
     flat_labels = labels.ravel()
-    order_pix, _ = pixels_by_label(labels, next_id + n_rest - 1)
+    order_pix, _ = pixels_by_label(labels, n_rest)
     point_object_id = flat_labels[order_pix].astype(np.int32, copy=False)
     points_obj = np.empty((len(order_pix), 3), dtype=np.float32)
     for k in range(3):
         points_obj[:, k] = pts_table[..., k].ravel().take(order_pix)
-    counts = np.bincount(point_object_id, minlength=next_id + n_rest)[1:].astype(np.int32)
+    counts = np.bincount(point_object_id, minlength=1 + n_rest)[1:].astype(np.int32)
     clipped = _clipped_objects(labels, pts_table, valid, p.height_max_m)
     timings["collect"] = _ms(t0)
     timings["total"] = _ms(t_all)

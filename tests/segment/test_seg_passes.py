@@ -97,3 +97,59 @@ def test_each_pass_is_timed_by_name_and_an_identity_pass_changes_nothing(monkeyp
     monkeypatch.setattr(segmenter, "rewrite_passes", lambda p, colour: [Same()])
     same = segment_frame(fr.depth_m, fr.intrinsics, params=off, rng=0)
     assert np.array_equal(same.labels, bare.labels) and "same" in same.timings_ms
+
+
+def test_the_find_passes_before_and_after_the_size_filter():
+    from ecgrasp.segment.segmenter import find_passes
+
+    p = SegmentParams()
+    assert [s.name for s in find_passes(p, colour=True)] == ["sparse", "dark"]
+    assert [s.name for s in find_passes(p, colour=True, after_filter=True)] == [
+        "coloured",
+        "flat",
+    ]
+    assert [s.name for s in find_passes(p, colour=False)] == ["sparse"]
+    assert find_passes(p, colour=False, after_filter=True) == []
+    off = dataclasses.replace(
+        p, sparse_cell_m=0.0, dark_max_luma_ratio=0.0, coloured_min_hue_deg=0.0
+    )
+    assert [s.name for s in find_passes(off, colour=True)] == []
+    assert [s.name for s in find_passes(off, colour=True, after_filter=True)] == ["flat"]
+    for step in find_passes(p, colour=True) + find_passes(p, colour=True, after_filter=True):
+        assert dataclasses.is_dataclass(step) and step.__dataclass_params__.frozen
+
+
+def test_a_find_pass_sees_only_free_readings_and_its_objects_are_added(monkeypatch):
+    from ecgrasp.segment import segmenter
+    from ecgrasp.segment.context import FrameContext
+
+    scene = random_layout(5, rng=4, gap_range_m=(0.02, 0.04))
+    fr = render_frame(scene, rng=4)
+    base = segment_frame(fr.depth_m, fr.intrinsics, rng=0)
+    seen = {}
+
+    @dataclasses.dataclass(frozen=True)
+    class OnePixel:  # "finds" an object on the first free reading (a stand-in plug-in)
+        name = "one_pixel"
+
+        def run(self, objects, free, frame):
+            assert isinstance(frame, FrameContext)
+            assert not (free & (objects > 0)).any() and not (free & ~frame.keep).any()
+            seen["free"] = int(free.sum())
+            out = np.zeros_like(objects)
+            r, c = np.argwhere(free)[0]
+            out[r, c] = 1
+            return out, 1
+
+    real = segmenter.find_passes
+    monkeypatch.setattr(
+        segmenter,
+        "find_passes",
+        lambda p, colour, after_filter=False: (
+            [OnePixel()] if after_filter else real(p, colour=colour)
+        ),
+    )
+    res = segment_frame(fr.depth_m, fr.intrinsics, rng=0)
+    assert seen["free"] > 0 and "one_pixel" in res.timings_ms
+    assert len(res.ids) == len(base.ids) + 1 and (res.labels == len(res.ids)).sum() == 1
+    assert np.array_equal(np.where(res.labels == len(res.ids), 0, res.labels), base.labels)

@@ -1,13 +1,21 @@
-"""The segmentation passes that rewrite the clusters' labels, one module each.
+"""The segmentation passes, one module each, of two kinds.
 
 A *rewrite* pass takes the label image of the clusters' bounding box and returns a new one
 (merges and splits): ``merge_overlapping``, ``split_bridged``, ``merge_rims``,
-``merge_fragments``, ``merge_occluded``, ``split_touching``, ``split_stacked``. Each module has
-one frozen ``Params`` dataclass holding the pass's thresholds; its ``run(labels, box, runs)``
-is the pass (:class:`ecgrasp.segment.passes.box.RewritePass`). ``segment_frame`` builds the
-list from the configuration (a pass whose params are ``None`` is off) and runs it in order,
-timing each by its ``name`` into ``SegmentResult.timings_ms``. A new rewrite heuristic is one
-new module here and one entry in :func:`ecgrasp.segment.segmenter.rewrite_passes`.
+``merge_fragments``, ``merge_occluded``, ``split_touching``, ``split_stacked``; its
+``run(labels, box, runs)`` is :class:`ecgrasp.segment.passes.box.RewritePass`.
+
+A *find* pass looks at the readings no object holds and returns new objects there:
+``find_sparse`` (sparse, noisy readings, before the size filter), ``find_dark`` (black
+objects the depth camera barely reads), ``find_coloured`` (objects of a hue of their own),
+``find_flat`` (flat things of their own colour, after the size filter); its
+``run(objects, free, frame)`` is :class:`ecgrasp.segment.passes.find.FindPass`.
+
+Each module has one frozen ``Params`` dataclass holding the pass's thresholds set from the
+configuration, and its ``name`` (the key of its time in ``SegmentResult.timings_ms``).
+``segment_frame`` builds the lists from the configuration (a pass whose params are ``None`` is
+off) and runs them in order. A new heuristic of either kind is one new module here and one
+entry in :func:`ecgrasp.segment.segmenter.rewrite_passes` or ``find_passes``.
 
 The algorithms stay in the modules named for them (``cluster.py``, ``touching.py``...); a pass
 module is the interface: what it reads from the frame, its parameters, its name.

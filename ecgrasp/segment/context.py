@@ -1,0 +1,55 @@
+"""One frame's arrays after the fixed stages (plane, board, pass-through, components), as the
+passes that look at the whole frame read them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ecgrasp.camera import CameraIntrinsics
+
+
+@dataclass(frozen=True)
+class FrameContext:
+    """What the find passes read (the frame, the table, what the pass-through kept).
+
+    Attributes
+    ----------
+    points_table_m : ndarray, (H, W, 3) float32
+        Organized cloud in the table frame, metres (NaN = no reading).
+    depth_m : ndarray, (H, W) float32
+        Camera-frame depth, metres (NaN = none).
+    rgb : ndarray, (H, W, 3) uint8 or None
+        The registered colour image.
+    intrinsics : CameraIntrinsics
+    on_table : ndarray, (H, W) bool
+        Readings on the table plane (within its threshold).
+    keep : ndarray, (H, W) bool
+        What the pass-through kept (above the table, in the workspace), less the rejected
+        clusters.
+    height_min_m : float
+        The pass-through's height threshold (what counts as above the table).
+    workspace_m : ndarray, (4,) float64
+        The pass-through's rectangle (``xy_m``'s frame).
+    xy_m : ndarray, (H, W, 2) or None
+        The points' (x, y) in the frame ``workspace_m`` is in, when not the table frame.
+    hull_m : ndarray, (K, 2) float64
+        The table's convex hull in the table frame (empty when a workspace was given).
+    """
+
+    points_table_m: np.ndarray
+    depth_m: np.ndarray
+    rgb: np.ndarray | None
+    intrinsics: CameraIntrinsics
+    on_table: np.ndarray
+    keep: np.ndarray
+    height_min_m: float
+    workspace_m: np.ndarray
+    xy_m: np.ndarray | None
+    hull_m: np.ndarray
+
+    @property
+    def polygon_m(self) -> np.ndarray | None:
+        """The hull as the pass-through's polygon (None: no hull, the rectangle alone)."""
+        return self.hull_m if len(self.hull_m) >= 3 else None
