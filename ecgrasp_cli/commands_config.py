@@ -14,8 +14,9 @@ def register(app: typer.Typer) -> None:
     @app.command(
         "config",
         help=(
-            "Print the effective configuration: every parameter of the pipeline with its value "
-            "and its source (default, the --config TOML file or stdin, or the command line).\n\n"
+            "Print the effective configuration: every parameter of the pipeline with its value, "
+            "its source (default, the --config TOML file or stdin, or the command line) and "
+            "what it means.\n\n"
             "Example: ecgrasp config --config lab.toml --json\n\n"
             "Example: printf '[place]\\ndt_m = 0.2\\n' | ecgrasp config --config -"
         ),
@@ -30,8 +31,14 @@ def register(app: typer.Typer) -> None:
 
         cfg = load_config_option(config)
         build_records(cfg)  # reject values the stages would reject, now
+        from ecgrasp.config_meaning import MEANING
+
         if json_out:
-            emit_json({"file": cfg.file, "settings": cfg.to_dict()})
+            table = cfg.to_dict()
+            for s, keys in table.items():
+                for k, entry in keys.items():
+                    entry["meaning"] = MEANING[(s, k)]
+            emit_json({"file": cfg.file, "settings": table})
             return
         section = None
         for (s, k), (v, src) in cfg.values.items():
@@ -39,4 +46,4 @@ def register(app: typer.Typer) -> None:
                 say(f"[{s}]")
                 section = s
             shown = list(v) if isinstance(v, tuple) else v
-            say(f"  {k} = {shown!r}    # {src}")
+            say(f"  {k} = {shown!r}    # {src}: {MEANING[(s, k)]}")

@@ -89,10 +89,27 @@ def test_config_command_prints_values_and_sources(tmp_path):
     r = CliRunner().invoke(app, ["config", "--config", str(p), "--json"])
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
-    assert d["settings"]["place"]["clearance_m"] == {"value": 0.02, "source": f"file {p}"}
-    assert d["settings"]["place"]["dt_m"] == {"value": 0.15, "source": "default"}
+    from ecgrasp.config_meaning import MEANING
+
+    dt = MEANING[("place", "dt_m")]
+    assert d["settings"]["place"]["clearance_m"] == {
+        "value": 0.02,
+        "source": f"file {p}",
+        "meaning": MEANING[("place", "clearance_m")],
+    }
+    assert d["settings"]["place"]["dt_m"] == {"value": 0.15, "source": "default", "meaning": dt}
     r = CliRunner().invoke(app, ["config"])
-    assert "  dt_m = 0.15    # default" in r.stdout
+    assert f"  dt_m = 0.15    # default: {dt}" in r.stdout
+
+
+def test_every_setting_has_one_line_of_meaning_and_none_is_left_over():
+    from ecgrasp.config import settings
+    from ecgrasp.config_meaning import MEANING
+
+    keys = [(s.section, s.key) for s in settings()]
+    assert sorted(MEANING) == sorted(keys)
+    for key, text in MEANING.items():
+        assert text and "\n" not in text and len(text) <= 160, key
 
 
 # --config -, process substitutions, text read once ------------------------------------------
@@ -153,9 +170,10 @@ def test_config_command_reads_stdin():
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
     assert d["file"] == "-"
-    assert d["settings"]["place"]["dt_m"] == {"value": 0.2, "source": "stdin"}
+    dt = d["settings"]["place"]["dt_m"]
+    assert (dt["value"], dt["source"]) == (0.2, "stdin")
     r = CliRunner().invoke(app, ["config", "--config", "-"], input="[field]\nmu = 2.0\n")
-    assert "  mu = 2.0    # stdin" in r.stdout
+    assert "  mu = 2.0    # stdin: " in r.stdout
 
 
 def test_config_command_reads_a_process_substitution():
