@@ -3,10 +3,10 @@
 A black surface reflects too little of the camera's infrared for most of its pixels to get a
 depth reading (7-20 % of them have one on the simulated Kinect v2), and those few are noisy.
 The grid clustering links no two of them, and the sparse pass
-(:func:`ecgrasp.segment.cluster.sparse_clusters`) drops their group when it comes within a
-centimetre of a neighbour's footprint. The colour image still shows the object whole: a grey
-region far darker than the table. Each such region that holds enough readings well above
-the table, which no object took, is an object; its readings are its points.
+(:func:`ecgrasp.segment.passes.find_sparse.sparse_clusters`) drops their group when it comes
+within a centimetre of a neighbour's footprint. The colour image still shows the object
+whole: a grey region far darker than the table. Each such region that holds enough readings
+well above the table, which no object took, is an object; its readings are its points.
 """
 
 from __future__ import annotations

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.segment.cluster import LabelRuns, UnionFind, label_runs, merge_by_roots
+from ecgrasp.segment.cluster import UnionFind, merge_by_roots
+from ecgrasp.segment.label_runs import LabelRuns, label_runs
 
 
 def merge_occluded(

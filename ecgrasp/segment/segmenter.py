@@ -12,17 +12,10 @@ import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.segment.board import Board, workspace_of, workspace_polygon_of
-from ecgrasp.segment.cluster import (
-    flying_pixels,
-    grid_components,
-    label_runs,
-    merge_fragments,
-    merged_runs,
-    pixels_by_label,
-    relabel_by_size,
-    top_height,
-)
+from ecgrasp.segment.cluster import grid_components, pixels_by_label, relabel_by_size, top_height
 from ecgrasp.segment.context import FrameContext
+from ecgrasp.segment.flying import flying_pixels
+from ecgrasp.segment.label_runs import label_runs, merged_runs
 from ecgrasp.segment.naming import Naming, NamingParams, name_objects
 from ecgrasp.segment.passes import find_coloured, find_dark, find_flat, find_sparse
 from ecgrasp.segment.passes import merge_fragments as merge_fragments_pass
@@ -34,6 +27,7 @@ from ecgrasp.segment.passes import split_stacked as split_stacked_pass
 from ecgrasp.segment.passes import split_touching as split_touching_pass
 from ecgrasp.segment.passes.box import ClusterBox, RewritePass
 from ecgrasp.segment.passes.find import FindPass
+from ecgrasp.segment.passes.merge_fragments import merge_fragments
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
 from ecgrasp.segment.smear import is_smear

@@ -4,7 +4,9 @@ import numpy as np
 from synth_scene import KINECT_SD, Thing, camera_pose, render_depth
 
 from ecgrasp.camera import back_project
-from ecgrasp.segment.cluster import grid_components, merge_rims, relabel_by_size, split_bridged
+from ecgrasp.segment.cluster import grid_components, relabel_by_size
+from ecgrasp.segment.passes.merge_rims import merge_rims
+from ecgrasp.segment.passes.split_bridged import split_bridged
 from ecgrasp.transforms import apply_transform
 
 
@@ -72,7 +74,7 @@ def test_a_depth_jump_splits_neighbouring_pixels():
 
 
 def test_flying_pixels_are_the_readings_between_the_two_sides_of_an_edge():
-    from ecgrasp.segment.cluster import flying_pixels
+    from ecgrasp.segment.flying import flying_pixels
 
     z = np.full((5, 9), 1.0, np.float32)
     z[:, 5:] = 1.10  # a 10 cm depth edge between columns 4 and 5 ...
@@ -155,7 +157,7 @@ def test_split_bridged_keeps_one_object_whose_parts_touch_in_the_table_plane():
 
 
 def test_sparse_pass_is_not_blocked_by_one_stray_pixel_of_another_object():
-    from ecgrasp.segment.cluster import sparse_clusters
+    from ecgrasp.segment.passes.find_sparse import sparse_clusters
 
     rng = np.random.default_rng(4)
     h, w = 30, 30
@@ -189,7 +191,7 @@ def _fragment_scene(*, frag_col0=32, frag_top=0.03, depth=1.2):
 
 
 def test_merge_fragments_joins_a_small_piece_of_the_same_height_next_to_a_cluster():
-    from ecgrasp.segment.cluster import merge_fragments
+    from ecgrasp.segment.passes.merge_fragments import merge_fragments
 
     labels, pts, mixed, depth = _fragment_scene()  # footprints 9 mm apart
     out, k = merge_fragments(labels, pts, mixed, depth, fx=365.0, fy=365.0)
@@ -198,7 +200,7 @@ def test_merge_fragments_joins_a_small_piece_of_the_same_height_next_to_a_cluste
 
 
 def test_merge_fragments_keeps_pieces_of_another_height_or_farther_away():
-    from ecgrasp.segment.cluster import merge_fragments
+    from ecgrasp.segment.passes.merge_fragments import merge_fragments
 
     for kw in ({"frag_top": 0.04}, {"frag_col0": 35}):  # 1 cm higher; 18 mm away
         labels, pts, mixed, depth = _fragment_scene(**kw)
@@ -208,7 +210,7 @@ def test_merge_fragments_keeps_pieces_of_another_height_or_farther_away():
 
 
 def test_merge_fragments_leaves_fine_depth_images_alone():
-    from ecgrasp.segment.cluster import merge_fragments
+    from ecgrasp.segment.passes.merge_fragments import merge_fragments
 
     # a VGA camera at 0.7 m: 1.1 mm point spacing, below min_spacing_m
     labels, pts, mixed, depth = _fragment_scene(depth=0.7)
@@ -218,7 +220,7 @@ def test_merge_fragments_leaves_fine_depth_images_alone():
 
 
 def test_merge_fragments_near_mode_joins_a_close_piece_wherever_the_points_are():
-    from ecgrasp.segment.cluster import merge_fragments
+    from ecgrasp.segment.passes.merge_fragments import merge_fragments
 
     # a VGA camera at 0.7 m (fine points): with min_spacing_m = 0 every fragment is tested;
     # ``local`` looks only at the larger cluster's points near the fragment in the image
@@ -234,7 +236,7 @@ def test_merge_fragments_near_mode_joins_a_close_piece_wherever_the_points_are()
 
 
 def test_merge_fragments_ignores_mixed_pixels_in_the_gap():
-    from ecgrasp.segment.cluster import merge_fragments
+    from ecgrasp.segment.passes.merge_fragments import merge_fragments
 
     labels, pts, mixed, depth = _fragment_scene(frag_col0=35)  # 18 mm apart
     labels[0:6, 30:35] = 2  # the fragment reaches the cluster only through mixed pixels

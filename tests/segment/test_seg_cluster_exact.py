@@ -95,7 +95,7 @@ def reference_flying_pixels(depth_m, edge_m=0.015, share=0.25):
 
 @pytest.mark.parametrize("seed", range(10))
 def test_flying_pixels_match_the_whole_image_formula(seed):
-    from ecgrasp.segment.cluster import flying_pixels
+    from ecgrasp.segment.flying import flying_pixels
 
     rng = np.random.default_rng(seed)
     h, w = rng.integers(1, 40, size=2)
@@ -152,7 +152,7 @@ def test_merged_runs_are_the_label_runs_of_the_merged_labels(seed):
     """After a merge (and renumbering), the runs regrouped from the old runs are label_runs of
     the new labels, the cached tops and hulls of the untouched clusters as recomputed; any
     other change of the labels gives None (label_runs is called instead)."""
-    from ecgrasp.segment.cluster import label_runs, merged_runs
+    from ecgrasp.segment.label_runs import label_runs, merged_runs
 
     g = np.random.default_rng(seed)
     for _ in range(40):

@@ -17,6 +17,8 @@ configuration, and its ``name`` (the key of its time in ``SegmentResult.timings_
 off) and runs them in order. A new heuristic of either kind is one new module here and one
 entry in :func:`ecgrasp.segment.segmenter.rewrite_passes` or ``find_passes``.
 
-The algorithms stay in the modules named for them (``cluster.py``, ``touching.py``...); a pass
-module is the interface: what it reads from the frame, its parameters, its name.
+The small passes hold their algorithm (``merge_overlapping``, ``split_bridged``, ``merge_rims``,
+``merge_fragments``, ``find_sparse``); the larger ones keep it in the module named for it
+(``touching.py``, ``stacked.py``, ``occlusion.py``, ``dark.py``, ``coloured.py``, ``flat.py``),
+and the pass module is the interface: what it reads from the frame, its parameters, its name.
 """

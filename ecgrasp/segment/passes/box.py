@@ -11,7 +11,7 @@ import numpy as np
 from ecgrasp.camera import CameraIntrinsics
 
 if TYPE_CHECKING:
-    from ecgrasp.segment.cluster import LabelRuns
+    from ecgrasp.segment.label_runs import LabelRuns
 
 
 @dataclass
@@ -57,7 +57,7 @@ class ClusterBox:
     def mixed(self) -> np.ndarray:
         """(h, w) bool: the mixed ("flying") pixels of the box, found once when a pass asks."""
         if self._mixed is None:
-            from ecgrasp.segment.cluster import flying_pixels
+            from ecgrasp.segment.flying import flying_pixels
 
             self._mixed = flying_pixels(self.depth_m)
         return self._mixed

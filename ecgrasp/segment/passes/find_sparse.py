@@ -1,5 +1,5 @@
 """Objects whose depth is too sparse and noisy to link pixel by pixel, found on a grid of
-cells (``cluster.sparse_clusters``)."""
+cells."""
 
 from __future__ import annotations
 
@@ -8,8 +8,100 @@ from typing import ClassVar
 
 import numpy as np
 
-from ecgrasp.segment.cluster import sparse_clusters
 from ecgrasp.segment.context import FrameContext
+
+
+def sparse_clusters(
+    points_table: np.ndarray,
+    leftover: np.ndarray,
+    taken: np.ndarray,
+    *,
+    cell_m: float = 0.01,
+    min_cell_points: int = 2,
+    min_points: int = 40,
+    min_median_height_m: float = 0.02,
+    min_taken_cell_points: int = 2,
+) -> tuple[np.ndarray, int]:
+    """Second pass for objects whose depth is too sparse and noisy to link pixel by pixel.
+
+    A dark object seen by a time-of-flight camera returns few, noisy readings: its pixels do
+    not touch each other on the image grid and the first pass shreds it into specks. Here the
+    pixels left over are binned on a ``cell_m`` grid in the table plane; cells with at least
+    ``min_cell_points`` points (the table's own noise above the height threshold is far
+    sparser) are grouped 8-connected, and a group of at least ``min_points`` points, half of
+    them at least ``min_median_height_m`` high, that does not touch a cell of an object already
+    found is a new object.
+
+    Parameters
+    ----------
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    leftover : ndarray, (H, W) bool
+        Pass-through pixels no object took.
+    taken : ndarray, (H, W) bool
+        Pixels of the objects already found.
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        New objects 1..k on the leftover pixels (0 elsewhere).
+    k : int
+    """
+    import cv2
+
+    h, w = leftover.shape
+    out = np.zeros((h, w), dtype=np.int32)
+    idx = np.flatnonzero(leftover.ravel())
+    if len(idx) < min_points:
+        return out, 0
+    x = points_table[..., 0].ravel()
+    y = points_table[..., 1].ravel()
+    z = points_table[..., 2].ravel()
+    tk = np.flatnonzero(taken.ravel())
+    xl, yl = x[idx], y[idx]
+    xt, yt = x[tk], y[tk]
+    # the grid spans the leftover and the taken points (extremes of each, no concatenation)
+    x_lo, x_hi, y_lo, y_hi = xl.min(), xl.max(), yl.min(), yl.max()
+    if len(tk):
+        x_lo, x_hi = np.minimum(x_lo, xt.min()), np.maximum(x_hi, xt.max())
+        y_lo, y_hi = np.minimum(y_lo, yt.min()), np.maximum(y_hi, yt.max())
+    x0, y0 = float(x_lo), float(y_lo)
+    ci = ((xl - x0) / cell_m).astype(np.int64)
+    cj = ((yl - y0) / cell_m).astype(np.int64)
+    nx = int((x_hi - x0) / cell_m) + 1
+    ny = int((y_hi - y0) / cell_m) + 1
+    if nx * ny > 25_000_000:
+        return out, 0
+    cell = cj * nx + ci
+    counts = np.bincount(cell, minlength=nx * ny).reshape(ny, nx)
+    occ = (counts >= min_cell_points).astype(np.uint8)
+    busy = np.zeros((ny, nx), dtype=np.uint8)
+    if len(tk):
+        ti = ((xt - x0) / cell_m).astype(np.int64)
+        tj = ((yt - y0) / cell_m).astype(np.int64)
+        # a cell is busy with at least ``min_taken_cell_points`` points of found objects: a
+        # stray pixel of the dark object linked to its neighbour does not block it
+        taken_counts = np.bincount(tj * nx + ti, minlength=nx * ny).reshape(ny, nx)
+        busy[taken_counts >= min_taken_cell_points] = 1
+        busy = cv2.dilate(busy, np.ones((3, 3), np.uint8))
+    k, comp = cv2.connectedComponents(occ, connectivity=8, ltype=cv2.CV_32S)
+    if k <= 1:
+        return out, 0
+    # most of the points well above the table: the leftovers also hold the table's noise and
+    # low clutter, which a real object's sparse returns are not
+    point_comp = comp.ravel()[cell]
+    high = z[idx] >= min_median_height_m
+    high_per = np.bincount(point_comp, weights=high.astype(np.float64), minlength=k)
+    # points per group (the sum of its cells' counts)
+    all_per = np.bincount(point_comp, minlength=k)
+    touching = np.zeros(k, dtype=bool)
+    touching[comp.ravel()[np.flatnonzero(busy.ravel())]] = True
+    good = (all_per >= min_points) & ~touching & (high_per >= 0.5 * np.maximum(all_per, 1))
+    good[0] = False
+    lut = np.zeros(k, dtype=np.int32)
+    lut[good] = np.arange(1, int(good.sum()) + 1, dtype=np.int32)
+    out.ravel()[idx] = lut[comp.ravel()[cell]]
+    return out, int(good.sum())
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,170 @@ from typing import ClassVar
 
 import numpy as np
 
-from ecgrasp.segment.cluster import LabelRuns, merge_fragments
+from ecgrasp.segment.label_boxes import find_objects
+from ecgrasp.segment.label_runs import LabelRuns
+from ecgrasp.segment.nearest import nearest_distances
 from ecgrasp.segment.passes.box import ClusterBox
+from ecgrasp.stats import median, percentile
+
+
+def merge_fragments(
+    labels: np.ndarray,
+    points_table: np.ndarray,
+    mixed: np.ndarray,
+    depth_m: np.ndarray,
+    *,
+    fx: float,
+    fy: float,
+    max_area_m2: float = 2.5e-3,
+    min_spacing_m: float = 2.4e-3,
+    max_gap_m: float = 0.011,
+    max_top_diff_m: float = 0.005,
+    local: bool = False,
+) -> tuple[np.ndarray, int]:
+    """Merge small fragments into the cluster of the same height standing next to them.
+
+    A flat object's top (a book 3 cm high) or a face seen at a grazing angle breaks under
+    time-of-flight noise into one large cluster and a few small ones, the links between them
+    lost in pixels too noisy to link. A cluster showing at most ``max_area_m2`` joins the
+    larger cluster nearest to it in the table plane when their footprints (without the mixed
+    pixels) come within ``max_gap_m`` and their tops (97.5th percentile of height) within
+    ``max_top_diff_m``. Two objects 1-3 cm apart of the same height stay apart unless one of
+    them is such a fragment. Only where the points are coarse, median spacing z/f of the
+    fragment at least ``min_spacing_m`` (a Kinect v2 SD beyond ~0.9 m, where the link
+    tolerance is capped below three point spacings; a VGA camera at 0.7 m has 1.1 mm, and
+    such frames are left unchanged; 0 tests every fragment).
+
+    With ``local``, the footprint of a larger cluster is its points in the fragment's image
+    box grown by ``max_gap_m`` (in pixels at the fragment's nearest depth), not all of them:
+    as fast for a cluster of 20 000 points as for one of 200, and the same where the two
+    meet in the image (a container's far rim cut off by a row of mixed pixels).
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Clusters 1..n (0 = none).
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    mixed : ndarray, (H, W) bool
+        Mixed ("flying") pixels, left out of the footprint distance.
+    depth_m : ndarray, (H, W) float
+        Depth of each pixel, metres (for the seen area, (z/fx)(z/fy) per pixel).
+    fx, fy : float
+        Focal lengths, pixels.
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        Clusters renumbered 1..k by decreasing size (unchanged when nothing merges).
+    k : int
+    """
+    labels = np.asarray(labels, dtype=np.int32)
+    n = int(labels.max()) if labels.size else 0
+    if n < 2:
+        return labels, n
+    if min_spacing_m > 0:
+        # screen on every 4th pixel: a fragment's larger neighbour stands at its depth
+        lab4 = labels[::4, ::4]
+        z4 = np.asarray(depth_m)[::4, ::4][lab4 > 0]
+        if len(z4) == 0 or float(np.max(z4)) / np.sqrt(fx * fy) < 0.9 * min_spacing_m:
+            return labels, n
+    counts = np.bincount(labels.ravel(), minlength=n + 1)
+    counts[0] = 0
+    max_points = max_area_m2 / min_spacing_m**2 if min_spacing_m > 0 else np.inf
+    small = np.flatnonzero((counts > 0) & (counts <= max_points))
+    if len(small) == 0:
+        return labels, n
+    flat = labels.ravel()
+    sel = flat > 0
+    z_sel = np.asarray(depth_m, dtype=np.float64).ravel()[sel]
+    if min_spacing_m > 0:
+        # quick screen on the clusters' mean depth (the exact tests follow on their pixels)
+        z_mean = np.bincount(flat[sel], weights=z_sel, minlength=n + 1)[small] / counts[small]
+        small = small[z_mean / np.sqrt(fx * fy) >= 0.9 * min_spacing_m]
+    else:
+        # on the clusters' seen area (the exact test follows on their pixels)
+        area = np.bincount(flat[sel], weights=z_sel * z_sel, minlength=n + 1) / (fx * fy)
+        small = small[area[small] <= 1.001 * max_area_m2]
+    if len(small) == 0:
+        return labels, n
+    slices = find_objects(labels)
+    h, w = labels.shape
+    z_img = np.asarray(depth_m)
+    info: dict[int, tuple[np.ndarray, float]] = {}  # k -> (xy of non-mixed points, top)
+
+    def info_of(k: int) -> tuple[np.ndarray, float]:
+        if k not in info:
+            sl = slices[k - 1]
+            m = labels[sl] == k
+            p = points_table[sl][m].astype(np.float64)
+            info[k] = (p[~mixed[sl][m], :2], float(percentile(p[:, 2], 97.5)))
+        return info[k]
+
+    tops: dict[int, float] = {}
+
+    def top_of(k: int) -> float:
+        """A larger cluster's top; with ``local`` without its footprint, which is not needed."""
+        if not local:
+            return info_of(k)[1]
+        if k not in tops:
+            sl = slices[k - 1]
+            tops[k] = float(percentile(points_table[sl][..., 2][labels[sl] == k], 97.5))
+        return tops[k]
+
+    parent = np.arange(n + 1)
+    for s in small:
+        s = int(s)
+        sl = slices[s - 1]
+        m = labels[sl] == s
+        z = z_img[sl][m].astype(np.float64)
+        if np.sum(z * z) / (fx * fy) > max_area_m2:
+            continue
+        if min_spacing_m > 0 and median(z) / np.sqrt(fx * fy) < min_spacing_m:
+            continue
+        xy_s, top_s = info_of(s)
+        if len(xy_s) == 0:
+            continue
+        # candidates: the clusters in the fragment's image box grown by the gap in pixels
+        r = int(np.ceil(max_gap_m * max(fx, fy) / max(float(np.min(z)), 0.1))) + 1
+        win_sl = (
+            slice(max(sl[0].start - r, 0), min(sl[0].stop + r, h)),
+            slice(max(sl[1].start - r, 0), min(sl[1].stop + r, w)),
+        )
+        win = labels[win_sl]
+        best, best_gap = 0, max_gap_m
+        for k in np.unique(win):
+            k = int(k)
+            if k in (0, s) or counts[k] <= counts[s] or parent[k] != k:
+                continue
+            if not abs(top_of(k) - top_s) <= max_top_diff_m:
+                continue
+            if not local and len(info_of(k)[0]) == 0:
+                continue
+            if local:
+                near_k = (win == k) & ~mixed[win_sl]
+                if not near_k.any():
+                    continue
+                ref = points_table[win_sl][near_k][:, :2].astype(np.float64)
+            else:
+                ref = info_of(k)[0]
+            gap = float(nearest_distances(ref, xy_s, upper_bound=best_gap).min())
+            if gap <= best_gap:
+                best, best_gap = k, gap
+        if best:
+            parent[s] = best
+    if np.all(parent == np.arange(n + 1)):
+        return labels, n
+    while np.any(parent[parent] != parent):  # a fragment merged into one merged itself
+        parent = parent[parent]
+    merged = parent.take(labels)
+    sizes = np.bincount(merged.ravel(), minlength=n + 1)
+    sizes[0] = 0
+    keep = np.flatnonzero(sizes)
+    keep = keep[np.argsort(-sizes[keep], kind="stable")]
+    lut = np.zeros(n + 1, dtype=np.int32)
+    lut[keep] = np.arange(1, len(keep) + 1, dtype=np.int32)
+    return lut.take(merged), len(keep)
 
 
 @dataclass(frozen=True)

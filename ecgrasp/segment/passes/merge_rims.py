@@ -7,14 +7,129 @@ from typing import ClassVar
 
 import numpy as np
 
-from ecgrasp.segment.cluster import LabelRuns, merge_rims
+from ecgrasp.segment.cluster import (
+    UnionFind,
+    merge_by_roots,
+)
+from ecgrasp.segment.label_runs import LabelRuns, label_runs
 from ecgrasp.segment.passes.box import ClusterBox
+from ecgrasp.stats import percentile
+
+
+def _circle_fit(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    """Algebraic (Kasa) least-squares circle through (N, 2) points: centre (2,), radius."""
+    A = np.c_[2.0 * xy, np.ones(len(xy))]
+    b = (xy * xy).sum(axis=1)
+    s = np.linalg.lstsq(A, b, rcond=None)[0]
+    c = s[:2]
+    return c, float(np.sqrt(max(s[2] + c @ c, 0.0)))
+
+
+def _arc(xy: np.ndarray, center: np.ndarray) -> tuple[float, float]:
+    """Angular span (5th-95th percentile about the mean direction) and mean direction, in
+    radians, of (N, 2) points seen from ``center``."""
+    a = np.arctan2(xy[:, 1] - center[1], xy[:, 0] - center[0])
+    mean = float(np.angle(np.exp(1j * a).mean()))
+    d = np.angle(np.exp(1j * (a - mean)))
+    lo, hi = percentile(d, [5, 95])
+    return float(hi - lo), mean
+
+
+def merge_rims(
+    labels: np.ndarray,
+    points_table: np.ndarray,
+    *,
+    max_gap_m: float = 0.04,
+    max_top_diff_m: float = 0.01,
+    rim_band_m: float = 0.005,
+    min_ring_share: float = 0.7,
+    radius_range_m: tuple[float, float] = (0.015, 0.2),
+    min_arc_rad: float = np.radians(60.0),
+    min_apart_rad: float = np.radians(120.0),
+    runs: LabelRuns | None = None,
+) -> tuple[np.ndarray, int]:
+    """Merge the two halves of a hollow object (bowl, mug) cut apart by its rim.
+
+    A thin rim returns no depth readings (mixed pixels dropped by the sensor), so the inside of
+    a bowl or a mug and its outer front wall are two clusters that do not even overlap in
+    projection (:func:`merge_overlapping` keeps them apart). What the two have in common is
+    the rim: their highest points (within ``max(20 % of the height, rim_band_m)`` of the top)
+    lie on one circle, the front half of the rim on one cluster and the back half on the
+    other. Two solid objects' highest points are their filled top faces, which no circle
+    fits. Clusters ``i`` and ``j`` merge when their bounding boxes in the table plane are at
+    most ``max_gap_m`` apart, their tops (97.5th percentile of the height) differ by at most
+    ``max_top_diff_m``, and at least ``min_ring_share`` of their highest points lie within
+    10 % of the radius of the circle fitted to them all, a radius in ``radius_range_m``, and
+    each cluster's highest points span an arc of at least ``min_arc_rad`` around its centre,
+    the two arcs' mean directions at least ``min_apart_rad`` apart (the front and the back of
+    the rim, not two blobs any circle passes through). On the 6dof-graspnet mugs and bowl the
+    share is 0.86-1.0, the arcs 75-172 degrees, 168-179 degrees apart; on pairs of simulated
+    solid objects the share is at most 0.33; on the uois frames no pair passes.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Clusters 1..n (0 = none).
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    runs : LabelRuns, optional
+        :func:`label_runs` of these very labels and points, when the caller has it (None: it
+        is computed here).
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        Merged clusters renumbered 1..k by decreasing size.
+    k : int
+    """
+    n = int(labels.max()) if labels.size else 0
+    if n < 2:
+        return labels.astype(np.int32), n
+    runs = runs if runs is not None else label_runs(labels, points_table)
+    if runs is None:
+        return labels.astype(np.int32), n
+    bounds, xs, ys, zs = runs.bounds, runs.x, runs.y, runs.z
+    top_of = runs.top
+
+    groups = UnionFind(n)
+
+    # bounding-box gaps of all pairs at once; only close pairs are looked at
+    close = np.triu(runs.box_gaps() <= max_gap_m, k=1)
+    for i, j in zip(*np.nonzero(close), strict=True):
+        i, j = int(i), int(j)
+        if abs(top_of(i) - top_of(j)) > max_top_diff_m:
+            continue
+        top = max(top_of(i), top_of(j))
+        lo = top - max(0.2 * top, rim_band_m)
+        rims = []
+        for k in (i, j):
+            sl = slice(bounds[k], bounds[k + 1])
+            hi = zs[sl] >= lo
+            rims.append(np.stack([xs[sl][hi], ys[sl][hi]], axis=1).astype(np.float64))
+        if min(len(r) for r in rims) < 10:
+            continue
+        xy = np.concatenate(rims)
+        c, r = _circle_fit(xy)
+        if not radius_range_m[0] <= r <= radius_range_m[1]:
+            continue
+        share = float((np.abs(np.linalg.norm(xy - c, axis=1) - r) < 0.1 * r).mean())
+        if share < min_ring_share:
+            continue
+        # each cluster holds an arc of the rim (not a blob a circle passes through), and
+        # the two arcs face each other across the centre (front and back of the rim)
+        arcs = [_arc(q, c) for q in rims]
+        if min(a[0] for a in arcs) < min_arc_rad:
+            continue
+        apart = abs(np.angle(np.exp(1j * (arcs[0][1] - arcs[1][1]))))
+        if apart >= min_apart_rad:
+            groups.union(i, j)
+    return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(runs.bounds))
 
 
 @dataclass(frozen=True)
 class Params:
     """No thresholds set from the configuration: the circle test's (gap, top difference,
-    rim band, ring share, radius range, arc) are ``cluster.merge_rims``' keyword defaults."""
+    rim band, ring share, radius range, arc) are :func:`merge_rims`' keyword defaults."""
 
     name: ClassVar[str] = "merge_rims"
     uses_runs: ClassVar[bool] = True

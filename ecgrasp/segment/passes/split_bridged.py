@@ -1,4 +1,4 @@
-"""Two objects joined only through mixed pixels are cut apart (``cluster.split_bridged``)."""
+"""Two objects joined only through mixed pixels are cut apart."""
 
 from __future__ import annotations
 
@@ -7,8 +7,219 @@ from typing import ClassVar
 
 import numpy as np
 
-from ecgrasp.segment.cluster import LabelRuns, split_bridged
+from ecgrasp.segment.cluster import (
+    UnionFind,
+    grid_components,
+    relabel_by_size,
+)
+from ecgrasp.segment.label_boxes import find_objects
+from ecgrasp.segment.label_runs import LabelRuns
+from ecgrasp.segment.nearest import within_distance
 from ecgrasp.segment.passes.box import ClusterBox
+
+
+def split_bridged(
+    labels: np.ndarray,
+    points_table: np.ndarray,
+    flying: np.ndarray,
+    *,
+    min_points: int,
+    min_gap_m: float = 0.008,
+    min_cover: float = 0.6,
+    min_share: float = 0.1,
+    max_parts: int = 6,
+    screen_max_spacing_m: float = 0.0024,
+    **component_kw,
+) -> tuple[np.ndarray, int]:
+    """Cut clusters that are two objects joined by a chain of mixed ("flying") pixels.
+
+    A time-of-flight pixel straddling the rims of two objects a centimetre apart reads a
+    depth in between, and a chain of them links the two into one cluster. Dropping every
+    mixed pixel before clustering (``SegmentParams.drop_flying_pixels``) also cuts single
+    objects whose steep faces are seen almost edge-on. Here each cluster holding mixed pixels
+    is clustered again without them (:func:`grid_components`, same tolerances); it is cut only
+    when that gives parts of at least ``min_points`` points whose footprints (x, y in the
+    table plane) are at least ``min_gap_m`` apart: two objects standing apart on the table,
+    not two faces of one object, which touch in the table plane. Parts closer than that stay
+    together (a group); the parts must hold ``min_cover`` of the cluster's pixels and every
+    group ``min_share`` of them and twice ``min_points`` (on a noisy surface the mixed-pixel
+    test also fires inside one object and shreds it into specks that lie apart), and there must
+    be at most ``max_parts`` parts of ``min_points`` (a shredded cluster, not two objects and a
+    bridge; this also bounds the time on fine-grained real frames). Smaller parts
+    and the mixed pixels go to the nearest group in the image (within 3 pixels) or are
+    dropped. Clusters whose mean point spacing z/f is below ``screen_max_spacing_m`` (dense
+    clouds) are first screened on the image grid (cheap, but it misses objects of one height
+    bridged across a horizontal gap).
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int
+        Clusters 1..n (0 = none).
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    flying : ndarray, (H, W) bool
+        Mixed pixels (:func:`flying_pixels`).
+    min_points : int
+    **component_kw
+        Passed to :func:`grid_components` (``tolerance_m``, ``depth_m``, ``focal_px``, ...).
+
+    Returns
+    -------
+    labels : ndarray, (H, W) int32
+        Clusters renumbered 1..k by decreasing size.
+    k : int
+    """
+    n = int(labels.max()) if labels.size else 0
+    if n == 0:
+        return labels.astype(np.int32), 0
+    hit = np.bincount(labels[flying], minlength=n + 1)
+    out = np.array(labels, dtype=np.int32)  # (a copy: it is written into)
+    if not hit[1:].any():
+        return out, n
+    # one clustering of every cluster's pixels without the mixed ones (links never cross
+    # clusters: different clusters were not linked before either, and fewer pixels link less)
+    # a cluster can only be cut when its parts (without the mixed pixels) can hold
+    # ``min_cover`` of it and two groups of ``2 min_points``: the others are not clustered again
+    n_pix = np.bincount(labels.ravel(), minlength=n + 1)
+    cand = (hit <= (1.0 - min_cover) * n_pix) & (n_pix >= 4 * min_points)
+    cand[0] = False
+    if not cand.any():
+        return out, n
+    # quick screen for dense clouds (fine point spacing: many pixels per object, so that
+    # clustering them again costs tens of milliseconds, and the uncapped link tolerance,
+    # three spacings, rarely lets mixed pixels bridge a centimetre) on the image grid:
+    # pixels at a height step or next to another cluster left out, only clusters that fall
+    # into two parts of ``2 min_points`` there are clustered again with the 3-D tolerance.
+    # It is a shortcut, not an exact test: two objects of one height bridged across a
+    # horizontal gap pass as one part, so coarse clusters (mean spacing z/f at least
+    # ``screen_max_spacing_m``) skip it
+    import cv2
+
+    depth = component_kw.get("depth_m")
+    focal = float(component_kw.get("focal_px", 1.0))
+    if depth is None:
+        screened = cand.copy()
+    else:
+        sel = labels > 0
+        z_sum = np.bincount(
+            labels[sel],
+            weights=np.nan_to_num(depth[sel].astype(np.float64), copy=False),
+            minlength=n + 1,
+        )
+        spacing = z_sum / np.maximum(n_pix, 1) / focal
+        screened = cand & (spacing < screen_max_spacing_m)
+    if screened.any():
+        k3 = np.ones((3, 3), np.uint8)
+        z = np.nan_to_num(points_table[..., 2].astype(np.float32), copy=False, nan=0.0)
+        tol = float(component_kw.get("tolerance_m", 0.008))
+        step = (cv2.dilate(z, k3) - cv2.erode(z, k3)) > 2 * tol
+        # pixels whose 3x3 neighbours are of their own cluster or none: the largest label
+        # around is its own, and the smallest (the background counted as n + 1) too
+        if n < 255 and labels.min() >= 0:
+            # (on 8-bit labels: the same comparisons, 4x less to filter; the screened
+            # clusters' pixels by a table lookup)
+            lab_m = labels.astype(np.uint8)
+            fg_m = np.where(lab_m > 0, lab_m, np.uint8(n + 1))
+            lut = np.zeros(256, np.uint8)
+            lut[: n + 1] = screened
+            quick = cv2.LUT(lab_m, lut).view(bool)
+        else:
+            lab_m = labels.astype(np.float32)
+            fg_m = np.where(labels > 0, lab_m, np.float32(n + 1))
+            quick = screened.take(labels)
+        quick &= ~flying
+        quick &= cv2.dilate(lab_m, k3) == lab_m
+        quick &= cv2.erode(fg_m, k3) == lab_m
+        quick &= ~step
+        mq, cq = cv2.connectedComponents(quick.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+        cq_quick = cq[quick]
+        sq = np.bincount(cq_quick, minlength=mq)  # (the background's count is not needed)
+        oq = np.zeros(mq, dtype=np.int64)
+        oq[cq_quick] = labels[quick]
+        bigq = np.flatnonzero(sq >= 2 * min_points)
+        bigq = bigq[bigq > 0]
+        cand &= ~screened | (np.bincount(oq[bigq], minlength=n + 1)[: n + 1] >= 2)
+    if not cand.any():
+        return out, n
+    sub_all, m_all = grid_components(points_table, cand.take(labels) & ~flying, **component_kw)
+    if m_all <= n:
+        return out, n
+    sizes_all = np.bincount(sub_all.ravel(), minlength=m_all + 1)
+    sel = sub_all > 0
+    owner = np.zeros(m_all + 1, dtype=np.int64)
+    owner[sub_all[sel]] = labels[sel]
+    big_all = np.flatnonzero((sizes_all >= min_points) & (np.arange(m_all + 1) > 0))
+    n_big = np.bincount(owner[big_all], minlength=n + 1)
+    next_label = n + 1
+    changed = False
+    slices = find_objects(out)  # (out is still the labels, as int32)
+    for k in np.flatnonzero(n_big[1:] >= 2) + 1:
+        big = [int(j) for j in big_all[owner[big_all] == k]]
+        sizes = sizes_all
+        if len(big) > max_parts or sizes[big].sum() < min_cover * n_pix[k]:
+            continue
+        bs = slices[k - 1]
+        mine_box = labels[bs] == k
+        sub = np.where(mine_box, sub_all[bs], 0)
+        px, py = points_table[bs][..., 0], points_table[bs][..., 1]
+        xy = [np.c_[px[sub == j], py[sub == j]] for j in big]
+        lo = np.array([q.min(axis=0) for q in xy])
+        hi = np.array([q.max(axis=0) for q in xy])
+        parts = UnionFind(len(big))
+        for a in range(len(big)):
+            for b in range(a + 1, len(big)):
+                # (only two groups whose boxes come within the gap, and only the points of
+                # each within the gap of the other's box, can hold two points that close)
+                if parts.root(a) == parts.root(b) or np.any(
+                    (lo[b] - hi[a] >= min_gap_m) | (lo[a] - hi[b] >= min_gap_m)
+                ):
+                    continue
+                near_a = xy[a][np.all((xy[a] > lo[b] - min_gap_m) & (xy[a] < hi[b] + min_gap_m), 1)]
+                near_b = xy[b][np.all((xy[b] > lo[a] - min_gap_m) & (xy[b] < hi[a] + min_gap_m), 1)]
+                if not len(near_a) or not len(near_b):
+                    continue
+                if within_distance(near_a, near_b, distance=min_gap_m).any():
+                    parts.union(a, b)
+        roots = parts.roots()
+        groups = sorted(set(roots.tolist()))
+        if len(groups) < 2:
+            continue
+        n_mine = int(n_pix[k])
+        big_sizes = np.array([sizes[j] for j in big])
+        group_sizes = [int(big_sizes[roots == g].sum()) for g in groups]
+        # the parts must be most of the cluster (on a noisy surface the mixed-pixel test also
+        # fires inside one object and shreds it) and each group a sizeable share of it
+        if big_sizes.sum() < min_cover * n_mine or min(group_sizes) < max(
+            2 * min_points, min_share * n_mine
+        ):
+            continue
+        changed = True
+        # every pixel of the cluster goes to the group of the nearest big part in the image
+        import cv2
+
+        g = np.zeros_like(sub)
+        for i, j in enumerate(big):
+            g[sub == j] = groups.index(int(roots[i])) + 1
+        dist, idx = cv2.distanceTransformWithLabels(
+            (g == 0).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL
+        )
+        seed_vals = np.zeros(int(idx.max()) + 1, dtype=np.int32)
+        seed_vals[idx[g > 0]] = g[g > 0]
+        filled = seed_vals[idx]
+        filled[dist > 3] = 0  # mixed pixels farther than 3 px from any part: dropped
+        box_mine = mine_box
+        new = np.where(box_mine, filled, 0)
+        region = out[bs]
+        region[box_mine] = 0
+        for gi in range(1, len(groups) + 1):
+            lab = k if gi == 1 else next_label
+            if gi > 1:
+                next_label += 1
+            region[new == gi] = lab
+    if not changed:
+        return out, n
+    merged, sizes = relabel_by_size(out, min_points=1)
+    return merged, len(sizes)
 
 
 @dataclass(frozen=True)

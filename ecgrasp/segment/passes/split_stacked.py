@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ecgrasp.segment.cluster import LabelRuns
+from ecgrasp.segment.label_runs import LabelRuns
 from ecgrasp.segment.passes.box import ClusterBox
 from ecgrasp.segment.stacked import split_stacked
 
