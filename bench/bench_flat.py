@@ -22,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ecgrasp.camera import CameraIntrinsics  # noqa: E402
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame  # noqa: E402
+from ecgrasp.segment.params import SegmentParams  # noqa: E402
+from ecgrasp.segment.segmenter import segment_frame  # noqa: E402
 
 REAL = ROOT / ".." / "shared" / "realdata" / "uois"
 VARIANTS = {

@@ -26,7 +26,7 @@ from ecgrasp.errors import ConfigError
 from ecgrasp.field.potential import FieldParams
 from ecgrasp.place.gripper import GripperParams
 from ecgrasp.place.planner import PlannerParams
-from ecgrasp.segment.segmenter import SegmentParams
+from ecgrasp.segment.params import SegmentParams
 
 
 @dataclass(frozen=True)

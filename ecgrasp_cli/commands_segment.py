@@ -82,7 +82,7 @@ def segment(
 
     Example: ecgrasp segment scene.mcap --detections det.mcap -o seg.mcap --frames 0-2
     """
-    from ecgrasp.segment.segmenter import SegmentParams
+    from ecgrasp.segment.params import SegmentParams
     from ecgrasp.stages.segment import parse_frame_spec, run_segment
 
     if height_max <= height_min:

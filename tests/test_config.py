@@ -12,7 +12,7 @@ import pytest
 from ecgrasp.config import build_records, load_config, settings
 from ecgrasp.errors import ConfigError
 from ecgrasp.place.planner import PlannerParams
-from ecgrasp.segment.segmenter import SegmentParams
+from ecgrasp.segment.params import SegmentParams
 
 
 def test_defaults_are_the_stage_records_defaults():

@@ -6,17 +6,17 @@ with (``naming.py``; they never make or merge objects).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
-from ecgrasp.segment.board import Board, workspace_of, workspace_polygon_of
+from ecgrasp.segment.board import workspace_of, workspace_polygon_of
 from ecgrasp.segment.cluster import grid_components, pixels_by_label, relabel_by_size, top_height
 from ecgrasp.segment.context import FrameContext
 from ecgrasp.segment.flying import flying_pixels
 from ecgrasp.segment.label_runs import label_runs, merged_runs
-from ecgrasp.segment.naming import Naming, NamingParams, name_objects
+from ecgrasp.segment.naming import NamingParams, name_objects
+from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.passes import find_coloured, find_dark, find_flat, find_sparse
 from ecgrasp.segment.passes import merge_fragments as merge_fragments_pass
 from ecgrasp.segment.passes import merge_occluded as merge_occluded_pass
@@ -30,219 +30,11 @@ from ecgrasp.segment.passes.find import FindPass
 from ecgrasp.segment.passes.merge_fragments import merge_fragments
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import fit_table_plane
+from ecgrasp.segment.result import SegmentResult
 from ecgrasp.segment.smear import is_smear
-from ecgrasp.segment.standing import Rejected, not_standing
+from ecgrasp.segment.standing import not_standing
 from ecgrasp.segment.table_edge import is_table_edge
 from ecgrasp.segment.table_frame import table_frame
-
-
-@dataclass(frozen=True)
-class SegmentParams:
-    """Options of :func:`segment_frame` (metres, points).
-
-    ``workspace_m`` is ``[xmin, ymin, xmax, ymax]`` in the base frame when the frame has
-    extrinsics, else in the table frame; ``None`` = the board shrunk by
-    ``board_clearance_m``, a polygon (the pass-through then tests the table's hull).
-    """
-
-    height_min_m: float = 0.005
-    height_max_m: float = 0.40
-    workspace_m: tuple[float, float, float, float] | None = None
-    cluster_tolerance_m: float = 0.008
-    # the link tolerance follows the point spacing z/f: clip(3 z/f, 4 mm, cluster_tolerance_m)
-    cluster_spacing_factor: float = 3.0
-    cluster_tolerance_min_m: float = 0.004
-    min_cluster_points: int = 40
-    # ... and at least this much seen area, sum of (z/fx)(z/fy) over its pixels (2 cm^2; 40
-    # points are 4 cm^2 for a Kinect v2 SD at 1 m but 0.7 cm^2 for a VGA camera at 0.8 m)
-    min_cluster_area_m2: float = 2e-4
-    max_cluster_points: int | None = None
-    plane_threshold_m: float = 0.01
-    ransac_hypotheses: int = 256
-    # the height threshold is raised to noise_sigmas x the plane's RMS residual on noisy
-    # tables, so that the table's own noise does not stick to the objects' feet
-    noise_sigmas: float = 2.5
-    # a clustered object must have >= 10 % of its points this high (noise blobs on the table
-    # are a few millimetres high; a pen lying flat is ~12 mm)
-    min_object_height_m: float = 0.01
-    # clusters whose footprints overlap by this share of the smaller one are one object (the
-    # outside and the inside of a bowl); 0 disables the merge
-    merge_overlap: float = 0.25
-    # clusters whose highest points lie on one circle are the two halves of a hollow object
-    # (bowl, mug) cut apart by a rim without depth readings; False disables the merge
-    merge_rims: bool = True
-    # second pass for sparse, noisy objects (dark objects under a ToF camera): leftover points
-    # binned on this grid in the table plane; 0 disables it
-    sparse_cell_m: float = 0.01
-    # drop mixed pixels between the two sides of a depth edge (they bridge 1 cm gaps); off:
-    # it also removes steep faces and split 26 of 380 simulated objects (merges 4 -> 0)
-    drop_flying_pixels: bool = False
-    # instead, a cluster holding mixed pixels is cut where dropping them leaves parts whose
-    # footprints stand at least this far apart (two objects); 0 disables it
-    split_bridged_gap_m: float = 0.006
-    # a cluster showing at most this area (m^2, 25 cm^2) joins the larger cluster of the same
-    # height (tops within 5 mm) whose footprint comes within 11 mm (a flat top or a grazing
-    # face broken off by noise), where the point spacing z/f is at least 0.9 x
-    # cluster_tolerance_m / cluster_spacing_factor (the tolerance cap binds); 0 disables it
-    merge_fragments_area_m2: float = 2.5e-3
-    # ... and wherever the points are, such a fragment whose footprint comes within this far
-    # (m; the far rim of a tray cut off by a row of mixed pixels, 5 mm away); 0 disables it
-    merge_fragments_near_gap_m: float = 0.006
-    # clusters of the same height (tops within 5 mm) are the parts of one object (split by a
-    # nearer occluder, or a top broken by noise) when the hull of their joint footprint, at
-    # the top height, is hidden or surface wherever the camera has a reading: at most this
-    # share of it seen through (the gap between two neighbours is); 0 disables it
-    merge_occluded_max_seen: float = 0.1
-    # with a registered colour image (``rgb``): a cluster is cut along concave creases into
-    # parts of different colours of at least this seen area (touching or stacked objects,
-    # see ecgrasp/segment/touching.py); 0 disables it
-    split_touching_area_m2: float = 1e-3
-    # with the colour image: objects standing on a horizontal face at least this large (seen
-    # area) of another object's cluster are split off (see ecgrasp/segment/stacked.py); 0
-    # disables it
-    split_stacked_face_m2: float = 2e-4
-    # with a registered colour image: thin objects lying flat (a marker reads 2-6 mm high, under
-    # the height threshold) are found where a group of free pixels near the table differs
-    # from the table in colour and stands above the table around it (ecgrasp/segment/flat.py),
-    # showing at least this seen area (m^2); 0 disables it
-    flat_min_area_m2: float = 5e-4
-    # ... and a flat part of a clustered object lying at least this far (m) outside the
-    # footprint of its part above 1.5 cm (a marker touching a box) is cut off as an object of
-    # its own (1-2.5 ms more per uois frame); 0 disables it
-    flat_peel_m: float = 0.015
-    # a clustered object seen over less than this area (m^2, 10 cm^2) must rise to
-    # small_low_top_m (the 97.5th percentile of its heights): smaller, lower clusters are
-    # the table's noise blobs (a dark table under a ToF camera) and mixed pixels at the
-    # objects' feet; 0 disables it
-    small_low_area_m2: float = 1e-3
-    small_low_top_m: float = 0.025
-    # ... and with a registered colour image, one that is a smear of mixed pixels behind an
-    # object's edge (a quarter or more of it seen edge-on, reaching the table, of the
-    # colour of the table around it or of an object it borders: ecgrasp/segment/smear.py)
-    # is dropped; False keeps it
-    drop_smears: bool = True
-    # with a registered colour image, a cluster of any size that stays under small_low_top_m
-    # at the border of the table's extent, of the table's colour around it, is the table's
-    # own far edge rising off the fitted plane (ecgrasp/segment/table_edge.py) and is
-    # dropped; False keeps it
-    drop_table_edges: bool = True
-    # with a registered colour image: a region darker than this share of the table's
-    # luminance that holds readings well above the table no object took is a dark object
-    # (a black object under a time-of-flight camera returns few readings; ecgrasp/segment/
-    # dark.py); 0 disables it
-    dark_max_luma_ratio: float = 0.4
-    # with a registered colour image: a free region of a hue that neither the table nor any
-    # object next to it has (by at least this many degrees) that holds readings well above
-    # the table no object took is an object, and its parts on both sides of a nearer object
-    # are one (a small object seen past an occluder; ecgrasp/segment/coloured.py); 0
-    # disables it
-    coloured_min_hue_deg: float = 60.0
-    # detections name the objects found (ecgrasp/segment/naming.py): a box names the object
-    # whose image bounding box it overlaps by this IoU, of which this share of the pixels
-    # lies inside the box (grown by 10 %)
-    name_min_iou: float = 0.5
-    name_min_inside: float = 0.8
-    # the support surface ("board", ecgrasp/segment/board.py) and the rule that an object
-    # stands on it (ecgrasp/segment/standing.py), on the connected clusters before any split:
-    # a cluster whose lowest points (2nd percentile) are more than board_max_foot_m above the
-    # table, its foot neither hidden by anything nearer nor resting on another cluster, is
-    # hanging (an arm, a gripper); one reaching the plane with a lower surface next to its
-    # foot (a depth jump), or its foot more than board_beyond_m outside the board, stands
-    # beyond its edge; a low one (top under board_rim_top_m) lying along the board's
-    # boundary is its rim. False keeps them all (the board still gives the workspace)
-    board_reject: bool = True
-    board_max_foot_m: float = 0.04
-    board_beyond_m: float = 0.03
-    board_rim_top_m: float = 0.03
-    # the default workspace (no ``workspace_m``): the board's outline shrunk by this much (the
-    # placement's default clearance; plus half a cell, board.workspace_polygon_of), so no
-    # placement leaves it
-    board_clearance_m: float = 0.01
-
-
-@dataclass
-class SegmentResult:
-    """What :func:`segment_frame` found in one frame.
-
-    Attributes
-    ----------
-    status, reason : str, str or None
-        ``"ok"``, or ``"failed"`` with why (no valid depth, no plane).
-    plane_camera : ndarray, (4,) float64
-        ``[nx, ny, nz, d]``, camera frame, unit normal towards the camera.
-    T_table_from_camera : ndarray, (4, 4) float64
-    T_base_from_table : ndarray, (4, 4) float64 or None
-    workspace_table_m : ndarray, (4,) float64
-        The workspace rectangle in the table frame (its bounding box when given in the base
-        frame); by default the bounding box of ``workspace_polygon_table_m`` (the board's
-        extent shrunk by ``board_clearance_m`` when the board has no polygon workspace).
-    workspace_polygon_table_m : ndarray, (K, 2) float64 or None
-        The default workspace: the board's outline shrunk by ``board_clearance_m``
-        (:func:`ecgrasp.segment.board.workspace_polygon_of`), counter-clockwise, table frame;
-        None when a workspace was given (a rectangle), on a failed frame, or when the board is
-        too narrow.
-    labels : ndarray, (H, W) int32
-        Instance label image: 0 = table/background, k = object id.
-    ids, sources, object_labels, scores, point_counts : ndarrays, (N,)
-        Per-object records: int32 id (1..N), "detected"/"clustered", class label or
-        "unknown", float32 score (NaN for clustered), int32 pixel count.
-    detection_index : ndarray, (N,) int32
-        Row of the detection that names each object (-1 for clustered objects). An object
-        named by a detection has source "detected", the detection's label and score.
-    points_table_m : ndarray, (M, 3) float32
-        Every object's points in the table frame, concatenated in id order.
-    point_object_id : ndarray, (M,) int32
-        The object id of each point.
-    plane_inliers : int
-    plane_rms_m : float
-    table_hull_table_m : ndarray, (K, 2) float64
-        The table's convex hull (the default workspace), counter-clockwise; (0, 2) when a
-        workspace was given.
-    height_min_m : float
-        The height threshold used (``height_min_m``, raised on noisy tables).
-    clipped_ids : ndarray, (K,) int32
-        Objects cut by ``height_max_m``: readings above the cap stand over their footprint
-        (the object goes on above the cap; its height reads as the cap).
-    timings_ms : dict of str to float
-    board : Board or None
-        The support surface (:mod:`ecgrasp.segment.board`); None on a failed frame.
-    rejected : Rejected or None
-        The connected clusters dropped for not standing on the board, with their reasons
-        and points (:mod:`ecgrasp.segment.standing`); None with ``board_reject=False``.
-    naming : Naming or None
-        Per detection: the object id it names or -1, and the reason
-        (:class:`ecgrasp.segment.naming.Naming`); None without boxes or on a failed frame.
-    """
-
-    status: str
-    reason: str | None
-    plane_camera: np.ndarray
-    T_table_from_camera: np.ndarray
-    T_base_from_table: np.ndarray | None
-    workspace_table_m: np.ndarray
-    labels: np.ndarray
-    ids: np.ndarray
-    sources: np.ndarray
-    object_labels: np.ndarray
-    scores: np.ndarray
-    point_counts: np.ndarray
-    detection_index: np.ndarray
-    points_table_m: np.ndarray
-    point_object_id: np.ndarray
-    plane_inliers: int = 0
-    plane_rms_m: float = float("nan")
-    table_hull_table_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    height_min_m: float = float("nan")
-    clipped_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
-    timings_ms: dict[str, float] = field(default_factory=dict)
-    naming: Naming | None = None
-    board: Board | None = None
-    rejected: Rejected | None = None
-    workspace_polygon_table_m: np.ndarray | None = None
-
-    def points_of(self, object_id: int) -> np.ndarray:
-        """(K, 3) float32 table-frame points of one object."""
-        return self.points_table_m[self.point_object_id == object_id]
 
 
 def _empty_result(

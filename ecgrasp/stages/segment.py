@@ -40,7 +40,9 @@ from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_ar
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import input_record, tool_version
 from ecgrasp.segment.naming import unmatched
-from ecgrasp.segment.segmenter import SegmentParams, SegmentResult, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.result import SegmentResult
+from ecgrasp.segment.segmenter import segment_frame
 from ecgrasp.stages.frame_selection import frames_in, wanted_frames
 
 STAGE = "segment"

@@ -21,7 +21,7 @@ import pytest
 from ecgrasp.config import load_config
 from ecgrasp.errors import EcgraspError, LogReadError
 from ecgrasp.place.plan import validate_plan
-from ecgrasp.segment.segmenter import SegmentParams
+from ecgrasp.segment.params import SegmentParams
 from ecgrasp.stages.pipeline import run_pipeline
 
 ECGRASP = str(Path(sys.executable).parent / "ecgrasp")

@@ -15,7 +15,7 @@ from ecgrasp.config import load_config
 from ecgrasp.detect.detector import Detections
 from ecgrasp.io.log_info import log_scenes
 from ecgrasp.io.log_reader import open_log
-from ecgrasp.segment.segmenter import SegmentParams
+from ecgrasp.segment.params import SegmentParams
 from ecgrasp.stages.detect import detect_frame
 from ecgrasp.stages.pipeline import run_pipeline
 from ecgrasp.stages.segment import segment_log_frame

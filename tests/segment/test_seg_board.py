@@ -14,7 +14,8 @@ from synth_scene import (
 
 from ecgrasp.place.workspace_polygon import boundary_rho, points_inside
 from ecgrasp.segment.board import erode_polygon, largest_rectangle, support_surface, workspace_of
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.segmenter import segment_frame
 from ecgrasp.stages.segment import result_to_frame
 from ecgrasp.transforms import apply_transform, invert_transform
 

@@ -9,7 +9,8 @@ import pytest
 from test_seg_realdata import _label_at, uois, with_and_without
 
 from ecgrasp.segment.coloured import coloured_objects
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.segmenter import segment_frame
 
 H, W = 120, 160
 TABLE_RGB = (150, 120, 90)

@@ -8,7 +8,8 @@ import pytest
 from test_seg_realdata import with_and_without
 
 from ecgrasp.segment.dark import dark_objects
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.segmenter import segment_frame
 
 H, W = 120, 160
 TABLE_RGB = (150, 110, 70)

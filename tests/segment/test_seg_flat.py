@@ -11,7 +11,8 @@ from synth_scene import camera_pose
 from test_seg_realdata import GRASPNET, pcl, uois
 
 from ecgrasp.camera import CameraIntrinsics
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.segmenter import segment_frame
 
 VGA = CameraIntrinsics(width=640, height=480, fx=615.0, fy=615.0, cx=319.5, cy=239.5)
 TABLE_RGB = (200, 160, 120)

@@ -7,7 +7,8 @@ Scenes from the simulator (Kinect v2 SD, its ToF noise) with the default camera 
 import numpy as np
 
 from ecgrasp import simulate
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.segmenter import segment_frame
 from ecgrasp.simulate import layouts
 
 OFF = SegmentParams(merge_occluded_max_seen=0.0)

@@ -8,8 +8,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.passes.box import ClusterBox
-from ecgrasp.segment.segmenter import SegmentParams, rewrite_passes, segment_frame
+from ecgrasp.segment.segmenter import rewrite_passes, segment_frame
 from ecgrasp.simulate import random_layout, render_frame
 
 ALL = [

@@ -11,7 +11,8 @@ import pytest
 import shared_data
 
 from ecgrasp.camera import CameraIntrinsics
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.segmenter import segment_frame
 
 REAL = shared_data.REALDATA
 pytestmark = pytest.mark.realdata

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from synth_scene import KINECT_SD, Thing, camera_pose, render_depth
 
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.segmenter import segment_frame
 from ecgrasp.transforms import apply_transform, invert_transform
 
 # Two rows of four, neighbours 1 cm apart (boxes axis-aligned so that the gaps are exact).

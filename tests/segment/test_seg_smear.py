@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from test_seg_realdata import uois, with_and_without
 
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.segmenter import segment_frame
 from ecgrasp.segment.smear import grazing_pixels, is_smear
 
 H, W = 80, 100

@@ -6,7 +6,8 @@ import pytest
 from synth_scene import camera_pose
 from test_seg_touching import BLUE, RED, VGA, Thing, _purity, _scene
 
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.segmenter import segment_frame
 from ecgrasp.segment.stacked import split_stacked
 
 BOX = Thing("box", (0.0, 0.0), (0.12, 0.08, 0.07))

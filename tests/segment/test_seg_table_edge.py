@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from test_seg_realdata import uois, with_and_without
 
-from ecgrasp.segment.segmenter import SegmentParams, segment_frame
+from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.segmenter import segment_frame
 from ecgrasp.segment.table_edge import is_table_edge
 
 H, W = 60, 80

@@ -181,7 +181,7 @@ def test_nothing_to_split_returns_the_labels_unchanged():
 
 
 def test_segment_frame_splits_only_with_a_colour_image_and_the_option_on():
-    from ecgrasp.segment.segmenter import SegmentParams
+    from ecgrasp.segment.params import SegmentParams
 
     noisy, rgb, _, _, _ = _scene(TOUCHING, [RED, BLUE])
     depth = noisy.copy()
