@@ -18,6 +18,8 @@ class FrameContext:
     ----------
     points_table_m : ndarray, (H, W, 3) float32
         Organized cloud in the table frame, metres (NaN = no reading).
+    points_camera_m : ndarray, (H, W, 3) float32
+        The same in the camera frame.
     depth_m : ndarray, (H, W) float32
         Camera-frame depth, metres (NaN = none).
     rgb : ndarray, (H, W, 3) uint8 or None
@@ -39,6 +41,7 @@ class FrameContext:
     """
 
     points_table_m: np.ndarray
+    points_camera_m: np.ndarray
     depth_m: np.ndarray
     rgb: np.ndarray | None
     intrinsics: CameraIntrinsics

@@ -6,6 +6,7 @@ with (``naming.py``; they never make or merge objects).
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -15,7 +16,7 @@ from ecgrasp.segment.cluster import grid_components, pixels_by_label, relabel_by
 from ecgrasp.segment.context import FrameContext
 from ecgrasp.segment.flying import flying_pixels
 from ecgrasp.segment.label_runs import label_runs, merged_runs
-from ecgrasp.segment.naming import NamingParams, name_objects
+from ecgrasp.segment.naming import Naming, NamingParams, name_objects
 from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.passes import find_coloured, find_dark, find_flat, find_sparse
 from ecgrasp.segment.passes import merge_fragments as merge_fragments_pass
@@ -374,36 +375,13 @@ def segment_frame(
     timings["back_project"] = _ms(t0)
     shape = valid.shape
     valid_idx = np.flatnonzero(valid.ravel())
-    n_valid = len(valid_idx)
-    if n_valid < 100:
+    if len(valid_idx) < 100:
         timings["total"] = _ms(t_all)
-        return _empty_result(
-            shape, "failed", f"only {n_valid} pixels have a depth reading", timings
-        )
+        why = f"only {len(valid_idx)} pixels have a depth reading"
+        return _empty_result(shape, "failed", why, timings)
 
     t0 = time.perf_counter()
-    up = None
-    if T_base_from_camera is not None:
-        up = np.asarray(T_base_from_camera, dtype=np.float64)[:3, :3].T @ np.array([0, 0, 1.0])
-    # the plane fit sees at most 60 000 valid points (a random stride-free subsample); its
-    # final refinement then uses their inliers
-    if n_valid > 60000:
-        valid_idx = valid_idx[rng.integers(0, n_valid, size=60000)]
-    # the subsample gathered plane by plane (3x faster than a row gather from the
-    # component-major storage) into component-major storage too, viewed as (n, 3) (the
-    # plane's distances read contiguous planes)
-    sub_cam = np.empty((3, len(valid_idx)), dtype=np.float32)
-    for k in range(3):
-        pts_cam[..., k].ravel().take(valid_idx, out=sub_cam[k])
-    fit = fit_table_plane(
-        sub_cam.T,
-        pixel_index=valid_idx,
-        image_shape=shape,
-        threshold_m=p.plane_threshold_m,
-        n_hypotheses=p.ransac_hypotheses,
-        up_base_cam=up,
-        rng=rng,
-    )
+    fit = _fit_plane(pts_cam, valid_idx, p=p, T_base_from_camera=T_base_from_camera, rng=rng)
     timings["plane"] = _ms(t0)
     if fit.status != "ok":
         timings["total"] = _ms(t_all)
@@ -413,30 +391,12 @@ def segment_frame(
     T_tc, T_bt = table_frame(fit.plane, T_base_from_camera=T_base_from_camera)
     pts_table = _transform_planar(T_tc, pts_cam)
     on_table = valid & (np.abs(pts_table[..., 2]) < p.plane_threshold_m)
-    xy_ws = None
-    hull = np.zeros((0, 2))
-    if p.workspace_m is None:
-        hull = table_hull(pts_table, on_table)
-        if len(hull) < 3:
-            timings["total"] = _ms(t_all)
-            return _empty_result(
-                shape, "failed", "the table plane has no extent", timings, plane=fit.plane
-            )
-        ws_test = np.array([*hull.min(axis=0), *hull.max(axis=0)])
-        workspace_table = ws_test
-    elif T_bt is not None:
-        ws_test = np.asarray(p.workspace_m, dtype=np.float64)
-        # the base-frame rectangle is tested on base x, y; recorded as its bounding box in
-        # the table frame
-        T_tb = np.linalg.inv(T_bt)
-        x0, y0, x1, y1 = ws_test
-        corners = np.array([[x0, y0, 0, 1], [x1, y0, 0, 1], [x1, y1, 0, 1], [x0, y1, 0, 1]])
-        ct = (corners @ T_tb.T)[:, :2]
-        workspace_table = np.array([*ct.min(axis=0), *ct.max(axis=0)])
-        xy_ws = _transform_planar(np.asarray(T_base_from_camera), pts_cam)[..., :2]
-    else:
-        ws_test = np.asarray(p.workspace_m, dtype=np.float64)
-        workspace_table = ws_test
+    ws = _workspace(p, pts_cam, pts_table, on_table, T_bt, T_base_from_camera)
+    if ws is None:
+        timings["total"] = _ms(t_all)
+        why = "the table plane has no extent"
+        return _empty_result(shape, "failed", why, timings, plane=fit.plane)
+    ws_test, workspace_table, xy_ws, hull = ws
     height_min = max(p.height_min_m, p.noise_sigmas * fit.rms_m)
     keep = valid & passthrough_mask(
         pts_table,
@@ -461,77 +421,20 @@ def segment_frame(
         min_tolerance_m=p.cluster_tolerance_min_m,
     )
     timings["components"] = _ms(t0)
-    # the board, and the connected clusters that do not stand on it (dropped, with a reason)
-    t0 = time.perf_counter()
-    # the board: the plane's inliers and the clusters standing on the table (standing.py)
-    rejected, board = not_standing(
-        comps,
-        pts_table,
-        pts_cam[..., 2],
-        on_table,
-        min_points=p.min_cluster_points,
-        height_min_m=height_min,
-        max_foot_m=p.board_max_foot_m,
-        beyond_m=p.board_beyond_m,
-        rim_top_m=p.board_rim_top_m,
-        plane_threshold_m=p.plane_threshold_m,
-    )
-    workspace_polygon = None
-    if board is not None and p.workspace_m is None:
-        # the default workspace: the board shrunk by the clearance, a polygon (a board at an
-        # angle to the table frame's axes holds far more than its axis-aligned rectangle);
-        # the rectangle recorded with it is its bounding box (the field grid)
-        workspace_table = workspace_of(board, clearance_m=p.board_clearance_m)
-        workspace_polygon = workspace_polygon_of(board, clearance_m=p.board_clearance_m)
-        if workspace_polygon is not None:
-            workspace_table = np.array(
-                [*workspace_polygon.min(axis=0), *workspace_polygon.max(axis=0)]
-            )
-    if not p.board_reject:
-        rejected = None
-    elif len(rejected.reasons):
-        gone = rejected.labels > 0
-        comps = np.where(gone, 0, comps)
-        keep &= ~gone
-    timings["board"] = _ms(t0)
-    t0 = time.perf_counter()
-    ids: list[int] = []
-    sources: list[str] = []
-    names: list[str] = []
-    scores: list[float] = []
-    det_index: list[int] = []
-    # detections make no objects: they name the ones the geometry finds (after the passes)
 
     t0 = time.perf_counter()
-    rest, _ = relabel_by_size(
-        comps, min_points=p.min_cluster_points, max_points=p.max_cluster_points
-    )
-    mixed = None  # the mixed pixels, where the merge steps found them
-    rewrites = rewrite_passes(p, colour=rgb is not None)
-    if rest.any() and rewrites:
-        # these steps work on the clusters' bounding box (1 pixel margin) only
-        rows = np.flatnonzero(rest.any(axis=1))
-        cols = np.flatnonzero(rest.any(axis=0))
-        box = (
-            slice(max(rows[0] - 1, 0), rows[-1] + 2),
-            slice(max(cols[0] - 1, 0), cols[-1] + 2),
-        )
-        view = ClusterBox(
-            slices=box,
-            points_table_m=pts_table[box],
-            depth_m=pts_cam[..., 2][box],
-            frame_depth_m=pts_cam[..., 2],
-            rgb=np.asarray(rgb)[box] if rgb is not None else None,
-            intrinsics=intrinsics,
-            T_table_from_camera=T_tc,
-        )
-        rest[box] = _rewrite(rest[box], view, rewrites, timings)
-        if view.mixed_if_found is not None:
-            mixed = np.zeros(shape, dtype=bool)
-            mixed[box] = view.mixed_if_found
-    n_rest = int(rest.max()) if rest.size else 0
+    board_stage = _board(comps, pts_table, pts_cam[..., 2], on_table, keep, p, height_min)
+    rejected, board, comps, keep, default_ws = board_stage
+    workspace_polygon = None
+    if default_ws is not None:
+        workspace_table, workspace_polygon = default_ws
+    timings["board"] = _ms(t0)
+
+    # the objects are what the geometry and its passes find; detections only name them
+    t0 = time.perf_counter()
     frame = FrameContext(
         points_table_m=pts_table,
+        points_camera_m=pts_cam,
         depth_m=pts_cam[..., 2],
         rgb=None if rgb is None else np.asarray(rgb),
         intrinsics=intrinsics,
@@ -542,124 +445,313 @@ def segment_frame(
         xy_m=xy_ws,
         hull_m=hull,
     )
-    n_rest = _find(rest, n_rest, frame, find_passes(p, colour=rgb is not None), timings)
-    if n_rest:
-        sel = rest > 0
-        ok, area = _kept_clusters(
-            rest,
-            n_rest,
-            sel,
-            pts_table,
-            pts_cam,
-            intrinsics,
-            p,
-            rgb=None if rgb is None else np.asarray(rgb),
-            every=None if rgb is None else rest,
-            table_hull_m=hull,
-        )
-        lut = np.zeros(n_rest + 1, dtype=np.int32)
-        lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
-        rest[sel] = lut.take(rest[sel])
-        n_rest = int(ok.sum())
-        near = p.merge_fragments_near_gap_m > 0 and area is not None
-        if near and mixed is not None and n_rest > 1:
-            # a small cluster left whose footprint comes within merge_fragments_near_gap_m
-            # of a larger one of its height, wherever the points are, is a piece of it (a
-            # container's far rim cut off by a row of mixed pixels); the filter has dropped
-            # the other fragments, so few are tested
-            small_left = ok & (area[1:] <= p.merge_fragments_area_m2)
-            if small_left.any():
-                rows, cols = np.flatnonzero(rest.any(axis=1)), np.flatnonzero(rest.any(axis=0))
-                b2 = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
-                sub, n_rest = merge_fragments(
-                    rest[b2],
-                    pts_table[b2],
-                    mixed[b2],
-                    pts_cam[..., 2][b2],
-                    fx=intrinsics.fx,
-                    fy=intrinsics.fy,
-                    max_area_m2=p.merge_fragments_area_m2,
-                    min_spacing_m=0.0,
-                    max_gap_m=p.merge_fragments_near_gap_m,
-                    local=True,
-                )
-                rest[b2] = sub
-    # after the size filter: the readings of the small clusters it dropped are free again
-    n_rest = _find(
-        rest, n_rest, frame, find_passes(p, colour=rgb is not None, after_filter=True), timings
-    )
-    labels = rest
-    for k in range(n_rest):
-        ids.append(1 + k)
-        sources.append("clustered")
-        names.append("unknown")
-        scores.append(float("nan"))
-        det_index.append(-1)
+    labels, n = _objects(comps, frame, p, T_table_from_camera=T_tc, timings=timings)
     timings["cluster"] = _ms(t0)
 
-    # the detections name the objects they agree with (naming.py); the rest are dropped,
-    # each with its reason
     t0 = time.perf_counter()
-    naming = None
+    names = _names(labels, n, boxes_xyxy_px, box_labels, box_scores, pts_table, p)
     if boxes_xyxy_px is not None:
-        boxes = np.asarray(boxes_xyxy_px, dtype=np.float64).reshape(-1, 4)
-        d = len(boxes)
-        box_names = (
-            np.full(d, "unknown") if box_labels is None else np.asarray(box_labels).astype(str)
-        )
-        box_sc = np.full(d, np.nan) if box_scores is None else np.asarray(box_scores, np.float64)
-        naming = name_objects(
-            labels,
-            n_rest,
-            boxes,
-            box_names,
-            box_sc,
-            xy_table_m=pts_table[..., :2],
-            params=NamingParams(min_iou=p.name_min_iou, min_inside=p.name_min_inside),
-        )
-        for i in np.flatnonzero(naming.object_detection >= 0).tolist():
-            row = int(naming.object_detection[i])
-            sources[i] = "detected"
-            names[i] = str(box_names[row])
-            scores[i] = float(box_sc[row])
-            det_index[i] = row
         timings["detected"] = _ms(t0)
 
     t0 = time.perf_counter()
-    flat_labels = labels.ravel()
-    order_pix, _ = pixels_by_label(labels, n_rest)
-    point_object_id = flat_labels[order_pix].astype(np.int32, copy=False)
-    points_obj = np.empty((len(order_pix), 3), dtype=np.float32)
-    for k in range(3):
-        points_obj[:, k] = pts_table[..., k].ravel().take(order_pix)
-    counts = np.bincount(point_object_id, minlength=1 + n_rest)[1:].astype(np.int32)
-    clipped = _clipped_objects(labels, pts_table, valid, p.height_max_m)
+    result = _result(labels, n, names, pts_table, valid, p, timings=timings)
     timings["collect"] = _ms(t0)
     timings["total"] = _ms(t_all)
-    return SegmentResult(
-        status="ok",
-        reason=None,
+    return replace(
+        result,
         plane_camera=fit.plane,
         T_table_from_camera=T_tc,
         T_base_from_table=T_bt,
         workspace_table_m=np.asarray(workspace_table, dtype=np.float64),
-        labels=labels,
-        ids=np.asarray(ids, dtype=np.int32),
-        sources=np.asarray(sources, dtype=str) if sources else np.zeros(0, dtype="<U9"),
-        object_labels=np.asarray(names, dtype=str) if names else np.zeros(0, dtype="<U1"),
-        scores=np.asarray(scores, dtype=np.float32),
-        point_counts=counts[: len(ids)],
-        detection_index=np.asarray(det_index, dtype=np.int32),
-        points_table_m=points_obj,
-        point_object_id=point_object_id,
         plane_inliers=fit.inlier_count,
         plane_rms_m=fit.rms_m,
         table_hull_table_m=hull,
         height_min_m=float(height_min),
-        clipped_ids=clipped,
-        timings_ms=timings,
-        naming=naming,
         board=board,
         rejected=rejected,
         workspace_polygon_table_m=workspace_polygon,
+    )
+
+
+def _fit_plane(
+    pts_cam: np.ndarray,
+    valid_idx: np.ndarray,
+    *,
+    p: SegmentParams,
+    T_base_from_camera: np.ndarray | None,
+    rng: np.random.Generator,
+):
+    """The table plane (``plane.fit_table_plane``) of the valid readings ``valid_idx`` (flat
+    pixel indices) of the organized camera-frame cloud (H, W, 3)."""
+    up = None
+    if T_base_from_camera is not None:
+        up = np.asarray(T_base_from_camera, dtype=np.float64)[:3, :3].T @ np.array([0, 0, 1.0])
+    n_valid = len(valid_idx)
+    # the plane fit sees at most 60 000 valid points (a random stride-free subsample); its
+    # final refinement then uses their inliers
+    if n_valid > 60000:
+        valid_idx = valid_idx[rng.integers(0, n_valid, size=60000)]
+    # the subsample gathered plane by plane (3x faster than a row gather from the
+    # component-major storage) into component-major storage too, viewed as (n, 3) (the
+    # plane's distances read contiguous planes)
+    sub_cam = np.empty((3, len(valid_idx)), dtype=np.float32)
+    for k in range(3):
+        pts_cam[..., k].ravel().take(valid_idx, out=sub_cam[k])
+    return fit_table_plane(
+        sub_cam.T,
+        pixel_index=valid_idx,
+        image_shape=pts_cam.shape[:2],
+        threshold_m=p.plane_threshold_m,
+        n_hypotheses=p.ransac_hypotheses,
+        up_base_cam=up,
+        rng=rng,
+    )
+
+
+def _workspace(
+    p: SegmentParams,
+    pts_cam: np.ndarray,
+    pts_table: np.ndarray,
+    on_table: np.ndarray,
+    T_bt: np.ndarray | None,
+    T_base_from_camera: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray] | None:
+    """What the pass-through tests: (its rectangle, the workspace recorded in the table frame,
+    the points' (x, y) in the rectangle's frame or None for the table frame, the table's
+    hull (K, 2) or empty); None when the table plane has no extent."""
+    if p.workspace_m is None:
+        hull = table_hull(pts_table, on_table)
+        if len(hull) < 3:
+            return None
+        ws_test = np.array([*hull.min(axis=0), *hull.max(axis=0)])
+        return ws_test, ws_test, None, hull
+    ws_test = np.asarray(p.workspace_m, dtype=np.float64)
+    if T_bt is None:
+        return ws_test, ws_test, None, np.zeros((0, 2))
+    # the base-frame rectangle is tested on base x, y; recorded as its bounding box in the
+    # table frame
+    T_tb = np.linalg.inv(T_bt)
+    x0, y0, x1, y1 = ws_test
+    corners = np.array([[x0, y0, 0, 1], [x1, y0, 0, 1], [x1, y1, 0, 1], [x0, y1, 0, 1]])
+    ct = (corners @ T_tb.T)[:, :2]
+    xy_ws = _transform_planar(np.asarray(T_base_from_camera), pts_cam)[..., :2]
+    return ws_test, np.array([*ct.min(axis=0), *ct.max(axis=0)]), xy_ws, np.zeros((0, 2))
+
+
+def _board(
+    comps: np.ndarray,
+    pts_table: np.ndarray,
+    depth_m: np.ndarray,
+    on_table: np.ndarray,
+    keep: np.ndarray,
+    p: SegmentParams,
+    height_min: float,
+):
+    """The board and the connected clusters that do not stand on it (``standing.py``):
+    (rejected or None, board or None, the components and the kept readings without the
+    rejected ones, and the default workspace (its bounding box, its polygon) when the
+    configuration sets none)."""
+    rejected, board = not_standing(
+        comps,
+        pts_table,
+        depth_m,
+        on_table,
+        min_points=p.min_cluster_points,
+        height_min_m=height_min,
+        max_foot_m=p.board_max_foot_m,
+        beyond_m=p.board_beyond_m,
+        rim_top_m=p.board_rim_top_m,
+        plane_threshold_m=p.plane_threshold_m,
+    )
+    default_ws = None
+    if board is not None and p.workspace_m is None:
+        # the default workspace: the board shrunk by the clearance, a polygon (a board at an
+        # angle to the table frame's axes holds far more than its axis-aligned rectangle);
+        # the rectangle recorded with it is its bounding box (the field grid)
+        rect = workspace_of(board, clearance_m=p.board_clearance_m)
+        polygon = workspace_polygon_of(board, clearance_m=p.board_clearance_m)
+        if polygon is not None:
+            rect = np.array([*polygon.min(axis=0), *polygon.max(axis=0)])
+        default_ws = (rect, polygon)
+    if not p.board_reject:
+        rejected = None
+    elif len(rejected.reasons):
+        gone = rejected.labels > 0
+        comps = np.where(gone, 0, comps)
+        keep = keep & ~gone
+    return rejected, board, comps, keep, default_ws
+
+
+def _objects(
+    comps: np.ndarray,
+    frame: FrameContext,
+    p: SegmentParams,
+    *,
+    T_table_from_camera: np.ndarray,
+    timings: dict[str, float],
+) -> tuple[np.ndarray, int]:
+    """The objects from the connected components: the size filter's first cut, the rewrite
+    passes on the clusters' box, the find passes, the size filter and the near merge, the
+    find passes after it. Returns the label image (H, W) int32 (1..n) and n."""
+    rest, _ = relabel_by_size(
+        comps, min_points=p.min_cluster_points, max_points=p.max_cluster_points
+    )
+    colour = frame.rgb is not None
+    mixed = None  # the mixed pixels, where the rewrite passes found them
+    rewrites = rewrite_passes(p, colour=colour)
+    if rest.any() and rewrites:
+        # these steps work on the clusters' bounding box (1 pixel margin) only
+        rows = np.flatnonzero(rest.any(axis=1))
+        cols = np.flatnonzero(rest.any(axis=0))
+        box = (
+            slice(max(rows[0] - 1, 0), rows[-1] + 2),
+            slice(max(cols[0] - 1, 0), cols[-1] + 2),
+        )
+        view = ClusterBox(
+            slices=box,
+            points_table_m=frame.points_table_m[box],
+            depth_m=frame.depth_m[box],
+            frame_depth_m=frame.depth_m,
+            rgb=frame.rgb[box] if colour else None,
+            intrinsics=frame.intrinsics,
+            T_table_from_camera=T_table_from_camera,
+        )
+        rest[box] = _rewrite(rest[box], view, rewrites, timings)
+        if view.mixed_if_found is not None:
+            mixed = np.zeros(rest.shape, dtype=bool)
+            mixed[box] = view.mixed_if_found
+    n_rest = int(rest.max()) if rest.size else 0
+    n_rest = _find(rest, n_rest, frame, find_passes(p, colour=colour), timings)
+    if n_rest:
+        n_rest = _size_filter(rest, n_rest, frame, p, mixed)
+    # after the size filter: the readings of the small clusters it dropped are free again
+    after = find_passes(p, colour=colour, after_filter=True)
+    return rest, _find(rest, n_rest, frame, after, timings)
+
+
+def _size_filter(
+    rest: np.ndarray, n_rest: int, frame: FrameContext, p: SegmentParams, mixed
+) -> int:
+    """Drop the clusters 1..n_rest of ``rest`` that are no objects (``_kept_clusters``), in
+    place, renumbered; then the near merge of the small ones left. The new count."""
+    sel = rest > 0
+    K = frame.intrinsics
+    ok, area = _kept_clusters(
+        rest,
+        n_rest,
+        sel,
+        frame.points_table_m,
+        frame.points_camera_m,
+        K,
+        p,
+        rgb=frame.rgb,
+        every=None if frame.rgb is None else rest,
+        table_hull_m=frame.hull_m,
+    )
+    lut = np.zeros(n_rest + 1, dtype=np.int32)
+    lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
+    rest[sel] = lut.take(rest[sel])
+    n_rest = int(ok.sum())
+    near = p.merge_fragments_near_gap_m > 0 and area is not None
+    if near and mixed is not None and n_rest > 1:
+        # a small cluster left whose footprint comes within merge_fragments_near_gap_m of a
+        # larger one of its height, wherever the points are, is a piece of it (a container's
+        # far rim cut off by a row of mixed pixels); the filter has dropped the other
+        # fragments, so few are tested
+        small_left = ok & (area[1:] <= p.merge_fragments_area_m2)
+        if small_left.any():
+            rows, cols = np.flatnonzero(rest.any(axis=1)), np.flatnonzero(rest.any(axis=0))
+            b2 = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+            sub, n_rest = merge_fragments(
+                rest[b2],
+                frame.points_table_m[b2],
+                mixed[b2],
+                frame.depth_m[b2],
+                fx=K.fx,
+                fy=K.fy,
+                max_area_m2=p.merge_fragments_area_m2,
+                min_spacing_m=0.0,
+                max_gap_m=p.merge_fragments_near_gap_m,
+                local=True,
+            )
+            rest[b2] = sub
+    return n_rest
+
+
+def _names(
+    labels: np.ndarray,
+    n: int,
+    boxes_xyxy_px: np.ndarray | None,
+    box_labels: np.ndarray | None,
+    box_scores: np.ndarray | None,
+    pts_table: np.ndarray,
+    p: SegmentParams,
+) -> tuple[Naming | None, list[str], list[str], list[float], list[int]]:
+    """What names the objects 1..n: (the naming or None without boxes, each object's source,
+    label, score and detection row). The detections name the objects they agree with
+    (``naming.py``); the rest are dropped, each with its reason."""
+    sources, names = ["clustered"] * n, ["unknown"] * n
+    scores, det_index = [float("nan")] * n, [-1] * n
+    if boxes_xyxy_px is None:
+        return None, sources, names, scores, det_index
+    boxes = np.asarray(boxes_xyxy_px, dtype=np.float64).reshape(-1, 4)
+    d = len(boxes)
+    box_names = np.full(d, "unknown") if box_labels is None else np.asarray(box_labels).astype(str)
+    box_sc = np.full(d, np.nan) if box_scores is None else np.asarray(box_scores, np.float64)
+    naming = name_objects(
+        labels,
+        n,
+        boxes,
+        box_names,
+        box_sc,
+        xy_table_m=pts_table[..., :2],
+        params=NamingParams(min_iou=p.name_min_iou, min_inside=p.name_min_inside),
+    )
+    for i in np.flatnonzero(naming.object_detection >= 0).tolist():
+        row = int(naming.object_detection[i])
+        sources[i] = "detected"
+        names[i] = str(box_names[row])
+        scores[i] = float(box_sc[row])
+        det_index[i] = row
+    return naming, sources, names, scores, det_index
+
+
+def _result(
+    labels: np.ndarray,
+    n: int,
+    names_of: tuple,
+    pts_table: np.ndarray,
+    valid: np.ndarray,
+    p: SegmentParams,
+    *,
+    timings: dict[str, float],
+) -> SegmentResult:
+    """The objects' part of the result: labels, ids, names, their points grouped by object
+    (the frame's geometry is filled in by the caller)."""
+    naming, sources, names, scores, det_index = names_of
+    order_pix, _ = pixels_by_label(labels, n)
+    point_object_id = labels.ravel()[order_pix].astype(np.int32, copy=False)
+    points_obj = np.empty((len(order_pix), 3), dtype=np.float32)
+    for k in range(3):
+        points_obj[:, k] = pts_table[..., k].ravel().take(order_pix)
+    counts = np.bincount(point_object_id, minlength=1 + n)[1:].astype(np.int32)
+    return SegmentResult(
+        status="ok",
+        reason=None,
+        plane_camera=np.full(4, np.nan),
+        T_table_from_camera=np.full((4, 4), np.nan),
+        T_base_from_table=None,
+        workspace_table_m=np.full(4, np.nan),
+        labels=labels,
+        ids=np.arange(1, n + 1, dtype=np.int32),
+        sources=np.asarray(sources, dtype=str) if sources else np.zeros(0, dtype="<U9"),
+        object_labels=np.asarray(names, dtype=str) if names else np.zeros(0, dtype="<U1"),
+        scores=np.asarray(scores, dtype=np.float32),
+        point_counts=counts[:n],
+        detection_index=np.asarray(det_index, dtype=np.int32),
+        points_table_m=points_obj,
+        point_object_id=point_object_id,
+        clipped_ids=_clipped_objects(labels, pts_table, valid, p.height_max_m),
+        timings_ms=timings,
+        naming=naming,
     )
