@@ -23,7 +23,7 @@ def dark_objects(
     rgb: np.ndarray,
     table_px: np.ndarray,
     *,
-    max_luma_ratio: float = 0.4,
+    max_luma_ratio: float,
     min_region_px: int = 150,
     min_readings: int = 20,
     high_m: float = 0.02,

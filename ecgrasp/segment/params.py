@@ -129,3 +129,10 @@ class SegmentParams:
     # placement's default clearance; plus half a cell, board.workspace_polygon_of), so no
     # placement leaves it
     board_clearance_m: float = 0.01
+
+    @property
+    def merge_fragments_spacing_m(self) -> float:
+        """The closest point spacing ``merge_fragments`` counts as one surface: 0.9 of the
+        clustering's finest link (``cluster_tolerance_m / cluster_spacing_factor``: where the
+        tolerance cap binds), metres."""
+        return 0.9 * self.cluster_tolerance_m / self.cluster_spacing_factor

@@ -240,7 +240,7 @@ def rewrite_passes(p: SegmentParams, *, colour: bool) -> list[RewritePass]:
         merge_rims_pass.Params() if p.merge_rims else None,
         merge_fragments_pass.Params(
             max_area_m2=p.merge_fragments_area_m2,
-            min_spacing_m=0.9 * p.cluster_tolerance_m / p.cluster_spacing_factor,
+            min_spacing_m=p.merge_fragments_spacing_m,
         )
         if p.merge_fragments_area_m2 > 0
         else None,

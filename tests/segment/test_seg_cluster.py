@@ -5,9 +5,12 @@ from synth_scene import KINECT_SD, Thing, camera_pose, render_depth
 
 from ecgrasp.camera import back_project
 from ecgrasp.segment.cluster import grid_components, relabel_by_size
+from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.passes.merge_rims import merge_rims
 from ecgrasp.segment.passes.split_bridged import split_bridged
 from ecgrasp.transforms import apply_transform
+
+P = SegmentParams()  # the defaults users run
 
 
 def _above_table(things, *, noise=0.0, rng=0):
@@ -143,7 +146,14 @@ def _strip_scene(bridge_cols):
 
 def test_split_bridged_cuts_two_objects_joined_by_mixed_pixels():
     labels, pts, flying = _strip_scene(6)  # 12 mm of mixed pixels between the tops
-    out, k = split_bridged(labels, pts, flying, min_points=40, tolerance_m=0.008)
+    out, k = split_bridged(
+        labels,
+        pts,
+        flying,
+        min_points=40,
+        tolerance_m=0.008,
+        min_gap_m=P.split_bridged_gap_m,
+    )
     assert k == 2
     assert out[0, 0] != out[0, -1] and out[0, 0] > 0 and out[0, -1] > 0
     assert (out[:, :20] == out[0, 0]).all() and (out[:, -20:] == out[0, -1]).all()
@@ -151,7 +161,14 @@ def test_split_bridged_cuts_two_objects_joined_by_mixed_pixels():
 
 def test_split_bridged_keeps_one_object_whose_parts_touch_in_the_table_plane():
     labels, pts, flying = _strip_scene(2)  # 4 mm apart: less than the 8 mm gap
-    out, k = split_bridged(labels, pts, flying, min_points=40, tolerance_m=0.003)
+    out, k = split_bridged(
+        labels,
+        pts,
+        flying,
+        min_points=40,
+        tolerance_m=0.003,
+        min_gap_m=0.008,  # (the gap this was written for; the default is 6 mm)
+    )
     assert k == 1
     assert (out == 1).all()
 
@@ -194,7 +211,16 @@ def test_merge_fragments_joins_a_small_piece_of_the_same_height_next_to_a_cluste
     from ecgrasp.segment.passes.merge_fragments import merge_fragments
 
     labels, pts, mixed, depth = _fragment_scene()  # footprints 9 mm apart
-    out, k = merge_fragments(labels, pts, mixed, depth, fx=365.0, fy=365.0)
+    out, k = merge_fragments(
+        labels,
+        pts,
+        mixed,
+        depth,
+        fx=365.0,
+        fy=365.0,
+        max_area_m2=P.merge_fragments_area_m2,
+        min_spacing_m=P.merge_fragments_spacing_m,
+    )
     assert k == 1
     assert (out[labels > 0] == 1).all() and (out[labels == 0] == 0).all()
 
@@ -204,7 +230,16 @@ def test_merge_fragments_keeps_pieces_of_another_height_or_farther_away():
 
     for kw in ({"frag_top": 0.04}, {"frag_col0": 35}):  # 1 cm higher; 18 mm away
         labels, pts, mixed, depth = _fragment_scene(**kw)
-        out, k = merge_fragments(labels, pts, mixed, depth, fx=365.0, fy=365.0)
+        out, k = merge_fragments(
+            labels,
+            pts,
+            mixed,
+            depth,
+            fx=365.0,
+            fy=365.0,
+            max_area_m2=P.merge_fragments_area_m2,
+            min_spacing_m=P.merge_fragments_spacing_m,
+        )
         assert k == 2
         np.testing.assert_array_equal(out, labels)
 
@@ -214,7 +249,16 @@ def test_merge_fragments_leaves_fine_depth_images_alone():
 
     # a VGA camera at 0.7 m: 1.1 mm point spacing, below min_spacing_m
     labels, pts, mixed, depth = _fragment_scene(depth=0.7)
-    out, k = merge_fragments(labels, pts, mixed, depth, fx=615.0, fy=615.0)
+    out, k = merge_fragments(
+        labels,
+        pts,
+        mixed,
+        depth,
+        fx=615.0,
+        fy=615.0,
+        max_area_m2=P.merge_fragments_area_m2,
+        min_spacing_m=P.merge_fragments_spacing_m,
+    )
     assert k == 2
     np.testing.assert_array_equal(out, labels)
 
@@ -229,9 +273,24 @@ def test_merge_fragments_near_mode_joins_a_close_piece_wherever_the_points_are()
         labels, pts, mixed, depth = _fragment_scene(
             frag_col0=frag_col0, frag_top=frag_top, depth=0.7
         )  # footprints 6 mm or 9 mm apart; the same height or 1 cm higher
-        out, k = merge_fragments(labels, pts, mixed, depth, local=True, **kw)
+        out, k = merge_fragments(
+            labels,
+            pts,
+            mixed,
+            depth,
+            local=True,
+            **kw,
+            max_area_m2=P.merge_fragments_area_m2,
+        )
         assert k == (1 if merged else 2)
-        full, k_full = merge_fragments(labels, pts, mixed, depth, **kw)
+        full, k_full = merge_fragments(
+            labels,
+            pts,
+            mixed,
+            depth,
+            **kw,
+            max_area_m2=P.merge_fragments_area_m2,
+        )
         assert k_full == k and np.array_equal(out, full)  # where they meet in the image
 
 
@@ -241,5 +300,14 @@ def test_merge_fragments_ignores_mixed_pixels_in_the_gap():
     labels, pts, mixed, depth = _fragment_scene(frag_col0=35)  # 18 mm apart
     labels[0:6, 30:35] = 2  # the fragment reaches the cluster only through mixed pixels
     mixed[0:6, 30:35] = True
-    _out, k = merge_fragments(labels, pts, mixed, depth, fx=365.0, fy=365.0)
+    _out, k = merge_fragments(
+        labels,
+        pts,
+        mixed,
+        depth,
+        fx=365.0,
+        fy=365.0,
+        max_area_m2=P.merge_fragments_area_m2,
+        min_spacing_m=P.merge_fragments_spacing_m,
+    )
     assert k == 2

@@ -12,6 +12,8 @@ from ecgrasp.segment.coloured import coloured_objects
 from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.segmenter import segment_frame
 
+P = SegmentParams()  # the defaults users run
+
 H, W = 120, 160
 TABLE_RGB = (150, 120, 90)
 YELLOW = (210, 180, 40)
@@ -51,7 +53,14 @@ class _Scene:
             leftover = (self.pts[..., 2] >= 0.005) & (self.labels == 0)
         table = np.abs(np.nan_to_num(self.pts[..., 2], nan=1.0)) < 0.005
         out, k = coloured_objects(
-            self.labels, self.pts, self.depth, leftover, self.rgb, table, **kw
+            self.labels,
+            self.pts,
+            self.depth,
+            leftover,
+            self.rgb,
+            table,
+            **kw,
+            min_hue_deg=P.coloured_min_hue_deg,
         )
         return out, k, leftover
 
@@ -146,8 +155,30 @@ def test_no_readings_or_no_table_gives_nothing():
     with np.errstate(invalid="ignore"):
         table = np.abs(np.nan_to_num(s.pts[..., 2], nan=1.0)) < 0.005
     empty = np.zeros_like(left)
-    assert coloured_objects(s.labels, s.pts, s.depth, empty, s.rgb, table)[1] == 0
-    assert coloured_objects(s.labels, s.pts, s.depth, left, s.rgb, empty)[1] == 0
+    assert (
+        coloured_objects(
+            s.labels,
+            s.pts,
+            s.depth,
+            empty,
+            s.rgb,
+            table,
+            min_hue_deg=P.coloured_min_hue_deg,
+        )[1]
+        == 0
+    )
+    assert (
+        coloured_objects(
+            s.labels,
+            s.pts,
+            s.depth,
+            left,
+            s.rgb,
+            empty,
+            min_hue_deg=P.coloured_min_hue_deg,
+        )[1]
+        == 0
+    )
 
 
 @pytest.mark.realdata

@@ -11,6 +11,8 @@ from ecgrasp.segment.dark import dark_objects
 from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.segmenter import segment_frame
 
+P = SegmentParams()  # the defaults users run
+
 H, W = 120, 160
 TABLE_RGB = (150, 110, 70)
 BLACK = (15, 15, 15)
@@ -45,7 +47,7 @@ def _scene(
 
 def test_a_black_region_with_sparse_readings_above_the_table_is_one_object():
     labels, pts, left, rgb, table = _scene()
-    out, k = dark_objects(labels, pts, left, rgb, table)
+    out, k = dark_objects(labels, pts, left, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)
     assert k == 1
     assert np.array_equal(out > 0, left)  # its readings, all of them, nothing else
 
@@ -55,31 +57,31 @@ def test_too_few_readings_or_a_small_region_is_not_an_object():
     keep = np.flatnonzero(left.ravel())[:15]
     few = np.zeros_like(left)
     few.ravel()[keep] = True
-    assert dark_objects(labels, pts, few, rgb, table)[1] == 0
+    assert dark_objects(labels, pts, few, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)[1] == 0
     labels, pts, left, rgb, table = _scene(region=(40, 50, 50, 60), read_share=0.9)  # 100 px
-    assert dark_objects(labels, pts, left, rgb, table)[1] == 0
+    assert dark_objects(labels, pts, left, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)[1] == 0
 
 
 def test_a_shadow_is_not_an_object():
     # a shadow's readings lie on the table: the pass-through leaves none above 5 mm
     labels, pts, left, rgb, table = _scene(height_m=0.0, read_share=0.9, noise_m=0.001)
     assert not left.any()
-    assert dark_objects(labels, pts, left, rgb, table)[1] == 0
+    assert dark_objects(labels, pts, left, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)[1] == 0
     # low readings (2-5 mm noise blobs in the shadow) are not well above the table
     labels, pts, left, rgb, table = _scene(height_m=0.008, noise_m=0.002)
     assert left.sum() > 50
-    assert dark_objects(labels, pts, left, rgb, table)[1] == 0
+    assert dark_objects(labels, pts, left, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)[1] == 0
 
 
 def test_a_shaded_face_reads_too_often_or_keeps_its_hue():
     # a bright object's shaded side: most of its pixels have a reading
     labels, pts, left, rgb, table = _scene(read_share=0.6)
-    assert dark_objects(labels, pts, left, rgb, table)[1] == 0
+    assert dark_objects(labels, pts, left, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)[1] == 0
     # ... or it keeps its object's hue (dark red), where black is grey
     labels, pts, left, rgb, table = _scene(colour=(70, 12, 12))
-    assert dark_objects(labels, pts, left, rgb, table)[1] == 0
+    assert dark_objects(labels, pts, left, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)[1] == 0
     labels, pts, left, rgb, table = _scene(colour=(22, 20, 18))  # a warm black: still grey
-    assert dark_objects(labels, pts, left, rgb, table)[1] == 1
+    assert dark_objects(labels, pts, left, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)[1] == 1
 
 
 def test_the_unread_part_of_a_dark_object_found_is_left_alone():
@@ -89,10 +91,10 @@ def test_the_unread_part_of_a_dark_object_found_is_left_alone():
     found[40:80, 100:120] = True
     labels[found] = 1
     left &= ~found
-    assert dark_objects(labels, pts, left, rgb, table)[1] == 0
+    assert dark_objects(labels, pts, left, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)[1] == 0
     # a bright object found there instead: the black region beside it is an object
     rgb[found] = (200, 200, 200)
-    out, k = dark_objects(labels, pts, left, rgb, table)
+    out, k = dark_objects(labels, pts, left, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)
     assert k == 1  # (its readings beyond the fringe of the object found)
     assert np.array_equal((out > 0)[:, :97], left[:, :97])
 
@@ -105,7 +107,7 @@ def test_readings_next_to_an_object_found_are_its_fringe():
     labels[found] = 1
     rgb[found] = (200, 200, 200)
     pts[found] = np.stack([pts[..., 0][found], pts[..., 1][found], np.full(found.sum(), 0.05)], -1)
-    out, k = dark_objects(labels, pts, left, rgb, table)
+    out, k = dark_objects(labels, pts, left, rgb, table, max_luma_ratio=P.dark_max_luma_ratio)
     assert k == 1
     taken = out > 0
     cols = np.nonzero(left)[1]
@@ -116,8 +118,28 @@ def test_readings_next_to_an_object_found_are_its_fringe():
 
 def test_no_readings_or_no_table_gives_nothing():
     labels, pts, left, rgb, table = _scene()
-    assert dark_objects(labels, pts, np.zeros_like(left), rgb, table)[1] == 0
-    assert dark_objects(labels, pts, left, rgb, np.zeros_like(table))[1] == 0
+    assert (
+        dark_objects(
+            labels,
+            pts,
+            np.zeros_like(left),
+            rgb,
+            table,
+            max_luma_ratio=P.dark_max_luma_ratio,
+        )[1]
+        == 0
+    )
+    assert (
+        dark_objects(
+            labels,
+            pts,
+            left,
+            rgb,
+            np.zeros_like(table),
+            max_luma_ratio=P.dark_max_luma_ratio,
+        )[1]
+        == 0
+    )
 
 
 def test_a_simulated_black_box_is_found_only_with_the_dark_pass():

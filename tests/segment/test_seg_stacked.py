@@ -10,6 +10,8 @@ from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.segmenter import segment_frame
 from ecgrasp.segment.stacked import split_stacked
 
+P = SegmentParams()  # the defaults users run
+
 BOX = Thing("box", (0.0, 0.0), (0.12, 0.08, 0.07))
 CAN_ON_BOX = Thing("cylinder", (0.0, 0.01), (0.06, 0.06, 0.17))  # stands on the box's top
 
@@ -17,6 +19,7 @@ CAN_ON_BOX = Thing("cylinder", (0.0, 0.01), (0.06, 0.06, 0.17))  # stands on the
 def _split(things, colours, *, rng=0, **kw):
     noisy, rgb, pts, lab, which = _scene(things, colours, rng=rng)
     assert lab.max() == 1  # one Euclidean cluster
+    kw.setdefault("min_face_area_m2", P.split_stacked_face_m2)
     out, n = split_stacked(lab, pts, noisy, rgb, fx=VGA.fx, fy=VGA.fy, **kw)
     return out, n, which
 

@@ -7,9 +7,12 @@ from synth_scene import Thing, camera_pose, render_depth
 
 from ecgrasp.camera import CameraIntrinsics, back_project
 from ecgrasp.segment.cluster import grid_components, relabel_by_size
+from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.segmenter import segment_frame
 from ecgrasp.segment.touching import crease_pixels, split_touching
 from ecgrasp.transforms import apply_transform
+
+P = SegmentParams()  # the defaults users run
 
 # a RealSense-like VGA camera 0.6 m from the objects (as in the uois frames)
 VGA = CameraIntrinsics(width=640, height=480, fx=615.0, fy=615.0, cx=319.5, cy=239.5)
@@ -87,7 +90,15 @@ def _scene(things, colours, *, cup=None, noise=0.001, rng=0):
 
 
 def _split(noisy, rgb, pts, lab):
-    return split_touching(lab, pts, np.nan_to_num(noisy), rgb, fx=VGA.fx, fy=VGA.fy)
+    return split_touching(
+        lab,
+        pts,
+        np.nan_to_num(noisy),
+        rgb,
+        fx=VGA.fx,
+        fy=VGA.fy,
+        min_part_area_m2=P.split_touching_area_m2,
+    )
 
 
 def _purity(out, which, k):
@@ -146,7 +157,15 @@ def test_a_bowl_or_mug_is_not_split_at_the_crease_of_its_inside(inside, r_out, h
     )
     assert lab.max() == 1
     _, n_geometry = split_touching(
-        lab, pts, np.nan_to_num(noisy), rgb, fx=VGA.fx, fy=VGA.fy, part_color=0, rim_overlap=2
+        lab,
+        pts,
+        np.nan_to_num(noisy),
+        rgb,
+        fx=VGA.fx,
+        fy=VGA.fy,
+        part_color=0,
+        rim_overlap=2,
+        min_part_area_m2=P.split_touching_area_m2,
     )
     assert n_geometry == 2  # the crease alone cuts it...
     out, n = _split(noisy, rgb, pts, lab)
@@ -173,10 +192,26 @@ def test_nothing_to_split_returns_the_labels_unchanged():
     depth = np.full((20, 30), 0.6, np.float32)
     pts = np.zeros((20, 30, 3), np.float32)
     rgb = np.zeros((20, 30, 3), np.uint8)
-    out, n = split_touching(lab, pts, depth, rgb, fx=600.0, fy=600.0)
+    out, n = split_touching(
+        lab,
+        pts,
+        depth,
+        rgb,
+        fx=600.0,
+        fy=600.0,
+        min_part_area_m2=P.split_touching_area_m2,
+    )
     assert n == 0 and not out.any()
     lab[5:10, 5:10] = 1  # too small to hold two parts
-    out, n = split_touching(lab, pts, depth, rgb, fx=600.0, fy=600.0)
+    out, n = split_touching(
+        lab,
+        pts,
+        depth,
+        rgb,
+        fx=600.0,
+        fy=600.0,
+        min_part_area_m2=P.split_touching_area_m2,
+    )
     assert n == 1 and np.array_equal(out, lab)
 
 
@@ -215,7 +250,14 @@ def test_a_can_standing_in_a_bowl_of_a_like_colour_is_split_from_it():
     )
     assert lab.max() == 1
     _, n_merged = split_touching(
-        lab, pts, np.nan_to_num(noisy), rgb, fx=VGA.fx, fy=VGA.fy, inside_rise_m=0
+        lab,
+        pts,
+        np.nan_to_num(noisy),
+        rgb,
+        fx=VGA.fx,
+        fy=VGA.fy,
+        inside_rise_m=0,
+        min_part_area_m2=P.split_touching_area_m2,
     )
     assert n_merged == 1  # one colour to the colour test
     out, n = _split(noisy, rgb, pts, lab)

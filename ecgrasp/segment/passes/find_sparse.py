@@ -16,9 +16,9 @@ def sparse_clusters(
     leftover: np.ndarray,
     taken: np.ndarray,
     *,
-    cell_m: float = 0.01,
+    cell_m: float,
+    min_points: int,
     min_cell_points: int = 2,
-    min_points: int = 40,
     min_median_height_m: float = 0.02,
     min_taken_cell_points: int = 2,
 ) -> tuple[np.ndarray, int]:

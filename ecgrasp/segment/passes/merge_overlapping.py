@@ -19,7 +19,7 @@ def merge_overlapping(
     labels: np.ndarray,
     points_table: np.ndarray,
     *,
-    min_overlap: float = 0.25,
+    min_overlap: float,
     runs: LabelRuns | None = None,
 ) -> tuple[np.ndarray, int]:
     """Merge clusters whose footprints overlap when projected vertically onto the table.
