@@ -25,7 +25,8 @@ compressed PNG colour and depth: they must read). Each class has the words its o
 must contain; an error without them (or a read where an error is due) is a ``misleading``
 finding.
 
-``--place``: the logs that read (every ``--place-every``-th case, and every ``at_budget`` one)
+``--place``: the logs that read (one case in ``--place-every``, a seeded draw, and every
+``at_budget`` one)
 are then planned in the worker as ``ecgrasp place LOG --target id:1`` would (the default
 pipeline, detector on; the plan validated against ``ecgrasp.plan/1``; an EcgraspError such as
 "no target" is an expected outcome). A case after which the worker's peak
@@ -618,7 +619,7 @@ def main() -> int:
         "--place-every",
         type=int,
         default=1,
-        help="with --place: plan every N-th case (the at_budget ones all)",
+        help="with --place: plan one case in N, drawn per case (the at_budget ones all)",
     )
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "fuzz.json")
@@ -663,7 +664,10 @@ def main() -> int:
             else:
                 path = _write_case(seed_path, mutate(cache[seed_path], kind, g), case_dir)
             t0 = time.perf_counter()
-            place = args.place and (kind == "at_budget" or i % max(args.place_every, 1) == 0)
+            # a seeded draw per case (i % N would plan the same mutation kinds only: they are
+            # assigned round-robin)
+            draw = np.random.default_rng([args.seed, i, 1]).random()
+            place = args.place and (kind == "at_budget" or draw < 1.0 / max(args.place_every, 1))
             rec = w.run(path, place=place)
             seconds = time.perf_counter() - t0
             if name == "hostile" and rec["outcome"] in ("read", "error"):
