@@ -104,7 +104,7 @@ def main() -> None:
         f"detector / --no-detect: {ratio:.2f}x (target <= 1.3x); torch backend / default: "
         f"{place['detector (torch backend)'] / place['detector (onnxruntime, default)']:.2f}x"
     )
-    out = ROOT / "bench" / "results" / "ecgrasp_cli.json"
+    out = ROOT / "bench" / "results" / "cli.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(
         json.dumps(
