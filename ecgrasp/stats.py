@@ -1,5 +1,8 @@
 """Statistics shared by the segmentation and the fit: order statistics by selection
-(``np.partition``: O(N), where ``np.quantile`` sorts) and the robust noise scale."""
+(``np.partition``: O(N), where ``np.quantile`` sorts), the robust noise scale, and the sorted
+distinct values of labels. Besides their speed, these keep ``numpy.ma`` out of a cold start:
+numpy's plain ``np.unique``, ``np.median(..., axis=...)`` and ``np.percentile`` of a list of
+percentages import it (30-45 ms here)."""
 
 from __future__ import annotations
 
@@ -97,3 +100,18 @@ def percentile(a: np.ndarray, q: float | list[float] | tuple[float, ...]):
             x, y, d = np.float64(x), np.float64(y), np.float64(d)
         out.append(y - d * (1 - t) if t >= 0.5 else x + d * t)
     return np.array(out, dtype=np.float64) if many else out[0]
+
+
+def sorted_unique(a: np.ndarray) -> np.ndarray:
+    """``np.unique(a)`` of an integer or boolean array: its distinct values, sorted, (K,).
+
+    numpy's ``np.unique`` looks up ``np.ma`` on its plain path, which imports ``numpy.ma`` on
+    first use: 30-45 ms of a cold ``ecgrasp place`` here, for a few label lists.
+    """
+    v = np.sort(np.asarray(a).ravel())
+    if v.size < 2:
+        return v
+    keep = np.empty(v.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(v[1:], v[:-1], out=keep[1:])
+    return v[keep]

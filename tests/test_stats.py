@@ -66,3 +66,15 @@ def test_kth_smallest_is_a_selection():
             assert kth_smallest(x, k) == float(np.partition(x, k)[k]) or np.isnan(
                 kth_smallest(x, k)
             )
+
+
+def test_sorted_unique_is_np_unique_of_integers_and_booleans():
+    from ecgrasp.stats import sorted_unique
+
+    rng = np.random.default_rng(3)
+    for dtype in (np.int32, np.int64, np.uint8, np.uint16, bool):
+        for n in (0, 1, 2, 7, 1000):
+            a = rng.integers(0, 2 if dtype is bool else 50, size=(n, 2)).astype(dtype)
+            got = sorted_unique(a)
+            want = np.unique(a)
+            assert got.dtype == want.dtype and np.array_equal(got, want)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.stats import sorted_unique
+
 
 def box_iou(box_xyxy: np.ndarray, boxes_xyxy: np.ndarray) -> np.ndarray:
     """IoU of one box (4,) against boxes (N, 4), all ``(x0, y0, x1, y1)``; (N,) float64."""
@@ -64,7 +66,7 @@ def batched_nms(
 ) -> np.ndarray:
     """Per-class :func:`nms`; returns kept indices (K,) int64 by decreasing score."""
     keep = []
-    for c in np.unique(class_ids):
+    for c in sorted_unique(class_ids):
         idx = np.flatnonzero(class_ids == c)
         keep.append(idx[nms(boxes_xyxy[idx], scores[idx], iou_threshold=iou_threshold)])
     if not keep:

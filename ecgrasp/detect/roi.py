@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from ecgrasp.stats import percentile
+
 ROI_MODES = ("table", "full", "tiles")
 
 
@@ -92,8 +94,10 @@ def table_roi(
         return TableRoi("failed", "too few table pixels", None, plane)
     vs, us = np.nonzero(table)
     # robust extent: ignore the 0.5 % farthest inliers each way (stray co-planar pixels)
-    u0, u1 = np.percentile(us, [0.5, 99.5])
-    v0, v1 = np.percentile(vs, [0.5, 99.5])
+    # (ecgrasp.stats.percentile: np.percentile's values, without its np.unique, which imports
+    # numpy.ma on first use)
+    u0, u1 = percentile(us.astype(np.float64), [0.5, 99.5])
+    v0, v1 = percentile(vs.astype(np.float64), [0.5, 99.5])
     # objects: above the plane (towards the camera: distance > 0) and below max_height_m,
     # whose foot p - dist * n projects inside the table box.
     above = valid & (dist > inlier_threshold_m) & (dist < max_height_m)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.stats import kth_smallest
+from ecgrasp.stats import kth_smallest, sorted_unique
 
 # Right, down, down-right, down-left: with their opposites, the 8-neighbourhood.
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -252,7 +252,7 @@ def merge_by_roots(
     ``sizes_px`` (n,), when the caller has them: the pixel counts of clusters 1..n (e.g.
     ``np.diff(runs.bounds)`` of their :func:`label_runs`), else they are counted here."""
     n = len(roots)
-    if len(np.unique(roots)) == n:
+    if len(sorted_unique(roots)) == n:
         return labels.astype(np.int32), n
     lut = np.zeros(n + 1, dtype=np.int32)
     lut[1:] = roots + 1

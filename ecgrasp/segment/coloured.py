@@ -23,6 +23,7 @@ import numpy as np
 from ecgrasp.segment.cluster import UnionFind
 from ecgrasp.segment.fringe import fringe_readings
 from ecgrasp.segment.hue import cielab, hue_gap_deg, neighbour_colours, padded_box
+from ecgrasp.stats import median_columns
 
 
 def coloured_objects(
@@ -105,7 +106,7 @@ def coloured_objects(
     if np.count_nonzero(seeds) < min_readings or not len(tab):
         return out, 0
     flat_rgb = all_rgb.reshape(-1, 3)
-    table_lab = np.median(cielab(flat_rgb[tab[:: len(tab) // max_table_samples + 1]]), axis=0)
+    table_lab = median_columns(cielab(flat_rgb[tab[:: len(tab) // max_table_samples + 1]]))
 
     def distinct_colour(lab_px: np.ndarray) -> np.ndarray:
         """(N,) bool: chromatic and unlike the table, for (N, 3) CIELAB pixels."""

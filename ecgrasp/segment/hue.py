@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.stats import median_columns, sorted_unique
+
 
 def cielab(rgb: np.ndarray) -> np.ndarray:
     """(..., 3) float32 CIELAB (L in 0..100, a and b signed) of uint8 RGB pixels."""
@@ -59,12 +61,12 @@ def neighbour_colours(
     nb_ab = cielab(rgb[box][ring])[:, 1:]
     nb_z = depth_m[box][ring]
     found = []
-    for q in np.unique(nb_lab[nb_lab > 0]):
+    for q in sorted_unique(nb_lab[nb_lab > 0]):
         of_q = nb_lab == q
         q_z = nb_z[of_q]
         q_z = q_z[q_z > 0]  # (False for NaN)
         depth = float(np.median(q_z)) if len(q_z) else float("nan")
-        found.append((int(q), np.median(nb_ab[of_q], axis=0), depth))
+        found.append((int(q), median_columns(nb_ab[of_q]), depth))
     return found
 
 
@@ -81,5 +83,5 @@ def gap_to_free_surroundings(
     if not free.any():
         return float("nan")
     lab = cielab(np.asarray(rgb)[box][mine]).mean(axis=0)
-    around = np.median(cielab(np.asarray(rgb)[box][free]), axis=0)
+    around = median_columns(cielab(np.asarray(rgb)[box][free]))
     return float(np.linalg.norm(lab - around))

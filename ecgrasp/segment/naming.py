@@ -29,6 +29,7 @@ import numpy as np
 
 from ecgrasp.detect.class_sizes import footprint_range_m
 from ecgrasp.segment.label_boxes import find_objects
+from ecgrasp.stats import percentile
 
 
 @dataclass(frozen=True)
@@ -119,7 +120,7 @@ def footprint_length_m(xy_m: np.ndarray) -> float:
     c = xy - xy.mean(axis=0)
     _, vecs = np.linalg.eigh(c.T @ c)
     s = c @ vecs[:, -1]
-    lo, hi = np.percentile(s, [1.0, 99.0])
+    lo, hi = percentile(s, [1.0, 99.0])
     return float(hi - lo)
 
 

@@ -28,6 +28,7 @@ from ecgrasp.segment.hue import (
     neighbour_colours,
     padded_box,
 )
+from ecgrasp.stats import percentile
 
 
 def grazing_pixels(
@@ -119,7 +120,7 @@ def is_smear(
         return False
     if grazing_pixels(points_camera_m, rows, cols).mean() < min_grazing:
         return False
-    if np.percentile(heights_m[rows, cols], 5) >= low_m:
+    if percentile(heights_m[rows, cols], 5) >= low_m:
         return False
     box = padded_box(
         rows.min(), rows.max() + 1, cols.min(), cols.max() + 1, pad=ring_px, shape=labels.shape

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ecgrasp.segment.board import Board, support_surface
-from ecgrasp.stats import median
+from ecgrasp.stats import median, sorted_unique
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ def _around_foot(
         nearer = int((ring & (d < d_foot - min_gap_m) & (zt > height_min_m)).sum())
         on = int((ring & (np.abs(zt) <= plane_threshold_m)).sum())
         below = int((ring & (zt < -plane_threshold_m)).sum())
-        under = np.unique(comps[r0:r1, c0:c1][ring & (zt >= support_from_m)])
+        under = sorted_unique(comps[r0:r1, c0:c1][ring & (zt >= support_from_m)])
     return nearer / n, on / n, below / n, set(under.tolist()) - {0, k}
 
 

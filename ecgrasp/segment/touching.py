@@ -56,7 +56,7 @@ import numpy as np
 
 from ecgrasp.segment.convex import inside_depth
 from ecgrasp.segment.label_boxes import find_objects
-from ecgrasp.stats import MAD_TO_SIGMA, median, median_columns, percentile
+from ecgrasp.stats import MAD_TO_SIGMA, median, median_columns, percentile, sorted_unique
 
 # the four image directions (with their opposites, the 8-neighbourhood)
 _DIRS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -462,7 +462,7 @@ def _join_parts(
             pairs.append(np.minimum(a[m], b[m]) * (n + 1) + np.maximum(a[m], b[m]))
     if not pairs:
         return parts
-    code = np.unique(np.concatenate(pairs))
+    code = sorted_unique(np.concatenate(pairs))
     uniq = np.stack([code // (n + 1), code % (n + 1)], 1) - 1
     join = np.linalg.norm(chroma[uniq[:, 0]] - chroma[uniq[:, 1]], axis=1) < part_color
     if hue_sat > 0:

@@ -28,6 +28,7 @@ import numpy as np
 
 from ecgrasp.errors import ArtifactError, ConfigError
 from ecgrasp.simulate.scene import CATALOGUE
+from ecgrasp.stats import sorted_unique
 
 
 def mask_to_rle(mask: np.ndarray) -> dict[str, Any]:
@@ -44,7 +45,7 @@ def mask_to_rle(mask: np.ndarray) -> dict[str, Any]:
 def mask_annotations(instance_mask: np.ndarray, *, min_pixels: int = 20) -> list[dict[str, Any]]:
     """Per object id in an (H, W) uint16 mask: ``id``, ``bbox`` [x, y, w, h], ``area``, ``rle``."""
     out = []
-    for oid in np.unique(instance_mask):
+    for oid in sorted_unique(instance_mask):
         if oid == 0:
             continue
         m = instance_mask == oid

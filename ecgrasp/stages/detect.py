@@ -28,6 +28,7 @@ from ecgrasp.io.artifact import Artifact, ArtifactFrame, DisplayMessage, write_a
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import input_record, tool_version
 from ecgrasp.stages.frame_selection import frames_in, wanted_frames
+from ecgrasp.stats import sorted_unique
 
 STAGE = "detect"
 # COCO classes dropped by default: the table itself is no object to move or grasp, and its box
@@ -166,7 +167,8 @@ def resolve_class_ids(
     )
     if drop:
         keep_ids = class_ids if class_ids is not None else np.arange(1, len(detector.class_names))
-        class_ids = np.setdiff1d(keep_ids, detector.class_ids_of(drop))
+        kept = sorted_unique(np.asarray(keep_ids))
+        class_ids = kept[~np.isin(kept, np.asarray(detector.class_ids_of(drop)))]
     return class_ids
 
 

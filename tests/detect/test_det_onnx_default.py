@@ -80,6 +80,8 @@ def test_the_onnx_backends_detect_what_torch_detects(backend, torch_detector):
 
 @pytest.mark.parametrize("command", ["place", "detect"])
 def test_the_default_backend_never_imports_torch(command, tmp_path):
+    # (nor scipy, open3d or numpy.ma: each costs a cold start tens to hundreds of ms; numpy.ma
+    # comes with numpy's plain np.unique, np.median(axis=...) and np.percentile of a list)
     out = tmp_path / ("plan.json" if command == "place" else "det.npz")
     code = (
         "import sys\n"
@@ -88,12 +90,13 @@ def test_the_default_backend_never_imports_torch(command, tmp_path):
         f"r = CliRunner().invoke(app, [{command!r}, 'sample_data/experiment3.mcap', '-o', "
         f"{str(out)!r}])\n"
         "assert r.exit_code == 0, r.output\n"
-        "print('torch' in sys.modules)\n"
+        "print(','.join(m for m in ('torch', 'scipy', 'open3d', 'numpy.ma') if m in sys.modules))\n"
     )
     r = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     )
-    assert r.stdout.strip().splitlines()[-1] == "False"
+    lines = r.stdout.strip().splitlines()
+    assert (lines[-1] if lines else "") == ""
     assert out.exists()
 
 

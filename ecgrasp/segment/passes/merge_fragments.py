@@ -11,7 +11,7 @@ from ecgrasp.segment.label_boxes import find_objects
 from ecgrasp.segment.label_runs import LabelRuns
 from ecgrasp.segment.nearest import nearest_distances
 from ecgrasp.segment.passes.box import ClusterBox
-from ecgrasp.stats import median, percentile
+from ecgrasp.stats import median, percentile, sorted_unique
 
 
 def merge_fragments(
@@ -139,7 +139,7 @@ def merge_fragments(
         )
         win = labels[win_sl]
         best, best_gap = 0, max_gap_m
-        for k in np.unique(win):
+        for k in sorted_unique(win):
             k = int(k)
             if k in (0, s) or counts[k] <= counts[s] or parent[k] != k:
                 continue
