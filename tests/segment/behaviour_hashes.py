@@ -7,7 +7,9 @@ said in its commit.
 
 The frames: the 9 real ``uois`` frames with their colour images and without, the 10 real
 ``6dof-graspnet`` frames and the 3 ``pcl-grabber`` frames (with colour), when ``../shared`` is
-there; and 12 simulated 8-object scenes (seeds 1000-1011), which need nothing.
+there; and simulated 8-object scenes, which need nothing: 12 depth only (seeds 1000-1011) and
+200 with their colour images (seeds 1000-1199; recorded at 5365d2d, before issue 19's passes
+and this round's speed-ups, and reproduced by them).
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from tests import shared_data
 
 RECORD = Path(__file__).parent / "data" / "behaviour_hashes.json"
 SIM_SEEDS = tuple(range(1000, 1012))
+#: the simulated scenes segmented with their colour images (the default users run)
+SIM_COLOUR_SEEDS = tuple(range(1000, 1200))
 
 
 def _digest(res, tab) -> str:
@@ -89,21 +93,29 @@ def real_cases() -> Iterator[tuple[str, Callable[[], str]]]:
 
 
 def sim_cases() -> Iterator[tuple[str, Callable[[], str]]]:
-    """(name, compute its digest) for the simulated scenes (depth only, as the simulator
-    renders no colour)."""
+    """(name, compute its digest) for the simulated scenes: depth only (``sim/SEED``) and with
+    the rendered colour image (``sim-colour/SEED``)."""
     from ecgrasp import simulate
 
-    for seed in SIM_SEEDS:
+    for seeds, colour, prefix in (
+        (SIM_SEEDS, False, "sim"),
+        (SIM_COLOUR_SEEDS, True, "sim-colour"),
+    ):
+        for seed in seeds:
 
-        def one(seed=seed):
-            scene = simulate.random_layout(8, rng=seed, gap_range_m=(0.01, 0.03))
-            fr = simulate.render_frame(scene, rng=seed)
-            res, tab = run_segment_fit(
-                fr.depth_m, fr.intrinsics, T_base_from_camera=fr.T_base_from_camera, rng=seed
-            )
-            return _digest(res, tab)
+            def one(seed=seed, colour=colour):
+                scene = simulate.random_layout(8, rng=seed, gap_range_m=(0.01, 0.03))
+                fr = simulate.render_frame(scene, rng=seed)
+                res, tab = run_segment_fit(
+                    fr.depth_m,
+                    fr.intrinsics,
+                    rgb=fr.color_rgb if colour else None,
+                    T_base_from_camera=fr.T_base_from_camera,
+                    rng=seed,
+                )
+                return _digest(res, tab)
 
-        yield f"sim/{seed}", one
+            yield f"{prefix}/{seed}", one
 
 
 def main() -> None:

@@ -17,6 +17,7 @@ def test_the_record_covers_every_frame():
     assert sum(n.startswith("uois/") for n in RECORDED) == 18
     assert sum(n.startswith("6dof-graspnet/") for n in RECORDED) == 10
     assert sum(n.startswith("pcl-grabber/") for n in RECORDED) == 3
+    assert sum(n.startswith("sim-colour/") for n in RECORDED) == 200
 
 
 @pytest.mark.parametrize(
