@@ -11,7 +11,7 @@ from dataclasses import replace
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
-from ecgrasp.segment.board import workspace_of, workspace_polygon_of
+from ecgrasp.segment.board import Board, workspace_of, workspace_polygon_of
 from ecgrasp.segment.cluster import grid_components, pixels_by_label, relabel_by_size, top_height
 from ecgrasp.segment.context import FrameContext
 from ecgrasp.segment.flying import flying_pixels
@@ -30,10 +30,10 @@ from ecgrasp.segment.passes.box import ClusterBox, RewritePass
 from ecgrasp.segment.passes.find import FindPass
 from ecgrasp.segment.passes.merge_fragments import merge_fragments
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
-from ecgrasp.segment.plane import fit_table_plane
+from ecgrasp.segment.plane import PlaneFit, fit_table_plane
 from ecgrasp.segment.result import SegmentResult
 from ecgrasp.segment.smear import is_smear
-from ecgrasp.segment.standing import not_standing
+from ecgrasp.segment.standing import Rejected, not_standing
 from ecgrasp.segment.table_edge import is_table_edge
 from ecgrasp.segment.table_frame import table_frame
 
@@ -480,7 +480,7 @@ def _fit_plane(
     p: SegmentParams,
     T_base_from_camera: np.ndarray | None,
     rng: np.random.Generator,
-):
+) -> PlaneFit:
     """The table plane (``plane.fit_table_plane``) of the valid readings ``valid_idx`` (flat
     pixel indices) of the organized camera-frame cloud (H, W, 3)."""
     up = None
@@ -546,7 +546,13 @@ def _board(
     keep: np.ndarray,
     p: SegmentParams,
     height_min: float,
-):
+) -> tuple[
+    Rejected | None,
+    Board | None,
+    np.ndarray,
+    np.ndarray,
+    tuple[np.ndarray, np.ndarray | None] | None,
+]:
     """The board and the connected clusters that do not stand on it (``standing.py``):
     (rejected or None, board or None, the components and the kept readings without the
     rejected ones, and the default workspace (its bounding box, its polygon) when the
@@ -630,7 +636,11 @@ def _objects(
 
 
 def _size_filter(
-    rest: np.ndarray, n_rest: int, frame: FrameContext, p: SegmentParams, mixed
+    rest: np.ndarray,
+    n_rest: int,
+    frame: FrameContext,
+    p: SegmentParams,
+    mixed: np.ndarray | None,
 ) -> int:
     """Drop the clusters 1..n_rest of ``rest`` that are no objects (``_kept_clusters``), in
     place, renumbered; then the near merge of the small ones left. The new count."""
@@ -719,7 +729,7 @@ def _names(
 def _result(
     labels: np.ndarray,
     n: int,
-    names_of: tuple,
+    names_of: tuple[Naming | None, list[str], list[str], list[float], list[int]],
     pts_table: np.ndarray,
     valid: np.ndarray,
     p: SegmentParams,
