@@ -228,6 +228,72 @@ RENAMED: dict[tuple[str, str], tuple[str, str]] = {
     ("place", "gripper_max_width_m"): ("gripper", "max_opening_m"),
 }
 
+#: ``[segment.<pass>]`` tables: the settings of one segmentation pass under its own name, e.g.
+#: ``[segment.touching]`` ``min_part_area_m2 = 0.002`` is ``[segment]``
+#: ``split_touching_area_m2 = 0.002`` (the flat keys still read; a setting given both ways is
+#: refused). pass -> {key in its table: the flat ``[segment]`` key}.
+PASS_TABLES: dict[str, dict[str, str]] = {
+    "merge_overlapping": {"min_overlap": "merge_overlap"},
+    "split_bridged": {"min_gap_m": "split_bridged_gap_m"},
+    "merge_rims": {"enabled": "merge_rims"},
+    "merge_fragments": {
+        "max_area_m2": "merge_fragments_area_m2",
+        "near_gap_m": "merge_fragments_near_gap_m",
+    },
+    "merge_occluded": {"max_seen_through": "merge_occluded_max_seen"},
+    "touching": {"min_part_area_m2": "split_touching_area_m2"},
+    "stacked": {"min_face_area_m2": "split_stacked_face_m2"},
+    "sparse": {"cell_m": "sparse_cell_m"},
+    "dark": {"max_luma_ratio": "dark_max_luma_ratio"},
+    "coloured": {"min_hue_deg": "coloured_min_hue_deg"},
+    "flat": {"min_area_m2": "flat_min_area_m2", "peel_outside_m": "flat_peel_m"},
+    "naming": {"min_iou": "name_min_iou", "min_inside": "name_min_inside"},
+    "board": {
+        "reject": "board_reject",
+        "max_foot_m": "board_max_foot_m",
+        "beyond_m": "board_beyond_m",
+        "rim_top_m": "board_rim_top_m",
+        "clearance_m": "board_clearance_m",
+    },
+}
+
+
+def pass_key_of(key: str) -> tuple[str, str] | None:
+    """``(pass, key in its table)`` of a flat ``[segment]`` key, when a pass table holds it."""
+    for name, table in PASS_TABLES.items():
+        for sub, flat in table.items():
+            if flat == key:
+                return name, sub
+    return None
+
+
+def _flatten_pass_tables(table: dict[str, Any], where: str) -> dict[str, Any]:
+    """The ``[segment]`` table with its ``[segment.<pass>]`` sub-tables as flat keys."""
+    out = {k: v for k, v in table.items() if not isinstance(v, dict)}
+    for name, sub in table.items():
+        if not isinstance(sub, dict):
+            continue
+        if name not in PASS_TABLES:
+            raise ConfigError(
+                f"{where}: unknown table [segment.{name}]; the passes' tables are "
+                f"{', '.join(PASS_TABLES)}"
+            )
+        for key, raw in sub.items():
+            flat = PASS_TABLES[name].get(key)
+            if flat is None:
+                raise ConfigError(
+                    f"{where}: unknown setting segment.{name}.{key}; [segment.{name}] has "
+                    f"{', '.join(PASS_TABLES[name])}"
+                )
+            if flat in out:
+                raise ConfigError(
+                    f"{where}: segment.{name}.{key} and segment.{flat} are one setting; "
+                    "give it once"
+                )
+            out[flat] = raw
+    return out
+
+
 #: ``--config -``: the configuration's TOML text comes from standard input.
 STDIN = "-"
 #: Largest configuration read, bytes (ours are a few kB; a stream is not read past this)
@@ -321,6 +387,8 @@ def load_config(
             )
         if not isinstance(table, dict):
             raise ConfigError(f"{where}: [{section}] must be a table of key = value lines")
+        if section == "segment":
+            table = _flatten_pass_tables(table, where)
         for key, raw in table.items():
             if (section, key) not in annotations:
                 keys = ", ".join(k for (s, k) in annotations if s == section)

@@ -31,6 +31,7 @@ def register(app: typer.Typer) -> None:
 
         cfg = load_config_option(config)
         build_records(cfg)  # reject values the stages would reject, now
+        from ecgrasp.config import pass_key_of
         from ecgrasp.config_meaning import MEANING
 
         if json_out:
@@ -46,4 +47,6 @@ def register(app: typer.Typer) -> None:
                 say(f"[{s}]")
                 section = s
             shown = list(v) if isinstance(v, tuple) else v
-            say(f"  {k} = {shown!r}    # {src}: {MEANING[(s, k)]}")
+            alias = pass_key_of(k) if s == "segment" else None
+            also = f" (or [segment.{alias[0]}] {alias[1]})" if alias else ""
+            say(f"  {k} = {shown!r}    # {src}: {MEANING[(s, k)]}{also}")

@@ -226,3 +226,53 @@ def test_the_gripper_section_reaches_the_planner_and_the_old_key_still_reads():
         build_records(load_config(text=b'[place]\ninterference = "push"\n'))
     with pytest.raises(ConfigError, match=r"gripper\.yaw_step_deg"):
         build_records(load_config(text=b"[gripper]\nyaw_step_deg = 45\n"))
+
+
+# [segment.<pass>] tables ---------------------------------------------------------------------
+
+
+def test_a_pass_table_sets_the_same_value_as_its_flat_key():
+    from ecgrasp.config import PASS_TABLES
+
+    nested = load_config(text="[segment.touching]\nmin_part_area_m2 = 0.002\n", name="n.toml")
+    flat = load_config(text="[segment]\nsplit_touching_area_m2 = 0.002\n", name="n.toml")
+    assert nested.segment() == flat.segment()
+    assert nested.segment().split_touching_area_m2 == 0.002
+    assert nested.source("segment", "split_touching_area_m2") == "file n.toml"
+    # with flat keys beside it, in either order
+    both = load_config(
+        text="[segment]\nheight_min_m = 0.006\n[segment.board]\nreject = false\n", name="b"
+    )
+    assert both.segment().height_min_m == 0.006 and both.segment().board_reject is False
+    # every table key names a real [segment] setting, each setting at most once
+    keys = {s.key for s in settings() if s.section == "segment"}
+    flats = [flat for table in PASS_TABLES.values() for flat in table.values()]
+    assert set(flats) <= keys and len(flats) == len(set(flats))
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[segment.nope]\na = 1\n", r"unknown table \[segment\.nope\]; the passes' tables are"),
+        ("[segment.touching]\nfoo = 1\n", r"unknown setting segment\.touching\.foo;"),
+        (
+            "[segment]\nsplit_touching_area_m2 = 0.003\n[segment.touching]\nmin_part_area_m2 = 1\n",
+            r"segment\.touching\.min_part_area_m2 and segment\.split_touching_area_m2 are one",
+        ),
+        ("[segment.touching]\nmin_part_area_m2 = 'big'\n", r"segment\.split_touching_area_m2"),
+    ],
+)
+def test_bad_pass_tables_name_the_problem(text, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config(text=text, name="c.toml")
+
+
+def test_the_config_command_shows_a_pass_tables_spelling():
+    from typer.testing import CliRunner
+
+    from ecgrasp_cli.app import app
+
+    r = CliRunner().invoke(app, ["config"])
+    assert r.exit_code == 0
+    line = next(ln for ln in r.stdout.splitlines() if "split_touching_area_m2 =" in ln)
+    assert line.endswith("(or [segment.touching] min_part_area_m2)")
