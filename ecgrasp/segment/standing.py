@@ -199,10 +199,22 @@ def not_standing(
     standing = counts == 0
     standing[0] = False
     resting: dict[int, set[int]] = {}
+    # readings below the board's plane: where there are none near a foot on the plane, it
+    # stands (its ring shows no lower surface: "below" is 0), and its ring need not be looked at
+    with np.errstate(invalid="ignore"):
+        lower = z_table < -plane_threshold_m
+    h, w = shape
     for k, lo in zip(big.tolist(), low.tolist(), strict=True):
         idx = by_label[starts[k] : starts[k] + counts[k]]
         foot_idx = idx[z[idx] <= lo + foot_band_m]
         feet[k] = foot_idx
+        if lo <= max_foot_m:
+            fr, fc = rows_all[foot_idx], cols_all[foot_idx]
+            r0, r1 = max(int(fr.min()) - ring_px, 0), min(int(fr.max()) + ring_px + 1, h)
+            c0, c1 = max(int(fc.min()) - ring_px, 0), min(int(fc.max()) + ring_px + 1, w)
+            if not lower[r0:r1, c0:c1].any():
+                standing[k] = True
+                continue
         nearer, on, below, under = _around_foot(
             rows_all[foot_idx],
             cols_all[foot_idx],
