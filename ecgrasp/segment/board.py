@@ -51,14 +51,19 @@ class Board:
 
     def distance_outside(self, xy_m: np.ndarray) -> np.ndarray:
         """(N,) float64: each point's distance to the board, metres (0 on it; cell accuracy)."""
-        r, c, ok = self.cells_of(xy_m)
-        dist = self._dist_out()
-        return np.where(ok, dist[r, c], float(dist.max()) + self.cell_m)
+        return self.distances(xy_m)[0]
 
     def distance_inside(self, xy_m: np.ndarray) -> np.ndarray:
         """(N,) float64: each point's distance to the board's boundary when on it, else 0."""
+        return self.distances(xy_m)[1]
+
+    def distances(self, xy_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(:meth:`distance_outside`, :meth:`distance_inside`) of (N, 2) table-frame points,
+        their cells looked up once."""
         r, c, ok = self.cells_of(xy_m)
-        return np.where(ok, self._dist_in()[r, c], 0.0)
+        d_out = self._dist_out()
+        outside = np.where(ok, d_out[r, c], float(d_out.max()) + self.cell_m)
+        return outside, np.where(ok, self._dist_in()[r, c], 0.0)
 
     def _dist_out(self) -> np.ndarray:
         return _distance(~self.mask, self.cell_m, border=1)

@@ -20,8 +20,6 @@ class FrameContext:
         Organized cloud in the table frame, metres (NaN = no reading).
     points_camera_m : ndarray, (H, W, 3) float32
         The same in the camera frame.
-    depth_m : ndarray, (H, W) float32
-        Camera-frame depth, metres (NaN = none).
     rgb : ndarray, (H, W, 3) uint8 or None
         The registered colour image.
     intrinsics : CameraIntrinsics
@@ -42,7 +40,6 @@ class FrameContext:
 
     points_table_m: np.ndarray
     points_camera_m: np.ndarray
-    depth_m: np.ndarray
     rgb: np.ndarray | None
     intrinsics: CameraIntrinsics
     on_table: np.ndarray
@@ -51,6 +48,11 @@ class FrameContext:
     workspace_m: np.ndarray
     xy_m: np.ndarray | None
     hull_m: np.ndarray
+
+    @property
+    def depth_m(self) -> np.ndarray:
+        """(H, W) float32: the camera-frame depth, metres (NaN = none); a view."""
+        return self.points_camera_m[..., 2]
 
     @property
     def polygon_m(self) -> np.ndarray | None:

@@ -157,14 +157,13 @@ def _kept_clusters(
     p: SegmentParams,
     *,
     rgb: np.ndarray | None,
-    every: np.ndarray | None,
     table_hull_m: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Which clustered objects 1..n_rest are objects: (n_rest,) bool, and their seen areas
     ((n_rest + 1,) m^2, or None when ``min_cluster_area_m2`` is 0).
 
-    ``rest`` holds the clusters (``sel`` = ``rest > 0``), ``every`` every object found so far
-    (what the colour tests see around them; only with ``rgb``)."""
+    ``rest`` holds the clusters (``sel`` = ``rest > 0``): every object found so far, what the
+    colour tests see around them."""
     ok = np.ones(n_rest, dtype=bool)
     r_sel, z_sel = rest[sel], pts_table[..., 2][sel]
     allpix = np.bincount(r_sel, minlength=n_rest + 1)
@@ -200,7 +199,7 @@ def _kept_clusters(
                 # an object's edge is not an object (smear.py)
                 for k in small:
                     if ok[k - 1] and is_smear(
-                        every,
+                        rest,
                         k,
                         pts_cam,
                         pts_table[..., 2],
@@ -216,7 +215,7 @@ def _kept_clusters(
         low = np.flatnonzero(ok & (n_high[1:] <= (0.025 * allpix[1:]).astype(np.int64))) + 1
         for k in low:
             rows, cols = pixels_of(k)
-            if is_table_edge(rows, cols, pts_table[rows, cols, :2], every, k, rgb, table_hull_m):
+            if is_table_edge(rows, cols, pts_table[rows, cols, :2], rest, k, rgb, table_hull_m):
                 ok[k - 1] = False
     return ok, area
 
@@ -435,7 +434,6 @@ def segment_frame(
     frame = FrameContext(
         points_table_m=pts_table,
         points_camera_m=pts_cam,
-        depth_m=pts_cam[..., 2],
         rgb=None if rgb is None else np.asarray(rgb),
         intrinsics=intrinsics,
         on_table=on_table,
@@ -616,7 +614,6 @@ def _objects(
         view = ClusterBox(
             slices=box,
             points_table_m=frame.points_table_m[box],
-            depth_m=frame.depth_m[box],
             frame_depth_m=frame.depth_m,
             rgb=frame.rgb[box] if colour else None,
             intrinsics=frame.intrinsics,
@@ -655,7 +652,6 @@ def _size_filter(
         K,
         p,
         rgb=frame.rgb,
-        every=None if frame.rgb is None else rest,
         table_hull_m=frame.hull_m,
     )
     lut = np.zeros(n_rest + 1, dtype=np.int32)

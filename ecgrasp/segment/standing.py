@@ -63,6 +63,17 @@ class Rejected:
     point_id: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
 
 
+def _ring_box(
+    foot_rows: np.ndarray, foot_cols: np.ndarray, shape: tuple[int, int], ring_px: int
+) -> tuple[int, int, int, int]:
+    """(row0, row1, col0, col1), exclusive ends: the foot pixels' box grown by ``ring_px``,
+    clipped to the image."""
+    h, w = shape
+    r0, r1 = max(int(foot_rows.min()) - ring_px, 0), min(int(foot_rows.max()) + ring_px + 1, h)
+    c0, c1 = max(int(foot_cols.min()) - ring_px, 0), min(int(foot_cols.max()) + ring_px + 1, w)
+    return r0, r1, c0, c1
+
+
 def _around_foot(
     foot_rows: np.ndarray,
     foot_cols: np.ndarray,
@@ -71,6 +82,7 @@ def _around_foot(
     depth_m: np.ndarray,
     z_table: np.ndarray,
     *,
+    box: tuple[int, int, int, int],
     ring_px: int,
     height_min_m: float,
     plane_threshold_m: float,
@@ -81,12 +93,11 @@ def _around_foot(
     of its foot pixels (not its own), the shares (nearer, on, below) that are nearer to the
     camera than the foot by ``min_gap_m`` and above the table (an occluder), on the table
     plane (within ``plane_threshold_m``), and below it (a lower surface beyond a depth jump);
-    and the other clusters seen there at least ``support_from_m`` high (what it may rest on)."""
+    and the other clusters seen there at least ``support_from_m`` high (what it may rest on).
+    ``box`` is :func:`_ring_box` of the foot."""
     import cv2
 
-    h, w = comps.shape
-    r0, r1 = max(int(foot_rows.min()) - ring_px, 0), min(int(foot_rows.max()) + ring_px + 1, h)
-    c0, c1 = max(int(foot_cols.min()) - ring_px, 0), min(int(foot_cols.max()) + ring_px + 1, w)
+    r0, r1, c0, c1 = box
     f = np.zeros((r1 - r0, c1 - c0), dtype=np.uint8)
     f[foot_rows - r0, foot_cols - c0] = 1
     k2 = 2 * ring_px + 1
@@ -203,25 +214,23 @@ def not_standing(
     # stands (its ring shows no lower surface: "below" is 0), and its ring need not be looked at
     with np.errstate(invalid="ignore"):
         lower = z_table < -plane_threshold_m
-    h, w = shape
     for k, lo in zip(big.tolist(), low.tolist(), strict=True):
         idx = by_label[starts[k] : starts[k] + counts[k]]
         foot_idx = idx[z[idx] <= lo + foot_band_m]
         feet[k] = foot_idx
-        if lo <= max_foot_m:
-            fr, fc = rows_all[foot_idx], cols_all[foot_idx]
-            r0, r1 = max(int(fr.min()) - ring_px, 0), min(int(fr.max()) + ring_px + 1, h)
-            c0, c1 = max(int(fc.min()) - ring_px, 0), min(int(fc.max()) + ring_px + 1, w)
-            if not lower[r0:r1, c0:c1].any():
-                standing[k] = True
-                continue
+        fr, fc = rows_all[foot_idx], cols_all[foot_idx]
+        box = _ring_box(fr, fc, shape, ring_px)
+        if lo <= max_foot_m and not lower[box[0] : box[1], box[2] : box[3]].any():
+            standing[k] = True
+            continue
         nearer, on, below, under = _around_foot(
-            rows_all[foot_idx],
-            cols_all[foot_idx],
+            fr,
+            fc,
             comps,
             k,
             depth_m,
             z_table,
+            box=box,
             ring_px=ring_px,
             height_min_m=height_min_m,
             plane_threshold_m=plane_threshold_m,
@@ -273,10 +282,7 @@ def not_standing(
             [pts_table[..., 0].ravel().take(flat[at]), pts_table[..., 1].ravel().take(flat[at])],
             axis=1,
         ).astype(np.float64)
-        cr, cc, cok = board.cells_of(xy)
-        d_out = board._dist_out()
-        dist_out[at] = np.where(cok, d_out[cr, cc], float(d_out.max()) + board.cell_m)
-        dist_in[at] = np.where(cok, board._dist_in()[cr, cc], 0.0)
+        dist_out[at], dist_in[at] = board.distances(xy)
     reasons: list[str] = []
     lows: list[float] = []
     tops: list[float] = []

@@ -24,10 +24,9 @@ class ClusterBox:
         Rows and columns of the box in the frame.
     points_table_m : ndarray, (h, w, 3) float32
         Organized cloud in the table frame, metres (a view of the frame's).
-    depth_m : ndarray, (h, w) float32
-        Camera-frame depth in the box, metres (NaN = none).
     frame_depth_m : ndarray, (H, W) float32
-        The whole frame's depth (what lies in front of the box too).
+        The whole frame's camera-frame depth, metres (NaN = none): what lies in front of the
+        box too; ``depth_m`` is its view in the box.
     rgb : ndarray, (h, w, 3) uint8 or None
         The registered colour image in the box.
     intrinsics : CameraIntrinsics
@@ -36,12 +35,16 @@ class ClusterBox:
 
     slices: tuple[slice, slice]
     points_table_m: np.ndarray
-    depth_m: np.ndarray
     frame_depth_m: np.ndarray
     rgb: np.ndarray | None
     intrinsics: CameraIntrinsics
     T_table_from_camera: np.ndarray
     _mixed: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def depth_m(self) -> np.ndarray:
+        """(h, w) float32: the depth in the box, metres (a view of ``frame_depth_m``)."""
+        return self.frame_depth_m[self.slices]
 
     @property
     def origin_px(self) -> tuple[int, int]:
