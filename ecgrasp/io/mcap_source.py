@@ -10,9 +10,9 @@ stopped, and the caller reports it as a warning. CDR payloads are decoded with
 
 from __future__ import annotations
 
-import contextlib
 import io
 import os
+import sys
 from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -325,12 +325,7 @@ class McapSource:
         dec = f.decoders.get(schema.id)
         if dec is None:
             try:
-                # rosidl's parser prints its complaints; library code stays silent.
-                with (
-                    contextlib.redirect_stderr(io.StringIO()),
-                    contextlib.redirect_stdout(io.StringIO()),
-                ):
-                    dec = f.factory.decoder_for(channel.message_encoding, schema)
+                dec = _silently(f.factory.decoder_for, channel.message_encoding, schema)
             except Exception as err:
                 raise LogReadError(
                     f"the schema of {schema.name!r} on {message.topic} is unreadable "
@@ -417,3 +412,20 @@ def file_size(path: Path) -> int:
     if path.is_dir():
         return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
     return os.path.getsize(path)
+
+
+def _silently(fn: Any, *args: Any) -> Any:
+    """``fn(*args)`` with Python's stdout and stderr sent nowhere (rosidl's parser prints its
+    complaints; library code stays silent).
+
+    Not ``contextlib.redirect_stderr``: an asynchronous exception (SIGTERM turned into
+    KeyboardInterrupt by a batch, Ctrl-C) raised inside its ``__enter__``, after the swap,
+    leaves ``sys.stderr`` swapped for good, and the interrupted command's last line unseen.
+    Here the swap happens inside the ``try`` whose ``finally`` restores it.
+    """
+    out, err = sys.stdout, sys.stderr
+    try:
+        sys.stdout = sys.stderr = io.StringIO()
+        return fn(*args)
+    finally:
+        sys.stdout, sys.stderr = out, err

@@ -214,3 +214,22 @@ def test_without_a_plan_the_stage_files_are_still_written(tmp_path):
         run_pipeline(log, config=load_config(), detect=False, save_stages=stages, plan_output=plan)
     assert sorted(p.name for p in stages.iterdir()) == ["objects.mcap", "segment.mcap"]
     assert not plan.exists()
+
+
+def test_an_interrupt_while_a_decoder_is_made_leaves_stdout_and_stderr_in_place():
+    # (a batch turns SIGTERM into KeyboardInterrupt; with contextlib.redirect_stderr an
+    # interrupt inside its __enter__ left sys.stderr swapped, and the batch's last line unseen)
+    import sys
+
+    from ecgrasp.io.mcap_source import _silently
+
+    out, err = sys.stdout, sys.stderr
+
+    def interrupted(*args):
+        print("rosidl says", file=sys.stderr)
+        raise KeyboardInterrupt("signal 15")
+
+    with pytest.raises(KeyboardInterrupt):
+        _silently(interrupted, "cdr", None)
+    assert sys.stdout is out and sys.stderr is err
+    assert _silently(lambda a: a * 2, 21) == 42 and sys.stderr is err
