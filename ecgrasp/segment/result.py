@@ -8,7 +8,7 @@ import numpy as np
 
 from ecgrasp.segment.board import Board
 from ecgrasp.segment.naming import Naming
-from ecgrasp.segment.standing import Rejected
+from ecgrasp.segment.rejected import Rejected
 
 
 @dataclass

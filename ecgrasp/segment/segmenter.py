@@ -12,13 +12,23 @@ import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.segment.board import Board, workspace_of, workspace_polygon_of
-from ecgrasp.segment.cluster import grid_components, pixels_by_label, relabel_by_size, top_height
+from ecgrasp.segment.cluster import grid_components, pixels_by_label, relabel_by_size
 from ecgrasp.segment.context import FrameContext
 from ecgrasp.segment.flying import flying_pixels
 from ecgrasp.segment.label_runs import label_runs, merged_runs
 from ecgrasp.segment.naming import Naming, NamingParams, name_objects
 from ecgrasp.segment.params import SegmentParams
-from ecgrasp.segment.passes import find_coloured, find_dark, find_flat, find_sparse
+from ecgrasp.segment.passes import (
+    find_coloured,
+    find_dark,
+    find_flat,
+    find_sparse,
+    reject_low,
+    reject_short,
+    reject_small,
+    reject_smear,
+    reject_table_edge,
+)
 from ecgrasp.segment.passes import merge_fragments as merge_fragments_pass
 from ecgrasp.segment.passes import merge_occluded as merge_occluded_pass
 from ecgrasp.segment.passes import merge_overlapping as merge_overlapping_pass
@@ -29,12 +39,12 @@ from ecgrasp.segment.passes import split_touching as split_touching_pass
 from ecgrasp.segment.passes.box import ClusterBox, RewritePass
 from ecgrasp.segment.passes.find import FindPass
 from ecgrasp.segment.passes.merge_fragments import merge_fragments
+from ecgrasp.segment.passes.reject import Clusters, RejectPass
 from ecgrasp.segment.passthrough import passthrough_mask, table_hull
 from ecgrasp.segment.plane import PlaneFit, fit_table_plane
+from ecgrasp.segment.rejected import Rejected, joined, rejected_of
 from ecgrasp.segment.result import SegmentResult
-from ecgrasp.segment.smear import is_smear
-from ecgrasp.segment.standing import Rejected, not_standing
-from ecgrasp.segment.table_edge import is_table_edge
+from ecgrasp.segment.standing import not_standing
 from ecgrasp.segment.table_frame import table_frame
 
 
@@ -147,77 +157,43 @@ def _add_objects(rest: np.ndarray, n_rest: int, new: np.ndarray, n_new: int) -> 
     return n_rest + n_new
 
 
-def _kept_clusters(
-    rest: np.ndarray,
-    n_rest: int,
-    sel: np.ndarray,
-    pts_table: np.ndarray,
-    pts_cam: np.ndarray,
-    intrinsics: CameraIntrinsics,
-    p: SegmentParams,
-    *,
-    rgb: np.ndarray | None,
-    table_hull_m: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """Which clustered objects 1..n_rest are objects: (n_rest,) bool, and their seen areas
-    ((n_rest + 1,) m^2, or None when ``min_cluster_area_m2`` is 0).
+def reject_passes(p: SegmentParams, *, colour: bool) -> list[RejectPass]:
+    """The reject passes of the size filter, in order, as ``p`` sets them (a pass whose
+    parameters are off is left out; the colour passes need the colour image)."""
+    area = p.min_cluster_area_m2 > 0
+    small_low = area and p.small_low_area_m2 > 0
+    steps: list[RejectPass | None] = [
+        reject_short.Params(min_height_m=p.min_object_height_m)
+        if p.min_object_height_m > 0
+        else None,
+        reject_small.Params(min_area_m2=p.min_cluster_area_m2) if area else None,
+        reject_low.Params(max_area_m2=p.small_low_area_m2, min_top_m=p.small_low_top_m)
+        if small_low
+        else None,
+        reject_smear.Params(max_area_m2=p.small_low_area_m2)
+        if small_low and colour and p.drop_smears
+        else None,
+        reject_table_edge.Params(max_top_m=p.small_low_top_m)
+        if colour and p.drop_table_edges
+        else None,
+    ]
+    return [s for s in steps if s is not None]
 
-    ``rest`` holds the clusters (``sel`` = ``rest > 0``): every object found so far, what the
-    colour tests see around them."""
-    ok = np.ones(n_rest, dtype=bool)
-    r_sel, z_sel = rest[sel], pts_table[..., 2][sel]
-    allpix = np.bincount(r_sel, minlength=n_rest + 1)
-    pixels: list[np.ndarray] = []  # (rows, cols) of sel, found once when a test needs them
 
-    def pixels_of(k: int) -> tuple[np.ndarray, np.ndarray]:
-        if not pixels:
-            pixels.extend(np.nonzero(sel))
-        mine = r_sel == k
-        return pixels[0][mine], pixels[1][mine]
-
-    if p.min_object_height_m > 0:
-        tall = np.bincount(r_sel[z_sel >= p.min_object_height_m], minlength=n_rest + 1)
-        ok &= tall[1:] >= 0.1 * allpix[1:]
-    area = None
-    if p.min_cluster_area_m2 > 0:
-        # seen area: each pixel covers (z/fx)(z/fy) of a surface facing the camera
-        z = pts_cam[..., 2][sel]
-        area = np.bincount(
-            r_sel, weights=z * z / (intrinsics.fx * intrinsics.fy), minlength=n_rest + 1
-        )
-        ok &= area[1:] >= p.min_cluster_area_m2
-        if p.small_low_area_m2 > 0:
-            # a small cluster that stays low is a blob of the table's noise or a fringe of
-            # mixed pixels at an object's foot: its top (97.5 % of its heights by rank) must
-            # rise to small_low_top_m
-            small = np.flatnonzero(ok & (area[1:] < p.small_low_area_m2)) + 1
-            for k in small:
-                if top_height(z_sel[r_sel == k]) < p.small_low_top_m:
-                    ok[k - 1] = False
-            if rgb is not None and p.drop_smears:
-                # ... and, with the colour image, one that is a smear of mixed pixels behind
-                # an object's edge is not an object (smear.py)
-                for k in small:
-                    if ok[k - 1] and is_smear(
-                        rest,
-                        k,
-                        pts_cam,
-                        pts_table[..., 2],
-                        rgb,
-                        pixels=pixels_of(k),
-                    ):
-                        ok[k - 1] = False
-    if rgb is not None and p.drop_table_edges and len(table_hull_m) >= 3 and ok.any():
-        # a low cluster of any size (top under small_low_top_m: at most 2.5 % of its points
-        # reach it) at the border of the table's extent, of the table's colour, is the
-        # table's own far edge off the fitted plane (table_edge.py)
-        n_high = np.bincount(r_sel[z_sel >= p.small_low_top_m], minlength=n_rest + 1)
-        low = np.flatnonzero(ok & (n_high[1:] <= (0.025 * allpix[1:]).astype(np.int64))) + 1
-        for k in low:
-            rows, cols = pixels_of(k)
-            if is_table_edge(rows, cols, pts_table[rows, cols, :2], rest, k, rgb, table_hull_m):
-                ok[k - 1] = False
-    return ok, area
+def _reject(
+    clusters: Clusters, passes: list[RejectPass], timings: dict[str, float]
+) -> tuple[np.ndarray, dict[int, tuple[str, str]]]:
+    """Run the reject passes in order on the clusters still kept, each timed by its name:
+    which are kept, (n,) bool, and the dropped ones {k: (pass name, reason)}."""
+    ok = np.ones(clusters.n, dtype=bool)
+    dropped: dict[int, tuple[str, str]] = {}
+    for step in passes:
+        t0 = time.perf_counter()
+        for k, why in step.run(clusters, ok).items():
+            ok[k - 1] = False
+            dropped[k] = (step.name, why)
+        timings[step.name] = _ms(t0)
+    return ok, dropped
 
 
 def rewrite_passes(p: SegmentParams, *, colour: bool) -> list[RewritePass]:
@@ -443,7 +419,9 @@ def segment_frame(
         xy_m=xy_ws,
         hull_m=hull,
     )
-    labels, n = _objects(comps, frame, p, T_table_from_camera=T_tc, timings=timings)
+    labels, n, dropped = _objects(comps, frame, p, T_table_from_camera=T_tc, timings=timings)
+    if dropped is not None:
+        rejected = joined(rejected, dropped)
     timings["cluster"] = _ms(t0)
 
     t0 = time.perf_counter()
@@ -593,10 +571,11 @@ def _objects(
     *,
     T_table_from_camera: np.ndarray,
     timings: dict[str, float],
-) -> tuple[np.ndarray, int]:
+) -> tuple[np.ndarray, int, Rejected | None]:
     """The objects from the connected components: the size filter's first cut, the rewrite
-    passes on the clusters' box, the find passes, the size filter and the near merge, the
-    find passes after it. Returns the label image (H, W) int32 (1..n) and n."""
+    passes on the clusters' box, the find passes, the size filter (the reject passes) and the
+    near merge, the find passes after it. Returns the label image (H, W) int32 (1..n), n, and
+    the clusters the size filter dropped (None when there were none to filter)."""
     rest, _ = relabel_by_size(
         comps, min_points=p.min_cluster_points, max_points=p.max_cluster_points
     )
@@ -625,11 +604,12 @@ def _objects(
             mixed[box] = view.mixed_if_found
     n_rest = int(rest.max()) if rest.size else 0
     n_rest = _find(rest, n_rest, frame, find_passes(p, colour=colour), timings)
+    dropped = None
     if n_rest:
-        n_rest = _size_filter(rest, n_rest, frame, p, mixed)
+        n_rest, dropped = _size_filter(rest, n_rest, frame, p, mixed, timings)
     # after the size filter: the readings of the small clusters it dropped are free again
     after = find_passes(p, colour=colour, after_filter=True)
-    return rest, _find(rest, n_rest, frame, after, timings)
+    return rest, _find(rest, n_rest, frame, after, timings), dropped
 
 
 def _size_filter(
@@ -638,33 +618,26 @@ def _size_filter(
     frame: FrameContext,
     p: SegmentParams,
     mixed: np.ndarray | None,
-) -> int:
-    """Drop the clusters 1..n_rest of ``rest`` that are no objects (``_kept_clusters``), in
-    place, renumbered; then the near merge of the small ones left. The new count."""
-    sel = rest > 0
-    K = frame.intrinsics
-    ok, area = _kept_clusters(
-        rest,
-        n_rest,
-        sel,
-        frame.points_table_m,
-        frame.points_camera_m,
-        K,
-        p,
-        rgb=frame.rgb,
-        table_hull_m=frame.hull_m,
-    )
+    timings: dict[str, float],
+) -> tuple[int, Rejected]:
+    """Drop the clusters 1..n_rest of ``rest`` that are no objects (the reject passes,
+    :func:`reject_passes`), in place, renumbered; then the near merge of the small ones left.
+    The new count, and the dropped clusters with their reasons."""
+    clusters = Clusters(rest, n_rest, frame)  # (read before ``rest`` is renumbered)
+    ok, dropped = _reject(clusters, reject_passes(p, colour=frame.rgb is not None), timings)
+    gone = rejected_of(clusters.labels, dropped, frame.points_table_m)
+    sel = clusters.selected
     lut = np.zeros(n_rest + 1, dtype=np.int32)
     lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)
-    rest[sel] = lut.take(rest[sel])
+    rest[sel] = lut.take(clusters.ids)
     n_rest = int(ok.sum())
-    near = p.merge_fragments_near_gap_m > 0 and area is not None
+    near = p.merge_fragments_near_gap_m > 0 and p.min_cluster_area_m2 > 0
     if near and mixed is not None and n_rest > 1:
         # a small cluster left whose footprint comes within merge_fragments_near_gap_m of a
         # larger one of its height, wherever the points are, is a piece of it (a container's
         # far rim cut off by a row of mixed pixels); the filter has dropped the other
         # fragments, so few are tested
-        small_left = ok & (area[1:] <= p.merge_fragments_area_m2)
+        small_left = ok & (clusters.seen_area_m2[1:] <= p.merge_fragments_area_m2)
         if small_left.any():
             rows, cols = np.flatnonzero(rest.any(axis=1)), np.flatnonzero(rest.any(axis=0))
             b2 = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
@@ -673,15 +646,15 @@ def _size_filter(
                 frame.points_table_m[b2],
                 mixed[b2],
                 frame.depth_m[b2],
-                fx=K.fx,
-                fy=K.fy,
+                fx=frame.intrinsics.fx,
+                fy=frame.intrinsics.fy,
                 max_area_m2=p.merge_fragments_area_m2,
                 min_spacing_m=0.0,
                 max_gap_m=p.merge_fragments_near_gap_m,
                 local=True,
             )
             rest[b2] = sub
-    return n_rest
+    return n_rest, gone
 
 
 def _names(

@@ -29,38 +29,11 @@ reach down to the plane (the table's far part, read 1-6 cm off the fitted plane 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from ecgrasp.segment.board import Board, support_surface
+from ecgrasp.segment.rejected import Rejected
 from ecgrasp.stats import median, sorted_unique
-
-
-@dataclass(frozen=True)
-class Rejected:
-    """The clusters that are not objects.
-
-    Attributes
-    ----------
-    labels : ndarray, (H, W) int32
-        0 = not rejected, k = rejected cluster k (1..N).
-    reasons : ndarray, (N,) str
-        Why each was dropped, e.g. ``"hanging: lowest point 9.0 cm above the table"``.
-    low_m, top_m : ndarray, (N,) float64
-        Its lowest (2nd percentile) and highest (97.5th percentile) height above the table.
-    points_table_m : ndarray, (M, 3) float32
-        Their points in the table frame, metres.
-    point_id : ndarray, (M,) int32
-        The rejected cluster (1..N) of each point.
-    """
-
-    labels: np.ndarray
-    reasons: np.ndarray
-    low_m: np.ndarray
-    top_m: np.ndarray
-    points_table_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
-    point_id: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
 
 
 def _ring_box(
@@ -312,5 +285,6 @@ def not_standing(
         np.asarray(tops, dtype=np.float64),
         pts.reshape(-1, 3),
         out[gone].astype(np.int32),
+        np.full(len(reasons), "board") if reasons else np.zeros(0, dtype="<U1"),
     )
     return rejected, board

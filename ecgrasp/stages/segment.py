@@ -12,8 +12,10 @@ Per frame the artifact holds (see ``docs/perception.md``):
   ``point_count`` int32, ``detection_index`` int32 (-1 = clustered);
 - meta ``board_outline_table_m`` (K, 2) (the support surface's outline, table frame) and
   ``board_extent_table_m`` [xmin, ymin, xmax, ymax] (its largest axis-aligned rectangle); table
-  ``rejected`` (clusters that do not stand on the board): ``id`` int32, ``reason`` str,
-  ``low_m``/``top_m`` float32, ``point_count`` int32; table ``rejected_points``:
+  ``rejected`` (clusters that are no objects: they do not stand on the board, or a reject
+  pass of the size filter dropped them): ``id`` int32, ``reason`` str, ``rule`` str
+  (``board`` or the pass's name, e.g. ``reject_small``), ``low_m``/``top_m`` float32,
+  ``point_count`` int32; table ``rejected_points``:
   ``rejected_id`` int32, ``point_table_m`` (R, 3) float32;
 - table ``detections`` (with detections): one row per detection, in the detections frame's
   order: ``detection_index`` int32, ``box_xyxy_px`` (D, 4) float32 (depth-image pixels),
@@ -140,6 +142,9 @@ def result_to_frame(
         tables["rejected"] = {
             "id": np.arange(1, len(rej.reasons) + 1, dtype=np.int32),
             "reason": np.asarray(rej.reasons).astype(str),
+            "rule": np.asarray(
+                rej.rules if len(rej.rules) == len(rej.reasons) else ["board"] * len(rej.reasons)
+            ).astype(str),
             "low_m": np.asarray(rej.low_m, dtype=np.float32),
             "top_m": np.asarray(rej.top_m, dtype=np.float32),
             "point_count": np.bincount(rej.point_id, minlength=len(rej.reasons) + 1)[1:].astype(

@@ -1,4 +1,4 @@
-"""The segmentation passes, one module each, of two kinds.
+"""The segmentation passes, one module each, of three kinds.
 
 A *rewrite* pass takes the label image of the clusters' bounding box and returns a new one
 (merges and splits): ``merge_overlapping``, ``split_bridged``, ``merge_rims``,
@@ -11,11 +11,19 @@ objects the depth camera barely reads), ``find_coloured`` (objects of a hue of t
 ``find_flat`` (flat things of their own colour, after the size filter); its
 ``run(objects, free, frame)`` is :class:`ecgrasp.segment.passes.find.FindPass`.
 
+A *reject* pass looks at the clusters still kept and drops those that are no objects, each
+with its reason: the size filter's ``reject_short`` (too few points 1 cm high),
+``reject_small`` (too small a seen area), ``reject_low`` (small and low), ``reject_smear``
+(mixed pixels behind an edge) and ``reject_table_edge`` (the table's own far edge); its
+``run(clusters, ok)`` is :class:`ecgrasp.segment.passes.reject.RejectPass`, the dropped
+clusters go to ``SegmentResult.rejected`` with the pass's name as their rule.
+
 Each module has one frozen ``Params`` dataclass holding the pass's thresholds set from the
 configuration, and its ``name`` (the key of its time in ``SegmentResult.timings_ms``).
 ``segment_frame`` builds the lists from the configuration (a pass whose params are ``None`` is
 off) and runs them in order. A new heuristic of either kind is one new module here and one
-entry in :func:`ecgrasp.segment.segmenter.rewrite_passes` or ``find_passes``.
+entry in :func:`ecgrasp.segment.segmenter.rewrite_passes`, ``find_passes`` or
+``reject_passes``.
 
 The small passes hold their algorithm (``merge_overlapping``, ``split_bridged``, ``merge_rims``,
 ``merge_fragments``, ``find_sparse``); the larger ones keep it in the module named for it

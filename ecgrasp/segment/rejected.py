@@ -1,0 +1,97 @@
+"""The clusters that are no objects: which pixels, why, and which rule said so."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Rejected:
+    """The clusters that are not objects.
+
+    Attributes
+    ----------
+    labels : ndarray, (H, W) int32
+        0 = not rejected, k = rejected cluster k (1..N).
+    reasons : ndarray, (N,) str
+        Why each was dropped, e.g. ``"hanging: lowest point 9.0 cm above the table"``.
+    low_m, top_m : ndarray, (N,) float64
+        Its lowest (2nd percentile) and highest (97.5th percentile) height above the table.
+    points_table_m : ndarray, (M, 3) float32
+        Their points in the table frame, metres.
+    point_id : ndarray, (M,) int32
+        The rejected cluster (1..N) of each point.
+    rules : ndarray, (N,) str
+        The rule that dropped each: ``"board"`` (it does not stand on the board,
+        ``standing.py``) or the name of the reject pass (``reject_small``...). Empty when
+        not recorded.
+    """
+
+    labels: np.ndarray
+    reasons: np.ndarray
+    low_m: np.ndarray
+    top_m: np.ndarray
+    points_table_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    point_id: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+    rules: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype="<U1"))
+
+
+def _strings(values: list[str]) -> np.ndarray:
+    return np.asarray(values, dtype=str) if values else np.zeros(0, dtype="<U1")
+
+
+def rejected_of(
+    labels: np.ndarray,
+    dropped: dict[int, tuple[str, str]],
+    points_table_m: np.ndarray,
+) -> Rejected:
+    """The record of the clusters ``dropped`` ({k: (rule, reason)}) of the label image
+    ``labels`` (H, W) int, their points read from the organized table-frame cloud
+    ``points_table_m`` (H, W, 3): numbered 1..N in the order of k."""
+    ks = sorted(dropped)
+    lut = np.zeros(int(labels.max(initial=0)) + 1, dtype=np.int32)
+    lut[ks] = np.arange(1, len(ks) + 1, dtype=np.int32)
+    out = lut.take(labels) if ks else np.zeros(labels.shape, dtype=np.int32)
+    gone = out > 0
+    point_id = out[gone].astype(np.int32)
+    pts = np.stack([points_table_m[..., i][gone] for i in range(3)], axis=1)
+    z = pts[:, 2].astype(np.float64)
+    order = np.argsort(point_id, kind="stable")
+    counts = np.bincount(point_id, minlength=len(ks) + 1)[1:]
+    starts = np.concatenate([[0], np.cumsum(counts)])
+    low, top = np.empty(len(ks)), np.empty(len(ks))
+    for i in range(len(ks)):
+        zk = z[order[starts[i] : starts[i + 1]]]
+        # the 2nd and 97.5th height percentiles by rank, as standing.py's
+        ranks = [int(0.02 * (len(zk) - 1)), int(0.975 * (len(zk) - 1))]
+        low[i], top[i] = np.partition(zk, ranks)[ranks]
+    return Rejected(
+        out,
+        _strings([dropped[k][1] for k in ks]),
+        low,
+        top,
+        pts.astype(np.float32).reshape(-1, 3),
+        point_id,
+        _strings([dropped[k][0] for k in ks]),
+    )
+
+
+def joined(first: Rejected | None, then: Rejected) -> Rejected:
+    """The two records as one: ``then``'s clusters numbered after ``first``'s (their pixels
+    do not overlap)."""
+    if first is None:
+        return then
+    n = len(first.reasons)
+    labels = np.where(then.labels > 0, then.labels + n, first.labels).astype(np.int32)
+    rules = first.rules if len(first.rules) == n else np.full(n, "board")
+    return Rejected(
+        labels,
+        _strings([*map(str, first.reasons), *map(str, then.reasons)]),
+        np.concatenate([first.low_m, then.low_m]).astype(np.float64),
+        np.concatenate([first.top_m, then.top_m]).astype(np.float64),
+        np.concatenate([first.points_table_m, then.points_table_m]).astype(np.float32),
+        np.concatenate([first.point_id, then.point_id + n]).astype(np.int32),
+        _strings([*map(str, rules), *map(str, then.rules)]),
+    )
