@@ -22,7 +22,7 @@ Each module has one frozen ``Params`` dataclass holding the pass's thresholds se
 configuration, and its ``name`` (the key of its time in ``SegmentResult.timings_ms``).
 ``segment_frame`` builds the lists from the configuration (a pass whose params are ``None`` is
 off) and runs them in order. A new heuristic of either kind is one new module here and one
-entry in :func:`ecgrasp.segment.segmenter.rewrite_passes`, ``find_passes`` or
+entry in :func:`ecgrasp.segment.pass_order.rewrite_passes`, ``find_passes`` or
 ``reject_passes``.
 
 The small passes hold their algorithm (``merge_overlapping``, ``split_bridged``, ``merge_rims``,
