@@ -23,7 +23,7 @@ face shows beside the can. So, with the registered colour image:
      lid of ``uois`` frame 5, 41-43 % for a can on a box and a tin on a box);
    - its colour differs from the rest of the cluster by ``part_color`` (15) or more: the
      median CIELAB chroma of the saturated pixels when both have them, else the mean
-     (:func:`ecgrasp.segment.touching.part_chroma`); one object's parts above and below a
+     (:func:`ecgrasp.segment.chroma.part_chroma`); one object's parts above and below a
      face of its own (a drill lying on its side, a block's studs) share their colours.
 3. A piece that stands on the face becomes an object, with the pixels of the rest that rise
    3 mm or more above ``h_f`` inside its footprint (its foot, below the cut).
@@ -39,6 +39,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.segment.chroma import part_chroma
+from ecgrasp.segment.convex import inside_depth
 from ecgrasp.segment.label_boxes import find_objects
 from ecgrasp.stats import percentile
 
@@ -112,21 +114,37 @@ def split_stacked(
             continue
         mine = out[box] == k
         args = (points_table[box], depth[box], rgb[box], float(inv_ff))
-        pieces, h_f = _objects_on_face(mine, *args, **opts)
-        # objects side by side on the face (a tin and an eraser lying on a box) are one piece;
-        # one more cut inside each piece parts them when one rises above the other's top, its
-        # foot counted from the first face
-        found = []
-        for piece in pieces:
-            inner, _ = _objects_on_face(piece, *args, foot_from_m=h_f, **opts)
-            for q in inner:
-                piece &= ~q
-            found += [piece, *inner]
+        found = _objects_of_cluster(mine, *args, **opts)
         sub = out[box]
         for piece in found:
             sub[piece] = next_label
             next_label += 1
     return out, next_label - 1
+
+
+def _objects_of_cluster(
+    mine: np.ndarray,
+    points: np.ndarray,
+    depth: np.ndarray,
+    rgb: np.ndarray,
+    inv_ff: float,
+    **opts,
+) -> list[np.ndarray]:
+    """The objects standing on a face of one cluster (in its bounding box): those on its first
+    face, and inside each of them those on a face of their own. ``opts``: the keywords of
+    :func:`_objects_on_face`. Returns their (H, W) bool masks, disjoint."""
+    args = (points, depth, rgb, inv_ff)
+    pieces, h_f = _objects_on_face(mine, *args, **opts)
+    # objects side by side on the face (a tin and an eraser lying on a box) are one piece;
+    # one more cut inside each piece parts them when one rises above the other's top, its
+    # foot counted from the first face
+    found = []
+    for piece in pieces:
+        inner, _ = _objects_on_face(piece, *args, foot_from_m=h_f, **opts)
+        for q in inner:
+            piece &= ~q
+        found += [piece, *inner]
+    return found
 
 
 def _normal_z(points: np.ndarray) -> np.ndarray:
@@ -166,43 +184,21 @@ def _objects_on_face(
     ``foot_from_m`` (default ``h_f``)."""
     import cv2
 
-    from ecgrasp.segment.convex import inside_depth
-    from ecgrasp.segment.touching import part_chroma
-
     pts = points
-    # the faces on every 2nd row and column (normals from the points 2 pixels either side);
-    # the full grid only once there is a face
-    pts2 = pts[::2, ::2]
-    ok2 = mine[::2, ::2] & np.isfinite(pts2[..., 2])
-    if ok2.sum() < 10:
-        return [], float("nan")
-    pts2 = np.where(ok2[..., None], pts2, np.float32(np.nan)).astype(np.float32, copy=False)
-    z2 = pts2[..., 2]
-    top = float(percentile(_thin(z2[ok2], 4000), 97.5))
-    # the face lies min_face_height_m above the table, or above the face that carries this
-    lowest = min_face_height_m + (0.0 if foot_from_m is None else foot_from_m)
-    if top - min_face_height_m - lowest < 0.01:
-        return [], float("nan")
-    with np.errstate(invalid="ignore"):
-        flat = ok2 & (z2 >= lowest) & (z2 <= top - min_face_height_m)
-        if not flat.any():
-            return [], float("nan")
-        flat &= _normal_z(pts2) >= face_normal_z
-    if not flat.any():
-        return [], float("nan")
-    # seen area of the horizontal pixels in 5 mm bins; 1 cm windows of two bins
-    edges = np.arange(lowest, top - min_face_height_m + 0.005, 0.005)
-    if len(edges) < 3:
-        return [], float("nan")
-    d2 = depth[::2, ::2][flat]
-    hist, _ = np.histogram(z2[flat], bins=edges, weights=4 * inv_ff * d2 * d2)
-    window = hist[:-1] + hist[1:]
-    cand = np.flatnonzero(window >= min_face_area_m2)
-    if not len(cand):
+    h_f = _face_height(
+        mine,
+        pts,
+        depth,
+        inv_ff,
+        min_face_area_m2=min_face_area_m2,
+        min_face_height_m=min_face_height_m,
+        face_normal_z=face_normal_z,
+        foot_from_m=foot_from_m,
+    )
+    if h_f is None:
         return [], float("nan")
     z = pts[..., 2]
     ok = mine & np.isfinite(z)
-    h_f = float(edges[cand[0] + 1])
     with np.errstate(invalid="ignore"):
         upper = ok & (z > h_f + 0.01)
         lower = ok & ~upper
@@ -218,11 +214,7 @@ def _objects_on_face(
     lab = None
     pieces = []
     for c in np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= min_px) + 1:
-        x0, y0 = stats[c, cv2.CC_STAT_LEFT], stats[c, cv2.CC_STAT_TOP]
-        bw, bh = stats[c, cv2.CC_STAT_WIDTH], stats[c, cv2.CC_STAT_HEIGHT]
-        piece = np.zeros_like(upper)
-        win = (slice(y0, y0 + bh), slice(x0, x0 + bw))
-        piece[win] = comp[win] == c
+        piece = _component(comp, stats, c)
         d_piece = depth[piece]
         if float(np.dot(d_piece, d_piece)) * inv_ff < min_part_area_m2:
             continue
@@ -234,33 +226,112 @@ def _objects_on_face(
             continue
         if lab is None:
             lab = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2LAB)
-        both = lower | piece
-        every = max(1, int(both.sum()) // 4000)
-        mean, med = part_chroma(
-            lab[both][::every], piece[both][::every].astype(np.int64), 2, hue_sat=hue_sat
-        )
-        if np.isfinite(med).all():
-            apart = np.linalg.norm(med[0] - med[1])
-        else:
-            apart = np.linalg.norm(mean[0] - mean[1])
-        if apart < part_color:
+        if _colour_distance(lab, lower, piece, hue_sat=hue_sat) < part_color:
             continue
         # its foot below the cut: the rest's pixels rising above the face inside its footprint
-        with np.errstate(invalid="ignore"):
-            foot = lower & (z >= (h_f if foot_from_m is None else foot_from_m) + 0.003)
-            # only those inside the hull's bounding box (in x, y) can be inside it
-            (hx0, hy0), (hx1, hy1) = (
-                hull.reshape(-1, 2).min(axis=0),
-                hull.reshape(-1, 2).max(axis=0),
-            )
-            foot &= (pts[..., 0] >= hx0) & (pts[..., 0] <= hx1)
-            foot &= (pts[..., 1] >= hy0) & (pts[..., 1] <= hy1)
-        if foot.any():
-            rr, cc = np.nonzero(foot)
-            inside = inside_depth(hull, pts[rr, cc, :2]) >= 0
-            piece[rr[inside], cc[inside]] = True
+        foot_base_m = h_f if foot_from_m is None else foot_from_m
+        _add_foot(piece, lower, hull, pts, foot_base_m + 0.003)
         pieces.append(piece)
     return pieces, h_f
+
+
+def _face_height(
+    mine: np.ndarray,
+    pts: np.ndarray,
+    depth: np.ndarray,
+    inv_ff: float,
+    *,
+    min_face_area_m2: float,
+    min_face_height_m: float,
+    face_normal_z: float,
+    foot_from_m: float | None,
+) -> float | None:
+    """Step 1: the height ``h_f`` (metres) of the cluster's supporting face, the middle of the
+    lowest 1 cm window of horizontal pixels seen over ``min_face_area_m2``; None when there is
+    none. ``mine`` (H, W) bool, ``pts`` (H, W, 3) table frame (metres), ``depth`` (H, W)
+    metres, ``inv_ff`` ``1 / (fx fy)``."""
+    # the faces on every 2nd row and column (normals from the points 2 pixels either side);
+    # the full grid only once there is a face
+    pts2 = pts[::2, ::2]
+    ok2 = mine[::2, ::2] & np.isfinite(pts2[..., 2])
+    if ok2.sum() < 10:
+        return None
+    pts2 = np.where(ok2[..., None], pts2, np.float32(np.nan)).astype(np.float32, copy=False)
+    z2 = pts2[..., 2]
+    top = float(percentile(_thin(z2[ok2], 4000), 97.5))
+    # the face lies min_face_height_m above the table, or above the face that carries this
+    lowest = min_face_height_m + (0.0 if foot_from_m is None else foot_from_m)
+    if top - min_face_height_m - lowest < 0.01:
+        return None
+    with np.errstate(invalid="ignore"):
+        flat = ok2 & (z2 >= lowest) & (z2 <= top - min_face_height_m)
+        if not flat.any():
+            return None
+        flat &= _normal_z(pts2) >= face_normal_z
+    if not flat.any():
+        return None
+    # seen area of the horizontal pixels in 5 mm bins; 1 cm windows of two bins
+    edges = np.arange(lowest, top - min_face_height_m + 0.005, 0.005)
+    if len(edges) < 3:
+        return None
+    d2 = depth[::2, ::2][flat]
+    hist, _ = np.histogram(z2[flat], bins=edges, weights=4 * inv_ff * d2 * d2)
+    window = hist[:-1] + hist[1:]
+    cand = np.flatnonzero(window >= min_face_area_m2)
+    if not len(cand):
+        return None
+    return float(edges[cand[0] + 1])
+
+
+def _component(comp: np.ndarray, stats: np.ndarray, c: int) -> np.ndarray:
+    """The (H, W) bool mask of component ``c`` of ``cv2.connectedComponentsWithStats``
+    (``comp``, its labels; ``stats``, their boxes), filled within its bounding box only."""
+    import cv2
+
+    x0, y0 = stats[c, cv2.CC_STAT_LEFT], stats[c, cv2.CC_STAT_TOP]
+    bw, bh = stats[c, cv2.CC_STAT_WIDTH], stats[c, cv2.CC_STAT_HEIGHT]
+    piece = np.zeros(comp.shape, dtype=bool)
+    win = (slice(y0, y0 + bh), slice(x0, x0 + bw))
+    piece[win] = comp[win] == c
+    return piece
+
+
+def _colour_distance(
+    lab: np.ndarray, lower: np.ndarray, piece: np.ndarray, *, hue_sat: float
+) -> float:
+    """CIELAB chroma distance between ``piece`` and the rest of the cluster below the cut
+    (``lower``; both (H, W) bool; ``lab`` (H, W, 3) uint8): of the saturated pixels' medians
+    when both have them, else of the means (:func:`ecgrasp.segment.chroma.part_chroma`)."""
+    both = lower | piece
+    every = max(1, int(both.sum()) // 4000)
+    mean, med = part_chroma(
+        lab[both][::every], piece[both][::every].astype(np.int64), 2, hue_sat=hue_sat
+    )
+    if np.isfinite(med).all():
+        return np.linalg.norm(med[0] - med[1])
+    return np.linalg.norm(mean[0] - mean[1])
+
+
+def _add_foot(
+    piece: np.ndarray, lower: np.ndarray, hull: np.ndarray, pts: np.ndarray, foot_z_m: float
+) -> None:
+    """Step 3: the pixels of ``lower`` ((H, W) bool) at ``foot_z_m`` or higher (metres) whose
+    point (``pts``, (H, W, 3), table frame) lies inside ``hull`` (the piece's footprint,
+    (K, 1, 2) float32) join ``piece`` ((H, W) bool, in place): its foot below the cut."""
+    z = pts[..., 2]
+    with np.errstate(invalid="ignore"):
+        foot = lower & (z >= foot_z_m)
+        # only those inside the hull's bounding box (in x, y) can be inside it
+        (hx0, hy0), (hx1, hy1) = (
+            hull.reshape(-1, 2).min(axis=0),
+            hull.reshape(-1, 2).max(axis=0),
+        )
+        foot &= (pts[..., 0] >= hx0) & (pts[..., 0] <= hx1)
+        foot &= (pts[..., 1] >= hy0) & (pts[..., 1] <= hy1)
+    if foot.any():
+        rr, cc = np.nonzero(foot)
+        inside = inside_depth(hull, pts[rr, cc, :2]) >= 0
+        piece[rr[inside], cc[inside]] = True
 
 
 def _thin(xy: np.ndarray, most: int = 1500) -> np.ndarray:
