@@ -9,9 +9,28 @@ hidden from the camera (behind a nearer surface) or on the surface itself, never
 camera looked through. Two neighbours leave a gap between them that the camera sees through
 (the table or a farther object shows there), and an occluder between two objects stands inside
 their joint hull.
+
+The test, in :func:`merge_occluded`'s thresholds: clusters ``i`` and ``j`` (tops, the 97.5th
+percentile of height, within ``max_top_diff_m``; footprint boxes within ``max_gap_m``; joint
+extent at most ``max_size_m``; the larger of at least ``min_anchor_points`` pixels) merge when
+the convex hull of their joint footprint (shrunk by one cell), sampled on a ``cell_m`` grid
+``below_top_m`` under the lower top where it lies outside both clusters' own hulls, is
+consistent with what the camera saw. A sample counts where it has a depth reading and the table
+behind it along its ray lies more than ``2 margin_m`` farther (else a reading cannot tell solid
+from free); at least ``min_observed`` of the samples must count, and of those at most
+``max_seen_through`` may be "seen through" — the reading lies more than ``margin_m`` beyond the
+sample, or more than ``margin_m`` before it on one of the two clusters themselves (a taller
+neighbour in front hides the gap behind it; only a third surface, the occluder, explains a
+hidden part of one object). No other cluster's footprint hull may overlap the joint hull by
+``min_inside_area_m2`` or more. On 150 simulated 8-object scenes the parts of one object had
+tops within 2 mm and at most 0.04 seen through; neighbours passing the height test at least
+0.14.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -45,21 +64,8 @@ def merge_occluded(
 ) -> tuple[np.ndarray, int]:
     """Merge clusters that are the visible parts of one object.
 
-    Clusters ``i`` and ``j`` (tops, the 97.5th percentile of height, within
-    ``max_top_diff_m``; footprint boxes within ``max_gap_m``; joint extent at most
-    ``max_size_m``; the larger of at least ``min_anchor_points`` pixels) merge when the convex
-    hull of their joint footprint (shrunk by one cell), sampled on a ``cell_m`` grid
-    ``below_top_m`` under the lower top where it lies outside both clusters' own hulls, is
-    consistent with what the camera saw. A sample counts where it has a depth reading and the
-    table behind it along its ray lies more than ``2 margin_m`` farther (else a reading cannot
-    tell solid from free); at least ``min_observed`` of the samples must count, and of those
-    at most ``max_seen_through`` may be "seen through" — the reading lies more than
-    ``margin_m`` beyond the sample, or more than ``margin_m`` before it on one of the two
-    clusters themselves (a taller neighbour in front hides the gap behind it; only a third
-    surface, the occluder, explains a hidden part of one object). No other cluster's footprint
-    hull may overlap the joint hull by ``min_inside_area_m2`` or more. On 150 simulated
-    8-object scenes the parts of one object had tops within 2 mm and at most 0.04 seen
-    through; neighbours passing the height test at least 0.14.
+    The test and its thresholds (``max_top_diff_m`` ... ``min_anchor_points``) are those of the
+    module docstring.
 
     Parameters
     ----------
@@ -84,14 +90,116 @@ def merge_occluded(
         Merged clusters renumbered 1..k by decreasing size.
     k : int
     """
-    import cv2
+    rule = _Rule(
+        max_seen_through=max_seen_through,
+        max_top_diff_m=max_top_diff_m,
+        max_gap_m=max_gap_m,
+        max_size_m=max_size_m,
+        cell_m=cell_m,
+        below_top_m=below_top_m,
+        margin_m=margin_m,
+        min_inside_area_m2=min_inside_area_m2,
+        max_hull_points=max_hull_points,
+        min_observed=min_observed,
+        min_anchor_points=min_anchor_points,
+    )
+    intrinsics = (fx, fy, cx, cy)
+    return _merge(
+        labels, points_table, depth_m, T_camera_from_table, intrinsics, origin_px, runs, rule
+    )
 
+
+@dataclass(frozen=True)
+class _Rule:
+    """The thresholds of :func:`merge_occluded` (see the module docstring)."""
+
+    max_seen_through: float
+    max_top_diff_m: float
+    max_gap_m: float
+    max_size_m: float
+    cell_m: float
+    below_top_m: float
+    margin_m: float
+    min_inside_area_m2: float
+    max_hull_points: int
+    min_observed: float
+    min_anchor_points: int
+
+
+class _Camera(NamedTuple):
+    """What the camera saw, and from where: ``R`` (3, 3) and ``t`` (3,) take table-frame points
+    to the camera frame (metres), ``height_m`` is the camera centre's height above the table,
+    ``fx``, ``fy``, ``cx``, ``cy`` the intrinsics (pixels), ``depth_m`` the measured depth of
+    the whole image ((H, W) metres, NaN = no reading), ``labels`` the clusters ((h, w) int)
+    on the window whose first pixel is ``origin_px`` (row, column)."""
+
+    R: np.ndarray
+    t: np.ndarray
+    height_m: float
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    depth_m: np.ndarray
+    labels: np.ndarray
+    origin_px: tuple[int, int]
+
+
+class _Hulls:
+    """The clusters' footprint hulls ((K, 1, 2) float32, table frame, metres) by cluster
+    (0-based), each computed once, when first asked for."""
+
+    def __init__(self, runs: LabelRuns, max_points: int):
+        self._runs, self._max_points = runs, max_points
+        self._hulls: dict[int, np.ndarray] = {}
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        if k not in self._hulls:
+            hull_mm = self._runs.hull_mm(k, max_points=self._max_points)
+            self._hulls[k] = hull_mm * np.float32(0.001)
+        return self._hulls[k]
+
+
+def _merge(
+    labels: np.ndarray,
+    points_table: np.ndarray,
+    depth_m: np.ndarray,
+    T_camera_from_table: np.ndarray,
+    intrinsics: tuple[float, float, float, float],
+    origin_px: tuple[int, int],
+    runs: LabelRuns | None,
+    rule: _Rule,
+) -> tuple[np.ndarray, int]:
+    """:func:`merge_occluded` with its thresholds in ``rule`` and ``intrinsics`` (fx, fy, cx,
+    cy): the candidate pairs, each tested (:func:`_one_object`) unless already joined."""
     runs = runs if runs is not None else label_runs(labels, points_table)
     if runs is None:
         return labels.astype(np.int32), int(labels.max()) if labels.size else 0
-    bounds, boxes = runs.bounds, runs.boxes
-    n = len(boxes)
+    n = len(runs.boxes)
     tops = np.array([runs.top(k) for k in range(n)])
+    cand = _candidate_pairs(runs, tops, rule)
+    if not cand.any():
+        return labels.astype(np.int32), n
+    T = np.asarray(T_camera_from_table, dtype=np.float64)
+    R, t = T[:3, :3], T[:3, 3]
+    cam_height = float(-(R.T @ t)[2])  # the camera centre's height above the table
+    camera = _Camera(R, t, cam_height, *intrinsics, np.asarray(depth_m), labels, origin_px)
+    hulls = _Hulls(runs, rule.max_hull_points)
+    groups = UnionFind(n)
+    for i, j in zip(*np.nonzero(cand), strict=True):
+        i, j = int(i), int(j)
+        if groups.root(i) == groups.root(j):
+            continue
+        if _one_object(i, j, tops, runs.boxes, hulls, camera, rule):
+            groups.union(i, j)
+    return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(runs.bounds))
+
+
+def _candidate_pairs(runs: LabelRuns, tops: np.ndarray, rule: _Rule) -> np.ndarray:
+    """Pairs of clusters to test: tops (``tops``, (n,) metres) within ``max_top_diff_m``,
+    footprint boxes within ``max_gap_m``, joint extent at most ``max_size_m``, the larger of
+    ``min_anchor_points`` pixels or more. (n, n) bool, only above the diagonal."""
+    bounds, boxes = runs.bounds, runs.boxes
     ex = np.maximum(boxes[:, None, 2], boxes[None, :, 2]) - np.minimum(
         boxes[:, None, 0], boxes[None, :, 0]
     )
@@ -99,95 +207,126 @@ def merge_occluded(
         boxes[:, None, 1], boxes[None, :, 1]
     )
     cand = (
-        (runs.box_gaps() <= max_gap_m)
-        & (np.abs(tops[:, None] - tops[None, :]) <= max_top_diff_m)
-        & (np.hypot(ex, ey) <= max_size_m)
+        (runs.box_gaps() <= rule.max_gap_m)
+        & (np.abs(tops[:, None] - tops[None, :]) <= rule.max_top_diff_m)
+        & (np.hypot(ex, ey) <= rule.max_size_m)
     )
     # one of the two must be an object on its own (two specks of clutter or mixed pixels
     # joined are not one)
     size = np.diff(bounds)
-    cand &= np.maximum(size[:, None], size[None, :]) >= min_anchor_points
-    cand = np.triu(cand, k=1)
-    if not cand.any():
-        return labels.astype(np.int32), n
-    T = np.asarray(T_camera_from_table, dtype=np.float64)
-    R, t = T[:3, :3], T[:3, 3]
-    cam_height = float(-(R.T @ t)[2])  # the camera centre's height above the table
-    h, w = depth_m.shape
-    z_img = np.asarray(depth_m)
-    hulls: dict[int, np.ndarray] = {}
+    cand &= np.maximum(size[:, None], size[None, :]) >= rule.min_anchor_points
+    return np.triu(cand, k=1)
 
-    def hull_of(k: int) -> np.ndarray:
-        """(K, 1, 2) float32 hull of cluster k in metres."""
-        if k not in hulls:
-            hulls[k] = runs.hull_mm(k, max_points=max_hull_points) * np.float32(0.001)
-        return hulls[k]
 
-    def raster(hull: np.ndarray, x0: float, y0: float, shape: tuple[int, int]) -> np.ndarray:
-        m = np.zeros(shape, np.uint8)
-        q = np.round((hull.reshape(-1, 2) - [x0, y0]) / cell_m).astype(np.int32)
-        cv2.fillConvexPoly(m, q, 1)
-        return m.astype(bool)
+def _one_object(
+    i: int,
+    j: int,
+    tops: np.ndarray,
+    boxes: np.ndarray,
+    hulls: _Hulls,
+    camera: _Camera,
+    rule: _Rule,
+) -> bool:
+    """Whether clusters ``i`` and ``j`` (0-based) are the parts of one object: no other
+    cluster stands inside their joint hull, and the camera saw through at most
+    ``max_seen_through`` of the samples where that hull adds to their own (``tops``, (n,)
+    metres; ``boxes``, (n, 4) footprint boxes x0, y0, x1, y1, metres)."""
+    import cv2
 
-    groups = UnionFind(n)
-    for i, j in zip(*np.nonzero(cand), strict=True):
-        i, j = int(i), int(j)
-        if groups.root(i) == groups.root(j):
-            continue
-        hi, hj = hull_of(i), hull_of(j)
-        joint = cv2.convexHull(np.concatenate([hi, hj]).reshape(-1, 2))
-        x0, y0 = joint.reshape(-1, 2).min(axis=0) - cell_m
-        x1, y1 = joint.reshape(-1, 2).max(axis=0) + cell_m
-        # another cluster standing inside the joint hull: an occluder between two objects
-        # (objects do not interpenetrate)
-        near = ~((boxes[:, 0] > x1) | (boxes[:, 2] < x0) | (boxes[:, 1] > y1) | (boxes[:, 3] < y0))
-        near[[i, j]] = False
-        if any(
-            cv2.intersectConvexConvex(joint, hull_of(int(k)))[0] >= min_inside_area_m2
-            for k in np.flatnonzero(near)
-        ):
-            continue
-        shape = (int((y1 - y0) / cell_m) + 2, int((x1 - x0) / cell_m) + 2)
-        m_joint = raster(joint, x0, y0, shape)
-        # shrink by one cell: the hull of noisy points reaches past the object's side
-        m_joint = cv2.erode(m_joint.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
-        new = m_joint & ~raster(hi, x0, y0, shape) & ~raster(hj, x0, y0, shape)
-        n_new = int(new.sum())
-        # a joint hull that adds no cell to the two clusters' own (footprints touching or
-        # overlapping less than merge_overlapping needs) has nothing the camera could have
-        # seen through: one object
-        seen = 0.0
-        if n_new:
-            jj, ii = np.nonzero(new)
-            top = min(tops[i], tops[j]) - below_top_m
-            q = np.c_[x0 + (ii + 0.5) * cell_m, y0 + (jj + 0.5) * cell_m, np.full(len(ii), top)]
-            pc = q @ R.T + t
-            u = np.round(fx * pc[:, 0] / pc[:, 2] + cx).astype(np.int64)
-            v = np.round(fy * pc[:, 1] / pc[:, 2] + cy).astype(np.int64)
-            ok = (pc[:, 2] > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
-            d_obs = np.full(len(q), np.nan)
-            d_obs[ok] = z_img[v[ok], u[ok]]
-            # a reading tells solid from free only where the table behind the sample (along
-            # its ray) lies more than twice the margin beyond it: not for samples a few
-            # millimetres above the table (low clutter, noise blobs)
-            table_depth = pc[:, 2] * cam_height / max(cam_height - top, 1e-6)
-            has = np.isfinite(d_obs) & (table_depth - pc[:, 2] > 2 * margin_m)
-            through = has & (d_obs > pc[:, 2] + margin_m)
-            # hidden behind one of the two parts themselves: a nearer, taller neighbour hides
-            # the gap behind it; only a third surface (the occluder) or the surface itself
-            # explains a hidden part of one object
-            lab_obs = np.zeros(len(q), dtype=np.int64)
-            vr, uc = v - origin_px[0], u - origin_px[1]
-            inw = ok & (vr >= 0) & (vr < labels.shape[0]) & (uc >= 0) & (uc < labels.shape[1])
-            lab_obs[inw] = labels[vr[inw], uc[inw]]
-            self_hidden = (
-                has & (d_obs < pc[:, 2] - margin_m) & ((lab_obs == i + 1) | (lab_obs == j + 1))
-            )
-            through |= self_hidden
-            # no readings is no evidence (a far background out of range, a sample too low
-            # to tell from the table): at least ``min_observed`` of the samples must count
-            n_has = int(has.sum())
-            seen = float(through.sum()) / n_has if n_has >= min_observed * n_new else 1.0
-        if seen <= max_seen_through:
-            groups.union(i, j)
-    return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(bounds))
+    cell_m = rule.cell_m
+    hi, hj = hulls[i], hulls[j]
+    joint = cv2.convexHull(np.concatenate([hi, hj]).reshape(-1, 2))
+    x0, y0 = joint.reshape(-1, 2).min(axis=0) - cell_m
+    x1, y1 = joint.reshape(-1, 2).max(axis=0) + cell_m
+    if _occluder_inside(joint, (x0, y0, x1, y1), boxes, (i, j), hulls, rule.min_inside_area_m2):
+        return False
+    shape = (int((y1 - y0) / cell_m) + 2, int((x1 - x0) / cell_m) + 2)
+    m_joint = _raster(joint, x0, y0, shape, cell_m)
+    # shrink by one cell: the hull of noisy points reaches past the object's side
+    m_joint = cv2.erode(m_joint.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    new = m_joint & ~_raster(hi, x0, y0, shape, cell_m) & ~_raster(hj, x0, y0, shape, cell_m)
+    n_new = int(new.sum())
+    # a joint hull that adds no cell to the two clusters' own (footprints touching or
+    # overlapping less than merge_overlapping needs) has nothing the camera could have
+    # seen through: one object
+    seen = 0.0
+    if n_new:
+        jj, ii = np.nonzero(new)
+        top = min(tops[i], tops[j]) - rule.below_top_m
+        q = np.c_[x0 + (ii + 0.5) * cell_m, y0 + (jj + 0.5) * cell_m, np.full(len(ii), top)]
+        seen = _seen_through(q, top, (i, j), camera, rule)
+    return seen <= rule.max_seen_through
+
+
+def _occluder_inside(
+    joint: np.ndarray,
+    window: tuple[float, float, float, float],
+    boxes: np.ndarray,
+    pair: tuple[int, int],
+    hulls: _Hulls,
+    min_inside_area_m2: float,
+) -> bool:
+    """Whether another cluster's hull than the ``pair``'s overlaps their joint hull (``joint``,
+    (K, 1, 2) float32, metres; within ``window`` x0, y0, x1, y1) by ``min_inside_area_m2``."""
+    import cv2
+
+    x0, y0, x1, y1 = window
+    # another cluster standing inside the joint hull: an occluder between two objects
+    # (objects do not interpenetrate)
+    near = ~((boxes[:, 0] > x1) | (boxes[:, 2] < x0) | (boxes[:, 1] > y1) | (boxes[:, 3] < y0))
+    near[list(pair)] = False
+    return any(
+        cv2.intersectConvexConvex(joint, hulls[int(k)])[0] >= min_inside_area_m2
+        for k in np.flatnonzero(near)
+    )
+
+
+def _seen_through(
+    q: np.ndarray, top: float, pair: tuple[int, int], camera: _Camera, rule: _Rule
+) -> float:
+    """The share of the samples ``q`` ((M, 3), table frame, metres, at height ``top``) that
+    the camera saw through (1.0 when too few of them have a reading that tells), for the
+    clusters ``pair`` (0-based)."""
+    i, j = pair
+    margin_m = rule.margin_m
+    h, w = camera.depth_m.shape
+    pc = q @ camera.R.T + camera.t
+    u = np.round(camera.fx * pc[:, 0] / pc[:, 2] + camera.cx).astype(np.int64)
+    v = np.round(camera.fy * pc[:, 1] / pc[:, 2] + camera.cy).astype(np.int64)
+    ok = (pc[:, 2] > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    d_obs = np.full(len(q), np.nan)
+    d_obs[ok] = camera.depth_m[v[ok], u[ok]]
+    # a reading tells solid from free only where the table behind the sample (along
+    # its ray) lies more than twice the margin beyond it: not for samples a few
+    # millimetres above the table (low clutter, noise blobs)
+    cam_height = camera.height_m
+    table_depth = pc[:, 2] * cam_height / max(cam_height - top, 1e-6)
+    has = np.isfinite(d_obs) & (table_depth - pc[:, 2] > 2 * margin_m)
+    through = has & (d_obs > pc[:, 2] + margin_m)
+    # hidden behind one of the two parts themselves: a nearer, taller neighbour hides
+    # the gap behind it; only a third surface (the occluder) or the surface itself
+    # explains a hidden part of one object
+    labels, origin_px = camera.labels, camera.origin_px
+    lab_obs = np.zeros(len(q), dtype=np.int64)
+    vr, uc = v - origin_px[0], u - origin_px[1]
+    inw = ok & (vr >= 0) & (vr < labels.shape[0]) & (uc >= 0) & (uc < labels.shape[1])
+    lab_obs[inw] = labels[vr[inw], uc[inw]]
+    self_hidden = has & (d_obs < pc[:, 2] - margin_m) & ((lab_obs == i + 1) | (lab_obs == j + 1))
+    through |= self_hidden
+    # no readings is no evidence (a far background out of range, a sample too low
+    # to tell from the table): at least ``min_observed`` of the samples must count
+    n_has = int(has.sum())
+    return float(through.sum()) / n_has if n_has >= rule.min_observed * len(q) else 1.0
+
+
+def _raster(
+    hull: np.ndarray, x0: float, y0: float, shape: tuple[int, int], cell_m: float
+) -> np.ndarray:
+    """The cells of a (rows, columns) grid of ``cell_m`` cells from (``x0``, ``y0``) (metres)
+    inside ``hull`` ((K, 1, 2) float, metres). (rows, columns) bool."""
+    import cv2
+
+    m = np.zeros(shape, np.uint8)
+    q = np.round((hull.reshape(-1, 2) - [x0, y0]) / cell_m).astype(np.int32)
+    cv2.fillConvexPoly(m, q, 1)
+    return m.astype(bool)
