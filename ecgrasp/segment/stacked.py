@@ -61,6 +61,11 @@ def split_stacked(
     face_around: float = 0.3,
     part_color: float = 15.0,
     hue_sat: float = 12.0,
+    cut_above_m: float = 0.01,
+    face_band_m: float = 0.01,
+    support_margin_m: float = 0.015,
+    around_margin_m: float = 0.01,
+    foot_rise_m: float = 0.003,
 ) -> tuple[np.ndarray, int]:
     """Split off the objects standing on a horizontal face of another object's cluster.
 
@@ -79,6 +84,10 @@ def split_stacked(
     min_face_area_m2, min_face_height_m, min_part_area_m2, face_normal_z, support_share,
     face_around, part_color, hue_sat
         See the module docstring (m^2; metres; |n_z|; shares; CIELAB chroma).
+    cut_above_m, face_band_m, support_margin_m, around_margin_m, foot_rise_m
+        Step 2's cut above the face, the face's points about it, the margins of its hull and
+        of a piece's footprint, and step 3's foot above the face (metres; 1 cm, 1 cm, 1.5 cm,
+        1 cm and 3 mm in the module docstring).
 
     Returns
     -------
@@ -87,16 +96,10 @@ def split_stacked(
         it take n+1..k.
     k : int
     """
-
     out = np.asarray(labels).astype(np.int32)
     n = int(out.max()) if out.size else 0
     if n == 0:
         return out, 0
-    depth = np.asarray(depth_m, dtype=np.float32)
-    inv_ff = np.float32(1.0 / (fx * fy))
-    sel = out > 0
-    z_sel = depth[sel]
-    seen = np.bincount(out[sel], weights=z_sel * z_sel, minlength=n + 1) * inv_ff
     opts = dict(
         min_face_area_m2=min_face_area_m2,
         min_face_height_m=min_face_height_m,
@@ -106,11 +109,37 @@ def split_stacked(
         face_around=face_around,
         part_color=part_color,
         hue_sat=hue_sat,
+        cut_above_m=cut_above_m,
+        face_band_m=face_band_m,
+        support_margin_m=support_margin_m,
+        around_margin_m=around_margin_m,
+        foot_rise_m=foot_rise_m,
     )
+    return _split_clusters(out, n, points_table, depth_m, rgb, fx=fx, fy=fy, **opts)
+
+
+def _split_clusters(
+    out: np.ndarray,
+    n: int,
+    points_table: np.ndarray,
+    depth_m: np.ndarray,
+    rgb: np.ndarray,
+    *,
+    fx: float,
+    fy: float,
+    **opts,
+) -> tuple[np.ndarray, int]:
+    """:func:`split_stacked` on ``out`` ((H, W) int32, clusters 1..n; relabelled in place),
+    with the keywords ``opts`` of :func:`_objects_on_face`."""
+    depth = np.asarray(depth_m, dtype=np.float32)
+    inv_ff = np.float32(1.0 / (fx * fy))
+    sel = out > 0
+    z_sel = depth[sel]
+    seen = np.bincount(out[sel], weights=z_sel * z_sel, minlength=n + 1) * inv_ff
     next_label = n + 1
     for k, box in enumerate(find_objects(out, max_label=n), start=1):
         # a cluster too small for two objects of min_part_area_m2 is not looked at
-        if box is None or seen[k] < 2 * min_part_area_m2:
+        if box is None or seen[k] < 2 * opts["min_part_area_m2"]:
             continue
         mine = out[box] == k
         args = (points_table[box], depth[box], rgb[box], float(inv_ff))
@@ -177,6 +206,11 @@ def _objects_on_face(
     face_around: float,
     part_color: float,
     hue_sat: float,
+    cut_above_m: float,
+    face_band_m: float,
+    support_margin_m: float,
+    around_margin_m: float,
+    foot_rise_m: float,
     foot_from_m: float | None = None,
 ) -> tuple[list[np.ndarray], float]:
     """Steps 1-3 for one cluster (in its bounding box): the masks of the objects on its face
@@ -200,9 +234,9 @@ def _objects_on_face(
     z = pts[..., 2]
     ok = mine & np.isfinite(z)
     with np.errstate(invalid="ignore"):
-        upper = ok & (z > h_f + 0.01)
+        upper = ok & (z > h_f + cut_above_m)
         lower = ok & ~upper
-        face_xy = pts[lower & (np.abs(z - h_f) < 0.01)][:, :2]
+        face_xy = pts[lower & (np.abs(z - h_f) < face_band_m)][:, :2]
     if len(face_xy) < 3 or not upper.any():
         return [], float("nan")
     face_xy = _thin(face_xy)
@@ -219,10 +253,10 @@ def _objects_on_face(
         if float(np.dot(d_piece, d_piece)) * inv_ff < min_part_area_m2:
             continue
         xy = _thin(pts[piece][:, :2])
-        if (inside_depth(face_hull, xy) >= -0.015).mean() < support_share:
+        if (inside_depth(face_hull, xy) >= -support_margin_m).mean() < support_share:
             continue
         hull = cv2.convexHull(np.ascontiguousarray(xy, dtype=np.float32))
-        if (inside_depth(hull, face_xy) <= -0.01).mean() < face_around:
+        if (inside_depth(hull, face_xy) <= -around_margin_m).mean() < face_around:
             continue
         if lab is None:
             lab = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2LAB)
@@ -230,7 +264,7 @@ def _objects_on_face(
             continue
         # its foot below the cut: the rest's pixels rising above the face inside its footprint
         foot_base_m = h_f if foot_from_m is None else foot_from_m
-        _add_foot(piece, lower, hull, pts, foot_base_m + 0.003)
+        _add_foot(piece, lower, hull, pts, foot_base_m + foot_rise_m)
         pieces.append(piece)
     return pieces, h_f
 

@@ -86,6 +86,8 @@ def split_touching(
     inside_depth_m: float = 0.03,
     hue_sat: float = 12.0,
     apart_rise_m: float = 0.05,
+    foot_m: float = 0.015,
+    footprint_cell_m: float = 0.005,
 ) -> tuple[np.ndarray, int]:
     """Split clusters of touching objects along concave creases between parts of two colours.
 
@@ -113,6 +115,8 @@ def split_touching(
     hue_sat, apart_rise_m
         Step 3's saturation (CIELAB chroma; 0 leaves the mean only) and step 5's rise
         (metres; 0 disables it).
+    foot_m, footprint_cell_m
+        Step 5's foot (metres above the table) and the cell of steps 3-5's footprints (metres).
 
     Returns
     -------
@@ -137,6 +141,8 @@ def split_touching(
         inside_depth_m=inside_depth_m,
         hue_sat=hue_sat,
         apart_rise_m=apart_rise_m,
+        foot_m=foot_m,
+        footprint_cell_m=footprint_cell_m,
     )
     return _split_clusters(labels, points_table, depth_m, rgb, rule)
 
@@ -160,6 +166,8 @@ class _Thresholds:
     inside_depth_m: float
     hue_sat: float
     apart_rise_m: float
+    foot_m: float
+    footprint_cell_m: float
 
     @property
     def f(self) -> float:
@@ -181,6 +189,8 @@ class _Thresholds:
             inside_depth_m=self.inside_depth_m,
             hue_sat=self.hue_sat,
             apart_rise_m=self.apart_rise_m,
+            foot_m=self.foot_m,
+            cell_m=self.footprint_cell_m,
         )
 
 

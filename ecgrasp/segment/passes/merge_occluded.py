@@ -15,9 +15,23 @@ from ecgrasp.segment.passes.box import ClusterBox
 @dataclass(frozen=True)
 class Params:
     """``max_seen_through``: the share of the gap between the parts where the table is seen
-    (not hidden by the occluder) that still joins them."""
+    (not hidden by the occluder) that still joins them. The others are the test's (see
+    ``occlusion.py``), with :func:`merge_occluded`'s defaults: the pair's top difference, gap
+    and joint extent (metres), the sampling grid, the depth below the lower top and the margin
+    of a reading (metres), the occluder's overlap (m^2), the hull's points, the share of
+    samples that must tell, and the larger part's pixels."""
 
     max_seen_through: float
+    max_top_diff_m: float = 0.005
+    max_gap_m: float = 0.15
+    max_size_m: float = 0.40
+    cell_m: float = 0.004
+    below_top_m: float = 0.005
+    margin_m: float = 0.015
+    min_inside_area_m2: float = 2e-4
+    max_hull_points: int = 4000
+    min_observed: float = 0.5
+    min_anchor_points: int = 160
     name: ClassVar[str] = "merge_occluded"
     uses_runs: ClassVar[bool] = True
 
@@ -34,6 +48,16 @@ class Params:
             cy=K.cy,
             origin_px=box.origin_px,
             max_seen_through=self.max_seen_through,
+            max_top_diff_m=self.max_top_diff_m,
+            max_gap_m=self.max_gap_m,
+            max_size_m=self.max_size_m,
+            cell_m=self.cell_m,
+            below_top_m=self.below_top_m,
+            margin_m=self.margin_m,
+            min_inside_area_m2=self.min_inside_area_m2,
+            max_hull_points=self.max_hull_points,
+            min_observed=self.min_observed,
+            min_anchor_points=self.min_anchor_points,
             runs=runs,
         )
         return out

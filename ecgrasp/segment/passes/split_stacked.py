@@ -14,9 +14,26 @@ from ecgrasp.segment.stacked import split_stacked
 
 @dataclass(frozen=True)
 class Params:
-    """``min_face_area_m2``: the smallest top face (seen area) another object may stand on."""
+    """``min_face_area_m2``: the smallest top face (seen area) another object may stand on.
+    The others are the steps' (see ``stacked.py``), with :func:`split_stacked`'s defaults: the
+    face's height, the smallest piece, the face's normal, the shares of a piece over the face
+    and of the face around it, the colour distance and saturation, the cut above the face,
+    the face's band, the margins of the face's hull and of a piece's footprint, the foot's
+    rise."""
 
     min_face_area_m2: float
+    min_face_height_m: float = 0.02
+    min_part_area_m2: float = 1e-3
+    face_normal_z: float = 0.95
+    support_share: float = 0.6
+    face_around: float = 0.3
+    part_color: float = 15.0
+    hue_sat: float = 12.0
+    cut_above_m: float = 0.01
+    face_band_m: float = 0.01
+    support_margin_m: float = 0.015
+    around_margin_m: float = 0.01
+    foot_rise_m: float = 0.003
     name: ClassVar[str] = "stacked"
     uses_runs: ClassVar[bool] = False
 
@@ -29,5 +46,17 @@ class Params:
             fx=box.intrinsics.fx,
             fy=box.intrinsics.fy,
             min_face_area_m2=self.min_face_area_m2,
+            min_face_height_m=self.min_face_height_m,
+            min_part_area_m2=self.min_part_area_m2,
+            face_normal_z=self.face_normal_z,
+            support_share=self.support_share,
+            face_around=self.face_around,
+            part_color=self.part_color,
+            hue_sat=self.hue_sat,
+            cut_above_m=self.cut_above_m,
+            face_band_m=self.face_band_m,
+            support_margin_m=self.support_margin_m,
+            around_margin_m=self.around_margin_m,
+            foot_rise_m=self.foot_rise_m,
         )
         return out

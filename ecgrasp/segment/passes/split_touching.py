@@ -15,9 +15,26 @@ from ecgrasp.segment.touching import split_touching
 
 @dataclass(frozen=True)
 class Params:
-    """``min_part_area_m2``: the smallest part (seen area) a cut may leave."""
+    """``min_part_area_m2``: the smallest part (seen area) a cut may leave. The others are the
+    steps' (see ``touching.py``), with :func:`split_touching`'s defaults: the crease's
+    baseline, depth and noise, the closing radius (metres; robust sigmas), the colour
+    distance, the rim's overlap and top, the inner object's rise and depth, the saturation,
+    the rise of two objects side by side, their foot and the footprints' cell."""
 
     min_part_area_m2: float
+    baseline_m: float = 0.008
+    crease_m: float = 0.003
+    noise_sigmas: float = 4.0
+    close_m: float = 0.008
+    part_color: float = 15.0
+    rim_overlap: float = 0.25
+    rim_top_m: float = 0.01
+    inside_rise_m: float = 0.015
+    inside_depth_m: float = 0.03
+    hue_sat: float = 12.0
+    apart_rise_m: float = 0.05
+    foot_m: float = 0.015
+    footprint_cell_m: float = 0.005
     name: ClassVar[str] = "touching"
     uses_runs: ClassVar[bool] = False
 
@@ -30,5 +47,18 @@ class Params:
             fx=box.intrinsics.fx,
             fy=box.intrinsics.fy,
             min_part_area_m2=self.min_part_area_m2,
+            baseline_m=self.baseline_m,
+            crease_m=self.crease_m,
+            noise_sigmas=self.noise_sigmas,
+            close_m=self.close_m,
+            part_color=self.part_color,
+            rim_overlap=self.rim_overlap,
+            rim_top_m=self.rim_top_m,
+            inside_rise_m=self.inside_rise_m,
+            inside_depth_m=self.inside_depth_m,
+            hue_sat=self.hue_sat,
+            apart_rise_m=self.apart_rise_m,
+            foot_m=self.foot_m,
+            footprint_cell_m=self.footprint_cell_m,
         )
         return out
