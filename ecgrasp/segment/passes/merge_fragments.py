@@ -14,6 +14,223 @@ from ecgrasp.segment.passes.box import ClusterBox
 from ecgrasp.stats import median, percentile, sorted_unique
 
 
+def _small_clusters(
+    labels: np.ndarray,
+    depth_m: np.ndarray,
+    n: int,
+    *,
+    max_area_m2: float,
+    min_spacing_m: float,
+    fx: float,
+    fy: float,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The clusters that may be fragments, screened cheaply (the exact tests follow on their
+    pixels in :func:`_fragment_parents`), and every label's pixel count.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int32
+        Clusters 1..n (0 = none).
+    depth_m : ndarray, (H, W) float
+        Depth of each pixel, metres.
+    n : int
+        The largest label.
+
+    Returns
+    -------
+    small : ndarray, (S,) int64
+        Labels of the clusters to test (empty when none may be a fragment).
+    counts : ndarray, (n + 1,) int64
+        Pixels per label, 0 for the background (None when the frame is screened out).
+    """
+    if min_spacing_m > 0:
+        # screen on every 4th pixel: a fragment's larger neighbour stands at its depth
+        lab4 = labels[::4, ::4]
+        z4 = np.asarray(depth_m)[::4, ::4][lab4 > 0]
+        if len(z4) == 0 or float(np.max(z4)) / np.sqrt(fx * fy) < 0.9 * min_spacing_m:
+            return np.zeros(0, dtype=np.int64), None
+    counts = np.bincount(labels.ravel(), minlength=n + 1)
+    counts[0] = 0
+    max_points = max_area_m2 / min_spacing_m**2 if min_spacing_m > 0 else np.inf
+    small = np.flatnonzero((counts > 0) & (counts <= max_points))
+    if len(small) == 0:
+        return small, counts
+    flat = labels.ravel()
+    sel = flat > 0
+    z_sel = np.asarray(depth_m, dtype=np.float64).ravel()[sel]
+    if min_spacing_m > 0:
+        # quick screen on the clusters' mean depth (the exact tests follow on their pixels)
+        z_mean = np.bincount(flat[sel], weights=z_sel, minlength=n + 1)[small] / counts[small]
+        small = small[z_mean / np.sqrt(fx * fy) >= 0.9 * min_spacing_m]
+    else:
+        # on the clusters' seen area (the exact test follows on their pixels)
+        area = np.bincount(flat[sel], weights=z_sel * z_sel, minlength=n + 1) / (fx * fy)
+        small = small[area[small] <= 1.001 * max_area_m2]
+    return small, counts
+
+
+class _Clusters:
+    """The clusters of one label image, with each one's footprint and top computed once,
+    when first asked.
+
+    Parameters
+    ----------
+    labels : ndarray, (H, W) int32
+        Clusters 1..n (0 = none).
+    points_table : ndarray, (H, W, 3) float
+        Organized cloud in the table frame, metres.
+    mixed : ndarray, (H, W) bool
+        Mixed pixels, left out of the footprints.
+    local : bool
+        As :func:`merge_fragments`: a larger cluster's top is then found without its
+        footprint.
+    """
+
+    def __init__(
+        self, labels: np.ndarray, points_table: np.ndarray, mixed: np.ndarray, *, local: bool
+    ) -> None:
+        self.labels = labels
+        self.points_table = points_table
+        self.mixed = mixed
+        self.local = local
+        self.slices = find_objects(labels)
+        self._info: dict[int, tuple[np.ndarray, float]] = {}  # k -> (xy of non-mixed, top)
+        self._tops: dict[int, float] = {}
+
+    def info(self, k: int) -> tuple[np.ndarray, float]:
+        """Cluster ``k``'s (N, 2) float64 table-frame x, y of its non-mixed points, metres,
+        and its top (97.5th percentile of its height), metres."""
+        if k not in self._info:
+            sl = self.slices[k - 1]
+            m = self.labels[sl] == k
+            p = self.points_table[sl][m].astype(np.float64)
+            self._info[k] = (p[~self.mixed[sl][m], :2], float(percentile(p[:, 2], 97.5)))
+        return self._info[k]
+
+    def top(self, k: int) -> float:
+        """A larger cluster's top; with ``local`` without its footprint, which is not needed."""
+        if not self.local:
+            return self.info(k)[1]
+        if k not in self._tops:
+            sl = self.slices[k - 1]
+            m = self.labels[sl] == k
+            self._tops[k] = float(percentile(self.points_table[sl][..., 2][m], 97.5))
+        return self._tops[k]
+
+
+def _fragment_parents(
+    clusters: _Clusters,
+    depth_m: np.ndarray,
+    small: np.ndarray,
+    counts: np.ndarray,
+    *,
+    max_area_m2: float,
+    min_spacing_m: float,
+    fx: float,
+    fy: float,
+    max_gap_m: float,
+    max_top_diff_m: float,
+) -> np.ndarray:
+    """(n + 1,) int64: for each label the larger cluster its fragment joins, else itself.
+
+    The fragments are tested in the order of ``small``; a cluster that has joined another is
+    no longer a cluster to join. ``counts`` (n + 1,) are the clusters' pixel counts.
+    """
+    labels, slices = clusters.labels, clusters.slices
+    h, w = labels.shape
+    z_img = np.asarray(depth_m)
+    parent = np.arange(len(counts))
+    for s in small:
+        s = int(s)
+        sl = slices[s - 1]
+        m = labels[sl] == s
+        z = z_img[sl][m].astype(np.float64)
+        if np.sum(z * z) / (fx * fy) > max_area_m2:
+            continue
+        if min_spacing_m > 0 and median(z) / np.sqrt(fx * fy) < min_spacing_m:
+            continue
+        xy_s, top_s = clusters.info(s)
+        if len(xy_s) == 0:
+            continue
+        # candidates: the clusters in the fragment's image box grown by the gap in pixels
+        r = int(np.ceil(max_gap_m * max(fx, fy) / max(float(np.min(z)), 0.1))) + 1
+        win_sl = (
+            slice(max(sl[0].start - r, 0), min(sl[0].stop + r, h)),
+            slice(max(sl[1].start - r, 0), min(sl[1].stop + r, w)),
+        )
+        best = _nearest_larger(
+            clusters,
+            s,
+            xy_s,
+            top_s,
+            win_sl,
+            counts,
+            parent,
+            max_gap_m=max_gap_m,
+            max_top_diff_m=max_top_diff_m,
+        )
+        if best:
+            parent[s] = best
+    return parent
+
+
+def _nearest_larger(
+    clusters: _Clusters,
+    s: int,
+    xy_s: np.ndarray,
+    top_s: float,
+    win_sl: tuple[slice, slice],
+    counts: np.ndarray,
+    parent: np.ndarray,
+    *,
+    max_gap_m: float,
+    max_top_diff_m: float,
+) -> int:
+    """The larger cluster in the image window ``win_sl`` nearest to fragment ``s`` (its
+    (N, 2) footprint ``xy_s`` and top ``top_s``, metres) within ``max_gap_m`` in the table
+    plane, its top within ``max_top_diff_m`` of the fragment's; 0 for none. A cluster that
+    has joined another (``parent[k] != k``) is none."""
+    labels, points_table, mixed = clusters.labels, clusters.points_table, clusters.mixed
+    local = clusters.local
+    win = labels[win_sl]
+    best, best_gap = 0, max_gap_m
+    for k in sorted_unique(win):
+        k = int(k)
+        if k in (0, s) or counts[k] <= counts[s] or parent[k] != k:
+            continue
+        if not abs(clusters.top(k) - top_s) <= max_top_diff_m:
+            continue
+        if not local and len(clusters.info(k)[0]) == 0:
+            continue
+        if local:
+            near_k = (win == k) & ~mixed[win_sl]
+            if not near_k.any():
+                continue
+            ref = points_table[win_sl][near_k][:, :2].astype(np.float64)
+        else:
+            ref = clusters.info(k)[0]
+        gap = float(nearest_distances(ref, xy_s, upper_bound=best_gap).min())
+        if gap <= best_gap:
+            best, best_gap = k, gap
+    return best
+
+
+def _merge_into_parents(labels: np.ndarray, parent: np.ndarray) -> tuple[np.ndarray, int]:
+    """(H, W) int32 labels with each cluster replaced by its ``parent`` (followed to the end),
+    renumbered 1..k by decreasing size, and k."""
+    n = len(parent) - 1
+    while np.any(parent[parent] != parent):  # a fragment merged into one merged itself
+        parent = parent[parent]
+    merged = parent.take(labels)
+    sizes = np.bincount(merged.ravel(), minlength=n + 1)
+    sizes[0] = 0
+    keep = np.flatnonzero(sizes)
+    keep = keep[np.argsort(-sizes[keep], kind="stable")]
+    lut = np.zeros(n + 1, dtype=np.int32)
+    lut[keep] = np.arange(1, len(keep) + 1, dtype=np.int32)
+    return lut.take(merged), len(keep)
+
+
 def merge_fragments(
     labels: np.ndarray,
     points_table: np.ndarray,
@@ -69,108 +286,26 @@ def merge_fragments(
     n = int(labels.max()) if labels.size else 0
     if n < 2:
         return labels, n
-    if min_spacing_m > 0:
-        # screen on every 4th pixel: a fragment's larger neighbour stands at its depth
-        lab4 = labels[::4, ::4]
-        z4 = np.asarray(depth_m)[::4, ::4][lab4 > 0]
-        if len(z4) == 0 or float(np.max(z4)) / np.sqrt(fx * fy) < 0.9 * min_spacing_m:
-            return labels, n
-    counts = np.bincount(labels.ravel(), minlength=n + 1)
-    counts[0] = 0
-    max_points = max_area_m2 / min_spacing_m**2 if min_spacing_m > 0 else np.inf
-    small = np.flatnonzero((counts > 0) & (counts <= max_points))
+    small, counts = _small_clusters(
+        labels, depth_m, n, max_area_m2=max_area_m2, min_spacing_m=min_spacing_m, fx=fx, fy=fy
+    )
     if len(small) == 0:
         return labels, n
-    flat = labels.ravel()
-    sel = flat > 0
-    z_sel = np.asarray(depth_m, dtype=np.float64).ravel()[sel]
-    if min_spacing_m > 0:
-        # quick screen on the clusters' mean depth (the exact tests follow on their pixels)
-        z_mean = np.bincount(flat[sel], weights=z_sel, minlength=n + 1)[small] / counts[small]
-        small = small[z_mean / np.sqrt(fx * fy) >= 0.9 * min_spacing_m]
-    else:
-        # on the clusters' seen area (the exact test follows on their pixels)
-        area = np.bincount(flat[sel], weights=z_sel * z_sel, minlength=n + 1) / (fx * fy)
-        small = small[area[small] <= 1.001 * max_area_m2]
-    if len(small) == 0:
-        return labels, n
-    slices = find_objects(labels)
-    h, w = labels.shape
-    z_img = np.asarray(depth_m)
-    info: dict[int, tuple[np.ndarray, float]] = {}  # k -> (xy of non-mixed points, top)
-
-    def info_of(k: int) -> tuple[np.ndarray, float]:
-        if k not in info:
-            sl = slices[k - 1]
-            m = labels[sl] == k
-            p = points_table[sl][m].astype(np.float64)
-            info[k] = (p[~mixed[sl][m], :2], float(percentile(p[:, 2], 97.5)))
-        return info[k]
-
-    tops: dict[int, float] = {}
-
-    def top_of(k: int) -> float:
-        """A larger cluster's top; with ``local`` without its footprint, which is not needed."""
-        if not local:
-            return info_of(k)[1]
-        if k not in tops:
-            sl = slices[k - 1]
-            tops[k] = float(percentile(points_table[sl][..., 2][labels[sl] == k], 97.5))
-        return tops[k]
-
-    parent = np.arange(n + 1)
-    for s in small:
-        s = int(s)
-        sl = slices[s - 1]
-        m = labels[sl] == s
-        z = z_img[sl][m].astype(np.float64)
-        if np.sum(z * z) / (fx * fy) > max_area_m2:
-            continue
-        if min_spacing_m > 0 and median(z) / np.sqrt(fx * fy) < min_spacing_m:
-            continue
-        xy_s, top_s = info_of(s)
-        if len(xy_s) == 0:
-            continue
-        # candidates: the clusters in the fragment's image box grown by the gap in pixels
-        r = int(np.ceil(max_gap_m * max(fx, fy) / max(float(np.min(z)), 0.1))) + 1
-        win_sl = (
-            slice(max(sl[0].start - r, 0), min(sl[0].stop + r, h)),
-            slice(max(sl[1].start - r, 0), min(sl[1].stop + r, w)),
-        )
-        win = labels[win_sl]
-        best, best_gap = 0, max_gap_m
-        for k in sorted_unique(win):
-            k = int(k)
-            if k in (0, s) or counts[k] <= counts[s] or parent[k] != k:
-                continue
-            if not abs(top_of(k) - top_s) <= max_top_diff_m:
-                continue
-            if not local and len(info_of(k)[0]) == 0:
-                continue
-            if local:
-                near_k = (win == k) & ~mixed[win_sl]
-                if not near_k.any():
-                    continue
-                ref = points_table[win_sl][near_k][:, :2].astype(np.float64)
-            else:
-                ref = info_of(k)[0]
-            gap = float(nearest_distances(ref, xy_s, upper_bound=best_gap).min())
-            if gap <= best_gap:
-                best, best_gap = k, gap
-        if best:
-            parent[s] = best
+    parent = _fragment_parents(
+        _Clusters(labels, points_table, mixed, local=local),
+        depth_m,
+        small,
+        counts,
+        max_area_m2=max_area_m2,
+        min_spacing_m=min_spacing_m,
+        fx=fx,
+        fy=fy,
+        max_gap_m=max_gap_m,
+        max_top_diff_m=max_top_diff_m,
+    )
     if np.all(parent == np.arange(n + 1)):
         return labels, n
-    while np.any(parent[parent] != parent):  # a fragment merged into one merged itself
-        parent = parent[parent]
-    merged = parent.take(labels)
-    sizes = np.bincount(merged.ravel(), minlength=n + 1)
-    sizes[0] = 0
-    keep = np.flatnonzero(sizes)
-    keep = keep[np.argsort(-sizes[keep], kind="stable")]
-    lut = np.zeros(n + 1, dtype=np.int32)
-    lut[keep] = np.arange(1, len(keep) + 1, dtype=np.int32)
-    return lut.take(merged), len(keep)
+    return _merge_into_parents(labels, parent)
 
 
 @dataclass(frozen=True)
