@@ -35,6 +35,51 @@ def _arc(xy: np.ndarray, center: np.ndarray) -> tuple[float, float]:
     return float(hi - lo), mean
 
 
+def _rim_points(runs: LabelRuns, i: int, j: int, *, rim_band_m: float) -> list[np.ndarray]:
+    """The highest points of clusters ``i`` and ``j`` (0-based runs), within
+    ``max(20 % of the height, rim_band_m)`` of the pair's top: two (N_k, 2) float64 arrays of
+    table-frame x, y, metres."""
+    bounds, xs, ys, zs = runs.bounds, runs.x, runs.y, runs.z
+    top = max(runs.top(i), runs.top(j))
+    lo = top - max(0.2 * top, rim_band_m)
+    rims = []
+    for k in (i, j):
+        sl = slice(bounds[k], bounds[k + 1])
+        hi = zs[sl] >= lo
+        rims.append(np.stack([xs[sl][hi], ys[sl][hi]], axis=1).astype(np.float64))
+    return rims
+
+
+def _one_rim(
+    rims: list[np.ndarray],
+    *,
+    radius_range_m: tuple[float, float],
+    min_ring_share: float,
+    min_arc_rad: float,
+    min_apart_rad: float,
+) -> bool:
+    """Whether two clusters' highest points (:func:`_rim_points`) are the front and the back
+    of one round rim: ``min_ring_share`` of them within 10 % of the radius of the circle
+    fitted to them all, a radius in ``radius_range_m`` (metres), each cluster's an arc of at
+    least ``min_arc_rad``, their mean directions at least ``min_apart_rad`` apart."""
+    if min(len(r) for r in rims) < 10:
+        return False
+    xy = np.concatenate(rims)
+    c, r = _circle_fit(xy)
+    if not radius_range_m[0] <= r <= radius_range_m[1]:
+        return False
+    share = float((np.abs(np.linalg.norm(xy - c, axis=1) - r) < 0.1 * r).mean())
+    if share < min_ring_share:
+        return False
+    # each cluster holds an arc of the rim (not a blob a circle passes through), and
+    # the two arcs face each other across the centre (front and back of the rim)
+    arcs = [_arc(q, c) for q in rims]
+    if min(a[0] for a in arcs) < min_arc_rad:
+        return False
+    apart = abs(np.angle(np.exp(1j * (arcs[0][1] - arcs[1][1]))))
+    return bool(apart >= min_apart_rad)
+
+
 def merge_rims(
     labels: np.ndarray,
     points_table: np.ndarray,
@@ -88,7 +133,6 @@ def merge_rims(
     runs = runs if runs is not None else label_runs(labels, points_table)
     if runs is None:
         return labels.astype(np.int32), n
-    bounds, xs, ys, zs = runs.bounds, runs.x, runs.y, runs.z
     top_of = runs.top
 
     groups = UnionFind(n)
@@ -99,29 +143,13 @@ def merge_rims(
         i, j = int(i), int(j)
         if abs(top_of(i) - top_of(j)) > max_top_diff_m:
             continue
-        top = max(top_of(i), top_of(j))
-        lo = top - max(0.2 * top, rim_band_m)
-        rims = []
-        for k in (i, j):
-            sl = slice(bounds[k], bounds[k + 1])
-            hi = zs[sl] >= lo
-            rims.append(np.stack([xs[sl][hi], ys[sl][hi]], axis=1).astype(np.float64))
-        if min(len(r) for r in rims) < 10:
-            continue
-        xy = np.concatenate(rims)
-        c, r = _circle_fit(xy)
-        if not radius_range_m[0] <= r <= radius_range_m[1]:
-            continue
-        share = float((np.abs(np.linalg.norm(xy - c, axis=1) - r) < 0.1 * r).mean())
-        if share < min_ring_share:
-            continue
-        # each cluster holds an arc of the rim (not a blob a circle passes through), and
-        # the two arcs face each other across the centre (front and back of the rim)
-        arcs = [_arc(q, c) for q in rims]
-        if min(a[0] for a in arcs) < min_arc_rad:
-            continue
-        apart = abs(np.angle(np.exp(1j * (arcs[0][1] - arcs[1][1]))))
-        if apart >= min_apart_rad:
+        if _one_rim(
+            _rim_points(runs, i, j, rim_band_m=rim_band_m),
+            radius_range_m=radius_range_m,
+            min_ring_share=min_ring_share,
+            min_arc_rad=min_arc_rad,
+            min_apart_rad=min_apart_rad,
+        ):
             groups.union(i, j)
     return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(runs.bounds))
 
