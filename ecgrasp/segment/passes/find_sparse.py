@@ -11,6 +11,78 @@ import numpy as np
 from ecgrasp.segment.context import FrameContext
 
 
+def _grid_span(
+    xl: np.ndarray, yl: np.ndarray, xt: np.ndarray, yt: np.ndarray, cell_m: float
+) -> tuple[float, float, int, int]:
+    """The ``cell_m`` grid over the leftover (``xl``, ``yl``) and the taken (``xt``, ``yt``)
+    points, table-frame metres (the taken ones may be empty): its corner ``x0, y0`` (metres)
+    and its size ``nx, ny`` (cells)."""
+    # the grid spans the leftover and the taken points (extremes of each, no concatenation)
+    x_lo, x_hi, y_lo, y_hi = xl.min(), xl.max(), yl.min(), yl.max()
+    if len(xt):
+        x_lo, x_hi = np.minimum(x_lo, xt.min()), np.maximum(x_hi, xt.max())
+        y_lo, y_hi = np.minimum(y_lo, yt.min()), np.maximum(y_hi, yt.max())
+    x0, y0 = float(x_lo), float(y_lo)
+    nx = int((x_hi - x0) / cell_m) + 1
+    ny = int((y_hi - y0) / cell_m) + 1
+    return x0, y0, nx, ny
+
+
+def _busy_cells(
+    xt: np.ndarray,
+    yt: np.ndarray,
+    x0: float,
+    y0: float,
+    shape: tuple[int, int],
+    *,
+    cell_m: float,
+    min_taken_cell_points: int,
+) -> np.ndarray:
+    """(ny, nx) uint8: 1 on the cells of the grid (corner ``x0, y0``, metres) holding at least
+    ``min_taken_cell_points`` of the found objects' points (``xt``, ``yt``, table frame,
+    metres), and on their 8 neighbours."""
+    import cv2
+
+    ny, nx = shape
+    busy = np.zeros((ny, nx), dtype=np.uint8)
+    if len(xt):
+        ti = ((xt - x0) / cell_m).astype(np.int64)
+        tj = ((yt - y0) / cell_m).astype(np.int64)
+        # a cell is busy with at least ``min_taken_cell_points`` points of found objects: a
+        # stray pixel of the dark object linked to its neighbour does not block it
+        taken_counts = np.bincount(tj * nx + ti, minlength=nx * ny).reshape(ny, nx)
+        busy[taken_counts >= min_taken_cell_points] = 1
+        busy = cv2.dilate(busy, np.ones((3, 3), np.uint8))
+    return busy
+
+
+def _new_objects(
+    comp: np.ndarray,
+    k: int,
+    cell: np.ndarray,
+    z_left: np.ndarray,
+    busy: np.ndarray,
+    *,
+    min_points: int,
+    min_median_height_m: float,
+) -> np.ndarray:
+    """(k,) bool: the groups of cells (``comp``, (ny, nx) int32 labels 0..k-1, 0 = none) that
+    are new objects; ``cell`` (N,) int64 is each leftover point's flat cell, ``z_left`` (N,)
+    its height above the table, metres, ``busy`` the cells of the objects found."""
+    # most of the points well above the table: the leftovers also hold the table's noise and
+    # low clutter, which a real object's sparse returns are not
+    point_comp = comp.ravel()[cell]
+    high = z_left >= min_median_height_m
+    high_per = np.bincount(point_comp, weights=high.astype(np.float64), minlength=k)
+    # points per group (the sum of its cells' counts)
+    all_per = np.bincount(point_comp, minlength=k)
+    touching = np.zeros(k, dtype=bool)
+    touching[comp.ravel()[np.flatnonzero(busy.ravel())]] = True
+    good = (all_per >= min_points) & ~touching & (high_per >= 0.5 * np.maximum(all_per, 1))
+    good[0] = False
+    return good
+
+
 def sparse_clusters(
     points_table: np.ndarray,
     leftover: np.ndarray,
@@ -60,44 +132,29 @@ def sparse_clusters(
     tk = np.flatnonzero(taken.ravel())
     xl, yl = x[idx], y[idx]
     xt, yt = x[tk], y[tk]
-    # the grid spans the leftover and the taken points (extremes of each, no concatenation)
-    x_lo, x_hi, y_lo, y_hi = xl.min(), xl.max(), yl.min(), yl.max()
-    if len(tk):
-        x_lo, x_hi = np.minimum(x_lo, xt.min()), np.maximum(x_hi, xt.max())
-        y_lo, y_hi = np.minimum(y_lo, yt.min()), np.maximum(y_hi, yt.max())
-    x0, y0 = float(x_lo), float(y_lo)
+    x0, y0, nx, ny = _grid_span(xl, yl, xt, yt, cell_m)
     ci = ((xl - x0) / cell_m).astype(np.int64)
     cj = ((yl - y0) / cell_m).astype(np.int64)
-    nx = int((x_hi - x0) / cell_m) + 1
-    ny = int((y_hi - y0) / cell_m) + 1
     if nx * ny > 25_000_000:
         return out, 0
     cell = cj * nx + ci
     counts = np.bincount(cell, minlength=nx * ny).reshape(ny, nx)
     occ = (counts >= min_cell_points).astype(np.uint8)
-    busy = np.zeros((ny, nx), dtype=np.uint8)
-    if len(tk):
-        ti = ((xt - x0) / cell_m).astype(np.int64)
-        tj = ((yt - y0) / cell_m).astype(np.int64)
-        # a cell is busy with at least ``min_taken_cell_points`` points of found objects: a
-        # stray pixel of the dark object linked to its neighbour does not block it
-        taken_counts = np.bincount(tj * nx + ti, minlength=nx * ny).reshape(ny, nx)
-        busy[taken_counts >= min_taken_cell_points] = 1
-        busy = cv2.dilate(busy, np.ones((3, 3), np.uint8))
+    busy = _busy_cells(
+        xt, yt, x0, y0, (ny, nx), cell_m=cell_m, min_taken_cell_points=min_taken_cell_points
+    )
     k, comp = cv2.connectedComponents(occ, connectivity=8, ltype=cv2.CV_32S)
     if k <= 1:
         return out, 0
-    # most of the points well above the table: the leftovers also hold the table's noise and
-    # low clutter, which a real object's sparse returns are not
-    point_comp = comp.ravel()[cell]
-    high = z[idx] >= min_median_height_m
-    high_per = np.bincount(point_comp, weights=high.astype(np.float64), minlength=k)
-    # points per group (the sum of its cells' counts)
-    all_per = np.bincount(point_comp, minlength=k)
-    touching = np.zeros(k, dtype=bool)
-    touching[comp.ravel()[np.flatnonzero(busy.ravel())]] = True
-    good = (all_per >= min_points) & ~touching & (high_per >= 0.5 * np.maximum(all_per, 1))
-    good[0] = False
+    good = _new_objects(
+        comp,
+        k,
+        cell,
+        z[idx],
+        busy,
+        min_points=min_points,
+        min_median_height_m=min_median_height_m,
+    )
     lut = np.zeros(k, dtype=np.int32)
     lut[good] = np.arange(1, int(good.sum()) + 1, dtype=np.int32)
     out.ravel()[idx] = lut[comp.ravel()[cell]]
