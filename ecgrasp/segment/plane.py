@@ -8,7 +8,9 @@ sides) are never chosen. With extrinsics, a plane must also face the base +Z axi
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -179,6 +181,136 @@ def _orient(plane: np.ndarray) -> np.ndarray:
     return -plane if plane[3] < 0 else plane
 
 
+def _sequential_planes(
+    sub: np.ndarray,
+    rng: np.random.Generator,
+    threshold_m: float,
+    n_hypotheses: int,
+    max_planes: int,
+    min_share: float,
+) -> list[np.ndarray]:
+    """Table candidates: up to ``max_planes`` planes found in sequence in the (N, 3) float32
+    subsample ``sub`` (camera frame, metres), each removing its inliers (``threshold_m``) from
+    the next one's search; stops when fewer than ``0.5 min_share`` of the points are left.
+
+    Each candidate is a (7,) float64 row ``[nx, ny, nz, d, inliers, span_1, span_2]``: the
+    refined plane, its inliers in what was left of the subsample, and its spans (metres,
+    :func:`_extent`).
+    """
+    remaining = sub
+    candidates: list[np.ndarray] = []
+    for _ in range(max_planes):
+        if len(remaining) < 0.5 * min_share * len(sub) or len(remaining) < 10:
+            break
+        plane = _ransac(remaining, threshold_m=threshold_m, n_hypotheses=n_hypotheses, rng=rng)
+        if plane is None:
+            break
+        dist = np.abs(plane_distance(remaining, plane))
+        inl = dist < threshold_m
+        if inl.sum() < 3:
+            break
+        # refine on the subsample's inliers, then count on the subsample
+        plane = refine_plane(remaining[inl])
+        dist = np.abs(plane_distance(remaining, plane))
+        inl = dist < threshold_m
+        candidates.append(np.array([*plane, inl.sum(), *_extent(remaining[inl], plane)]))
+        remaining = remaining[~inl]
+    return candidates
+
+
+def _upright_and_large(
+    candidates: list[np.ndarray],
+    up_base_cam: np.ndarray | None,
+    max_tilt_deg: float,
+    min_inliers: float,
+) -> list[np.ndarray]:
+    """The candidates (:func:`_sequential_planes`) within ``max_tilt_deg`` of the base +Z
+    axis ``up_base_cam`` (3,) in the camera frame (None: any), holding at least
+    ``min_inliers`` inliers of the subsample."""
+    if up_base_cam is not None:
+        up = np.asarray(up_base_cam, dtype=np.float64)
+        up = up / np.linalg.norm(up)
+        cos_max = np.cos(np.radians(max_tilt_deg))
+        candidates = [c for c in candidates if abs(float(c[:3] @ up)) >= cos_max]
+    return [c for c in candidates if c[4] >= min_inliers]
+
+
+def _support(
+    pts: np.ndarray,
+    pixel_index: np.ndarray | None,
+    image_shape: tuple[int, int] | None,
+    threshold_m: float,
+    n_sub: int,
+    cand: np.ndarray,
+) -> float:
+    """A candidate's support, in inliers of the subsample of ``n_sub`` points: with pixel
+    positions its largest contiguous patch (:func:`_contiguous_support`), else its inliers."""
+    if pixel_index is None:
+        return cand[4]
+    return _contiguous_support(cand, pts, pixel_index, image_shape, threshold_m, n_sub)
+
+
+def _table_among(
+    candidates: list[np.ndarray],
+    support: Callable[[np.ndarray], float],
+    parallel_deg: float,
+    support_ratio: float,
+    min_table_extent_m: tuple[float, float],
+) -> np.ndarray:
+    """The table among the candidates (:func:`_sequential_planes`): the largest, unless a
+    parallel one closer to the camera, as wide as a table, has ``support_ratio`` of its
+    inliers as its ``support`` (:func:`_support`); as :func:`fit_table_plane` documents."""
+    best = max(candidates, key=lambda c: c[4])
+    cos_par = np.cos(np.radians(parallel_deg))
+    chosen = best
+    for c in candidates:
+        parallel = abs(float(c[:3] @ best[:3])) >= cos_par
+        # d is the camera's distance from the plane: a smaller d is a plane closer to the
+        # camera (a table above the floor); 3 cm apart at least, so that a warped or noisy
+        # table's second band is never taken for another plane; and a box top is not a table:
+        # the candidate must span min_table_extent_m.
+        if not (
+            parallel
+            and c[3] < chosen[3] - 0.03
+            and c[5] >= min_table_extent_m[0]
+            and c[6] >= min_table_extent_m[1]
+        ):
+            continue
+        # Its support: with pixel positions, only its largest contiguous patch in the image
+        # counts (a table is one surface; the tops of several objects standing at one height
+        # are as many small patches).
+        if support(c) >= support_ratio * best[4]:
+            chosen = c
+    return chosen
+
+
+def _refined_fit(
+    pts: np.ndarray,
+    plane: np.ndarray,
+    threshold_m: float,
+    refine_size: int,
+    rng: np.random.Generator,
+) -> PlaneFit:
+    """The chosen ``plane`` (4,) refined on the whole (N, 3) float32 cloud ``pts`` (camera
+    frame, metres), with its inlier count and RMS."""
+    # Final least-squares refinement on every inlier of the full cloud (two passes: the second
+    # with the tighter band of the refined plane).
+    # At most ``refine_size`` random inliers: a least-squares plane through 20 000 points is as
+    # good as through 300 000, for a fraction of the cost.
+    for thr in (threshold_m, 0.6 * threshold_m):
+        dist = np.abs(plane_distance(pts, plane))
+        inl = np.flatnonzero(dist < thr)
+        if len(inl) < 3:
+            return _failed("the plane's inliers vanished during refinement")
+        if len(inl) > refine_size:
+            inl = inl[rng.integers(0, len(inl), size=refine_size)]
+        plane = _orient(refine_plane(pts[inl]))
+    dist = plane_distance(pts, plane)
+    inl = np.abs(dist) < threshold_m
+    rms = float(np.sqrt(np.mean(dist[inl].astype(np.float64) ** 2)))
+    return PlaneFit("ok", None, plane, inlier_count=int(inl.sum()), rms_m=rms)
+
+
 def fit_table_plane(
     points_cam: np.ndarray,
     *,
@@ -245,73 +377,13 @@ def fit_table_plane(
     if n_all < 100:
         return _failed(f"only {n_all} valid depth points (need at least 100)")
     sub = pts[rng.integers(0, n_all, size=min(sample_size, n_all))]
-    remaining = sub
-    candidates: list[np.ndarray] = []
-    for _ in range(max_planes):
-        if len(remaining) < 0.5 * min_share * len(sub) or len(remaining) < 10:
-            break
-        plane = _ransac(remaining, threshold_m=threshold_m, n_hypotheses=n_hypotheses, rng=rng)
-        if plane is None:
-            break
-        dist = np.abs(plane_distance(remaining, plane))
-        inl = dist < threshold_m
-        if inl.sum() < 3:
-            break
-        # refine on the subsample's inliers, then count on the subsample
-        plane = refine_plane(remaining[inl])
-        dist = np.abs(plane_distance(remaining, plane))
-        inl = dist < threshold_m
-        candidates.append(np.array([*plane, inl.sum(), *_extent(remaining[inl], plane)]))
-        remaining = remaining[~inl]
-    if up_base_cam is not None:
-        up = np.asarray(up_base_cam, dtype=np.float64)
-        up = up / np.linalg.norm(up)
-        cos_max = np.cos(np.radians(max_tilt_deg))
-        candidates = [c for c in candidates if abs(float(c[:3] @ up)) >= cos_max]
-    candidates = [c for c in candidates if c[4] >= min_share * len(sub)]
+    candidates = _sequential_planes(sub, rng, threshold_m, n_hypotheses, max_planes, min_share)
+    candidates = _upright_and_large(candidates, up_base_cam, max_tilt_deg, min_share * len(sub))
     if not candidates:
         return _failed(
             "no plane holds enough depth points"
             + (" and faces the base +Z axis" if up_base_cam is not None else "")
         )
-    best = max(candidates, key=lambda c: c[4])
-    cos_par = np.cos(np.radians(parallel_deg))
-    chosen = best
-    for c in candidates:
-        parallel = abs(float(c[:3] @ best[:3])) >= cos_par
-        # d is the camera's distance from the plane: a smaller d is a plane closer to the
-        # camera (a table above the floor); 3 cm apart at least, so that a warped or noisy
-        # table's second band is never taken for another plane; and a box top is not a table:
-        # the candidate must span min_table_extent_m.
-        if not (
-            parallel
-            and c[3] < chosen[3] - 0.03
-            and c[5] >= min_table_extent_m[0]
-            and c[6] >= min_table_extent_m[1]
-        ):
-            continue
-        # Its support: with pixel positions, only its largest contiguous patch in the image
-        # counts (a table is one surface; the tops of several objects standing at one height
-        # are as many small patches).
-        support = c[4] if pixel_index is None else _contiguous_support(c, pts, pixel_index,
-                                                                       image_shape, threshold_m,
-                                                                       len(sub))  # fmt: skip
-        if support >= support_ratio * best[4]:
-            chosen = c
-    plane = chosen[:4]
-    # Final least-squares refinement on every inlier of the full cloud (two passes: the second
-    # with the tighter band of the refined plane).
-    # At most ``refine_size`` random inliers: a least-squares plane through 20 000 points is as
-    # good as through 300 000, for a fraction of the cost.
-    for thr in (threshold_m, 0.6 * threshold_m):
-        dist = np.abs(plane_distance(pts, plane))
-        inl = np.flatnonzero(dist < thr)
-        if len(inl) < 3:
-            return _failed("the plane's inliers vanished during refinement")
-        if len(inl) > refine_size:
-            inl = inl[rng.integers(0, len(inl), size=refine_size)]
-        plane = _orient(refine_plane(pts[inl]))
-    dist = plane_distance(pts, plane)
-    inl = np.abs(dist) < threshold_m
-    rms = float(np.sqrt(np.mean(dist[inl].astype(np.float64) ** 2)))
-    return PlaneFit("ok", None, plane, inlier_count=int(inl.sum()), rms_m=rms)
+    support = partial(_support, pts, pixel_index, image_shape, threshold_m, len(sub))
+    chosen = _table_among(candidates, support, parallel_deg, support_ratio, min_table_extent_m)
+    return _refined_fit(pts, chosen[:4], threshold_m, refine_size, rng)
