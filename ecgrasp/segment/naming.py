@@ -128,6 +128,95 @@ def _fmt(label: str, score: float) -> str:
     return label if not np.isfinite(score) else f"{label} {score:.2f}"
 
 
+def _best_object(
+    box: np.ndarray,
+    labels: np.ndarray,
+    slices: list,
+    totals: np.ndarray,
+    p: NamingParams,
+) -> tuple[int, float, str | None]:
+    """Rules 1-3 for one ``[x0, y0, x1, y1]`` box (pixels) on the (H, W) int label image:
+    the best candidate object, its IoU with the box (NaN: none) and why it is not named
+    (None: it agrees). ``slices`` are the objects' image boxes, ``totals`` (n + 1,) their
+    pixel counts."""
+    shape = labels.shape
+    n_objects = len(totals) - 1
+    r0, r1, c0, c1 = box_pixels(box, shape)
+    if r1 <= r0 or c1 <= c0:
+        return 0, float("nan"), "no object under it (the box is outside the image)"
+    under = np.bincount(labels[r0:r1, c0:c1].ravel(), minlength=n_objects + 1)
+    cand = np.flatnonzero(under[1:]) + 1
+    if len(cand) == 0:
+        return 0, float("nan"), "no object under it"
+    g0, g1, h0, h1 = box_pixels(box, shape, margin=p.margin)
+    grown = np.bincount(labels[g0:g1, h0:h1].ravel(), minlength=n_objects + 1)
+    inside = grown[cand] / np.maximum(totals[cand], 1)
+    cand_iou = np.array(
+        [
+            box_iou(box, [s[1].start, s[0].start, s[1].stop, s[0].stop])
+            for s in (slices[k - 1] for k in cand)
+        ]
+    )
+    mostly = inside >= p.min_inside
+    n_under = int(mostly.sum())
+    pick = np.flatnonzero(mostly) if n_under else np.arange(len(cand))
+    best = int(pick[np.argmax(cand_iou[pick])])
+    k, iou = int(cand[best]), float(cand_iou[best])
+    if iou < p.min_iou:
+        if n_under >= 2:
+            return k, iou, f"covers {n_under} objects (best IoU {iou:.2f} with object {k})"
+        return k, iou, f"fits no object: best IoU {iou:.2f} with object {k} (needs {p.min_iou:.2f})"
+    return k, iou, None
+
+
+def _size_verdict(
+    k: int,
+    name: str,
+    labels: np.ndarray,
+    slices: list,
+    xy_table_m: np.ndarray | None,
+    check_size: bool,
+) -> tuple[str | None, float]:
+    """Rule 4 for object ``k`` named ``name``: why its footprint does not fit the class (None:
+    it does, or the class has no range, or there is no ``xy_table_m`` (H, W, 2) to measure
+    on) and its longest footprint side, metres (NaN when not measured)."""
+    rng_m = footprint_range_m(name) if check_size else None
+    if rng_m is None or xy_table_m is None:
+        return None, float("nan")
+    s = slices[k - 1]
+    sel = labels[s] == k
+    length = footprint_length_m(np.asarray(xy_table_m)[s][sel])
+    lo, hi = rng_m
+    if length > hi:
+        return f"object {k}: {length:.2f} m is too large for a {name} (at most {hi:.2f} m)", length
+    if length < lo:
+        return f"object {k}: {length:.2f} m is too small for a {name} (at least {lo:.2f} m)", length
+    return None, length
+
+
+def _naming(
+    boxes: np.ndarray,
+    names: np.ndarray,
+    scores: np.ndarray,
+    obj_det: np.ndarray,
+    det_obj: np.ndarray,
+    reasons: np.ndarray,
+    ious: np.ndarray,
+    sizes: np.ndarray,
+) -> Naming:
+    """The decisions as a :class:`Naming` (boxes and scores as float32, reasons as str)."""
+    return Naming(
+        boxes.astype(np.float32),
+        names,
+        scores.astype(np.float32),
+        obj_det,
+        det_obj,
+        reasons.astype(str),
+        ious,
+        sizes,
+    )
+
+
 def name_objects(
     labels: np.ndarray,
     n_objects: int,
@@ -173,89 +262,30 @@ def name_objects(
     reasons = np.full(d, "", dtype=object)
     ious = np.full(d, np.nan, np.float32)
     sizes = np.full(d, np.nan, np.float32)
-
-    def result() -> Naming:
-        return Naming(
-            boxes.astype(np.float32),
-            names,
-            scores.astype(np.float32),
-            obj_det,
-            det_obj,
-            reasons.astype(str),
-            ious,
-            sizes,
-        )
-
     if d == 0:
-        return result()
-    shape = labels.shape
+        return _naming(boxes, names, scores, obj_det, det_obj, reasons, ious, sizes)
     slices = find_objects(labels, max_label=n_objects) if n_objects else []
     totals = np.bincount(labels.ravel(), minlength=n_objects + 1)
     order = np.argsort(-np.nan_to_num(scores, nan=-np.inf), kind="stable")
     for row in order.tolist():
-        box = boxes[row]
-        r0, r1, c0, c1 = box_pixels(box, shape)
-        if r1 <= r0 or c1 <= c0:
-            reasons[row] = "no object under it (the box is outside the image)"
-            continue
-        under = np.bincount(labels[r0:r1, c0:c1].ravel(), minlength=n_objects + 1)
-        cand = np.flatnonzero(under[1:]) + 1
-        if len(cand) == 0:
-            reasons[row] = "no object under it"
-            continue
-        g0, g1, h0, h1 = box_pixels(box, shape, margin=p.margin)
-        grown = np.bincount(labels[g0:g1, h0:h1].ravel(), minlength=n_objects + 1)
-        inside = grown[cand] / np.maximum(totals[cand], 1)
-        cand_iou = np.array(
-            [
-                box_iou(box, [s[1].start, s[0].start, s[1].stop, s[0].stop])
-                for s in (slices[k - 1] for k in cand)
-            ]
-        )
-        mostly = inside >= p.min_inside
-        n_under = int(mostly.sum())
-        pick = np.flatnonzero(mostly) if n_under else np.arange(len(cand))
-        best = int(pick[np.argmax(cand_iou[pick])])
-        k, iou = int(cand[best]), float(cand_iou[best])
+        k, iou, reason = _best_object(boxes[row], labels, slices, totals, p)
         ious[row] = iou
-        if iou < p.min_iou:
-            if n_under >= 2:
-                reasons[row] = f"covers {n_under} objects (best IoU {iou:.2f} with object {k})"
-            else:
-                reasons[row] = (
-                    f"fits no object: best IoU {iou:.2f} with object {k} (needs {p.min_iou:.2f})"
-                )
-            continue
-        rng_m = footprint_range_m(names[row]) if p.check_size else None
-        if rng_m is not None and xy_table_m is not None:
-            s = slices[k - 1]
-            sel = labels[s] == k
-            length = footprint_length_m(np.asarray(xy_table_m)[s][sel])
-            sizes[row] = length
-            lo, hi = rng_m
-            if length > hi:
-                reasons[row] = (
-                    f"object {k}: {length:.2f} m is too large for a {names[row]} "
-                    f"(at most {hi:.2f} m)"
-                )
-                continue
-            if length < lo:
-                reasons[row] = (
-                    f"object {k}: {length:.2f} m is too small for a {names[row]} "
-                    f"(at least {lo:.2f} m)"
-                )
-                continue
-        if obj_det[k - 1] >= 0:
+        if reason is None:
+            reason, sizes[row] = _size_verdict(
+                k, names[row], labels, slices, xy_table_m, p.check_size
+            )
+        if reason is None and obj_det[k - 1] >= 0:
             other = int(obj_det[k - 1])
-            reasons[row] = (
+            reason = (
                 f"object {k} already named by a better detection "
                 f"({_fmt(names[other], scores[other])})"
             )
-            continue
-        obj_det[k - 1] = row
-        det_obj[row] = k
-        reasons[row] = f"named object {k} (IoU {iou:.2f})"
-    return result()
+        if reason is None:
+            obj_det[k - 1] = row
+            det_obj[row] = k
+            reason = f"named object {k} (IoU {iou:.2f})"
+        reasons[row] = reason
+    return _naming(boxes, names, scores, obj_det, det_obj, reasons, ious, sizes)
 
 
 def unmatched(
