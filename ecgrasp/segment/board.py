@@ -154,6 +154,60 @@ def largest_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
     return (r + 1 - hh, int(left[i]) + 1, r + 1, int(right[i]))
 
 
+def _inlier_grid(
+    x: np.ndarray, y: np.ndarray, *, cell_m: float, close_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(NY, NX) uint8 grid, 1 on the cells holding an inlier (table-frame ``x``, ``y`` (N,),
+    metres), with a margin of the closing's size around them, and its corner (2,) float64,
+    metres (cells of ``cell_m``)."""
+    pad = int(np.ceil(close_m / cell_m)) + 1
+    lo = (
+        np.array([np.floor(float(x.min()) / cell_m) - pad, np.floor(float(y.min()) / cell_m) - pad])
+        * cell_m
+    )
+    ci = ((x - lo[0]) / cell_m).astype(np.int64)
+    cj = ((y - lo[1]) / cell_m).astype(np.int64)
+    nx, ny = int(ci.max()) + pad + 1, int(cj.max()) + pad + 1
+    grid = np.zeros((ny, nx), dtype=np.uint8)
+    grid[cj, ci] = 1
+    return grid, lo
+
+
+def _outline(outer: np.ndarray, lo: np.ndarray, cell_m: float) -> np.ndarray:
+    """(K, 2) float64, counter-clockwise, table frame: the board's outline from its outer
+    contour ``outer`` (OpenCV, cells) on the grid of corner ``lo`` (metres)."""
+    import cv2
+
+    # the outline through the cells' centres, simplified to within half a cell
+    poly = cv2.approxPolyDP(outer, 0.5, True).reshape(-1, 2).astype(np.float64)
+    outline = lo + (poly + 0.5) * cell_m
+    area2 = np.sum(
+        outline[:, 0] * np.roll(outline[:, 1], -1) - np.roll(outline[:, 0], -1) * outline[:, 1]
+    )
+    if area2 < 0:
+        outline = outline[::-1].copy()
+    return outline
+
+
+def _inner_extent(mask: np.ndarray, lo: np.ndarray, cell_m: float) -> np.ndarray:
+    """(4,) float64 ``[xmin, ymin, xmax, ymax]``, table frame: the largest axis-aligned
+    rectangle of board cells (``mask`` (NY, NX) bool, grid corner ``lo``), on 2 x 2 cells, one
+    cell in from each side."""
+    # the rectangle on cells of 2 x 2 (a coarse cell is the board's when all four are; the
+    # Python scan is 4x shorter)
+    ny2, nx2 = mask.shape[0] // 2, mask.shape[1] // 2
+    coarse = mask[: 2 * ny2, : 2 * nx2].reshape(ny2, 2, nx2, 2).all(axis=(1, 3))
+    r0, c0, r1, c1 = (2 * v for v in largest_rectangle(coarse))
+    # a cell on the border is the board's when any inlier falls in it: one cell in from each
+    # side, the rectangle lies on the board (an empty or 2-cell rectangle: its centre)
+    if r1 - r0 > 2 and c1 - c0 > 2:
+        r0, c0, r1, c1 = r0 + 1, c0 + 1, r1 - 1, c1 - 1
+    extent = np.array(
+        [lo[0] + c0 * cell_m, lo[1] + r0 * cell_m, lo[0] + c1 * cell_m, lo[1] + r1 * cell_m]
+    )
+    return extent
+
+
 def support_surface(
     points_table: np.ndarray,
     table_mask: np.ndarray,
@@ -198,16 +252,7 @@ def support_surface(
         x, y = x[ok], y[ok]
     if len(x) < 3:
         return None
-    pad = int(np.ceil(close_m / cell_m)) + 1
-    lo = (
-        np.array([np.floor(float(x.min()) / cell_m) - pad, np.floor(float(y.min()) / cell_m) - pad])
-        * cell_m
-    )
-    ci = ((x - lo[0]) / cell_m).astype(np.int64)
-    cj = ((y - lo[1]) / cell_m).astype(np.int64)
-    nx, ny = int(ci.max()) + pad + 1, int(cj.max()) + pad + 1
-    grid = np.zeros((ny, nx), dtype=np.uint8)
-    grid[cj, ci] = 1
+    grid, lo = _inlier_grid(x, y, cell_m=cell_m, close_m=close_m)
     # odd squares (centred: an even one shifts the board by a cell); closed first, so that
     # the sparse far rows are whole before the opening
     k = max(1, round(close_m / cell_m)) | 1
@@ -226,26 +271,8 @@ def support_surface(
     filled = np.zeros_like(piece)
     cv2.drawContours(filled, [outer], -1, 1, thickness=cv2.FILLED)
     mask = filled.astype(bool)
-    # the outline through the cells' centres, simplified to within half a cell
-    poly = cv2.approxPolyDP(outer, 0.5, True).reshape(-1, 2).astype(np.float64)
-    outline = lo + (poly + 0.5) * cell_m
-    area2 = np.sum(
-        outline[:, 0] * np.roll(outline[:, 1], -1) - np.roll(outline[:, 0], -1) * outline[:, 1]
-    )
-    if area2 < 0:
-        outline = outline[::-1].copy()
-    # the rectangle on cells of 2 x 2 (a coarse cell is the board's when all four are; the
-    # Python scan is 4x shorter)
-    ny2, nx2 = mask.shape[0] // 2, mask.shape[1] // 2
-    coarse = mask[: 2 * ny2, : 2 * nx2].reshape(ny2, 2, nx2, 2).all(axis=(1, 3))
-    r0, c0, r1, c1 = (2 * v for v in largest_rectangle(coarse))
-    # a cell on the border is the board's when any inlier falls in it: one cell in from each
-    # side, the rectangle lies on the board (an empty or 2-cell rectangle: its centre)
-    if r1 - r0 > 2 and c1 - c0 > 2:
-        r0, c0, r1, c1 = r0 + 1, c0 + 1, r1 - 1, c1 - 1
-    extent = np.array(
-        [lo[0] + c0 * cell_m, lo[1] + r0 * cell_m, lo[0] + c1 * cell_m, lo[1] + r1 * cell_m]
-    )
+    outline = _outline(outer, lo, cell_m)
+    extent = _inner_extent(mask, lo, cell_m)
     return Board(mask=mask, origin_m=lo, cell_m=float(cell_m), outline_m=outline, extent_m=extent)
 
 
