@@ -333,13 +333,21 @@ def split_bridged(
 @dataclass(frozen=True)
 class Params:
     """The gap the two sides must keep without the mixed pixels (``min_gap_m``), and the
-    clustering's own tolerance (metres) and size filter (points) to re-cluster with."""
+    clustering's own tolerance (metres) and size filter (points) to re-cluster with; the
+    cut's other thresholds are :func:`split_bridged`'s, with its defaults."""
 
     min_gap_m: float
     min_points: int
     tolerance_m: float
     spacing_factor: float
     min_tolerance_m: float
+    # the parts' share of the cluster, and each group's
+    min_cover: float = 0.6
+    min_share: float = 0.1
+    # more parts of ``min_points`` than this: a shredded cluster, left whole
+    max_parts: int = 6
+    # clusters of a finer mean point spacing z/f (metres) are screened on the image grid first
+    screen_max_spacing_m: float = 0.0024
     name: ClassVar[str] = "split_bridged"
     uses_runs: ClassVar[bool] = True
 
@@ -355,5 +363,9 @@ class Params:
             focal_px=box.focal_px,
             spacing_factor=self.spacing_factor,
             min_tolerance_m=self.min_tolerance_m,
+            min_cover=self.min_cover,
+            min_share=self.min_share,
+            max_parts=self.max_parts,
+            screen_max_spacing_m=self.screen_max_spacing_m,
         )
         return out
