@@ -311,10 +311,13 @@ def merge_fragments(
 @dataclass(frozen=True)
 class Params:
     """``max_area_m2``: the largest fragment (its seen area); ``min_spacing_m``: the closest
-    spacing of readings counted as one surface (0.9 of the clustering's finest link)."""
+    spacing of readings counted as one surface (0.9 of the clustering's finest link); the
+    footprints' gap and the tops' difference are :func:`merge_fragments`' defaults."""
 
     max_area_m2: float
     min_spacing_m: float
+    max_gap_m: float = 0.011
+    max_top_diff_m: float = 0.005
     name: ClassVar[str] = "merge_fragments"
     uses_runs: ClassVar[bool] = True
 
@@ -328,5 +331,7 @@ class Params:
             fy=box.intrinsics.fy,
             max_area_m2=self.max_area_m2,
             min_spacing_m=self.min_spacing_m,
+            max_gap_m=self.max_gap_m,
+            max_top_diff_m=self.max_top_diff_m,
         )
         return out
