@@ -157,11 +157,29 @@ def merge_rims(
 @dataclass(frozen=True)
 class Params:
     """No thresholds set from the configuration: the circle test's (gap, top difference,
-    rim band, ring share, radius range, arc) are :func:`merge_rims`' keyword defaults."""
+    rim band, ring share, radius range, arcs), with :func:`merge_rims`' keyword defaults."""
 
+    max_gap_m: float = 0.04
+    max_top_diff_m: float = 0.01
+    rim_band_m: float = 0.005
+    min_ring_share: float = 0.7
+    radius_range_m: tuple[float, float] = (0.015, 0.2)
+    min_arc_rad: float = np.radians(60.0)
+    min_apart_rad: float = np.radians(120.0)
     name: ClassVar[str] = "merge_rims"
     uses_runs: ClassVar[bool] = True
 
     def run(self, labels: np.ndarray, box: ClusterBox, runs: LabelRuns | None) -> np.ndarray:
-        out, _ = merge_rims(labels, box.points_table_m, runs=runs)
+        out, _ = merge_rims(
+            labels,
+            box.points_table_m,
+            max_gap_m=self.max_gap_m,
+            max_top_diff_m=self.max_top_diff_m,
+            rim_band_m=self.rim_band_m,
+            min_ring_share=self.min_ring_share,
+            radius_range_m=self.radius_range_m,
+            min_arc_rad=self.min_arc_rad,
+            min_apart_rad=self.min_apart_rad,
+            runs=runs,
+        )
         return out
