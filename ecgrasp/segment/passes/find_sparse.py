@@ -163,10 +163,14 @@ def sparse_clusters(
 
 @dataclass(frozen=True)
 class Params:
-    """``cell_m``: the grid's cell; ``min_points``: the size filter's smallest object."""
+    """``cell_m``: the grid's cell; ``min_points``: the size filter's smallest object; the
+    cells' and the heights' thresholds are :func:`sparse_clusters`' defaults."""
 
     cell_m: float
     min_points: int
+    min_cell_points: int = 2
+    min_median_height_m: float = 0.02
+    min_taken_cell_points: int = 2
     name: ClassVar[str] = "sparse"
 
     def run(
@@ -178,4 +182,7 @@ class Params:
             objects > 0,
             cell_m=self.cell_m,
             min_points=self.min_points,
+            min_cell_points=self.min_cell_points,
+            min_median_height_m=self.min_median_height_m,
+            min_taken_cell_points=self.min_taken_cell_points,
         )
