@@ -35,13 +35,15 @@ def _arc(xy: np.ndarray, center: np.ndarray) -> tuple[float, float]:
     return float(hi - lo), mean
 
 
-def _rim_points(runs: LabelRuns, i: int, j: int, *, rim_band_m: float) -> list[np.ndarray]:
+def _rim_points(
+    runs: LabelRuns, i: int, j: int, *, rim_band_m: float, rim_share: float
+) -> list[np.ndarray]:
     """The highest points of clusters ``i`` and ``j`` (0-based runs), within
-    ``max(20 % of the height, rim_band_m)`` of the pair's top: two (N_k, 2) float64 arrays of
-    table-frame x, y, metres."""
+    ``max(rim_share * height, rim_band_m)`` of the pair's top: two (N_k, 2) float64 arrays
+    of table-frame x, y, metres."""
     bounds, xs, ys, zs = runs.bounds, runs.x, runs.y, runs.z
     top = max(runs.top(i), runs.top(j))
-    lo = top - max(0.2 * top, rim_band_m)
+    lo = top - max(rim_share * top, rim_band_m)
     rims = []
     for k in (i, j):
         sl = slice(bounds[k], bounds[k + 1])
@@ -57,18 +59,21 @@ def _one_rim(
     min_ring_share: float,
     min_arc_rad: float,
     min_apart_rad: float,
+    ring_tolerance: float,
+    min_rim_points: int,
 ) -> bool:
     """Whether two clusters' highest points (:func:`_rim_points`) are the front and the back
-    of one round rim: ``min_ring_share`` of them within 10 % of the radius of the circle
-    fitted to them all, a radius in ``radius_range_m`` (metres), each cluster's an arc of at
-    least ``min_arc_rad``, their mean directions at least ``min_apart_rad`` apart."""
-    if min(len(r) for r in rims) < 10:
+    of one round rim: each at least ``min_rim_points``, ``min_ring_share`` of them within
+    ``ring_tolerance`` of the radius (a share of it) of the circle fitted to them all, a
+    radius in ``radius_range_m`` (metres), each cluster's an arc of at least ``min_arc_rad``,
+    their mean directions at least ``min_apart_rad`` apart."""
+    if min(len(r) for r in rims) < min_rim_points:
         return False
     xy = np.concatenate(rims)
     c, r = _circle_fit(xy)
     if not radius_range_m[0] <= r <= radius_range_m[1]:
         return False
-    share = float((np.abs(np.linalg.norm(xy - c, axis=1) - r) < 0.1 * r).mean())
+    share = float((np.abs(np.linalg.norm(xy - c, axis=1) - r) < ring_tolerance * r).mean())
     if share < min_ring_share:
         return False
     # each cluster holds an arc of the rim (not a blob a circle passes through), and
@@ -91,6 +96,9 @@ def merge_rims(
     radius_range_m: tuple[float, float] = (0.015, 0.2),
     min_arc_rad: float = np.radians(60.0),
     min_apart_rad: float = np.radians(120.0),
+    rim_share: float = 0.2,
+    ring_tolerance: float = 0.1,
+    min_rim_points: int = 10,
     runs: LabelRuns | None = None,
 ) -> tuple[np.ndarray, int]:
     """Merge the two halves of a hollow object (bowl, mug) cut apart by its rim.
@@ -98,13 +106,14 @@ def merge_rims(
     A thin rim returns no depth readings (mixed pixels dropped by the sensor), so the inside of
     a bowl or a mug and its outer front wall are two clusters that do not even overlap in
     projection (:func:`merge_overlapping` keeps them apart). What the two have in common is
-    the rim: their highest points (within ``max(20 % of the height, rim_band_m)`` of the top)
-    lie on one circle, the front half of the rim on one cluster and the back half on the
-    other. Two solid objects' highest points are their filled top faces, which no circle
-    fits. Clusters ``i`` and ``j`` merge when their bounding boxes in the table plane are at
-    most ``max_gap_m`` apart, their tops (97.5th percentile of the height) differ by at most
-    ``max_top_diff_m``, and at least ``min_ring_share`` of their highest points lie within
-    10 % of the radius of the circle fitted to them all, a radius in ``radius_range_m``, and
+    the rim: their highest points (within ``max(rim_share * height, rim_band_m)``, 20 % of
+    the height or 5 mm, of the top) lie on one circle, the front half of the rim on one cluster
+    and the back half on the other. Two solid objects' highest points are their filled top
+    faces, which no circle fits. Clusters ``i`` and ``j`` merge when their bounding boxes in
+    the table plane are at most ``max_gap_m`` apart, their tops (97.5th percentile of the
+    height) differ by at most ``max_top_diff_m``, and at least ``min_ring_share`` of their
+    highest points (at least ``min_rim_points`` of each) lie within ``ring_tolerance`` (10 %)
+    of the radius of the circle fitted to them all, a radius in ``radius_range_m``, and
     each cluster's highest points span an arc of at least ``min_arc_rad`` around its centre,
     the two arcs' mean directions at least ``min_apart_rad`` apart (the front and the back of
     the rim, not two blobs any circle passes through). On the 6dof-graspnet mugs and bowl the
@@ -144,11 +153,13 @@ def merge_rims(
         if abs(top_of(i) - top_of(j)) > max_top_diff_m:
             continue
         if _one_rim(
-            _rim_points(runs, i, j, rim_band_m=rim_band_m),
+            _rim_points(runs, i, j, rim_band_m=rim_band_m, rim_share=rim_share),
             radius_range_m=radius_range_m,
             min_ring_share=min_ring_share,
             min_arc_rad=min_arc_rad,
             min_apart_rad=min_apart_rad,
+            ring_tolerance=ring_tolerance,
+            min_rim_points=min_rim_points,
         ):
             groups.union(i, j)
     return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(runs.bounds))
@@ -166,6 +177,9 @@ class Params:
     radius_range_m: tuple[float, float] = (0.015, 0.2)
     min_arc_rad: float = np.radians(60.0)
     min_apart_rad: float = np.radians(120.0)
+    rim_share: float = 0.2
+    ring_tolerance: float = 0.1
+    min_rim_points: int = 10
     name: ClassVar[str] = "merge_rims"
     uses_runs: ClassVar[bool] = True
 
@@ -180,6 +194,9 @@ class Params:
             radius_range_m=self.radius_range_m,
             min_arc_rad=self.min_arc_rad,
             min_apart_rad=self.min_apart_rad,
+            rim_share=self.rim_share,
+            ring_tolerance=self.ring_tolerance,
+            min_rim_points=self.min_rim_points,
             runs=runs,
         )
         return out
