@@ -27,6 +27,7 @@ class _Limits(NamedTuple):
     min_share: float
     max_parts: int
     screen_max_spacing_m: float
+    max_fill_px: int
 
 
 def _candidates(
@@ -180,10 +181,10 @@ def _groups_apart(xy: list[np.ndarray], min_gap_m: float) -> np.ndarray:
 
 
 def _nearest_group(
-    sub: np.ndarray, big: list[int], roots: np.ndarray, groups: list[int]
+    sub: np.ndarray, big: list[int], roots: np.ndarray, groups: list[int], max_fill_px: int
 ) -> np.ndarray:
     """(h, w) int32 in a cluster's box: for every pixel the group (1..G) of the nearest big
-    part in the image, 0 farther than 3 pixels from any.
+    part in the image, 0 farther than ``max_fill_px`` pixels from any.
 
     ``sub`` holds the parts' labels in the box, ``big`` the big parts' labels, ``roots``
     their group roots (:func:`_groups_apart`) and ``groups`` the sorted roots.
@@ -199,7 +200,7 @@ def _nearest_group(
     seed_vals = np.zeros(int(idx.max()) + 1, dtype=np.int32)
     seed_vals[idx[g > 0]] = g[g > 0]
     filled = seed_vals[idx]
-    filled[dist > 3] = 0  # mixed pixels farther than 3 px from any part: dropped
+    filled[dist > max_fill_px] = 0  # mixed pixels farther from any part: dropped
     return filled
 
 
@@ -251,7 +252,7 @@ def _cut_bridges(
             continue
         changed = True
         # every pixel of the cluster goes to the group of the nearest big part in the image
-        new = np.where(mine_box, _nearest_group(sub, big, roots, groups), 0)
+        new = np.where(mine_box, _nearest_group(sub, big, roots, groups, lim.max_fill_px), 0)
         region = out[bs]
         region[mine_box] = 0
         for gi in range(1, len(groups) + 1):
@@ -273,6 +274,7 @@ def split_bridged(
     min_share: float = 0.1,
     max_parts: int = 6,
     screen_max_spacing_m: float = 0.0024,
+    max_fill_px: int = 3,
     **component_kw,
 ) -> tuple[np.ndarray, int]:
     """Cut clusters that are two objects joined by a chain of mixed ("flying") pixels.
@@ -289,8 +291,8 @@ def split_bridged(
     group ``min_share`` of them and twice ``min_points`` (on a noisy surface the mixed-pixel
     test also fires inside one object and shreds it into specks that lie apart), and there must
     be at most ``max_parts`` parts of ``min_points`` (a shredded cluster, not two objects and a
-    bridge; this also bounds the time on fine-grained real frames). Smaller parts
-    and the mixed pixels go to the nearest group in the image (within 3 pixels) or are
+    bridge; this also bounds the time on fine-grained real frames). Smaller parts and the
+    mixed pixels go to the nearest group in the image (within ``max_fill_px`` pixels) or are
     dropped. Clusters whose mean point spacing z/f is below ``screen_max_spacing_m`` (dense
     clouds) are first screened on the image grid (cheap, but it misses objects of one height
     bridged across a horizontal gap).
@@ -317,7 +319,9 @@ def split_bridged(
     if n == 0:
         return labels.astype(np.int32), 0
     out = np.array(labels, dtype=np.int32)  # (a copy: it is written into)
-    lim = _Limits(min_gap_m, min_points, min_cover, min_share, max_parts, screen_max_spacing_m)
+    lim = _Limits(
+        min_gap_m, min_points, min_cover, min_share, max_parts, screen_max_spacing_m, max_fill_px
+    )
     cand, n_pix = _candidates(labels, flying, n, lim)
     if cand.any():
         cand &= _screen(labels, points_table, flying, cand, n_pix, lim, component_kw)
@@ -348,6 +352,8 @@ class Params:
     max_parts: int = 6
     # clusters of a finer mean point spacing z/f (metres) are screened on the image grid first
     screen_max_spacing_m: float = 0.0024
+    # the mixed pixels go to the nearest group within this many pixels (else are dropped)
+    max_fill_px: int = 3
     name: ClassVar[str] = "split_bridged"
     uses_runs: ClassVar[bool] = True
 
@@ -367,5 +373,6 @@ class Params:
             min_share=self.min_share,
             max_parts=self.max_parts,
             screen_max_spacing_m=self.screen_max_spacing_m,
+            max_fill_px=self.max_fill_px,
         )
         return out
