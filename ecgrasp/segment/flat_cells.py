@@ -1,0 +1,130 @@
+"""The sampled grid of the flat-object search and the table's own models on it (steps 1 and 2
+of ``flat.py``'s module docstring): every other pixel of every other row within the table's
+bounding box, the local table height and colour, and the robust noise of the rise and of the
+colour residual."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecgrasp.segment.flat_rules import FlatRules
+from ecgrasp.stats import MAD_TO_SIGMA, median, median_columns, percentile
+
+
+def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
+    """1.4826 x the median absolute deviation of ``x`` (1-D), on a regular subsample."""
+    if len(x) > max_samples:
+        x = x[:: len(x) // max_samples + 1]
+    if len(x) == 0:
+        return float("nan")
+    med = median(x)
+    return MAD_TO_SIGMA * float(median(np.abs(x - med)))
+
+
+class Cells:
+    """The sampled grid (every other pixel of every other row, within the table's bounding
+    box) with the table's local models; ``oy, ox`` = the box's first cell."""
+
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+    def colour_residual(self, idx: np.ndarray) -> np.ndarray:
+        """(K, 3) colour minus the local table colour at flat cell indices ``idx``."""
+        return self.ycc_f[idx] - self.num_f[idx] * self.inv_f[idx, None]
+
+    def distinct(self, idx: np.ndarray) -> np.ndarray:
+        """(K,) bool: the colour at ``idx`` differs from the table's by > colour_sigmas."""
+        return ((self.colour_residual(idx) * self.inv_sig) ** 2).sum(axis=1) > self.thr2
+
+
+def _table_grid(points_table_m, occupied, *, height_min_m, window_px):
+    """The sampled heights within the table's bounding box, or None (too little table):
+    ``(h2, v2, occ2, free, table, oy, ox)``, (h, w) views (heights float32, metres, 0 where
+    ``v2`` says no reading; the rest bool) and the box's first cell."""
+    import cv2
+
+    H, W = occupied.shape
+    h2_, w2_ = H // 2, W // 2
+    if h2_ < window_px or w2_ < window_px:
+        return None
+    # every other pixel of every other row (a view: no full-resolution arithmetic)
+    h2 = np.ascontiguousarray(points_table_m[: 2 * h2_ : 2, : 2 * w2_ : 2, 2])
+    v2 = np.isfinite(h2)
+    h2[~v2] = 0.0
+    # an object one pixel wide may fall between the samples: grow the occupied cells by one
+    occ2 = cv2.dilate(
+        (occupied[: 2 * h2_ : 2, : 2 * w2_ : 2] != 0).view(np.uint8),
+        np.ones((3, 3), np.uint8),
+    ).view(bool)
+    free = v2 & ~occ2
+    table = free & (np.abs(h2) < height_min_m)
+    rows = np.flatnonzero(table.any(axis=1))
+    cols = np.flatnonzero(table.any(axis=0))
+    if len(rows) < window_px or len(cols) < window_px:
+        return None
+    # from here on, the table's bounding box only
+    oy, ox = int(rows[0]), int(cols[0])
+    box = (slice(oy, int(rows[-1]) + 1), slice(ox, int(cols[-1]) + 1))
+    h2, v2, occ2, free, table = h2[box], v2[box], occ2[box], free[box], table[box]
+    if table.sum() < 100:
+        return None
+    return h2, v2, occ2, free, table, oy, ox
+
+
+def table_cells(points_table_m, depth_m, occupied, rgb, rules: FlatRules, *, height_min_m):
+    """The grid and the table's models (:class:`Cells`), or None (too little table)."""
+    import cv2
+
+    window_px = rules.window_px
+    grid = _table_grid(points_table_m, occupied, height_min_m=height_min_m, window_px=window_px)
+    if grid is None:
+        return None
+    h2, v2, occ2, free, table, oy, ox = grid
+    h2_, w2_ = h2.shape
+    # the depth of the samples, read where needed
+    d2 = depth_m[2 * oy : 2 * (oy + h2_) : 2, 2 * ox : 2 * (ox + w2_) : 2]
+    small = cv2.resize(
+        rgb[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_)],
+        (w2_, h2_),
+        interpolation=cv2.INTER_AREA,
+    )  # 2x2 means
+    # luma and two colour differences (linear, 10x cheaper than CIELAB)
+    ycc = cv2.cvtColor(small, cv2.COLOR_RGB2YCrCb)
+    tu = table.view(np.uint8)
+    # the table's local height and colour: box means over its own cells
+    k2 = (window_px, window_px)
+    num_h = cv2.boxFilter(h2 * tu, -1, k2, normalize=False)
+    num_c = cv2.boxFilter(cv2.bitwise_and(ycc, ycc, mask=tu), cv2.CV_32F, k2, normalize=False)
+    den = cv2.boxFilter(tu, cv2.CV_32F, k2, normalize=False)
+    inv = 1.0 / np.maximum(den, np.float32(1e-6))
+    ff = free.view(np.uint8).astype(np.float32)
+    hs = cv2.boxFilter(h2 * ff, -1, (3, 3), normalize=False)
+    hs /= np.maximum(cv2.boxFilter(ff, -1, (3, 3), normalize=False), np.float32(1e-6))
+    rise = hs - num_h * inv
+    t_idx = np.flatnonzero(table)
+    t_idx = t_idx[:: len(t_idx) // 1500 + 1]  # a regular subsample for the noise estimates
+    z_t = d2.ravel()[t_idx] if d2.flags.c_contiguous else d2[np.divmod(t_idx, w2_)]
+    c = Cells(
+        h2=h2,
+        v2=v2,
+        occ2=occ2,
+        free=free,
+        table=table,
+        d2=d2,
+        den=den,
+        rise=rise,
+        oy=oy,
+        ox=ox,
+        z_far=float(percentile(z_t, 95)),
+        shape=(h2_, w2_),
+        sig_r=_robust_sigma(rise.ravel()[t_idx]),
+        num_f=num_c.reshape(-1, 3),
+        inv_f=inv.ravel(),
+        ycc_f=ycc.reshape(-1, 3),
+        thr2=np.float32(rules.colour_sigmas**2),
+        inv_sig=np.ones(3, np.float32),
+    )
+    res_t = np.ascontiguousarray(c.colour_residual(t_idx).T)  # (3, K): rows contiguous
+    mad = median_columns(np.abs(res_t - median_columns(res_t.T)[:, None]).T)
+    c.inv_sig = 1.0 / np.maximum(MAD_TO_SIGMA * mad, 1.0)
+    return c
