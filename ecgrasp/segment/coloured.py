@@ -18,11 +18,15 @@ have no hue to compare; black ones are dark.py's.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
 import numpy as np
 
-from ecgrasp.segment.cluster import UnionFind
+from ecgrasp.segment.coloured_sides import ObjectColours, drop_other_sides, joined_sides
 from ecgrasp.segment.fringe import fringe_readings
-from ecgrasp.segment.hue import cielab, hue_gap_deg, neighbour_colours, padded_box
+from ecgrasp.segment.hue import cielab, hue_gap_deg, padded_box
 from ecgrasp.stats import median_columns
 
 
@@ -94,38 +98,136 @@ def coloured_objects(
         New objects 1..k on their readings (0 elsewhere).
     k : int
     """
-    import cv2
+    rules = ColouredRules.among(locals())  # (locals(): the arguments alone, by name, here)
+    return _coloured(labels, points_table_m, depth_m, leftover, rgb, table_px, rules)
 
+
+@dataclass(frozen=True)
+class ColouredRules:
+    """The thresholds of :func:`coloured_objects` (their meaning and defaults there)."""
+
+    min_hue_deg: float
+    min_chroma: float
+    min_table_delta_e: float
+    min_region_px: int
+    min_readings: int
+    high_m: float
+    near_px: int
+    near_m: float
+    ring_px: int
+    grey_chroma: float
+    join_hue_deg: float
+    join_nearer_m: float
+    reach_px: int
+    sample_stride: int
+    max_table_samples: int
+
+    @classmethod
+    def among(cls, args: Mapping[str, Any]) -> ColouredRules:
+        """The thresholds among ``args`` (``coloured_objects``' arguments by name; its arrays
+        are left out)."""
+        return cls(**{f.name: args[f.name] for f in fields(cls)})
+
+
+@dataclass
+class _Regions:
+    """The candidate regions in the window ``win`` (rows from ``r0``, columns from ``c0``) of
+    the image: ``comp`` (h, w) int32 region labels, their ``n`` rows of
+    ``cv2.connectedComponentsWithStats`` ``stats`` and ``cand`` (n,) bool (still candidates);
+    ``lab`` and ``pts`` the window of the objects' labels and of the table-frame cloud."""
+
+    win: tuple[slice, slice]
+    r0: int
+    c0: int
+    lab: np.ndarray
+    pts: np.ndarray
+    comp: np.ndarray
+    stats: np.ndarray
+    n: int
+    cand: np.ndarray
+
+
+def _coloured(labels, points_table_m, depth_m, leftover, rgb, table_px, rules: ColouredRules):
+    """:func:`coloured_objects`, its thresholds in ``rules``."""
     all_labels, all_rgb = np.asarray(labels), np.asarray(rgb)
-    h, w = all_labels.shape
-    out = np.zeros((h, w), dtype=np.int32)
+    out = np.zeros(all_labels.shape, dtype=np.int32)
+    found = _own_readings(points_table_m, leftover, all_rgb, table_px, rules)
+    if found is None:
+        return out, 0
+    sr, sc, table_lab = found
+    rg = _regions(all_labels, points_table_m, all_rgb, sr, sc, table_lab, rules)
+    if rg is None:
+        return out, 0
+    sel = _unfringed_readings(rg, sr, sc, rules)
+    if not rg.cand.any():
+        return out, 0
+    colours = ObjectColours(
+        all_labels,
+        all_rgb,
+        depth_m,
+        ring_px=rules.ring_px,
+        grey_chroma=rules.grey_chroma,
+        join_nearer_m=rules.join_nearer_m,
+    )
+    hue_ab, nearer, region_depth = _apart_in_hue(rg, sel, colours, depth_m, rules)
+    if not rg.cand.any():
+        return out, 0
+    sel &= rg.cand.take(rg.comp)
+    # an object seen on both sides of a nearer one may have been found on one side only:
+    # a region of its hue past the same occluder is its other side, not a new object
+    join = {"join_hue_deg": rules.join_hue_deg, "join_nearer_m": rules.join_nearer_m}
+    drop_other_sides(rg.cand, hue_ab, nearer, region_depth, colours, **join)
+    if not rg.cand.any():
+        return out, 0
+    # the two sides of one object seen past a nearer one
+    lut, k = joined_sides(rg.cand, hue_ab, nearer, region_depth, **join)
+    out[rg.win][sel] = lut.take(rg.comp[sel])
+    return out, k
+
+
+def _distinct_colour(lab_px: np.ndarray, table_lab: np.ndarray, rules: ColouredRules):
+    """(N,) bool: chromatic and unlike the table (``table_lab``, (3,)), for (N, 3) CIELAB
+    pixels."""
+    chroma2 = lab_px[:, 1] ** 2 + lab_px[:, 2] ** 2
+    de2 = ((lab_px - table_lab) ** 2).sum(axis=1)
+    return (chroma2 >= rules.min_chroma**2) & (de2 >= rules.min_table_delta_e**2)
+
+
+def _own_readings(points_table_m, leftover, all_rgb, table_px, rules: ColouredRules):
+    """The leftover readings ``high_m`` or more above the table on pixels of a colour of their
+    own, and the table's median colour: ``(sr, sc, table_lab)``, (K,) rows and columns and
+    (3,) CIELAB; or None (fewer than ``min_readings``, or no table)."""
+    w = leftover.shape[1]
     z = points_table_m[..., 2]
     with np.errstate(invalid="ignore"):
-        seeds = leftover & (z >= high_m)
-    tab = np.flatnonzero(table_px.ravel()[::sample_stride]) * sample_stride
-    if np.count_nonzero(seeds) < min_readings or not len(tab):
-        return out, 0
+        seeds = leftover & (z >= rules.high_m)
+    tab = np.flatnonzero(table_px.ravel()[:: rules.sample_stride]) * rules.sample_stride
+    if np.count_nonzero(seeds) < rules.min_readings or not len(tab):
+        return None
     flat_rgb = all_rgb.reshape(-1, 3)
-    table_lab = median_columns(cielab(flat_rgb[tab[:: len(tab) // max_table_samples + 1]]))
-
-    def distinct_colour(lab_px: np.ndarray) -> np.ndarray:
-        """(N,) bool: chromatic and unlike the table, for (N, 3) CIELAB pixels."""
-        chroma2 = lab_px[:, 1] ** 2 + lab_px[:, 2] ** 2
-        de2 = ((lab_px - table_lab) ** 2).sum(axis=1)
-        return (chroma2 >= min_chroma**2) & (de2 >= min_table_delta_e**2)
-
+    table_lab = median_columns(cielab(flat_rgb[tab[:: len(tab) // rules.max_table_samples + 1]]))
     # the readings on pixels of a colour of their own (most leftover readings are mixed
     # pixels of the table's colour); the regions are searched within reach_px of them
     sr, sc = np.divmod(np.flatnonzero(seeds), w)
-    own = distinct_colour(cielab(flat_rgb[sr * w + sc]))
-    if np.count_nonzero(own) < min_readings:
-        return out, 0
-    sr, sc = sr[own], sc[own]
+    own = _distinct_colour(cielab(flat_rgb[sr * w + sc]), table_lab, rules)
+    if np.count_nonzero(own) < rules.min_readings:
+        return None
+    return sr[own], sc[own], table_lab
+
+
+def _regions(all_labels, points_table_m, all_rgb, sr, sc, table_lab, rules: ColouredRules):
+    """The 8-connected regions of free pixels of a colour of their own within ``reach_px`` of
+    the readings ``sr, sc`` ((K,) rows and columns), candidates where they have at least
+    ``min_region_px`` pixels and ``min_readings`` of the readings (:class:`_Regions`); or
+    None (no candidate)."""
+    import cv2
+
+    h, w = all_labels.shape
+    reach_px = rules.reach_px
     r0, r1 = max(sr.min() - reach_px, 0), min(sr.max() + reach_px + 1, h)
     c0, c1 = max(sc.min() - reach_px, 0), min(sc.max() + reach_px + 1, w)
     hh, ww = r1 - r0, c1 - c0
     lab = all_labels[r0:r1, c0:c1]
-    pts = points_table_m[r0:r1, c0:c1]
     rgb_win = all_rgb[r0:r1, c0:c1]
     seeds = np.zeros((hh, ww), dtype=bool)
     seeds[sr - r0, sc - c0] = True
@@ -134,39 +236,55 @@ def coloured_objects(
     )
     fr, fc = np.nonzero((reach > 0) & (lab == 0))
     distinct = np.zeros((hh, ww), dtype=np.uint8)
-    distinct[fr, fc] = distinct_colour(cielab(rgb_win[fr, fc]))
+    distinct[fr, fc] = _distinct_colour(cielab(rgb_win[fr, fc]), table_lab, rules)
     n, comp, stats, _ = cv2.connectedComponentsWithStats(distinct, connectivity=8, ltype=cv2.CV_32S)
-    cand = (stats[:, cv2.CC_STAT_AREA] >= min_region_px) & (
-        np.bincount(comp[sr - r0, sc - c0], minlength=n) >= min_readings
+    cand = (stats[:, cv2.CC_STAT_AREA] >= rules.min_region_px) & (
+        np.bincount(comp[sr - r0, sc - c0], minlength=n) >= rules.min_readings
     )
     cand[0] = False
     if not cand.any():
-        return out, 0
+        return None
+    win = (slice(r0, r1), slice(c0, c1))
+    return _Regions(win, r0, c0, lab, points_table_m[win], comp, stats, n, cand)
+
+
+def _unfringed_readings(rg: _Regions, sr, sc, rules: ColouredRules) -> np.ndarray:
+    """(h, w) bool in the window: the candidate regions' readings (``sr, sc``, (K,) rows and
+    columns of the image) less their neighbours' fringe; the regions left with fewer than
+    ``min_readings`` of them are no longer candidates (``rg.cand``)."""
+    comp, cand = rg.comp, rg.cand
     # the readings that count: the regions', less the neighbours' fringe (region by region:
     # their boxes cover far less than the box around them all)
-    keep_seed = cand.take(comp[sr - r0, sc - c0])
-    sr, sc = sr[keep_seed] - r0, sc[keep_seed] - c0
-    sel = np.zeros((hh, ww), dtype=bool)
+    keep_seed = cand.take(comp[sr - rg.r0, sc - rg.c0])
+    sr, sc = sr[keep_seed] - rg.r0, sc[keep_seed] - rg.c0
+    sel = np.zeros(comp.shape, dtype=bool)
     sel[sr, sc] = True
+    near_px = rules.near_px
     m = 2 * near_px
     for j in np.flatnonzero(cand):
-        x, y, bw, bh = stats[j, :4]
+        x, y, bw, bh = rg.stats[j, :4]
         box = (slice(max(y - m, 0), y + bh + m), slice(max(x - m, 0), x + bw + m))
         mine = sel[box] & (comp[box] == j)
-        sel[box] &= ~fringe_readings(mine, lab[box], pts[box], near_px=near_px, near_m=near_m)
-    cand &= np.bincount(comp[sel], minlength=n) >= min_readings
-    if not cand.any():
-        return out, 0
+        sel[box] &= ~fringe_readings(
+            mine, rg.lab[box], rg.pts[box], near_px=near_px, near_m=rules.near_m
+        )
+    cand &= np.bincount(comp[sel], minlength=rg.n) >= rules.min_readings
+    return sel
 
-    def neighbours(mine: np.ndarray, box: tuple[slice, slice]) -> list:
-        return neighbour_colours(mine, box, all_labels, all_rgb, depth_m, ring_px=ring_px)
 
+def _apart_in_hue(rg: _Regions, sel, colours: ObjectColours, depth_m, rules: ColouredRules):
+    """The candidates whose hue lies ``min_hue_deg`` or more from that of every chromatic
+    object they border (the others, an object's unread part, are no longer candidates,
+    ``rg.cand``): ``(hue_ab, nearer, region_depth)``, by region: its mean CIELAB (a, b), its
+    neighbours' median depths ({object: metres}) and its readings' median depth (metres)."""
+    all_rgb, shape, ring_px = colours.rgb, colours.labels.shape, rules.ring_px
+    comp, cand, r0, c0 = rg.comp, rg.cand, rg.r0, rg.c0
     hue_ab: dict[int, np.ndarray] = {}
     nearer: dict[int, dict[int, float]] = {}  # region -> {neighbour: its median depth}
     region_depth: dict[int, float] = {}
     for j in np.flatnonzero(cand):
-        x, y, bw, bh = stats[j, :4]
-        box = padded_box(r0 + y, r0 + y + bh, c0 + x, c0 + x + bw, pad=ring_px, shape=(h, w))
+        x, y, bw, bh = rg.stats[j, :4]
+        box = padded_box(r0 + y, r0 + y + bh, c0 + x, c0 + x + bw, pad=ring_px, shape=shape)
         # the region and its readings in the padded box (which may reach past the window)
         mine = np.zeros((box[0].stop - box[0].start, box[1].stop - box[1].start), bool)
         own = np.zeros_like(mine)
@@ -176,8 +294,8 @@ def coloured_objects(
         own &= mine
         ab = cielab(all_rgb[box][mine])[:, 1:].mean(axis=0)
         depths: dict[int, float] = {}
-        for q, q_ab, q_z in neighbours(mine, box):
-            if np.hypot(*q_ab) >= grey_chroma and hue_gap_deg(ab, q_ab) < min_hue_deg:
+        for q, q_ab, q_z in colours.neighbours(mine, box):
+            if np.hypot(*q_ab) >= rules.grey_chroma and hue_gap_deg(ab, q_ab) < rules.min_hue_deg:
                 cand[j] = False  # the unread part of an object of its hue
                 break
             if np.isfinite(q_z):
@@ -185,68 +303,4 @@ def coloured_objects(
         if cand[j]:
             hue_ab[int(j)], nearer[int(j)] = ab, depths
             region_depth[int(j)] = float(np.median(depth_m[box][own]))
-    if not cand.any():
-        return out, 0
-    sel &= cand.take(comp)
-    # an object seen on both sides of a nearer one may have been found on one side only:
-    # a region of its hue past the same occluder is its other side, not a new object
-    behind: dict[int, list[np.ndarray]] = {}
-
-    def hues_behind(o: int) -> list[np.ndarray]:
-        """Hues (a, b) of the chromatic objects bordering object ``o`` that lie at least
-        ``join_nearer_m`` farther from the camera than ``o`` there."""
-        if o not in behind:
-            # its box from every other row and column (4x fewer pixels), padded by one more
-            # pixel: an occluder is wider than that
-            rr, cc = np.nonzero(all_labels[::2, ::2] == o)
-            if not len(rr):
-                rr, cc = np.nonzero(all_labels == o)
-                rr, cc = rr // 2, cc // 2
-            box = padded_box(
-                2 * rr.min(),
-                2 * rr.max() + 2,
-                2 * cc.min(),
-                2 * cc.max() + 2,
-                pad=ring_px + 1,
-                shape=(h, w),
-            )
-            mine = all_labels[box] == o
-            o_z = depth_m[box][mine]
-            o_z = float(np.median(o_z[o_z > 0])) if (o_z > 0).any() else float("nan")
-            behind[o] = [
-                q_ab
-                for _, q_ab, q_z in neighbours(mine, box)
-                if np.hypot(*q_ab) >= grey_chroma and q_z >= o_z + join_nearer_m
-            ]
-        return behind[o]
-
-    for j in np.flatnonzero(cand):
-        occluders = [
-            q for q, qz in nearer[int(j)].items() if qz <= region_depth[int(j)] - join_nearer_m
-        ]
-        if any(
-            hue_gap_deg(hue_ab[int(j)], q_ab) < join_hue_deg
-            for o in occluders
-            for q_ab in hues_behind(o)
-        ):
-            cand[j] = False
-    if not cand.any():
-        return out, 0
-    # the two sides of one object seen past a nearer one
-    ids = np.flatnonzero(cand)
-    uf = UnionFind(len(ids))
-    for a in range(len(ids)):
-        for b in range(a + 1, len(ids)):
-            ja, jb = int(ids[a]), int(ids[b])
-            if hue_gap_deg(hue_ab[ja], hue_ab[jb]) >= join_hue_deg:
-                continue
-            far = min(region_depth[ja], region_depth[jb]) - join_nearer_m
-            shared = nearer[ja].keys() & nearer[jb].keys()
-            if any(max(nearer[ja][q], nearer[jb][q]) <= far for q in shared):
-                uf.union(a, b)
-    roots = uf.roots()
-    _, group = np.unique(roots, return_inverse=True)
-    lut = np.zeros(n, dtype=np.int32)
-    lut[ids] = group.astype(np.int32) + 1
-    out[r0:r1, c0:c1][sel] = lut.take(comp[sel])
-    return out, int(group.max()) + 1
+    return hue_ab, nearer, region_depth
