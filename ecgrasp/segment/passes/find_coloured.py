@@ -14,9 +14,25 @@ from ecgrasp.segment.context import FrameContext
 
 @dataclass(frozen=True)
 class Params:
-    """``min_hue_deg``: how far its hue must lie from every object it borders."""
+    """``min_hue_deg``: how far its hue must lie from every object it borders; the other
+    thresholds of :func:`ecgrasp.segment.coloured.coloured_objects` (its defaults and their
+    meaning there)."""
 
     min_hue_deg: float
+    min_chroma: float = 20.0
+    min_table_delta_e: float = 25.0
+    min_region_px: int = 40
+    min_readings: int = 15
+    high_m: float = 0.02
+    near_px: int = 5
+    near_m: float = 0.02
+    ring_px: int = 5
+    grey_chroma: float = 8.0
+    join_hue_deg: float = 30.0
+    join_nearer_m: float = 0.05
+    reach_px: int = 12
+    sample_stride: int = 4
+    max_table_samples: int = 1024
     name: ClassVar[str] = "coloured"
 
     def run(
@@ -30,4 +46,18 @@ class Params:
             np.asarray(frame.rgb),
             frame.on_table,
             min_hue_deg=self.min_hue_deg,
+            min_chroma=self.min_chroma,
+            min_table_delta_e=self.min_table_delta_e,
+            min_region_px=self.min_region_px,
+            min_readings=self.min_readings,
+            high_m=self.high_m,
+            near_px=self.near_px,
+            near_m=self.near_m,
+            ring_px=self.ring_px,
+            grey_chroma=self.grey_chroma,
+            join_hue_deg=self.join_hue_deg,
+            join_nearer_m=self.join_nearer_m,
+            reach_px=self.reach_px,
+            sample_stride=self.sample_stride,
+            max_table_samples=self.max_table_samples,
         )

@@ -15,10 +15,25 @@ from ecgrasp.segment.flat import flat_objects
 @dataclass(frozen=True)
 class Params:
     """``min_area_m2``: the smallest flat object; ``peel_outside_m``: how far outside a
-    cluster's footprint a flat part of it is peeled off as an object of its own."""
+    cluster's footprint a flat part of it is peeled off as an object of its own; the other
+    thresholds of :func:`ecgrasp.segment.flat.flat_objects` (its defaults, the meaning in
+    ``flat.py``'s module docstring)."""
 
     min_area_m2: float
     peel_outside_m: float
+    min_samples: int = 25
+    max_height_m: float = 0.015
+    colour_sigmas: float = 7.0
+    rise_sigmas: float = 1.0
+    min_rise_m: float = 0.003
+    rise_noise_sigmas: float = 2.5
+    min_side_rise_m: float = 0.0025
+    side_noise_sigmas: float = 1.5
+    near_m: float = 0.01
+    max_near_share: float = 0.15
+    max_off_table: float = 0.2
+    window_px: int = 21
+    peel_tall_share: float = 0.5
     name: ClassVar[str] = "flat"
 
     def run(
@@ -36,6 +51,19 @@ class Params:
             clusters=objects,
             peel_outside_m=self.peel_outside_m,
             min_area_m2=self.min_area_m2,
+            min_samples=self.min_samples,
+            max_height_m=self.max_height_m,
+            colour_sigmas=self.colour_sigmas,
+            rise_sigmas=self.rise_sigmas,
+            min_rise_m=self.min_rise_m,
+            rise_noise_sigmas=self.rise_noise_sigmas,
+            min_side_rise_m=self.min_side_rise_m,
+            side_noise_sigmas=self.side_noise_sigmas,
+            near_m=self.near_m,
+            max_near_share=self.max_near_share,
+            max_off_table=self.max_off_table,
+            window_px=self.window_px,
+            peel_tall_share=self.peel_tall_share,
             workspace_m=frame.workspace_m,
             xy_m=frame.xy_m,
             polygon_m=frame.polygon_m,
