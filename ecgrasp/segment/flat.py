@@ -44,6 +44,9 @@ table around it:
    colour-distinct from the table become an object of their own.
 
 Without a colour image the pass is not run: the colour test is part of every decision.
+
+Steps 1-2 are ``flat_cells.py``, 3-4 ``flat_groups.py``, 5 ``flat_peel.py``; their thresholds
+travel as one :class:`~ecgrasp.segment.flat_rules.FlatRules`.
 """
 
 from __future__ import annotations
