@@ -24,9 +24,8 @@ class Rejected:
     point_id : ndarray, (M,) int32
         The rejected cluster (1..N) of each point.
     rules : ndarray, (N,) str
-        The rule that dropped each: ``"board"`` (it does not stand on the board,
-        ``standing.py``) or the name of the reject pass (``reject_small``...). Empty when
-        not recorded.
+        The reject pass that dropped each (its name: ``reject_hanging``, ``reject_small``...,
+        ``segment/passes/``). Empty when not recorded.
     """
 
     labels: np.ndarray
@@ -85,7 +84,7 @@ def joined(first: Rejected | None, then: Rejected) -> Rejected:
         return then
     n = len(first.reasons)
     labels = np.where(then.labels > 0, then.labels + n, first.labels).astype(np.int32)
-    rules = first.rules if len(first.rules) == n else np.full(n, "board")
+    rules = first.rules if len(first.rules) == n else np.full(n, "")
     return Rejected(
         labels,
         _strings([*map(str, first.reasons), *map(str, then.reasons)]),

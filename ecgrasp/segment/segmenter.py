@@ -89,15 +89,7 @@ def segment_frame(
         timings["total"] = elapsed_ms(t_all)
         return table
     t0 = time.perf_counter()
-    comps, _ = grid_components(
-        table.points_table_m,
-        table.keep,
-        tolerance_m=p.cluster_tolerance_m,
-        depth_m=table.points_camera_m[..., 2],
-        focal_px=0.5 * (intrinsics.fx + intrinsics.fy),
-        spacing_factor=p.cluster_spacing_factor,
-        min_tolerance_m=p.cluster_tolerance_min_m,
-    )
+    comps = _components(table, intrinsics, p)
     timings["components"] = elapsed_ms(t0)
     t0 = time.perf_counter()
     rejected, board, comps, keep, default_ws = _board(comps, table, p)
@@ -119,6 +111,32 @@ def segment_frame(
     result = objects_result(labels, n, names, pts_table, table.valid, p, timings=timings)
     timings["collect"] = elapsed_ms(t0)
     timings["total"] = elapsed_ms(t_all)
+    return _with_table(result, table, board, rejected, workspace_table, workspace_polygon)
+
+
+def _components(table: TableStage, intrinsics: CameraIntrinsics, p: SegmentParams) -> np.ndarray:
+    """The connected components of the kept readings on the pixel grid, (H, W) int32."""
+    comps, _ = grid_components(
+        table.points_table_m,
+        table.keep,
+        tolerance_m=p.cluster_tolerance_m,
+        depth_m=table.points_camera_m[..., 2],
+        focal_px=0.5 * (intrinsics.fx + intrinsics.fy),
+        spacing_factor=p.cluster_spacing_factor,
+        min_tolerance_m=p.cluster_tolerance_min_m,
+    )
+    return comps
+
+
+def _with_table(
+    result: SegmentResult,
+    table: TableStage,
+    board: Board | None,
+    rejected: Rejected | None,
+    workspace_table: np.ndarray,
+    workspace_polygon: np.ndarray | None,
+) -> SegmentResult:
+    """The objects' result with the frame's geometry: plane, table frame, workspace, board."""
     return replace(
         result,
         plane_camera=table.fit.plane,

@@ -14,7 +14,7 @@ Per frame the artifact holds (see ``docs/perception.md``):
   ``board_extent_table_m`` [xmin, ymin, xmax, ymax] (its largest axis-aligned rectangle); table
   ``rejected`` (clusters that are no objects: they do not stand on the board, or a reject
   pass of the size filter dropped them): ``id`` int32, ``reason`` str, ``rule`` str
-  (``board`` or the pass's name, e.g. ``reject_small``), ``low_m``/``top_m`` float32,
+  (the reject pass's name, e.g. ``reject_hanging``, ``reject_small``), ``low_m``/``top_m`` float32,
   ``point_count`` int32; table ``rejected_points``:
   ``rejected_id`` int32, ``point_table_m`` (R, 3) float32;
 - table ``detections`` (with detections): one row per detection, in the detections frame's
@@ -143,7 +143,7 @@ def result_to_frame(
             "id": np.arange(1, len(rej.reasons) + 1, dtype=np.int32),
             "reason": np.asarray(rej.reasons).astype(str),
             "rule": np.asarray(
-                rej.rules if len(rej.rules) == len(rej.reasons) else ["board"] * len(rej.reasons)
+                rej.rules if len(rej.rules) == len(rej.reasons) else [""] * len(rej.reasons)
             ).astype(str),
             "low_m": np.asarray(rej.low_m, dtype=np.float32),
             "top_m": np.asarray(rej.top_m, dtype=np.float32),

@@ -117,3 +117,21 @@ def test_a_stand_in_pass_drops_what_it_says_and_the_clusters_are_read_once(monke
     assert (counts[1:] == seen["counts"][1:]).all()
     assert seen["area"][1:].min() > 0 and np.isfinite(seen["area"]).all()
     assert "stand_in" in res.timings_ms
+
+
+def test_the_boards_rules_are_passes_and_name_what_they_drop():
+    from ecgrasp.segment.standing import board_rules
+
+    feet, on_board = board_rules(
+        max_foot_m=0.04, beyond_m=0.03, rim_top_m=0.03, plane_threshold_m=0.01, height_min_m=0.006
+    )
+    assert [s.name for s in feet] == ["reject_below", "reject_hanging"]
+    assert [s.name for s in on_board] == ["reject_beyond", "reject_rim"]
+    for step in feet + on_board:
+        assert dataclasses.is_dataclass(step) and step.__dataclass_params__.frozen
+    # a gripper hanging 10 cm over an object: dropped by the hanging rule, named so
+    gripper = Thing("box", (0.0, 0.0), (0.10, 0.04, 0.06), base_z=0.10)
+    res = _segment(OBJECT, gripper)
+    assert len(res.ids) == 1
+    assert [str(r) for r in res.rejected.rules] == ["reject_hanging"]
+    assert str(res.rejected.reasons[0]).startswith("hanging: lowest point ")

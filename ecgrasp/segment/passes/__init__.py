@@ -14,7 +14,9 @@ objects the depth camera barely reads), ``find_coloured`` (objects of a hue of t
 A *reject* pass looks at the clusters still kept and drops those that are no objects, each
 with its reason: the size filter's ``reject_short`` (too few points 1 cm high),
 ``reject_small`` (too small a seen area), ``reject_low`` (small and low), ``reject_smear``
-(mixed pixels behind an edge) and ``reject_table_edge`` (the table's own far edge); its
+(mixed pixels behind an edge) and ``reject_table_edge`` (the table's own far edge), and the
+board's on the connected components (``reject_below``, ``reject_hanging``, ``reject_beyond``,
+``reject_rim``: ``standing.py`` runs them, on ``feet.FootClusters``); its
 ``run(clusters, ok)`` is :class:`ecgrasp.segment.passes.reject.RejectPass`, the dropped
 clusters go to ``SegmentResult.rejected`` with the pass's name as their rule.
 

@@ -86,6 +86,8 @@ class RejectPass(Protocol):
     name: ClassVar[str]
 
     def run(self, clusters: Clusters, ok: np.ndarray) -> dict[int, str]:
-        """``ok`` (n,) bool: the clusters 1..n still kept (cluster k at ``ok[k - 1]``).
+        """``clusters``: the clusters 1..n as the pass's group reads them (:class:`Clusters`
+        for the size filter, ``feet.FootClusters`` for the board's rules); ``ok`` (n,) bool:
+        the clusters still kept (cluster k at ``ok[k - 1]``).
         Returns the clusters it drops among them: {k: the reason}."""
         ...
