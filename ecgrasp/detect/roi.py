@@ -57,6 +57,7 @@ def table_roi(
     margin_frac: float = 0.05,
     min_side_px: int = 64,
     rng: np.random.Generator | int | None = 0,
+    plane_camera: np.ndarray | None = None,
 ) -> TableRoi:
     """The pixel box of the table and what stands on it.
 
@@ -76,6 +77,10 @@ def table_roi(
         A box smaller than this on a side is no table: ``status="failed"``.
     rng : Generator, int or None
         Seeds the RANSAC.
+    plane_camera : ndarray, (4,) float, optional
+        The table plane ``[nx, ny, nz, d]`` (camera frame, normal towards the camera) when it
+        is already fitted (the pipeline fits it once, for this and the segmentation): no
+        RANSAC here.
     """
     from ecgrasp.camera import back_project
     from ecgrasp.segment.plane import fit_table_plane, plane_distance
@@ -84,10 +89,12 @@ def table_roi(
     h, w = depth.shape
     pts = back_project(depth, intrinsics)
     valid = np.isfinite(pts[..., 2])
-    fit = fit_table_plane(pts[valid], rng=rng)
-    if fit.status != "ok":
-        return TableRoi("failed", f"no table plane: {fit.reason}", None, fit.plane)
-    plane = np.asarray(fit.plane, dtype=np.float64)
+    if plane_camera is None:
+        fit = fit_table_plane(pts[valid], rng=rng)
+        if fit.status != "ok":
+            return TableRoi("failed", f"no table plane: {fit.reason}", None, fit.plane)
+        plane_camera = fit.plane
+    plane = np.asarray(plane_camera, dtype=np.float64)
     dist = np.where(valid, plane_distance(pts, plane), np.nan)
     table = np.abs(dist) < inlier_threshold_m
     if table.sum() < 100:
@@ -216,6 +223,7 @@ def detect_with_roi(
     class_ids: np.ndarray | None = None,
     tile_grid: tuple[int, int] = (2, 2),
     rng: np.random.Generator | int | None = 0,
+    plane_camera: np.ndarray | None = None,
 ) -> tuple[Any, dict[str, Any]]:
     """Run ``detector`` on one frame with a region-of-interest strategy.
 
@@ -231,6 +239,8 @@ def detect_with_roi(
         The registered depth (H, W) float32 metres and its CameraIntrinsics.
     score_threshold, iou_threshold, class_ids
         As :meth:`Detector.detect`.
+    plane_camera : ndarray, (4,) float, optional
+        ``table``: the table plane when it is already fitted (:func:`table_roi`).
 
     Returns
     -------
@@ -257,7 +267,7 @@ def detect_with_roi(
         if depth_m is None or intrinsics is None:
             dets = detector.detect(image_rgb, **kw)
             return dets, _info("full", [None], w, h, "fallback", "no depth image for --roi table")
-        roi = table_roi(depth_m, intrinsics, rng=rng)
+        roi = table_roi(depth_m, intrinsics, rng=rng, plane_camera=plane_camera)
         if roi.status != "ok":
             dets = detector.detect(image_rgb, **kw)
             return dets, _info("full", [None], w, h, "fallback", roi.reason)

@@ -28,6 +28,7 @@ from ecgrasp.segment.pass_order import (
 from ecgrasp.segment.passes.box import ClusterBox
 from ecgrasp.segment.passes.merge_fragments import merge_fragments
 from ecgrasp.segment.passes.reject import Clusters
+from ecgrasp.segment.plane import PlaneFit
 from ecgrasp.segment.rejected import Rejected, joined, rejected_of
 from ecgrasp.segment.result import SegmentResult
 from ecgrasp.segment.standing import not_standing
@@ -47,6 +48,7 @@ def segment_frame(
     params: SegmentParams | None = None,
     rng: np.random.Generator | int | None = None,
     rgb: np.ndarray | None = None,
+    plane_fit: PlaneFit | None = None,
 ) -> SegmentResult:
     """Segment one depth frame into the table and the objects standing on it.
 
@@ -68,6 +70,9 @@ def segment_frame(
     rgb : ndarray, (H, W, 3) uint8, optional
         Colour image registered to the depth image (RGB order): touching objects are split
         along concave creases between parts of different colours (``split_touching_area_m2``).
+    plane_fit : PlaneFit, optional
+        The table plane when it is already fitted (:func:`ecgrasp.segment.table_stage.
+        fit_frame_plane` with the same ``params``, extrinsics and ``rng``): not fitted again.
 
     Returns
     -------
@@ -75,16 +80,11 @@ def segment_frame(
         ``status="failed"`` (no valid depth, no plane) is a value, not an exception.
     """
     p = params or SegmentParams()
-    if rgb is not None and np.shape(rgb)[:2] != np.shape(depth_m):
-        raise ValueError(
-            f"the colour image is {np.shape(rgb)[1]}x{np.shape(rgb)[0]} but the depth image "
-            f"{np.shape(depth_m)[1]}x{np.shape(depth_m)[0]}: pass a registered colour image"
-        )
+    _check_registered(rgb, depth_m)
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
-    table = table_stage(
-        depth_m, intrinsics, p, T_base_from_camera, np.random.default_rng(rng), timings
-    )
+    rng = np.random.default_rng(rng)
+    table = table_stage(depth_m, intrinsics, p, T_base_from_camera, rng, timings, plane_fit)
     if isinstance(table, SegmentResult):  # a failed frame
         timings["total"] = elapsed_ms(t_all)
         return table
@@ -112,6 +112,15 @@ def segment_frame(
     timings["collect"] = elapsed_ms(t0)
     timings["total"] = elapsed_ms(t_all)
     return _with_table(result, table, board, rejected, workspace_table, workspace_polygon)
+
+
+def _check_registered(rgb: np.ndarray | None, depth_m: np.ndarray) -> None:
+    """A colour image must be registered to the depth image: of its size."""
+    if rgb is not None and np.shape(rgb)[:2] != np.shape(depth_m):
+        raise ValueError(
+            f"the colour image is {np.shape(rgb)[1]}x{np.shape(rgb)[0]} but the depth image "
+            f"{np.shape(depth_m)[1]}x{np.shape(depth_m)[0]}: pass a registered colour image"
+        )
 
 
 def _components(table: TableStage, intrinsics: CameraIntrinsics, p: SegmentParams) -> np.ndarray:

@@ -53,9 +53,11 @@ def table_stage(
     T_base_from_camera: np.ndarray | None,
     rng: np.random.Generator,
     timings: dict[str, float],
+    plane_fit: PlaneFit | None = None,
 ) -> TableStage | SegmentResult:
-    """Back-projection, the table plane, the table frame, the workspace and the pass-through,
-    each timed; a failed result when there is too little depth, no plane or no extent."""
+    """Back-projection, the table plane (``plane_fit`` when it is already fitted), the table
+    frame, the workspace and the pass-through, each timed; a failed result when there is too
+    little depth, no plane or no extent."""
     t0 = time.perf_counter()
     pts_cam = back_project_planar(depth_m, intrinsics)
     valid = np.isfinite(pts_cam[..., 2])
@@ -65,7 +67,9 @@ def table_stage(
         why = f"only {len(valid_idx)} pixels have a depth reading"
         return empty_result(valid.shape, "failed", why, timings)
     t0 = time.perf_counter()
-    fit = _fit_plane(pts_cam, valid_idx, p=p, T_base_from_camera=T_base_from_camera, rng=rng)
+    fit = plane_fit or _fit_plane(
+        pts_cam, valid_idx, p=p, T_base_from_camera=T_base_from_camera, rng=rng
+    )
     timings["plane"] = elapsed_ms(t0)
     if fit.status != "ok":
         return empty_result(valid.shape, "failed", f"no table plane: {fit.reason}", timings)
@@ -103,6 +107,28 @@ def table_stage(
         hull_m=hull,
     )
     return TableStage(frame, fit, T_tc, T_bt, valid, workspace_table)
+
+
+def fit_frame_plane(
+    depth_m: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    *,
+    params: SegmentParams | None = None,
+    T_base_from_camera: np.ndarray | None = None,
+    rng: np.random.Generator | int | None = None,
+) -> PlaneFit:
+    """The table plane of one depth frame, exactly as :func:`ecgrasp.segment.segmenter.
+    segment_frame` fits it with the same arguments (``rng`` seeds its subsample and RANSAC):
+    fitted once, it is handed to the detector's table ROI and to ``segment_frame(plane_fit=)``.
+    A frame of under 100 readings gives ``status="failed"``."""
+    p = params or SegmentParams()
+    pts_cam = back_project_planar(depth_m, intrinsics)
+    valid_idx = np.flatnonzero(np.isfinite(pts_cam[..., 2]).ravel())
+    if len(valid_idx) < 100:
+        why = f"only {len(valid_idx)} pixels have a depth reading"
+        return PlaneFit("failed", why, np.full(4, np.nan))
+    rng = np.random.default_rng(rng)
+    return _fit_plane(pts_cam, valid_idx, p=p, T_base_from_camera=T_base_from_camera, rng=rng)
 
 
 def _fit_plane(

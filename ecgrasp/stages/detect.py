@@ -308,9 +308,11 @@ def detect_frame(
     iou_threshold: float = 0.5,
     class_ids: Sequence[int] | None = None,
     seed: int = 0,
+    plane_camera: np.ndarray | None = None,
 ) -> tuple[ArtifactFrame, DisplayMessage, dict[str, Any]]:
     """Detect in one :class:`~ecgrasp.camera.RGBDFrame`: its artifact record, its
-    ``foxglove.ImageAnnotations`` message and its summary dict."""
+    ``foxglove.ImageAnnotations`` message and its summary dict. ``plane_camera``: the table
+    plane when it is already fitted (``--roi table`` then fits none)."""
     from ecgrasp.detect.roi import detect_with_roi
 
     t0 = time.perf_counter()
@@ -324,6 +326,7 @@ def detect_frame(
         iou_threshold=iou_threshold,
         class_ids=class_ids,
         rng=frame_rng(seed, fr.depth_m),
+        plane_camera=plane_camera,
     )
     total_ms = round((time.perf_counter() - t0) * 1000, 3)
     h, w = fr.color_rgb.shape[:2]

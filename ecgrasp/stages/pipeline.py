@@ -289,7 +289,7 @@ def run_pipeline(
     """
     from ecgrasp.io.log_reader import open_log
     from ecgrasp.stages.fit import fit_frame
-    from ecgrasp.stages.segment import clipped_warning, segment_log_frame
+    from ecgrasp.stages.segment import clipped_warning, frame_plane, segment_log_frame
 
     recs = build_records(config)
     reader, det_p, seg_p, fit_p, planner, pipe = (
@@ -355,6 +355,10 @@ def run_pipeline(
     display: list[DisplayMessage] = []
 
     det_record = None
+    # the table plane, fitted once: the detector's table ROI and the segmentation read it
+    t0 = time.perf_counter()
+    plane_fit = frame_plane(fr, params=seg_p, seed=pipe.seed)
+    timings["plane"] = (time.perf_counter() - t0) * 1000
     if detect:
         from ecgrasp.detect.detector import load_detector
         from ecgrasp.stages.detect import detect_frame, parse_classes, resolve_class_ids
@@ -373,6 +377,7 @@ def run_pipeline(
             score_threshold=det_p.score,
             class_ids=class_ids,
             seed=pipe.seed,
+            plane_camera=plane_fit.plane if plane_fit.status == "ok" else None,
         )
         display.append(message)
         artifacts["detect"] = Artifact(
@@ -393,7 +398,7 @@ def run_pipeline(
 
     t0 = time.perf_counter()
     seg_record, seg_summary = segment_log_frame(
-        fr, det_record, params=seg_p, seed=pipe.seed, source_log=str(log_p)
+        fr, det_record, params=seg_p, seed=pipe.seed, source_log=str(log_p), plane_fit=plane_fit
     )
     if (w := clipped_warning(seg_summary, seg_p.height_max_m)) is not None:
         warnings.append(w)
