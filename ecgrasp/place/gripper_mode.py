@@ -23,7 +23,7 @@ from ecgrasp.place.gripper import (
 )
 from ecgrasp.place.moves import Outcome, Run
 from ecgrasp.place.scene import SceneState, object_name
-from ecgrasp.place.sequence import search_sequences
+from ecgrasp.place.sequence import Candidate, search_sequences
 
 #: Shortest sequences whose placements are computed, to pick the least displacement among them.
 _SEQUENCE_CANDIDATES = 3
@@ -48,25 +48,10 @@ def plan_gripper(run: Run) -> Outcome:
     """Move only what is in the gripper's way: the shortest sequence of clear picks that frees
     a grasp of the target (fewest moves, then least displacement, then best clearance)."""
     scene, params, t_row = run.scene, run.params, run.t_row
-    gp, clr = params.gripper, params.clearance_m
+    gp = params.gripper
     n = len(scene.ids)
     t0 = time.perf_counter()
-    boxes = scene.boxes()
-    grasps: dict[int, list[Grasp]] = {}
-    narrowest: dict[int, float] = {}
-    ways: dict[int, list[list[tuple[int, str]]]] = {}
-    room: dict[int, np.ndarray] = {}  # (G, N) sweep gaps of each grasp to each box, as it stands
-    # the grasps and sweeps of the target, then of what is in their way, and so on: only the
-    # objects that can matter (most of a table never does)
-    todo = [t_row]
-    while todo:
-        r = todo.pop()
-        if r in ways:
-            continue
-        grasps[r], narrowest[r] = scene.grasps(r, gp)
-        room[r], which = sweeps_gaps_m(grasps[r], boxes)
-        ways[r] = ways_from_gaps(room[r], which, clearance_m=clr)
-        todo.extend(b for w in ways[r] for b, _ in w if b not in ways)
+    grasps, narrowest, ways, room = _grasps_and_ways(scene, t_row, gp, params.clearance_m)
     blockers = {r: [frozenset(b for b, _ in w) for w in ways[r]] for r in ways}
     xy = scene.xy()
     dist = np.hypot(*(xy - xy[t_row]).T)
@@ -102,10 +87,63 @@ def plan_gripper(run: Run) -> Outcome:
         left = {r: "not in the gripper's way" for r in within}
         search_rec["sequences_tried"] = 0
         return Outcome("no_interference", None, run, grasps[t_row][kt], left, search_rec)
+    best, first_reason, tried = _best_sequence(
+        run, res.candidates[:_SEQUENCE_CANDIDATES], grasps, blockers, ways, room
+    )
+    search_rec["sequences_tried"] = tried
+    run.timings["sequence"] = (time.perf_counter() - t0) * 1e3
+    if best is None:
+        return Outcome("infeasible", first_reason, run, None, search=search_rec)
+    _, kept, tg = best
+    moved = {m["object_id"] for m in kept.moves}
+    left = {r: "not in the gripper's way" for r in within if int(scene.ids[r]) not in moved}
+    return Outcome("ok", None, kept, tg, left, search_rec)
+
+
+def _grasps_and_ways(
+    scene: SceneState, t_row: int, gp: GripperParams, clr: float
+) -> tuple[
+    dict[int, list[Grasp]],
+    dict[int, float],
+    dict[int, list[list[tuple[int, str]]]],
+    dict[int, np.ndarray],
+]:
+    """The grasps of the target and what is in their way, then of what is in the way of those,
+    and so on: only the objects that can matter (most of a table never does). For each such
+    row: its grasps, its narrowest width, what each grasp's sweep meets (``ways``) and the
+    (G, N) sweep gaps of each grasp to each box as the scene stands (``room``)."""
+    boxes = scene.boxes()
+    grasps: dict[int, list[Grasp]] = {}
+    narrowest: dict[int, float] = {}
+    ways: dict[int, list[list[tuple[int, str]]]] = {}
+    room: dict[int, np.ndarray] = {}  # (G, N) sweep gaps of each grasp to each box, as it stands
+    todo = [t_row]
+    while todo:
+        r = todo.pop()
+        if r in ways:
+            continue
+        grasps[r], narrowest[r] = scene.grasps(r, gp)
+        room[r], which = sweeps_gaps_m(grasps[r], boxes)
+        ways[r] = ways_from_gaps(room[r], which, clearance_m=clr)
+        todo.extend(b for w in ways[r] for b, _ in w if b not in ways)
+    return grasps, narrowest, ways, room
+
+
+def _best_sequence(
+    run: Run,
+    candidates: Sequence[Candidate],
+    grasps: Mapping[int, list[Grasp]],
+    blockers: Mapping[int, list[frozenset[int]]],
+    ways: Mapping[int, list[list[tuple[int, str]]]],
+    room: Mapping[int, np.ndarray],
+) -> tuple[tuple[tuple[float, float], Run, Grasp] | None, str | None, int]:
+    """Carry out each candidate sequence on a fork of ``run`` and keep the one with the least
+    displacement, then the widest final gap of the target's grasp: ((key, its run, the target's
+    grasp) or None, the first failure's reason, how many were tried)."""
     best: tuple[tuple[float, float], Run, Grasp] | None = None
     first_reason = None
     tried = 0
-    for cand in res.candidates[:_SEQUENCE_CANDIDATES]:
+    for cand in candidates:
         tried += 1
         attempt = run.fork()
         got = _try_sequence(attempt, cand.order, cand.target_grasps, grasps, blockers, ways, room)
@@ -117,14 +155,7 @@ def plan_gripper(run: Run) -> Outcome:
         key = (round(displacement, 9), -final_gap)
         if best is None or key < best[0]:
             best = (key, attempt, tg)
-    search_rec["sequences_tried"] = tried
-    run.timings["sequence"] = (time.perf_counter() - t0) * 1e3
-    if best is None:
-        return Outcome("infeasible", first_reason, run, None, search=search_rec)
-    _, kept, tg = best
-    moved = {m["object_id"] for m in kept.moves}
-    left = {r: "not in the gripper's way" for r in within if int(scene.ids[r]) not in moved}
-    return Outcome("ok", None, kept, tg, left, search_rec)
+    return best, first_reason, tried
 
 
 def _try_sequence(
@@ -141,25 +172,85 @@ def _try_sequence(
     initial scene (the scene of ``run``)."""
     scene, params, t_row = run.scene, run.params, run.t_row
     clr = params.clearance_m
-    n = len(scene.ids)
+    kt, picks = _sequence_grasps(len(scene.ids), t_row, order, target_options, blockers, room)
+    tg = grasps[t_row][kt]
+    why = _why_in_the_way(scene, t_row, order, kt, picks, ways)
+    displacement = 0.0
+    for i, r in enumerate(order):
+        g = grasps[r][picks[r]]
+        blocked = in_the_way(g, scene.boxes(), clearance_m=clr)
+        if blocked:
+            return (
+                f"{object_name(scene, blocked[0][0])} is in the gripper's way to "
+                f"{object_name(scene, r)} after the earlier moves"
+            )
+        keep, names = _hand_ways_after(
+            scene,
+            float(scene.sizes_m[r, 2]),
+            tg,
+            [(s, grasps[s][picks[s]]) for s in order[i + 1 :]],
+        )
+        before = scene.centers_table_m[r, :2].copy()
+        reason = run.move(
+            r,
+            dt_m=0.0,
+            grasp=g,
+            in_the_way=why.get(r, {"rule": "gripper", "reason": "in the way"}),
+            keep_out=keep,
+            keep_out_names=names,
+        )
+        if reason is not None:
+            return reason
+        displacement += float(np.hypot(*(scene.centers_table_m[r, :2] - before)))
+    blocked = in_the_way(tg, scene.boxes(), clearance_m=clr)
+    if blocked:
+        return (
+            f"{object_name(scene, blocked[0][0])} is in the gripper's way to the target after "
+            "the moves"
+        )
+    return tg, displacement
+
+
+def _most_room(
+    room: Mapping[int, np.ndarray], r: int, options: Sequence[int], rows: list[int]
+) -> int:
+    """The grasp of row ``r`` among ``options`` with the largest gap to the boxes of ``rows``."""
+    return max(options, key=lambda j: float(room[r][j, rows].min()) if rows else np.inf)
+
+
+def _sequence_grasps(
+    n: int,
+    t_row: int,
+    order: tuple[int, ...],
+    target_options: tuple[int, ...],
+    blockers: Mapping[int, list[frozenset[int]]],
+    room: Mapping[int, np.ndarray],
+) -> tuple[int, dict[int, int]]:
+    """The grasps a sequence uses: the target's (index), among those the sequence frees the one
+    with the most room to what stays; each pick's (row -> index), among those clear once the
+    earlier moves are made the one with the most room to what is still there."""
     moved_set = set(order)
     stay = [r for r in range(n) if r not in moved_set]
-
-    def most_room(r: int, options: Sequence[int], rows: list[int]) -> int:
-        # the grasp among ``options`` with the largest gap to the boxes of ``rows``
-        return max(options, key=lambda j: float(room[r][j, rows].min()) if rows else np.inf)
-
-    # the target's grasp: among those this sequence frees, the one with the most room
-    kt = most_room(t_row, target_options, stay)
-    tg = grasps[t_row][kt]
-    # each pick's grasp: among those clear once the earlier moves are made, the most room
+    kt = _most_room(room, t_row, target_options, stay)
     picks: dict[int, int] = {}
     for i, r in enumerate(order):
         done = set(order[:i])
         ok = [j for j, need in enumerate(blockers[r]) if need <= done]
         rest = [q for q in range(n) if q not in done]
-        picks[r] = most_room(r, ok, rest)
-    # why each was in the way: of the target's grasp, else of the first later pick it blocks
+        picks[r] = _most_room(room, r, ok, rest)
+    return kt, picks
+
+
+def _why_in_the_way(
+    scene: SceneState,
+    t_row: int,
+    order: tuple[int, ...],
+    kt: int,
+    picks: Mapping[int, int],
+    ways: Mapping[int, list[list[tuple[int, str]]]],
+) -> dict[int, dict[str, Any]]:
+    """Why each moved row was in the way: of the target's grasp ``kt``, else of the first later
+    pick it blocks (the moves' ``in_the_way`` records)."""
     why: dict[int, dict[str, Any]] = {}
     for i, r in enumerate(order):
         hit = dict(ways[t_row][kt]).get(r)
@@ -182,44 +273,25 @@ def _try_sequence(
                     f"{object_name(scene, s)}, which is in the way",
                 }
                 break
-    displacement = 0.0
-    for i, r in enumerate(order):
-        g = grasps[r][picks[r]]
-        blocked = in_the_way(g, scene.boxes(), clearance_m=clr)
-        if blocked:
-            return (
-                f"{object_name(scene, blocked[0][0])} is in the gripper's way to "
-                f"{object_name(scene, r)} after the earlier moves"
-            )
-        h = float(scene.sizes_m[r, 2])
-        keep: list[Ellipse] = []
-        names: list[str] = []
-        for q, whose in [
-            (tg, "the target"),
-            *((grasps[s][picks[s]], object_name(scene, s)) for s in order[i + 1 :]),
-        ]:
-            ells = _hand_keep_out(q, h)
-            keep += ells
-            names += [f"the gripper's way to {whose}"] * len(ells)
-        before = scene.centers_table_m[r, :2].copy()
-        reason = run.move(
-            r,
-            dt_m=0.0,
-            grasp=g,
-            in_the_way=why.get(r, {"rule": "gripper", "reason": "in the way"}),
-            keep_out=keep,
-            keep_out_names=names,
-        )
-        if reason is not None:
-            return reason
-        displacement += float(np.hypot(*(scene.centers_table_m[r, :2] - before)))
-    blocked = in_the_way(tg, scene.boxes(), clearance_m=clr)
-    if blocked:
-        return (
-            f"{object_name(scene, blocked[0][0])} is in the gripper's way to the target after "
-            "the moves"
-        )
-    return tg, displacement
+    return why
+
+
+def _hand_ways_after(
+    scene: SceneState, height_m: float, target_grasp: Grasp, later: list[tuple[int, Grasp]]
+) -> tuple[list[Ellipse], list[str]]:
+    """Where an object ``height_m`` tall may not be set down (:func:`_hand_keep_out`) for the
+    hand's way to the target's grasp and to each ``(row, grasp)`` picked after it, and what
+    each region is (for a failed check's reason)."""
+    keep: list[Ellipse] = []
+    names: list[str] = []
+    for q, whose in [
+        (target_grasp, "the target"),
+        *((g, object_name(scene, s)) for s, g in later),
+    ]:
+        ells = _hand_keep_out(q, height_m)
+        keep += ells
+        names += [f"the gripper's way to {whose}"] * len(ells)
+    return keep, names
 
 
 def _no_sequence_reason(

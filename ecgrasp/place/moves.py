@@ -13,14 +13,14 @@ import numpy as np
 
 from ecgrasp.field.ellipse import Ellipse
 from ecgrasp.field.potential import Grid
-from ecgrasp.place.constraints import PlacementConstraints, check_placement
+from ecgrasp.place.constraints import PlacementCheck, PlacementConstraints, check_placement
 from ecgrasp.place.gripper import Grasp, wrap_half_pi
 from ecgrasp.place.methods import ellipse_fields
 from ecgrasp.place.methods import method as _method
 from ecgrasp.place.params import PlannerParams
 from ecgrasp.place.result import StageRecord
 from ecgrasp.place.scene import SceneState, copy_scene, object_name
-from ecgrasp.place.search import StageContext
+from ecgrasp.place.search import Proposal, StageContext
 
 _FREE_YAW_STEPS = 12  # π/12 = 15° apart; an ellipse is symmetric under a turn by π
 
@@ -72,7 +72,6 @@ class Run:
         t = self.t_row
         label = object_name(scene, g)
         others = [i for i in range(len(scene.ids)) if i != g]
-        d_cg = float(np.min(np.hypot(*(xy[others] - xy[g]).T))) if others else 1.0
         constraints = PlacementConstraints(
             self.ws,
             (float(xy[t, 0]), float(xy[t, 1])),
@@ -82,13 +81,37 @@ class Run:
             keep_out=tuple(keep_out),
             keep_out_names=tuple(keep_out_names),
         )
+        prop, other_ell = self._propose(step, g, others, xy, constraints)
+        if prop is None:
+            return _no_placement_reason(label, dt_m, keep_out, params.clearance_m)
+        moved_e = scene.ellipses[g].moved(prop.center_m, prop.yaw_rad)
+        check = check_placement(moved_e, other_ell, constraints)
+        if not check.ok:
+            return (
+                f"method {params.method} proposed an invalid placement for {label}: {check.reason}"
+            )
+        self._record_move(step, g, prop, moved_e, check, grasp, in_the_way)
+        return None
+
+    def _propose(
+        self,
+        step: int,
+        g: int,
+        others: list[int],
+        xy: np.ndarray,
+        constraints: PlacementConstraints,
+    ) -> tuple[Proposal | None, list[Ellipse]]:
+        """The method's proposal for row ``g`` (timed, and recorded as stage ``step``), and the
+        other footprints it was made among."""
+        scene, params = self.scene, self.params
+        d_cg = float(np.min(np.hypot(*(xy[others] - xy[g]).T))) if others else 1.0
         e_g = scene.ellipses[g]
         if params.place_yaw == "free":
             yaws = [e_g.yaw_rad + k * np.pi / _FREE_YAW_STEPS for k in range(_FREE_YAW_STEPS)]
         else:
             yaws = [e_g.yaw_rad]
         ctx = StageContext(
-            g, others, t, scene, d_cg, constraints, params, yaws, self.grid, self.rng
+            g, others, self.t_row, scene, d_cg, constraints, params, yaws, self.grid, self.rng
         )
         t0 = time.perf_counter()
         prop = _method(params.method)(ctx)
@@ -106,25 +129,22 @@ class Run:
                 other_ell,
             )
         )
-        if prop is None:
-            why = []
-            if dt_m > 0:
-                why.append(f"is closer than Dt = {dt_m:.3f} m to the target")
-            why.append("lets its footprint leave the workspace")
-            if keep_out:
-                why.append("comes within the gripper's way to an object still to be grasped")
-            why.append(f"comes within {params.clearance_m:.3f} m of another object")
-            return (
-                f"no valid placement for {label}: every centre in the workspace "
-                + ", ".join(why[:-1])
-                + f" or {why[-1]}"
-            )
-        moved_e = e_g.moved(prop.center_m, prop.yaw_rad)
-        check = check_placement(moved_e, other_ell, constraints)
-        if not check.ok:
-            return (
-                f"method {params.method} proposed an invalid placement for {label}: {check.reason}"
-            )
+        return prop, other_ell
+
+    def _record_move(
+        self,
+        step: int,
+        g: int,
+        prop: Proposal,
+        moved_e: Ellipse,
+        check: PlacementCheck,
+        grasp: Grasp,
+        in_the_way: dict[str, Any],
+    ) -> None:
+        """Record the move of row ``g`` to ``prop`` (its footprint there ``moved_e``) and make
+        it in the scene: the box centre turns with the footprint about the ellipse centre."""
+        scene = self.scene
+        e_g = scene.ellipses[g]
         dyaw = prop.yaw_rad - e_g.yaw_rad
         pick_c = scene.centers_table_m[g].copy()
         place_c = np.array([prop.center_m[0], prop.center_m[1], pick_c[2]])
@@ -160,7 +180,24 @@ class Run:
         scene.ellipses[g] = moved_e
         scene.centers_table_m[g] = place_c
         scene.yaws_rad[g] = new_yaw
-        return None
+
+
+def _no_placement_reason(
+    label: str, dt_m: float, keep_out: Sequence[Ellipse], clearance_m: float
+) -> str:
+    """Why the method found no valid centre for ``label``: the constraints that were in force."""
+    why = []
+    if dt_m > 0:
+        why.append(f"is closer than Dt = {dt_m:.3f} m to the target")
+    why.append("lets its footprint leave the workspace")
+    if keep_out:
+        why.append("comes within the gripper's way to an object still to be grasped")
+    why.append(f"comes within {clearance_m:.3f} m of another object")
+    return (
+        f"no valid placement for {label}: every centre in the workspace "
+        + ", ".join(why[:-1])
+        + f" or {why[-1]}"
+    )
 
 
 @dataclass

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -64,7 +63,7 @@ from ecgrasp.place.params import PLACE_YAWS as PLACE_YAWS
 from ecgrasp.place.params import PlannerParams
 from ecgrasp.place.result import PlanResult
 from ecgrasp.place.result import StageRecord as StageRecord
-from ecgrasp.place.scene import SceneState, scene_from_table
+from ecgrasp.place.scene import SceneState, copy_scene, scene_from_table
 from ecgrasp.place.search import Proposal as Proposal
 from ecgrasp.place.search import StageContext as StageContext
 from ecgrasp.place.sequence import search_sequences as search_sequences
@@ -99,26 +98,14 @@ def run_planner(
 
     t_start = time.perf_counter()
     rng = np.random.default_rng(rng)
-    ws = tuple(float(v) for v in workspace_table_m)
-    if len(ws) != 4 or not (ws[2] > ws[0] and ws[3] > ws[1]) or not all(np.isfinite(ws)):
-        raise ValueError(
-            f"workspace must be xmin,ymin,xmax,ymax with max > min, got {workspace_table_m}"
-        )
-    poly = None
-    if workspace_polygon_table_m is not None:
-        poly = as_polygon(workspace_polygon_table_m, name="workspace polygon")
+    ws, poly = _workspace(workspace_table_m, workspace_polygon_table_m)
     ws_record = {
         "workspace_table_m": list(ws),
         "workspace_polygon_table_m": None if poly is None else poly.tolist(),
     }
     scene = scene_from_table(objects)
     T_bt = None if T_base_from_table is None else np.asarray(T_base_from_table, dtype=np.float64)
-    initial = replace(
-        scene,
-        centers_table_m=scene.centers_table_m.copy(),
-        yaws_rad=scene.yaws_rad.copy(),
-        ellipses=list(scene.ellipses),
-    )
+    initial = copy_scene(scene)
     match = find_target(scene, target, labels_image=labels_image)
     t_row, reason = match.row, match.reason
     timings: dict[str, float] = {}
@@ -159,6 +146,35 @@ def run_planner(
         **common,
     )
     plan["parameters"].update(ws_record, target=str(target))
+    _add_outcome(plan, out, params, initial, t_row)
+    if snap_record is not None:
+        plan["target_snap"] = snap_record
+    return PlanResult(plan, out.run.stages)
+
+
+def _workspace(
+    workspace_table_m: Sequence[float],
+    workspace_polygon_table_m: np.ndarray | Sequence[Sequence[float]] | None,
+) -> tuple[tuple[float, ...], np.ndarray | None]:
+    """The workspace rectangle as 4 floats and the polygon as a (K, 2) array (or None); raises
+    ValueError for a malformed one."""
+    ws = tuple(float(v) for v in workspace_table_m)
+    if len(ws) != 4 or not (ws[2] > ws[0] and ws[3] > ws[1]) or not all(np.isfinite(ws)):
+        raise ValueError(
+            f"workspace must be xmin,ymin,xmax,ymax with max > min, got {workspace_table_m}"
+        )
+    poly = None
+    if workspace_polygon_table_m is not None:
+        poly = as_polygon(workspace_polygon_table_m, name="workspace polygon")
+    return ws, poly
+
+
+def _add_outcome(
+    plan: dict[str, Any], out: Outcome, params: PlannerParams, initial: SceneState, t_row: int
+) -> None:
+    """What the plan says of the interference mode's outcome beyond the moves: each object's
+    ``within_dt`` (and, in the gripper mode, ``interference``: moved), the target's gripper
+    grasp and the ``interference`` record."""
     moved_ids = {m["object_id"] for m in out.run.moves}
     for o in plan["objects"]:
         d = o["distance_to_target_m"]
@@ -168,9 +184,6 @@ def run_planner(
     if out.target_grasp is not None:
         plan["grasp"]["gripper"] = out.target_grasp.to_dict()
     plan["interference"] = _interference_record(out, params, initial, t_row, moved_ids)
-    if snap_record is not None:
-        plan["target_snap"] = snap_record
-    return PlanResult(plan, out.run.stages)
 
 
 def _interference_record(
