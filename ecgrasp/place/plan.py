@@ -51,47 +51,8 @@ def build_plan(
         raise ValueError(f"unknown plan status {status!r}")
     src = dict(source or {})
     T_bt = None if T_base_from_table is None else np.asarray(T_base_from_table, dtype=np.float64)
-
-    def base(p: np.ndarray) -> list[float] | None:
-        if T_bt is None:
-            return None
-        return [float(v) for v in (T_bt[:3, :3] @ p + T_bt[:3, 3])]
-
-    xy0 = initial.xy()
-    dt = float(params.dt_m)
-    objects = []
-    for i in range(len(initial.ids)):
-        e = initial.ellipses[i]
-        d = float(np.hypot(*(xy0[i] - xy0[target_row]))) if target_row is not None else None
-        objects.append(
-            {
-                "id": int(initial.ids[i]),
-                "label": initial.labels[i],
-                "source": initial.sources[i],
-                "score": _f(initial.scores[i]),
-                "center_table_m": [float(v) for v in initial.centers_table_m[i]],
-                "center_base_m": base(initial.centers_table_m[i]),
-                "yaw_rad": float(initial.yaws_rad[i]),
-                "size_m": [float(v) for v in initial.sizes_m[i]],
-                "ellipse": {
-                    "center_m": [float(e.center_m[0]), float(e.center_m[1])],
-                    "semi_axes_m": [float(e.a), float(e.b)],
-                    "yaw_rad": float(e.yaw_rad),
-                },
-                "interference": bool(d is not None and i != target_row and d < dt),
-                "distance_to_target_m": d if d is not None else None,
-            }
-        )
-    grasp = None
-    if target_row is not None:
-        c = scene.centers_table_m[target_row]
-        grasp = {
-            "object_id": int(scene.ids[target_row]),
-            "center_table_m": [float(v) for v in c],
-            "center_base_m": base(c),
-            "yaw_rad": float(scene.yaws_rad[target_row]),
-            "grasp_width_m": float(scene.sizes_m[target_row, 1]),
-        }
+    objects = _object_records(initial, target_row, float(params.dt_m), T_bt)
+    grasp = _grasp_record(scene, target_row, T_bt)
     T_tc = (
         _mat(T_table_from_camera)
         if T_table_from_camera is not None
@@ -113,6 +74,60 @@ def build_plan(
         "reason": reason,
         "parameters": params.to_dict(),
         "timings_ms": {k: float(v) for k, v in timings_ms.items()},
+    }
+
+
+def _to_base(T_bt: np.ndarray | None, p: np.ndarray) -> list[float] | None:
+    if T_bt is None:
+        return None
+    return [float(v) for v in (T_bt[:3, :3] @ p + T_bt[:3, 3])]
+
+
+def _object_records(
+    initial: Any, target_row: int | None, dt: float, T_bt: np.ndarray | None
+) -> list[dict[str, Any]]:
+    """The plan's ``objects``: every object of the initial scene, its distance to the target
+    and whether that is within ``dt``."""
+    xy0 = initial.xy()
+    objects = []
+    for i in range(len(initial.ids)):
+        e = initial.ellipses[i]
+        d = float(np.hypot(*(xy0[i] - xy0[target_row]))) if target_row is not None else None
+        objects.append(
+            {
+                "id": int(initial.ids[i]),
+                "label": initial.labels[i],
+                "source": initial.sources[i],
+                "score": _f(initial.scores[i]),
+                "center_table_m": [float(v) for v in initial.centers_table_m[i]],
+                "center_base_m": _to_base(T_bt, initial.centers_table_m[i]),
+                "yaw_rad": float(initial.yaws_rad[i]),
+                "size_m": [float(v) for v in initial.sizes_m[i]],
+                "ellipse": {
+                    "center_m": [float(e.center_m[0]), float(e.center_m[1])],
+                    "semi_axes_m": [float(e.a), float(e.b)],
+                    "yaw_rad": float(e.yaw_rad),
+                },
+                "interference": bool(d is not None and i != target_row and d < dt),
+                "distance_to_target_m": d if d is not None else None,
+            }
+        )
+    return objects
+
+
+def _grasp_record(
+    scene: Any, target_row: int | None, T_bt: np.ndarray | None
+) -> dict[str, Any] | None:
+    """The plan's ``grasp``: the target where it stands after the moves (None: no target)."""
+    if target_row is None:
+        return None
+    c = scene.centers_table_m[target_row]
+    return {
+        "object_id": int(scene.ids[target_row]),
+        "center_table_m": [float(v) for v in c],
+        "center_base_m": _to_base(T_bt, c),
+        "yaw_rad": float(scene.yaws_rad[target_row]),
+        "grasp_width_m": float(scene.sizes_m[target_row, 1]),
     }
 
 
@@ -164,6 +179,39 @@ def _matrix(v: Any, where: str, *, nullable: bool) -> None:
 
 def validate_plan(plan: Mapping[str, Any]) -> None:
     """Raise :class:`PlanSchemaError` unless ``plan`` follows ``ecgrasp.plan/1`` (extra keys ok)."""
+    status, target_id = _check_head(plan)
+    objs = _req(plan, "objects", "plan")
+    if not isinstance(objs, list):
+        raise PlanSchemaError("plan.objects must be a list")
+    ids = _check_objects(objs, status)
+    if status != "target_not_found" and target_id not in ids:
+        raise PlanSchemaError(f"plan.target_id {target_id} is not among plan.objects")
+    moves = _req(plan, "moves", "plan")
+    if not isinstance(moves, list):
+        raise PlanSchemaError("plan.moves must be a list")
+    _check_moves(moves, ids)
+    _check_grasp(_req(plan, "grasp", "plan"), status)
+    reason = _req(plan, "reason", "plan")
+    if reason is not None and not isinstance(reason, str):
+        raise PlanSchemaError("plan.reason must be a string or null")
+    if status in ("infeasible", "target_not_found") and not reason:
+        raise PlanSchemaError(f"plan.reason must say why the status is {status}")
+    if status == "ok" and not moves:
+        raise PlanSchemaError("plan.status ok needs at least one move (else no_interference)")
+    if status == "no_interference" and moves:
+        raise PlanSchemaError("plan.status no_interference must have no moves")
+    if not isinstance(_req(plan, "parameters", "plan"), Mapping):
+        raise PlanSchemaError("plan.parameters must be an object")
+    tm = _req(plan, "timings_ms", "plan")
+    if not isinstance(tm, Mapping):
+        raise PlanSchemaError("plan.timings_ms must be an object")
+    for k, v in tm.items():
+        _num(v, f"plan.timings_ms.{k}")
+
+
+def _check_head(plan: Mapping[str, Any]) -> tuple[Any, Any]:
+    """Check ``schema``, ``status``, ``source``, ``frames`` and ``target_id``; return the
+    status and the target id."""
     if _req(plan, "schema", "plan") != SCHEMA:
         raise PlanSchemaError(f"plan.schema must be {SCHEMA!r}, got {plan['schema']!r}")
     status = _req(plan, "status", "plan")
@@ -187,9 +235,11 @@ def validate_plan(plan: Mapping[str, Any]) -> None:
     )
     target_id = _req(plan, "target_id", "plan")
     _int(target_id, "plan.target_id", nullable=status == "target_not_found")
-    objs = _req(plan, "objects", "plan")
-    if not isinstance(objs, list):
-        raise PlanSchemaError("plan.objects must be a list")
+    return status, target_id
+
+
+def _check_objects(objs: list[Any], status: Any) -> set[Any]:
+    """Check each of ``plan.objects``; return their ids."""
     ids = set()
     for k, o in enumerate(objs):
         w = f"plan.objects[{k}]"
@@ -217,11 +267,11 @@ def validate_plan(plan: Mapping[str, Any]) -> None:
             f"{w}.distance_to_target_m",
             nullable=status == "target_not_found",
         )
-    if status != "target_not_found" and target_id not in ids:
-        raise PlanSchemaError(f"plan.target_id {target_id} is not among plan.objects")
-    moves = _req(plan, "moves", "plan")
-    if not isinstance(moves, list):
-        raise PlanSchemaError("plan.moves must be a list")
+    return ids
+
+
+def _check_moves(moves: list[Any], ids: set[Any]) -> None:
+    """Check each of ``plan.moves``: numbered from 1, of an object among ``ids``."""
     for k, m in enumerate(moves):
         w = f"plan.moves[{k}]"
         _int(_req(m, "step", w), f"{w}.step")
@@ -243,7 +293,10 @@ def validate_plan(plan: Mapping[str, Any]) -> None:
         _num(_req(place, "yaw_rad", f"{w}.place"), f"{w}.place.yaw_rad")
         _num(_req(m, "field_value", w), f"{w}.field_value")
         _num(_req(m, "clearance_m", w), f"{w}.clearance_m")
-    grasp = _req(plan, "grasp", "plan")
+
+
+def _check_grasp(grasp: Any, status: Any) -> None:
+    """Check ``plan.grasp`` (null only when the target is not found)."""
     if grasp is None:
         if status != "target_not_found":
             raise PlanSchemaError("plan.grasp may only be null when the target is not found")
@@ -255,19 +308,3 @@ def validate_plan(plan: Mapping[str, Any]) -> None:
         )
         _num(_req(grasp, "yaw_rad", "plan.grasp"), "plan.grasp.yaw_rad")
         _num(_req(grasp, "grasp_width_m", "plan.grasp"), "plan.grasp.grasp_width_m")
-    reason = _req(plan, "reason", "plan")
-    if reason is not None and not isinstance(reason, str):
-        raise PlanSchemaError("plan.reason must be a string or null")
-    if status in ("infeasible", "target_not_found") and not reason:
-        raise PlanSchemaError(f"plan.reason must say why the status is {status}")
-    if status == "ok" and not moves:
-        raise PlanSchemaError("plan.status ok needs at least one move (else no_interference)")
-    if status == "no_interference" and moves:
-        raise PlanSchemaError("plan.status no_interference must have no moves")
-    if not isinstance(_req(plan, "parameters", "plan"), Mapping):
-        raise PlanSchemaError("plan.parameters must be an object")
-    tm = _req(plan, "timings_ms", "plan")
-    if not isinstance(tm, Mapping):
-        raise PlanSchemaError("plan.timings_ms must be an object")
-    for k, v in tm.items():
-        _num(v, f"plan.timings_ms.{k}")

@@ -209,58 +209,16 @@ def search_field_minimum(
     g = scene.ellipses[ctx.grasped]
     origin = g.center
     others = [scene.ellipses[i] for i in ctx.others]
-    xs, ys = ctx.grid.xs, ctx.grid.ys
     h = ctx.grid.resolution_m
-    attractive = fields[0]
-    ac = attractive.ellipse.center
-    ex, ey = attractive.ellipse.half_extents()
     best: tuple[float, float, float, np.ndarray, float] | None = None  # (val, d2, |dyaw|, p, yaw)
     for yaw in ctx.yaws_rad:
         prepared = prepare_obstacles(
             semi_axes_m=g.semi_axes_m, yaw_rad=yaw, others=others, constraints=ctx.constraints
         )
-        # Upper bound U from a coarse grid (every 4th cell).
-        cxs, cys = xs[2::4], ys[2::4]
-        U = np.inf
-        if len(cxs) and len(cys):
-            cm = feasible_mask(cxs, cys, prepared=prepared)
-            if cm.any():
-                Fc = resultant_on_axes(fields, cxs, cys, dtype=np.float32)
-                U = float(np.min(np.where(cm, Fc, np.inf))) * 1.0001 + 1e-9
-        if attractive.coefficient > 0 and np.isfinite(U):
-            scale = np.sqrt(attractive_rho_sq_bound(U, coefficient=attractive.coefficient))
-            cx0, cx1 = np.searchsorted(xs, [ac[0] - scale * ex - h, ac[0] + scale * ex + h])
-            cy0, cy1 = np.searchsorted(ys, [ac[1] - scale * ey - h, ac[1] + scale * ey + h])
-        else:
-            cx0, cx1, cy0, cy1 = 0, len(xs), 0, len(ys)
-        sxs, sys_ = xs[cx0:cx1], ys[cy0:cy1]
-        if len(sxs) == 0 or len(sys_) == 0:
+        found = _candidates_at_yaw(fields, ctx, yaw, prepared, n_candidates)
+        if found is None:
             continue
-        exact = feasible_mask(sxs, sys_, prepared=prepared)
-        relaxed = feasible_mask(
-            sxs,
-            sys_,
-            semi_axes_m=g.semi_axes_m,
-            yaw_rad=yaw,
-            others=others,
-            constraints=_relaxed(ctx.constraints, h * np.sqrt(0.5)),
-        )
-        if not relaxed.any():
-            continue
-        F = resultant_on_axes(fields, sxs, sys_, dtype=np.float32).astype(np.float64)
-        cands = [
-            (v, p, True)
-            for v, p in _candidate_cells(
-                np.where(exact, F, np.inf), sxs, sys_, origin, n_candidates
-            )
-        ]
-        vmin = cands[0][0] if cands else np.inf
-        pocket = relaxed & ~exact & (vmin > F)
-        if pocket.any():
-            for v, p in _candidate_cells(np.where(pocket, F, np.inf), sxs, sys_, origin, 2):
-                # a relaxed cell next to a valid candidate lies on the same boundary: skip it
-                if all(np.sum((p - q) ** 2) > (3 * h) ** 2 for _, q, _ in cands):
-                    cands.append((v, p, False))
+        cands, vmin = found
         for val, p, valid in cands:
             # Refine a runner-up only if refinement could plausibly overtake the best.
             if valid and val > vmin + 0.05 * (1.0 + abs(vmin)):
@@ -282,6 +240,79 @@ def search_field_minimum(
     return Proposal(
         (float(best[3][0]), float(best[3][1])), float(best[4]), float(best[0]), list(fields)
     )
+
+
+def _search_box(
+    fields: Sequence[ObjectField], grid: Grid, prepared: PreparedObstacles
+) -> tuple[np.ndarray, np.ndarray]:
+    """The grid's axes cut to where the minimum can lie: with U the field value at the best
+    valid centre of a 4x coarser grid, the bounding box of the ellipse around g where F_at ≤ U
+    (the whole grid when no coarse centre is valid or the attraction is off)."""
+    xs, ys = grid.xs, grid.ys
+    h = grid.resolution_m
+    attractive = fields[0]
+    ac = attractive.ellipse.center
+    ex, ey = attractive.ellipse.half_extents()
+    # Upper bound U from a coarse grid (every 4th cell).
+    cxs, cys = xs[2::4], ys[2::4]
+    U = np.inf
+    if len(cxs) and len(cys):
+        cm = feasible_mask(cxs, cys, prepared=prepared)
+        if cm.any():
+            Fc = resultant_on_axes(fields, cxs, cys, dtype=np.float32)
+            U = float(np.min(np.where(cm, Fc, np.inf))) * 1.0001 + 1e-9
+    if attractive.coefficient > 0 and np.isfinite(U):
+        scale = np.sqrt(attractive_rho_sq_bound(U, coefficient=attractive.coefficient))
+        cx0, cx1 = np.searchsorted(xs, [ac[0] - scale * ex - h, ac[0] + scale * ex + h])
+        cy0, cy1 = np.searchsorted(ys, [ac[1] - scale * ey - h, ac[1] + scale * ey + h])
+    else:
+        cx0, cx1, cy0, cy1 = 0, len(xs), 0, len(ys)
+    return xs[cx0:cx1], ys[cy0:cy1]
+
+
+def _candidates_at_yaw(
+    fields: Sequence[ObjectField],
+    ctx: StageContext,
+    yaw: float,
+    prepared: PreparedObstacles,
+    n_candidates: int,
+) -> tuple[list[tuple[float, np.ndarray, bool]], float] | None:
+    """The cells to refine at one placement yaw, as (value, centre, valid), and the least value
+    of a valid cell (inf when none): the grid minimum and other local minima of the valid cells,
+    then up to 2 pockets (cells of the relaxed mask that beat every valid one). None when not
+    even the relaxed mask has a cell."""
+    scene = ctx.scene
+    g = scene.ellipses[ctx.grasped]
+    origin = g.center
+    others = [scene.ellipses[i] for i in ctx.others]
+    h = ctx.grid.resolution_m
+    sxs, sys_ = _search_box(fields, ctx.grid, prepared)
+    if len(sxs) == 0 or len(sys_) == 0:
+        return None
+    exact = feasible_mask(sxs, sys_, prepared=prepared)
+    relaxed = feasible_mask(
+        sxs,
+        sys_,
+        semi_axes_m=g.semi_axes_m,
+        yaw_rad=yaw,
+        others=others,
+        constraints=_relaxed(ctx.constraints, h * np.sqrt(0.5)),
+    )
+    if not relaxed.any():
+        return None
+    F = resultant_on_axes(fields, sxs, sys_, dtype=np.float32).astype(np.float64)
+    cands = [
+        (v, p, True)
+        for v, p in _candidate_cells(np.where(exact, F, np.inf), sxs, sys_, origin, n_candidates)
+    ]
+    vmin = cands[0][0] if cands else np.inf
+    pocket = relaxed & ~exact & (vmin > F)
+    if pocket.any():
+        for v, p in _candidate_cells(np.where(pocket, F, np.inf), sxs, sys_, origin, 2):
+            # a relaxed cell next to a valid candidate lies on the same boundary: skip it
+            if all(np.sum((p - q) ** 2) > (3 * h) ** 2 for _, q, _ in cands):
+                cands.append((v, p, False))
+    return cands, vmin
 
 
 def _better(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
