@@ -99,17 +99,35 @@ class Setting:
     annotation: Any
 
 
-def settings() -> list[Setting]:
-    """All settings, in section order then field order (nested records are their own section)."""
+def settings(*, passes: bool = False) -> list[Setting]:
+    """All settings, in section order then field order (nested records are their own section);
+    with ``passes``, after ``[segment]``, every segmentation pass's own thresholds as sections
+    ``segment.<pass>`` (:mod:`ecgrasp.segment.pass_knobs`: it imports every pass, so they are
+    looked at only where a configuration sets one or ``ecgrasp config`` lists them)."""
     out = []
     for section, cls in SECTIONS.items():
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):
-            if dataclasses.is_dataclass(hints[f.name]):
+            if dataclasses.is_dataclass(hints[f.name]) or (section, f.name) in _NOT_SETTINGS:
                 continue  # PlannerParams.field / .gripper are the [field] / [gripper] sections
             default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
             out.append(Setting(section, f.name, default, hints[f.name]))
+        if section == "segment" and passes:
+            out += [
+                Setting(f"segment.{k.table}", k.key, k.default, k.annotation) for k in _pass_knobs()
+            ]
     return out
+
+
+#: fields of the stage records that are no settings of their own: SegmentParams.tuning carries
+#: the ``[segment.<pass>]`` thresholds, which are settings one by one
+_NOT_SETTINGS = {("segment", "tuning")}
+
+
+def _pass_knobs() -> tuple:
+    from ecgrasp.segment.pass_knobs import knobs
+
+    return knobs()
 
 
 def _coerce(value: Any, annotation: Any, where: str) -> Any:
@@ -194,7 +212,13 @@ class Config:
         return DetectParams(**self.section("detect"))
 
     def segment(self) -> SegmentParams:
-        return SegmentParams(**self.section("segment"))
+        # the passes' own thresholds that are not at their defaults (SegmentParams.tuning)
+        tuning = tuple(
+            (s.removeprefix("segment."), k, v)
+            for (s, k), (v, src) in self.values.items()
+            if s.startswith("segment.") and src != "default"
+        )
+        return SegmentParams(**self.section("segment"), tuning=tuning)
 
     def fit(self) -> FitParams:
         return FitParams(**self.section("fit"))
@@ -213,9 +237,18 @@ class Config:
     def pipeline(self) -> PipelineParams:
         return PipelineParams(**self.section("pipeline"))
 
+    def listing(self) -> list[tuple[tuple[str, str], tuple[Any, str]]]:
+        """Every setting with its (value, source), in :func:`settings` order, the passes' own
+        thresholds included (those the configuration does not set at their defaults)."""
+        return [
+            ((s.section, s.key), self.values.get((s.section, s.key), (s.default, "default")))
+            for s in settings(passes=True)
+        ]
+
     def to_dict(self) -> dict[str, dict[str, dict[str, Any]]]:
+        """:meth:`listing` as ``{section: {key: {"value", "source"}}}``."""
         out: dict[str, dict[str, dict[str, Any]]] = {}
-        for (s, k), (v, src) in self.values.items():
+        for (s, k), (v, src) in self.listing():
             out.setdefault(s, {})[k] = {
                 "value": list(v) if isinstance(v, tuple) else v,
                 "source": src,
@@ -267,23 +300,37 @@ def pass_key_of(key: str) -> tuple[str, str] | None:
     return None
 
 
-def _flatten_pass_tables(table: dict[str, Any], where: str) -> dict[str, Any]:
-    """The ``[segment]`` table with its ``[segment.<pass>]`` sub-tables as flat keys."""
+def _flatten_pass_tables(
+    table: dict[str, Any], where: str
+) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+    """The ``[segment]`` table with its ``[segment.<pass>]`` sub-tables: (the flat keys, with
+    the sub-tables' spellings of them; the passes' own thresholds, by section
+    ``segment.<pass>``)."""
     out = {k: v for k, v in table.items() if not isinstance(v, dict)}
+    own: dict[str, dict[str, Any]] = {}
+    knob_keys: dict[str, list[str]] = {}
     for name, sub in table.items():
         if not isinstance(sub, dict):
             continue
-        if name not in PASS_TABLES:
+        if not knob_keys and set(sub) - set(PASS_TABLES.get(name, {})):
+            for k in _pass_knobs():  # (a pass's own threshold: only now are the passes read)
+                knob_keys.setdefault(k.table, []).append(k.key)
+        tables = [*PASS_TABLES, *(t for t in knob_keys if t not in PASS_TABLES)]
+        if name not in tables:
             raise ConfigError(
                 f"{where}: unknown table [segment.{name}]; the passes' tables are "
-                f"{', '.join(PASS_TABLES)}"
+                f"{', '.join(tables)}"
             )
         for key, raw in sub.items():
-            flat = PASS_TABLES[name].get(key)
+            flat = PASS_TABLES.get(name, {}).get(key)
+            if flat is None and key in knob_keys.get(name, ()):
+                own.setdefault(f"segment.{name}", {})[key] = raw
+                continue
             if flat is None:
+                has = [*PASS_TABLES.get(name, {}), *knob_keys.get(name, ())]
                 raise ConfigError(
                     f"{where}: unknown setting segment.{name}.{key}; [segment.{name}] has "
-                    f"{', '.join(PASS_TABLES[name])}"
+                    f"{', '.join(has)}"
                 )
             if flat in out:
                 raise ConfigError(
@@ -291,7 +338,7 @@ def _flatten_pass_tables(table: dict[str, Any], where: str) -> dict[str, Any]:
                     "give it once"
                 )
             out[flat] = raw
-    return out
+    return out, own
 
 
 #: ``--config -``: the configuration's TOML text comes from standard input.
@@ -374,21 +421,25 @@ def load_config(
         what = "the configuration on stdin" if stdin else f"configuration file {name}"
         raise ConfigError(f"{what} is not valid TOML: {err}") from err
     annotations = {(s.section, s.key): s.annotation for s in settings()}
+
     for old, new in RENAMED.items():
         # a setting's old name still reads, as the new one (unless that is given as well)
         table = data.get(old[0])
         if isinstance(table, dict) and old[1] in table:
             raw = table.pop(old[1])
             data.setdefault(new[0], {}).setdefault(new[1], raw)
+    if isinstance(data.get("segment"), dict):
+        data["segment"], own = _flatten_pass_tables(data["segment"], where)
+        if own:
+            data.update(own)
+            annotations.update({(s.section, s.key): s.annotation for s in settings(passes=True)})
     for section, table in data.items():
-        if section not in SECTIONS:
+        if section not in SECTIONS and not section.startswith("segment."):
             raise ConfigError(
                 f"{where}: unknown section [{section}]; sections are {', '.join(SECTIONS)}"
             )
         if not isinstance(table, dict):
             raise ConfigError(f"{where}: [{section}] must be a table of key = value lines")
-        if section == "segment":
-            table = _flatten_pass_tables(table, where)
         for key, raw in table.items():
             if (section, key) not in annotations:
                 keys = ", ".join(k for (s, k) in annotations if s == section)

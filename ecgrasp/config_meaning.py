@@ -1,6 +1,8 @@
 """One line of meaning for every configuration setting (what ``ecgrasp config`` prints beside
-its value and source). ``tests/test_config.py`` checks that every setting has one and that none
-is left over; the reasons and the measurements behind the defaults are in ``docs/``."""
+its value and source): here for the sections' settings, in each pass's ``Params.meanings`` for
+the segmentation passes' own thresholds (``[segment.<pass>]``, :func:`meaning_of` reads both).
+``tests/test_config.py`` checks that every setting has one and that none is left over; the
+reasons and the measurements behind the defaults are in ``docs/``."""
 
 from __future__ import annotations
 
@@ -118,3 +120,13 @@ MEANING: dict[tuple[str, str], str] = {
     ("pipeline", "memory_budget_gb"): "memory a batch's workers may take in all, GB (None: 80 "
     "% of the machine's)",
 }
+
+
+def meaning_of(section: str, key: str) -> str:
+    """The one line of meaning of the setting ``section.key``."""
+    if section.startswith("segment."):
+        from ecgrasp.segment.pass_knobs import knobs
+
+        table = section.removeprefix("segment.")
+        return next(k.meaning for k in knobs() if k.table == table and k.key == key)
+    return MEANING[(section, key)]

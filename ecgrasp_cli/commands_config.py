@@ -32,21 +32,21 @@ def register(app: typer.Typer) -> None:
         cfg = load_config_option(config)
         build_records(cfg)  # reject values the stages would reject, now
         from ecgrasp.config import pass_key_of
-        from ecgrasp.config_meaning import MEANING
+        from ecgrasp.config_meaning import meaning_of
 
         if json_out:
             table = cfg.to_dict()
             for s, keys in table.items():
                 for k, entry in keys.items():
-                    entry["meaning"] = MEANING[(s, k)]
+                    entry["meaning"] = meaning_of(s, k)
             emit_json({"file": cfg.file, "settings": table})
             return
         section = None
-        for (s, k), (v, src) in cfg.values.items():
+        for (s, k), (v, src) in cfg.listing():
             if s != section:
                 say(f"[{s}]")
                 section = s
             shown = list(v) if isinstance(v, tuple) else v
             alias = pass_key_of(k) if s == "segment" else None
             also = f" (or [segment.{alias[0]}] {alias[1]})" if alias else ""
-            say(f"  {k} = {shown!r}    # {src}: {MEANING[(s, k)]}{also}")
+            say(f"  {k} = {shown!r}    # {src}: {meaning_of(s, k)}{also}")

@@ -106,10 +106,31 @@ def test_every_setting_has_one_line_of_meaning_and_none_is_left_over():
     from ecgrasp.config import settings
     from ecgrasp.config_meaning import MEANING
 
-    keys = [(s.section, s.key) for s in settings()]
+    keys = [(s.section, s.key) for s in settings() if not s.section.startswith("segment.")]
     assert sorted(MEANING) == sorted(keys)
     for key, text in MEANING.items():
         assert text and "\n" not in text and len(text) <= 160, key
+
+
+def test_every_pass_threshold_is_a_setting_with_one_line_of_meaning():
+    import dataclasses
+    import importlib
+
+    from ecgrasp.config_meaning import meaning_of
+    from ecgrasp.segment.pass_knobs import PASS_MODULES
+
+    assert not any(s.section.startswith("segment.") for s in settings())  # (read when asked)
+    own = [(s.section, s.key) for s in settings(passes=True) if s.section.startswith("segment.")]
+    assert len(own) >= 100 and len(own) == len(set(own))
+    for section, key in own:
+        text = meaning_of(section, key)
+        assert text and "\n" not in text and len(text) <= 100, (section, key)
+    # every defaulted field of every pass's Params, and its meanings name no other
+    for module in PASS_MODULES:
+        params = importlib.import_module(f"ecgrasp.segment.passes.{module}").Params
+        mine = [f.name for f in dataclasses.fields(params) if f.default is not dataclasses.MISSING]
+        assert [k for s, k in own if s == f"segment.{params.name}"] == mine
+        assert sorted(getattr(params, "meanings", {})) == sorted(mine), module
 
 
 # --config -, process substitutions, text read once ------------------------------------------
@@ -256,6 +277,15 @@ def test_a_pass_table_sets_the_same_value_as_its_flat_key():
         ("[segment.nope]\na = 1\n", r"unknown table \[segment\.nope\]; the passes' tables are"),
         ("[segment.touching]\nfoo = 1\n", r"unknown setting segment\.touching\.foo;"),
         (
+            "[segment.touching]\nfoo = 1\n",
+            r"\[segment\.touching\] has min_part_area_m2, baseline_m, crease_m",
+        ),
+        (
+            "[segment.touching]\ncrease_m = 'deep'\n",
+            r"segment\.touching\.crease_m must be a number",
+        ),
+        ("[segment.reject_rim]\nrim_m = true\n", r"segment\.reject_rim\.rim_m must be a number"),
+        (
             "[segment]\nsplit_touching_area_m2 = 0.003\n[segment.touching]\nmin_part_area_m2 = 1\n",
             r"segment\.touching\.min_part_area_m2 and segment\.split_touching_area_m2 are one",
         ),
@@ -276,3 +306,64 @@ def test_the_config_command_shows_a_pass_tables_spelling():
     assert r.exit_code == 0
     line = next(ln for ln in r.stdout.splitlines() if "split_touching_area_m2 =" in ln)
     assert line.endswith("(or [segment.touching] min_part_area_m2)")
+
+
+def test_a_pass_threshold_reaches_its_pass_and_changes_the_segmentation():
+    from ecgrasp.segment.pass_order import reject_passes, rewrite_passes
+    from ecgrasp.segment.segmenter import segment_frame
+    from tests.segment.synth_scene import KINECT_SD, Thing, camera_pose, render_depth
+
+    cfg = load_config(
+        text="[segment.touching]\ncrease_m = 0.004\n[segment.reject_short]\nmin_share = 0.99\n",
+        name="k.toml",
+    )
+    p = cfg.segment()
+    assert sorted(p.tuning) == [
+        ("reject_short", "min_share", 0.99),
+        ("touching", "crease_m", 0.004),
+    ]
+    assert cfg.source("segment.touching", "crease_m") == "file k.toml"
+    assert dict(cfg.listing())[("segment.touching", "rim_top_m")] == (0.01, "default")
+    touching = next(s for s in rewrite_passes(p, colour=True) if s.name == "touching")
+    assert touching.crease_m == 0.004 and touching.rim_top_m == 0.01  # the others: defaults
+    short = next(s for s in reject_passes(p, colour=False) if s.name == "reject_short")
+    assert short.min_share == 0.99
+    # a box's lowest centimetre is more than 1 % of its points: "short" with that share
+    depth = render_depth(
+        [Thing("box", (0.0, 0.0), (0.08, 0.06, 0.05))], camera_pose(), noise_m=0.002, rng=0
+    )
+    assert len(segment_frame(depth, KINECT_SD, rng=0).ids) == 1
+    res = segment_frame(depth, KINECT_SD, rng=0, params=p)
+    assert len(res.ids) == 0
+    assert [str(r) for r in res.rejected.rules] == ["reject_short"]
+    assert str(res.rejected.reasons[0]) == "short: under 99 % of its points reach 1.0 cm"
+
+
+def test_a_board_rules_threshold_reaches_it():
+    from ecgrasp.segment.standing import board_rules
+
+    p = load_config(text="[segment.reject_rim]\nrim_share = 0.5\n", name="r").segment()
+    _, on_board = board_rules(
+        max_foot_m=0.04, beyond_m=0.03, rim_top_m=0.03, plane_threshold_m=0.01,
+        height_min_m=0.006, tuning=p.tuning,
+    )  # fmt: skip
+    assert next(s for s in on_board if s.name == "reject_rim").rim_share == 0.5
+
+
+def test_the_config_command_lists_every_pass_threshold():
+    from typer.testing import CliRunner
+
+    from ecgrasp.config_meaning import meaning_of
+    from ecgrasp_cli.app import app
+
+    r = CliRunner().invoke(app, ["config"])
+    assert r.exit_code == 0
+    lines = r.stdout.splitlines()
+    at = lines.index("[segment.touching]")
+    crease = next(ln for ln in lines[at:] if ln.startswith("  crease_m ="))
+    assert (
+        crease == f"  crease_m = 0.003    # default: {meaning_of('segment.touching', 'crease_m')}"
+    )
+    j = CliRunner().invoke(app, ["config", "--json"])
+    entry = json.loads(j.stdout)["settings"]["segment.touching"]["crease_m"]
+    assert entry["value"] == 0.003 and entry["source"] == "default" and entry["meaning"]

@@ -5,6 +5,7 @@ home for every default; ``ecgrasp config`` gives each one line of meaning
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -129,6 +130,10 @@ class SegmentParams:
     # placement's default clearance; plus half a cell, board.workspace_polygon_of), so no
     # placement leaves it
     board_clearance_m: float = 0.01
+    # every pass's own thresholds that the configuration sets (``[segment.<pass>]`` tables,
+    # ecgrasp/segment/pass_knobs.py): (pass name, key, value); the others keep their
+    # defaults, the fields of each pass's ``Params``
+    tuning: tuple[tuple[str, str, Any], ...] = ()
 
     @property
     def merge_fragments_spacing_m(self) -> float:

@@ -11,6 +11,7 @@ import numpy as np
 from ecgrasp.segment.context import FrameContext
 from ecgrasp.segment.label_runs import label_runs, merged_runs
 from ecgrasp.segment.params import SegmentParams
+from ecgrasp.segment.pass_knobs import tuned
 from ecgrasp.segment.passes import (
     find_coloured,
     find_dark,
@@ -68,7 +69,7 @@ def reject_passes(p: SegmentParams, *, colour: bool) -> list[RejectPass]:
         if colour and p.drop_table_edges
         else None,
     ]
-    return [s for s in steps if s is not None]
+    return [tuned(s, p.tuning) for s in steps if s is not None]
 
 
 def run_rejects(
@@ -120,7 +121,7 @@ def rewrite_passes(p: SegmentParams, *, colour: bool) -> list[RewritePass]:
         if colour and p.split_stacked_face_m2 > 0
         else None,
     ]
-    return [s for s in steps if s is not None]
+    return [tuned(s, p.tuning) for s in steps if s is not None]
 
 
 def run_rewrites(
@@ -167,7 +168,7 @@ def find_passes(p: SegmentParams, *, colour: bool, after_filter: bool = False) -
             if colour and p.dark_max_luma_ratio > 0
             else None,
         ]
-    return [s for s in steps if s is not None]
+    return [tuned(s, p.tuning) for s in steps if s is not None]
 
 
 def run_finds(

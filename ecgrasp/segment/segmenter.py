@@ -187,6 +187,7 @@ def _board(
         beyond_m=p.board_beyond_m,
         rim_top_m=p.board_rim_top_m,
         plane_threshold_m=p.plane_threshold_m,
+        tuning=p.tuning,
     )
     default_ws = None
     if board is not None and p.workspace_m is None:

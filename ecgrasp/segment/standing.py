@@ -29,10 +29,13 @@ reach down to the plane (the table's far part, read 1-6 cm off the fitted plane 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ecgrasp.segment.board import Board, support_surface
 from ecgrasp.segment.feet import FootClusters, foot_clusters
+from ecgrasp.segment.pass_knobs import tuned
 from ecgrasp.segment.passes import reject_below, reject_beyond, reject_hanging, reject_rim
 from ecgrasp.segment.rejected import Rejected, rejected_of
 
@@ -44,40 +47,24 @@ def board_rules(
     rim_top_m: float,
     plane_threshold_m: float,
     height_min_m: float,
-    rim_m: float = 0.02,
-    rim_share: float = 0.8,
-    occluded_share: float = 0.2,
-    below_share: float = 0.3,
-    support_gap_m: float = 0.02,
-    ring_px: int = 4,
+    tuning: tuple[tuple[str, str, Any], ...] = (),
 ) -> tuple[list, list]:
     """The board's reject passes (``segment/passes/reject_*.py``) in order: those on the
     clusters' feet, run before the board is built from what they leave standing
     (``reject_below``, ``reject_hanging``), and those that read the board (``reject_beyond``,
-    ``reject_rim``)."""
-    feet = [
-        reject_below.Params(
-            max_foot_m=max_foot_m,
-            plane_threshold_m=plane_threshold_m,
-            height_min_m=height_min_m,
-            below_share=below_share,
-            occluded_share=occluded_share,
-            ring_px=ring_px,
-        ),
-        reject_hanging.Params(
-            max_foot_m=max_foot_m,
-            plane_threshold_m=plane_threshold_m,
-            height_min_m=height_min_m,
-            occluded_share=occluded_share,
-            support_gap_m=support_gap_m,
-            ring_px=ring_px,
-        ),
-    ]
+    ``reject_rim``); each with its own thresholds as ``tuning`` sets them
+    (``SegmentParams.tuning``), else its defaults."""
+    on_plane = {
+        "max_foot_m": max_foot_m,
+        "plane_threshold_m": plane_threshold_m,
+        "height_min_m": height_min_m,
+    }
+    feet = [reject_below.Params(**on_plane), reject_hanging.Params(**on_plane)]
     on_board = [
         reject_beyond.Params(max_foot_m=max_foot_m, beyond_m=beyond_m),
-        reject_rim.Params(rim_top_m=rim_top_m, rim_m=rim_m, rim_share=rim_share),
+        reject_rim.Params(rim_top_m=rim_top_m),
     ]
-    return feet, on_board
+    return [tuned(s, tuning) for s in feet], [tuned(s, tuning) for s in on_board]
 
 
 def _run(passes: list, clusters: FootClusters, ok: np.ndarray, dropped: dict) -> None:
@@ -97,7 +84,7 @@ def not_standing(
     *,
     min_points: int,
     foot_band_m: float = 0.01,
-    **rules: float,
+    **rules: Any,
 ) -> tuple[Rejected, Board | None]:
     """The board, and the connected clusters of ``comps`` (at least ``min_points`` pixels)
     that do not stand on it (see the module docstring; ``rules``: the keywords of

@@ -30,6 +30,32 @@ class Params:
     max_dark_neighbour_share: float = 0.5
     window_margin_px: int = 48
     sample_stride: int = 4
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.dark])
+    meanings: ClassVar[dict[str, str]] = {
+        "min_region_px": "fewest pixels a free dark region needs to be an object (px)",
+        "min_readings": (
+            "fewest leftover readings, not an object's fringe, a dark region needs (points)"
+        ),
+        "high_m": "how far above the table a reading must lie to count as high, not a shadow's (m)",
+        "min_high_share": "least share of a dark region's readings that must be high (share, 0-1)",
+        "max_read_share": (
+            "most share of a dark region's pixels that may have a depth reading (share, 0-1)"
+        ),
+        "max_chroma": "most mean chroma of a dark region, black being grey (CIELAB units)",
+        "near_px": (
+            "how near in the image an object pixel must lie for a reading to be its fringe (px)"
+        ),
+        "near_m": "how near in 3-D a reading must lie to a close object pixel to be its fringe (m)",
+        "max_dark_neighbour_share": (
+            "most share of a region's border object pixels that dark objects may hold (share, 0-1)"
+        ),
+        "window_margin_px": (
+            "margin around the dark high readings' box within which dark regions are sought (px)"
+        ),
+        "sample_stride": (
+            "the table's grey level is sampled on every this-many-th image pixel that is table"
+        ),
+    }
     name: ClassVar[str] = "dark"
 
     def run(

@@ -34,6 +34,48 @@ class Params:
     max_off_table: float = 0.2
     window_px: int = 21
     peel_tall_share: float = 0.5
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.flat])
+    meanings: ClassVar[dict[str, str]] = {
+        "min_samples": (
+            "fewest grid cells (2x2 px each) a flat group or a peeled part needs to be an object"
+        ),
+        "max_height_m": (
+            "cells below this lie flat, others stand; a flat group's median is at most this (m)"
+        ),
+        "colour_sigmas": (
+            "how far a candidate cell's colour must lie from the local table's (robust sigmas)"
+        ),
+        "rise_sigmas": (
+            "how far a candidate cell must rise above the local table height (robust sigmas)"
+        ),
+        "min_rise_m": (
+            "least rise of a group's median height above the median of its ring of table (m)"
+        ),
+        "rise_noise_sigmas": (
+            "least rise of a group above its ring's median, in rise noise (robust sigmas)"
+        ),
+        "min_side_rise_m": (
+            "least rise of a group's median height above the higher half of its ring (m)"
+        ),
+        "side_noise_sigmas": (
+            "least rise of a group above its ring's higher half, in rise noise (robust sigmas)"
+        ),
+        "near_m": (
+            "how close to a found object or a too-high reading a group's cell counts as near it (m)"
+        ),
+        "max_near_share": (
+            "most share of a group's cells that may lie near what stands on the table (share, 0-1)"
+        ),
+        "max_off_table": (
+            "most share of a group's ring without a reading or off the table level (share, 0-1)"
+        ),
+        "window_px": (
+            "side of the box the local table height and colour are averaged over (cells of 2x2 px)"
+        ),
+        "peel_tall_share": (
+            "least share of tall cells in a cluster for a flat part of it to be peeled (share, 0-1)"
+        ),
+    }
     name: ClassVar[str] = "flat"
 
     def run(

@@ -171,6 +171,18 @@ class Params:
     min_cell_points: int = 2
     min_median_height_m: float = 0.02
     min_taken_cell_points: int = 2
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
+    meanings: ClassVar[dict[str, str]] = {
+        "min_cell_points": (
+            "the leftover points a grid cell must hold to join a group of cells (points)"
+        ),
+        "min_median_height_m": (
+            "the height above the table that half of a new object's points must reach (m)"
+        ),
+        "min_taken_cell_points": (
+            "the found objects' points that bar a cell and its 8 neighbours to new objects (points)"
+        ),
+    }
     name: ClassVar[str] = "sparse"
 
     def run(

@@ -318,6 +318,15 @@ class Params:
     min_spacing_m: float
     max_gap_m: float = 0.011
     max_top_diff_m: float = 0.005
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
+    meanings: ClassVar[dict[str, str]] = {
+        "max_gap_m": (
+            "how near a fragment's footprint must come to a larger cluster's in the table plane (m)"
+        ),
+        "max_top_diff_m": (
+            "how far the fragment's top may lie from the larger cluster's (97.5th percentiles) (m)"
+        ),
+    }
     name: ClassVar[str] = "merge_fragments"
     uses_runs: ClassVar[bool] = True
 

@@ -32,6 +32,33 @@ class Params:
     max_hull_points: int = 4000
     min_observed: float = 0.5
     min_anchor_points: int = 160
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
+    meanings: ClassVar[dict[str, str]] = {
+        "max_top_diff_m": (
+            "how far apart the two parts' tops (97.5th height percentile) may lie to be tested (m)"
+        ),
+        "max_gap_m": "the widest gap between the two parts' footprint boxes in the table plane (m)",
+        "max_size_m": "the longest diagonal of the two parts' joint footprint box to be tested (m)",
+        "cell_m": (
+            "the grid cell on which the joint hull is sampled where it adds to the parts' hulls (m)"
+        ),
+        "below_top_m": "how far under the lower of the two tops the joint hull's samples lie (m)",
+        "margin_m": (
+            "how far a reading lies past a sample to be seen through (or before it, on a part) (m)"
+        ),
+        "min_inside_area_m2": (
+            "the overlap of another cluster's hull with the joint hull that marks an occluder (m^2)"
+        ),
+        "max_hull_points": (
+            "the most points a part's footprint hull is built from (larger parts thinned) (points)"
+        ),
+        "min_observed": (
+            "the share of the samples that must have a reading telling solid from free (share, 0-1)"
+        ),
+        "min_anchor_points": (
+            "the pixels the larger of the two parts must have for the pair to be tested (points)"
+        ),
+    }
     name: ClassVar[str] = "merge_occluded"
     uses_runs: ClassVar[bool] = True
 

@@ -180,6 +180,35 @@ class Params:
     rim_share: float = 0.2
     ring_tolerance: float = 0.1
     min_rim_points: int = 10
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.merge_rims])
+    meanings: ClassVar[dict[str, str]] = {
+        "max_gap_m": (
+            "largest gap between two clusters' boxes in the table plane for them to be tested (m)"
+        ),
+        "max_top_diff_m": (
+            "largest difference of the two clusters' tops (97.5th percentile of the height) (m)"
+        ),
+        "rim_band_m": (
+            "least depth of the band below the pair's top whose points are taken as the rim (m)"
+        ),
+        "min_ring_share": (
+            "share of the rim points that must lie on the circle fitted to them all (share, 0-1)"
+        ),
+        "radius_range_m": "smallest and largest radius the fitted rim circle may have (m)",
+        "min_arc_rad": (
+            "smallest arc each cluster's rim points must span around the circle's centre (radians)"
+        ),
+        "min_apart_rad": (
+            "smallest angle between the two arcs' mean directions from the centre (radians)"
+        ),
+        "rim_share": (
+            "depth of the rim band below the pair's top as a share of the top's height (share, 0-1)"
+        ),
+        "ring_tolerance": (
+            "how far off the circle a rim point may lie, as a share of the radius (share, 0-1)"
+        ),
+        "min_rim_points": "fewest rim points each of the two clusters must have (points)",
+    }
     name: ClassVar[str] = "merge_rims"
     uses_runs: ClassVar[bool] = True
 

@@ -25,6 +25,18 @@ class Params:
     below_share: float = 0.3
     occluded_share: float = 0.2
     ring_px: int = 4
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
+    meanings: ClassVar[dict[str, str]] = {
+        "below_share": (
+            "the least share of the foot's ring below the plane, and above that on it (share, 0-1)"
+        ),
+        "occluded_share": (
+            "the share of the ring nearer to the camera under which it counts as seen (share, 0-1)"
+        ),
+        "ring_px": (
+            "how far around the cluster's foot pixels the ring of pixels looked at reaches (px)"
+        ),
+    }
     name: ClassVar[str] = "reject_below"
 
     def run(self, clusters: FootClusters, ok: np.ndarray) -> dict[int, str]:

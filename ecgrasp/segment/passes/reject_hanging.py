@@ -27,6 +27,18 @@ class Params:
     occluded_share: float = 0.2
     support_gap_m: float = 0.02
     ring_px: int = 4
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
+    meanings: ClassVar[dict[str, str]] = {
+        "occluded_share": (
+            "the share of the foot's ring nearer to the camera that hides the foot (share, 0-1)"
+        ),
+        "support_gap_m": (
+            "how far under its lowest point a cluster next to its foot may end and carry it (m)"
+        ),
+        "ring_px": (
+            "how far around the cluster's foot pixels the ring of pixels looked at reaches (px)"
+        ),
+    }
     name: ClassVar[str] = "reject_hanging"
 
     def run(self, clusters: FootClusters, ok: np.ndarray) -> dict[int, str]:

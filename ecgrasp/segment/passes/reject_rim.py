@@ -20,6 +20,15 @@ class Params:
     rim_top_m: float
     rim_m: float = 0.02
     rim_share: float = 0.8
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
+    meanings: ClassVar[dict[str, str]] = {
+        "rim_m": (
+            "how near the board's boundary (inside it, or outside the board) a rim's points lie (m)"
+        ),
+        "rim_share": (
+            "the share of a low cluster's points that must lie that near the boundary (share, 0-1)"
+        ),
+    }
     name: ClassVar[str] = "reject_rim"
 
     def run(self, clusters: FootClusters, ok: np.ndarray) -> dict[int, str]:

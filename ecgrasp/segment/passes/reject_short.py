@@ -17,6 +17,12 @@ class Params:
 
     min_height_m: float
     min_share: float = 0.1
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
+    meanings: ClassVar[dict[str, str]] = {
+        "min_share": (
+            "the share of a cluster's points that must reach min_height_m to keep it (share, 0-1)"
+        ),
+    }
     name: ClassVar[str] = "reject_short"
 
     def run(self, clusters: Clusters, ok: np.ndarray) -> dict[int, str]:

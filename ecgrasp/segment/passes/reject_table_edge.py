@@ -18,6 +18,12 @@ class Params:
 
     max_top_m: float
     max_high_share: float = 0.025
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
+    meanings: ClassVar[dict[str, str]] = {
+        "max_high_share": (
+            "the most of a cluster's points that may reach max_top_m for it to be low (share, 0-1)"
+        ),
+    }
     name: ClassVar[str] = "reject_table_edge"
 
     def run(self, clusters: Clusters, ok: np.ndarray) -> dict[int, str]:

@@ -354,6 +354,24 @@ class Params:
     screen_max_spacing_m: float = 0.0024
     # the mixed pixels go to the nearest group within this many pixels (else are dropped)
     max_fill_px: int = 3
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
+    meanings: ClassVar[dict[str, str]] = {
+        "min_cover": (
+            "the share of a cluster's pixels its min_points parts (no mixed) must hold (share, 0-1)"
+        ),
+        "min_share": (
+            "the share of the cluster's pixels each group of parts must hold for a cut (share, 0-1)"
+        ),
+        "max_parts": (
+            "the most parts of min_points a cluster may fall into and be cut (more: shredded)"
+        ),
+        "screen_max_spacing_m": (
+            "clusters of a finer mean point spacing z/f are screened on the image grid first (m)"
+        ),
+        "max_fill_px": (
+            "how near a group a mixed pixel or small part must lie to join it, else dropped (px)"
+        ),
+    }
     name: ClassVar[str] = "split_bridged"
     uses_runs: ClassVar[bool] = True
 

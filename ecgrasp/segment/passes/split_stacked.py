@@ -34,6 +34,45 @@ class Params:
     support_margin_m: float = 0.015
     around_margin_m: float = 0.01
     foot_rise_m: float = 0.003
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.stacked])
+    meanings: ClassVar[dict[str, str]] = {
+        "min_face_height_m": (
+            "how far a supporting face must lie above the table and below the cluster's top (m)"
+        ),
+        "min_part_area_m2": (
+            "smallest seen area of a piece above the face that may be cut off as an object (m^2)"
+        ),
+        "face_normal_z": (
+            "smallest |n_z| of a pixel's unit normal for it to count as horizontal (cosine, 0-1)"
+        ),
+        "support_share": (
+            "share of a piece's points that must lie over the face's hull (share, 0-1)"
+        ),
+        "face_around": (
+            "share of the face's points that must lie outside a piece's footprint (share, 0-1)"
+        ),
+        "part_color": (
+            "least chroma distance of a piece from the rest below it for it to split (CIELAB units)"
+        ),
+        "hue_sat": (
+            "chroma from which a pixel counts as saturated for the median colour (CIELAB units)"
+        ),
+        "cut_above_m": (
+            "how far above the face a point must lie to belong to the pieces standing on it (m)"
+        ),
+        "face_band_m": (
+            "how close to the face's height the points whose hull is the face must lie (m)"
+        ),
+        "support_margin_m": (
+            "how far outside the face's hull a piece's point may lie and still be over it (m)"
+        ),
+        "around_margin_m": (
+            "how far outside a piece's footprint a face point must lie to count as around it (m)"
+        ),
+        "foot_rise_m": (
+            "how far above the face the rest's pixels in a piece's footprint join it as foot (m)"
+        ),
+    }
     name: ClassVar[str] = "stacked"
     uses_runs: ClassVar[bool] = False
 

@@ -35,6 +35,44 @@ class Params:
     apart_rise_m: float = 0.05
     foot_m: float = 0.015
     footprint_cell_m: float = 0.005
+    #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.touching])
+    meanings: ClassVar[dict[str, str]] = {
+        "baseline_m": "how far on each side of a pixel the crease test reads the depth (m)",
+        "crease_m": "how far the middle reading must lie behind the line through the outer two (m)",
+        "noise_sigmas": (
+            "robust sigmas of the sag over the cluster a crease must also exceed (robust sigmas)"
+        ),
+        "close_m": (
+            "how far the creases and the cluster's border are grown to cut out the cores (m)"
+        ),
+        "part_color": (
+            "adjacent parts closer than this in mean or saturated chroma join (CIELAB units)"
+        ),
+        "rim_overlap": (
+            "footprint overlap, of the smaller part, joining a container's two sides (share, 0-1)"
+        ),
+        "rim_top_m": (
+            "how close the tops of two overlapping parts must lie to join them as one container (m)"
+        ),
+        "inside_rise_m": (
+            "how far a part must rise over its colour-joined neighbours to be tested as inside (m)"
+        ),
+        "inside_depth_m": (
+            "median depth inside its neighbours' footprint hull that keeps such a part apart (m)"
+        ),
+        "hue_sat": (
+            "chroma from which a pixel counts as saturated for a part's median (CIELAB units)"
+        ),
+        "apart_rise_m": (
+            "tops this far apart keep two parts standing on the table apart, any colour (m)"
+        ),
+        "foot_m": (
+            "how high a part's 2nd-percentile height may lie for it to stand on the table (m)"
+        ),
+        "footprint_cell_m": (
+            "side of the cells the parts' footprints are drawn on in the table plane (m)"
+        ),
+    }
     name: ClassVar[str] = "touching"
     uses_runs: ClassVar[bool] = False
 
