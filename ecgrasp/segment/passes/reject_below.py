@@ -25,6 +25,7 @@ class Params:
     below_share: float = 0.3
     occluded_share: float = 0.2
     ring_px: int = 4
+    nearer_m: float = 0.02
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
     meanings: ClassVar[dict[str, str]] = {
         "below_share": (
@@ -36,6 +37,7 @@ class Params:
         "ring_px": (
             "how far around the cluster's foot pixels the ring of pixels looked at reaches (px)"
         ),
+        "nearer_m": "how much nearer to the camera than the foot a ring pixel hides it (m)",
     }
     name: ClassVar[str] = "reject_below"
 
@@ -54,6 +56,7 @@ class Params:
                 k,
                 ring_px=self.ring_px,
                 height_min_m=self.height_min_m,
+                min_gap_m=self.nearer_m,
                 plane_threshold_m=self.plane_threshold_m,
                 support_from_m=lo,
             )
