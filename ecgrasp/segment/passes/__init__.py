@@ -20,8 +20,11 @@ board's on the connected components (``reject_below``, ``reject_hanging``, ``rej
 ``run(clusters, ok)`` is :class:`ecgrasp.segment.passes.reject.RejectPass`, the dropped
 clusters go to ``SegmentResult.rejected`` with the pass's name as their rule.
 
-Each module has one frozen ``Params`` dataclass holding the pass's thresholds set from the
-configuration, and its ``name`` (the key of its time in ``SegmentResult.timings_ms``).
+Each module has one frozen ``Params`` dataclass holding all the pass's thresholds (those the
+flat ``[segment]`` keys set, and its own with their defaults and one line of ``meanings``
+each: settings ``[segment.<name>]``, ``segment/pass_knobs.py``; each field is named for the
+keyword of the algorithm it sets, ``thresholds.thresholds(self)`` hands them all on), and its
+``name`` (the key of its time in ``SegmentResult.timings_ms``).
 ``segment_frame`` builds the lists from the configuration (a pass whose params are ``None`` is
 off) and runs them in order. A new heuristic of either kind is one new module here and one
 entry in :func:`ecgrasp.segment.pass_order.rewrite_passes`, ``find_passes`` or

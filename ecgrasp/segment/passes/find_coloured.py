@@ -10,6 +10,7 @@ import numpy as np
 
 from ecgrasp.segment.coloured import coloured_objects
 from ecgrasp.segment.context import FrameContext
+from ecgrasp.segment.passes.thresholds import thresholds
 
 
 @dataclass(frozen=True)
@@ -78,19 +79,5 @@ class Params:
             free,
             np.asarray(frame.rgb),
             frame.on_table,
-            min_hue_deg=self.min_hue_deg,
-            min_chroma=self.min_chroma,
-            min_table_delta_e=self.min_table_delta_e,
-            min_region_px=self.min_region_px,
-            min_readings=self.min_readings,
-            high_m=self.high_m,
-            near_px=self.near_px,
-            near_m=self.near_m,
-            ring_px=self.ring_px,
-            grey_chroma=self.grey_chroma,
-            join_hue_deg=self.join_hue_deg,
-            join_nearer_m=self.join_nearer_m,
-            reach_px=self.reach_px,
-            sample_stride=self.sample_stride,
-            max_table_samples=self.max_table_samples,
+            **thresholds(self),
         )

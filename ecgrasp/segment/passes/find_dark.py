@@ -10,6 +10,7 @@ import numpy as np
 
 from ecgrasp.segment.context import FrameContext
 from ecgrasp.segment.dark import dark_objects
+from ecgrasp.segment.passes.thresholds import thresholds
 
 
 @dataclass(frozen=True)
@@ -67,16 +68,5 @@ class Params:
             free,
             np.asarray(frame.rgb),
             frame.on_table,
-            max_luma_ratio=self.max_luma_ratio,
-            min_region_px=self.min_region_px,
-            min_readings=self.min_readings,
-            high_m=self.high_m,
-            min_high_share=self.min_high_share,
-            max_read_share=self.max_read_share,
-            max_chroma=self.max_chroma,
-            near_px=self.near_px,
-            near_m=self.near_m,
-            max_dark_neighbour_share=self.max_dark_neighbour_share,
-            window_margin_px=self.window_margin_px,
-            sample_stride=self.sample_stride,
+            **thresholds(self),
         )

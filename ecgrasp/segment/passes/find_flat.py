@@ -10,6 +10,7 @@ import numpy as np
 
 from ecgrasp.segment.context import FrameContext
 from ecgrasp.segment.flat import flat_objects
+from ecgrasp.segment.passes.thresholds import thresholds
 
 
 @dataclass(frozen=True)
@@ -91,21 +92,7 @@ class Params:
             fy=frame.intrinsics.fy,
             height_min_m=frame.height_min_m,
             clusters=objects,
-            peel_outside_m=self.peel_outside_m,
-            min_area_m2=self.min_area_m2,
-            min_samples=self.min_samples,
-            max_height_m=self.max_height_m,
-            colour_sigmas=self.colour_sigmas,
-            rise_sigmas=self.rise_sigmas,
-            min_rise_m=self.min_rise_m,
-            rise_noise_sigmas=self.rise_noise_sigmas,
-            min_side_rise_m=self.min_side_rise_m,
-            side_noise_sigmas=self.side_noise_sigmas,
-            near_m=self.near_m,
-            max_near_share=self.max_near_share,
-            max_off_table=self.max_off_table,
-            window_px=self.window_px,
-            peel_tall_share=self.peel_tall_share,
+            **thresholds(self),
             workspace_m=frame.workspace_m,
             xy_m=frame.xy_m,
             polygon_m=frame.polygon_m,

@@ -9,6 +9,7 @@ from typing import ClassVar
 import numpy as np
 
 from ecgrasp.segment.context import FrameContext
+from ecgrasp.segment.passes.thresholds import thresholds
 
 
 def _grid_span(
@@ -192,9 +193,5 @@ class Params:
             frame.points_table_m,
             free,
             objects > 0,
-            cell_m=self.cell_m,
-            min_points=self.min_points,
-            min_cell_points=self.min_cell_points,
-            min_median_height_m=self.min_median_height_m,
-            min_taken_cell_points=self.min_taken_cell_points,
+            **thresholds(self),
         )

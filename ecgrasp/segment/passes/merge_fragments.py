@@ -11,6 +11,7 @@ from ecgrasp.segment.label_boxes import find_objects
 from ecgrasp.segment.label_runs import LabelRuns
 from ecgrasp.segment.nearest import nearest_distances
 from ecgrasp.segment.passes.box import ClusterBox
+from ecgrasp.segment.passes.thresholds import thresholds
 from ecgrasp.stats import median, percentile, sorted_unique
 
 
@@ -338,9 +339,6 @@ class Params:
             box.depth_m,
             fx=box.intrinsics.fx,
             fy=box.intrinsics.fy,
-            max_area_m2=self.max_area_m2,
-            min_spacing_m=self.min_spacing_m,
-            max_gap_m=self.max_gap_m,
-            max_top_diff_m=self.max_top_diff_m,
+            **thresholds(self),
         )
         return out

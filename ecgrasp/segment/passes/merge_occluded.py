@@ -10,6 +10,7 @@ import numpy as np
 from ecgrasp.segment.label_runs import LabelRuns
 from ecgrasp.segment.occlusion import merge_occluded
 from ecgrasp.segment.passes.box import ClusterBox
+from ecgrasp.segment.passes.thresholds import thresholds
 
 
 @dataclass(frozen=True)
@@ -74,17 +75,7 @@ class Params:
             cx=K.cx,
             cy=K.cy,
             origin_px=box.origin_px,
-            max_seen_through=self.max_seen_through,
-            max_top_diff_m=self.max_top_diff_m,
-            max_gap_m=self.max_gap_m,
-            max_size_m=self.max_size_m,
-            cell_m=self.cell_m,
-            below_top_m=self.below_top_m,
-            margin_m=self.margin_m,
-            min_inside_area_m2=self.min_inside_area_m2,
-            max_hull_points=self.max_hull_points,
-            min_observed=self.min_observed,
-            min_anchor_points=self.min_anchor_points,
+            **thresholds(self),
             runs=runs,
         )
         return out

@@ -13,6 +13,7 @@ from ecgrasp.segment.cluster import (
 )
 from ecgrasp.segment.label_runs import LabelRuns, label_runs
 from ecgrasp.segment.passes.box import ClusterBox
+from ecgrasp.segment.passes.thresholds import thresholds
 from ecgrasp.stats import percentile
 
 
@@ -216,16 +217,7 @@ class Params:
         out, _ = merge_rims(
             labels,
             box.points_table_m,
-            max_gap_m=self.max_gap_m,
-            max_top_diff_m=self.max_top_diff_m,
-            rim_band_m=self.rim_band_m,
-            min_ring_share=self.min_ring_share,
-            radius_range_m=self.radius_range_m,
-            min_arc_rad=self.min_arc_rad,
-            min_apart_rad=self.min_apart_rad,
-            rim_share=self.rim_share,
-            ring_tolerance=self.ring_tolerance,
-            min_rim_points=self.min_rim_points,
+            **thresholds(self),
             runs=runs,
         )
         return out

@@ -16,6 +16,7 @@ from ecgrasp.segment.label_boxes import find_objects
 from ecgrasp.segment.label_runs import LabelRuns
 from ecgrasp.segment.nearest import within_distance
 from ecgrasp.segment.passes.box import ClusterBox
+from ecgrasp.segment.passes.thresholds import thresholds
 
 
 class _Limits(NamedTuple):
@@ -380,17 +381,8 @@ class Params:
             labels,
             box.points_table_m,
             box.mixed & (labels > 0),
-            min_points=self.min_points,
-            min_gap_m=self.min_gap_m,
-            tolerance_m=self.tolerance_m,
+            **thresholds(self),
             depth_m=box.depth_m,
             focal_px=box.focal_px,
-            spacing_factor=self.spacing_factor,
-            min_tolerance_m=self.min_tolerance_m,
-            min_cover=self.min_cover,
-            min_share=self.min_share,
-            max_parts=self.max_parts,
-            screen_max_spacing_m=self.screen_max_spacing_m,
-            max_fill_px=self.max_fill_px,
         )
         return out

@@ -9,6 +9,7 @@ import numpy as np
 
 from ecgrasp.segment.label_runs import LabelRuns
 from ecgrasp.segment.passes.box import ClusterBox
+from ecgrasp.segment.passes.thresholds import thresholds
 from ecgrasp.segment.stacked import split_stacked
 
 
@@ -84,18 +85,6 @@ class Params:
             box.rgb,
             fx=box.intrinsics.fx,
             fy=box.intrinsics.fy,
-            min_face_area_m2=self.min_face_area_m2,
-            min_face_height_m=self.min_face_height_m,
-            min_part_area_m2=self.min_part_area_m2,
-            face_normal_z=self.face_normal_z,
-            support_share=self.support_share,
-            face_around=self.face_around,
-            part_color=self.part_color,
-            hue_sat=self.hue_sat,
-            cut_above_m=self.cut_above_m,
-            face_band_m=self.face_band_m,
-            support_margin_m=self.support_margin_m,
-            around_margin_m=self.around_margin_m,
-            foot_rise_m=self.foot_rise_m,
+            **thresholds(self),
         )
         return out

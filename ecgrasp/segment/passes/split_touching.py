@@ -10,6 +10,7 @@ import numpy as np
 
 from ecgrasp.segment.label_runs import LabelRuns
 from ecgrasp.segment.passes.box import ClusterBox
+from ecgrasp.segment.passes.thresholds import thresholds
 from ecgrasp.segment.touching import split_touching
 
 
@@ -84,19 +85,6 @@ class Params:
             box.rgb,
             fx=box.intrinsics.fx,
             fy=box.intrinsics.fy,
-            min_part_area_m2=self.min_part_area_m2,
-            baseline_m=self.baseline_m,
-            crease_m=self.crease_m,
-            noise_sigmas=self.noise_sigmas,
-            close_m=self.close_m,
-            part_color=self.part_color,
-            rim_overlap=self.rim_overlap,
-            rim_top_m=self.rim_top_m,
-            inside_rise_m=self.inside_rise_m,
-            inside_depth_m=self.inside_depth_m,
-            hue_sat=self.hue_sat,
-            apart_rise_m=self.apart_rise_m,
-            foot_m=self.foot_m,
-            footprint_cell_m=self.footprint_cell_m,
+            **thresholds(self),
         )
         return out
