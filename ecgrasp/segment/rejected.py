@@ -53,9 +53,9 @@ def rejected_of(
     lut = np.zeros(int(labels.max(initial=0)) + 1, dtype=np.int32)
     lut[ks] = np.arange(1, len(ks) + 1, dtype=np.int32)
     out = lut.take(labels) if ks else np.zeros(labels.shape, dtype=np.int32)
-    gone = out > 0
-    point_id = out[gone].astype(np.int32)
-    pts = np.stack([points_table_m[..., i][gone] for i in range(3)], axis=1)
+    at = np.flatnonzero(out) if ks else np.zeros(0, np.int64)  # (row-major, as a mask reads)
+    point_id = out.ravel().take(at).astype(np.int32)
+    pts = np.stack([points_table_m[..., i].ravel().take(at) for i in range(3)], axis=1)
     z = pts[:, 2].astype(np.float64)
     order = np.argsort(point_id, kind="stable")
     counts = np.bincount(point_id, minlength=len(ks) + 1)[1:]
