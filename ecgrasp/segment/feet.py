@@ -27,6 +27,8 @@ class FootClusters:
         Camera-frame depth, metres (NaN = none).
     flat : ndarray, (M,) int64
         Flat pixel indices of the big clusters' pixels, row-major.
+    labels_flat : ndarray, (M,) int
+        Their clusters.
     heights_m : ndarray, (M,) float64
         Their heights above the table.
     counts : ndarray, (n + 1,) int64
@@ -46,6 +48,7 @@ class FootClusters:
     points_table_m: np.ndarray
     depth_m: np.ndarray
     flat: np.ndarray
+    labels_flat: np.ndarray
     heights_m: np.ndarray
     counts: np.ndarray
     big: np.ndarray
@@ -55,6 +58,7 @@ class FootClusters:
     _order: np.ndarray = field(repr=False)
     _starts: np.ndarray = field(repr=False)
     board: Board | None = None
+    _cache: dict = field(default_factory=dict, repr=False)
 
     def members(self, k: int) -> np.ndarray:
         """Indices into ``flat`` of cluster ``k``'s pixels."""
@@ -62,7 +66,30 @@ class FootClusters:
 
     def rows_cols(self, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(rows, cols) of the pixels ``flat[at]``."""
-        return np.divmod(self.flat[at], self.comps.shape[1])
+        if "rows_cols" not in self._cache:
+            self._cache["rows_cols"] = np.divmod(self.flat, self.comps.shape[1])
+        rows, cols = self._cache["rows_cols"]
+        return rows[at], cols[at]
+
+    def lower(self, plane_threshold_m: float) -> np.ndarray:
+        """(H, W) bool: the readings more than ``plane_threshold_m`` below the table plane."""
+        key = ("lower", plane_threshold_m)
+        if key not in self._cache:
+            with np.errstate(invalid="ignore"):
+                self._cache[key] = self.points_table_m[..., 2] < -plane_threshold_m
+        return self._cache[key]
+
+    def board_distances(self, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(distance outside the board, distance inside it to its boundary), each
+        (len(at),) float64 metres, of the pixels ``flat[at]``: each pixel's measured once
+        (:meth:`ecgrasp.segment.board.Board.distances`)."""
+        if "dist" not in self._cache:
+            self._cache["dist"] = (np.full(len(self.flat), np.nan), np.full(len(self.flat), np.nan))
+        out, inside = self._cache["dist"]
+        new = sorted_unique(at[np.isnan(out[at])])
+        if len(new):
+            out[new], inside[new] = self.board.distances(self.xy_m(new))
+        return out[at], inside[at]
 
     def xy_m(self, at: np.ndarray) -> np.ndarray:
         """(len(at), 2) float64: the table-frame (x, y) of the pixels ``flat[at]``."""
@@ -113,7 +140,7 @@ def foot_clusters(
         low[k], top[k] = float(lo), float(hi)
         feet[k] = idx[z[idx] <= lo + foot_band_m]
     return FootClusters(
-        comps, n, points_table_m, depth_m, flat, z, counts, big, low, top, feet, order, starts
+        comps, n, points_table_m, depth_m, flat, r, z, counts, big, low, top, feet, order, starts
     )
 
 
@@ -136,8 +163,7 @@ def lower_near_foot(
     no lower surface and need not be looked at."""
     fr, fc = clusters.rows_cols(clusters.feet[k])
     r0, r1, c0, c1 = ring_box(fr, fc, clusters.comps.shape, ring_px)
-    with np.errstate(invalid="ignore"):
-        return bool((clusters.points_table_m[r0:r1, c0:c1, 2] < -plane_threshold_m).any())
+    return bool(clusters.lower(plane_threshold_m)[r0:r1, c0:c1].any())
 
 
 def around_foot(

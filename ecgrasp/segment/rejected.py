@@ -42,19 +42,25 @@ def _strings(values: list[str]) -> np.ndarray:
 
 
 def rejected_of(
-    labels: np.ndarray,
+    pixels: tuple[np.ndarray, np.ndarray],
     dropped: dict[int, tuple[str, str]],
     points_table_m: np.ndarray,
 ) -> Rejected:
-    """The record of the clusters ``dropped`` ({k: (rule, reason)}) of the label image
-    ``labels`` (H, W) int, their points read from the organized table-frame cloud
-    ``points_table_m`` (H, W, 3): numbered 1..N in the order of k."""
+    """The record of the clusters ``dropped`` ({k: (rule, reason)}), numbered 1..N in the
+    order of k: ``pixels`` are (flat indices, ascending, (M,) int; their cluster labels (M,)
+    int) of every pixel of the clusters (those of others may be among them), their points
+    read from the organized table-frame cloud ``points_table_m`` (H, W, 3)."""
+    flat, ids = pixels
     ks = sorted(dropped)
-    lut = np.zeros(int(labels.max(initial=0)) + 1, dtype=np.int32)
+    h, w = points_table_m.shape[:2]
+    out = np.zeros((h, w), dtype=np.int32)
+    lut = np.zeros(int(ids.max(initial=0)) + 1, dtype=np.int32)
     lut[ks] = np.arange(1, len(ks) + 1, dtype=np.int32)
-    out = lut.take(labels) if ks else np.zeros(labels.shape, dtype=np.int32)
-    at = np.flatnonzero(out) if ks else np.zeros(0, np.int64)  # (row-major, as a mask reads)
-    point_id = out.ravel().take(at).astype(np.int32)
+    mine = lut.take(ids) if ks else np.zeros(0, np.int32)
+    sel = np.flatnonzero(mine)
+    at = flat.take(sel)  # (ascending: row-major, as a mask reads)
+    point_id = mine.take(sel).astype(np.int32)
+    out.ravel()[at] = point_id
     pts = np.stack([points_table_m[..., i].ravel().take(at) for i in range(3)], axis=1)
     z = pts[:, 2].astype(np.float64)
     order = np.argsort(point_id, kind="stable")

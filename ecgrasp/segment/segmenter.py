@@ -269,7 +269,7 @@ def _size_filter(
     The new count, and the dropped clusters with their reasons."""
     clusters = Clusters(rest, n_rest, frame)  # (read before ``rest`` is renumbered)
     ok, dropped = run_rejects(clusters, reject_passes(p, colour=frame.rgb is not None), timings)
-    gone = rejected_of(clusters.labels, dropped, frame.points_table_m)
+    gone = rejected_of(clusters.pixels, dropped, frame.points_table_m)
     sel = clusters.selected
     lut = np.zeros(n_rest + 1, dtype=np.int32)
     lut[1:][ok] = np.arange(1, int(ok.sum()) + 1, dtype=np.int32)

@@ -135,4 +135,5 @@ def not_standing(
     if clusters.board is None:
         return none, None
     _run(board_rules_, clusters, ok, dropped)
-    return rejected_of(comps, dropped, pts_table), clusters.board
+    pixels = (clusters.flat, clusters.labels_flat)
+    return rejected_of(pixels, dropped, pts_table), clusters.board

@@ -46,6 +46,12 @@ class Clusters:
         return self._once("ids", lambda: self.labels[self.selected])
 
     @property
+    def pixels(self) -> tuple[np.ndarray, np.ndarray]:
+        """(flat indices (M,) int64, ascending; their clusters (M,) int32): every cluster
+        pixel."""
+        return self._once("flat", lambda: np.flatnonzero(self.selected)), self.ids
+
+    @property
     def heights_m(self) -> np.ndarray:
         """(M,) float32: each selected pixel's height above the table, metres."""
         return self._once("heights", lambda: self.frame.points_table_m[..., 2][self.selected])

@@ -32,7 +32,7 @@ class Params:
             return {}
         # the board's distances only where the rule reads them: the feet
         at = np.concatenate([clusters.feet[k] for k in on_plane])
-        dist_out, _ = board.distances(clusters.xy_m(at))
+        dist_out, _ = clusters.board_distances(at)
         out: dict[int, str] = {}
         start = 0
         for k in on_plane:

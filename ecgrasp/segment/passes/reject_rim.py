@@ -38,7 +38,7 @@ class Params:
             return {}
         # the board's distances only where the rule reads them: all points of the low ones
         at = np.concatenate([clusters.members(k) for k in low])
-        _, dist_in = board.distances(clusters.xy_m(at))
+        _, dist_in = clusters.board_distances(at)
         out: dict[int, str] = {}
         start = 0
         for k in low:
