@@ -86,7 +86,7 @@ class FootClusters:
         if "dist" not in self._cache:
             self._cache["dist"] = (np.full(len(self.flat), np.nan), np.full(len(self.flat), np.nan))
         out, inside = self._cache["dist"]
-        new = sorted_unique(at[np.isnan(out[at])])
+        new = at[np.isnan(out[at])]  # (the clusters' pixels: no index twice in one call)
         if len(new):
             out[new], inside[new] = self.board.distances(self.xy_m(new))
         return out[at], inside[at]

@@ -128,7 +128,7 @@ def not_standing(
     _run(feet_rules, clusters, ok, dropped)
     # the board: the table's readings and the footprints of the big clusters left standing
     standing = np.concatenate([[False], ok]) & (clusters.counts > 0)
-    r = comps.ravel().take(clusters.flat)
+    r = clusters.labels_flat
     on_board = surface.copy()
     on_board.ravel()[clusters.flat[standing[r]]] = True
     clusters.board = support_surface(pts_table, on_board)
