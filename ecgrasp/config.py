@@ -130,6 +130,12 @@ def _pass_knobs() -> tuple:
     return knobs()
 
 
+def _passes_without_thresholds() -> set[str]:
+    from ecgrasp.segment.pass_knobs import pass_names
+
+    return set(pass_names()) - {k.table for k in _pass_knobs()}
+
+
 def _coerce(value: Any, annotation: Any, where: str) -> Any:
     """Check a TOML value against a field annotation (int/float/str/bool/tuple/None unions)."""
     origin = typing.get_origin(annotation)
@@ -312,10 +318,15 @@ def _flatten_pass_tables(
     for name, sub in table.items():
         if not isinstance(sub, dict):
             continue
-        if not knob_keys and set(sub) - set(PASS_TABLES.get(name, {})):
+        if not knob_keys and (name not in PASS_TABLES or set(sub) - set(PASS_TABLES[name])):
             for k in _pass_knobs():  # (a pass's own threshold: only now are the passes read)
                 knob_keys.setdefault(k.table, []).append(k.key)
         tables = [*PASS_TABLES, *(t for t in knob_keys if t not in PASS_TABLES)]
+        if name not in tables and name in _passes_without_thresholds():
+            raise ConfigError(
+                f"{where}: [segment.{name}] has no thresholds of its own: the [segment] keys set "
+                "it (ecgrasp config lists them)"
+            )
         if name not in tables:
             raise ConfigError(
                 f"{where}: unknown table [segment.{name}]; the passes' tables are "
@@ -428,6 +439,12 @@ def load_config(
         if isinstance(table, dict) and old[1] in table:
             raw = table.pop(old[1])
             data.setdefault(new[0], {}).setdefault(new[1], raw)
+    for section in data:
+        if section.startswith("segment."):
+            raise ConfigError(
+                f'{where}: section ["{section}"]: write it [{section}], without quotes '
+                f"(a table of [segment])"
+            )
     if isinstance(data.get("segment"), dict):
         data["segment"], own = _flatten_pass_tables(data["segment"], where)
         if own:
@@ -443,6 +460,14 @@ def load_config(
         for key, raw in table.items():
             if (section, key) not in annotations:
                 keys = ", ".join(k for (s, k) in annotations if s == section)
+                tables = (
+                    [k.table for k in _pass_knobs() if k.key == key] if section == "segment" else []
+                )
+                if tables:
+                    raise ConfigError(
+                        f"{where}: segment.{key} is a pass's own threshold: write it under "
+                        + " or ".join(f"[segment.{t}]" for t in tables)
+                    )
                 raise ConfigError(
                     f"{where}: unknown setting {section}.{key}; [{section}] has {keys}"
                 )
@@ -453,7 +478,7 @@ def load_config(
 
 def build_records(config: Config) -> dict[str, Any]:
     """All stage records of ``config``; a value rejected by a record raises ConfigError."""
-    try:
+    try:  # (SegmentParams checks the passes' own thresholds it carries)
         return {
             "reader": config.reader(),
             "detect": config.detect(),

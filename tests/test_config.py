@@ -367,3 +367,58 @@ def test_the_config_command_lists_every_pass_threshold():
     j = CliRunner().invoke(app, ["config", "--json"])
     entry = json.loads(j.stdout)["settings"]["segment.touching"]["crease_m"]
     assert entry["value"] == 0.003 and entry["source"] == "default" and entry["meaning"]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "[segment.reject_small]\nx = 1\n",
+            r"\[segment\.reject_small\] has no thresholds of its own",
+        ),
+        (
+            '["segment.reject_rim"]\nrim_m = 0.1\n',
+            r"write it \[segment\.reject_rim\], without quotes",
+        ),
+        (
+            "[segment]\ncrease_m = 0.004\n",
+            r"a pass's own threshold: write it under \[segment\.touching\]",
+        ),
+        (
+            "[segment.reject_below]\nring_px = -1\n",
+            r"segment\.reject_below\.ring_px must be a finite",
+        ),
+        ("[segment.merge_rims]\nradius_range_m = [0.2, 0.015]\n", r"its low end 0\.2 is above"),
+    ],
+)
+def test_bad_pass_thresholds_are_one_line_errors(text, message):
+    with pytest.raises(ConfigError, match=message):
+        build_records(load_config(text=text, name="c.toml"))
+
+
+def test_an_empty_pass_table_and_code_built_tuning():
+    from ecgrasp.segment.params import SegmentParams
+
+    assert load_config(text="[segment.reject_rim]\n", name="e").segment().tuning == ()
+    with pytest.raises(ValueError, match="not a threshold of a segmentation pass"):
+        SegmentParams(tuning=(("touching", "nope", 1.0),))
+    with pytest.raises(ValueError, match="not a threshold"):  # set by the flat keys, not here
+        SegmentParams(tuning=(("reject_below", "max_foot_m", 0.1),))
+
+
+def test_every_pass_module_is_listed_for_its_thresholds():
+    import ast
+    from pathlib import Path
+
+    from ecgrasp.segment.pass_knobs import PASS_MODULES
+
+    folder = Path(__file__).resolve().parents[1] / "ecgrasp" / "segment" / "passes"
+    with_params = sorted(
+        p.stem
+        for p in folder.glob("*.py")
+        if any(
+            isinstance(n, ast.ClassDef) and n.name == "Params"
+            for n in ast.parse(p.read_text()).body
+        )
+    )
+    assert with_params == sorted(PASS_MODULES)

@@ -135,6 +135,12 @@ class SegmentParams:
     # defaults, the fields of each pass's ``Params``
     tuning: tuple[tuple[str, str, Any], ...] = ()
 
+    def __post_init__(self) -> None:
+        if self.tuning:  # (the passes are read only when a threshold is set)
+            from ecgrasp.segment.pass_knobs import check_tuning
+
+            check_tuning(tuple(self.tuning))
+
     @property
     def merge_fragments_spacing_m(self) -> float:
         """The closest point spacing ``merge_fragments`` counts as one surface: 0.9 of the

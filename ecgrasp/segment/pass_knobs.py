@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import importlib
+import math
 import typing
 from dataclasses import dataclass
 from typing import Any
@@ -68,6 +69,32 @@ def knobs() -> tuple[Knob, ...]:
                 Knob(params.name, f.name, f.default, hints[f.name], meanings.get(f.name, ""))
             )
     return tuple(out)
+
+
+def pass_names() -> tuple[str, ...]:
+    """The name of every pass in :data:`PASS_MODULES` (its ``Params.name``)."""
+    return tuple(
+        importlib.import_module(f"ecgrasp.segment.passes.{m}").Params.name for m in PASS_MODULES
+    )
+
+
+def check_tuning(tuning: tuple[tuple[str, str, Any], ...]) -> None:
+    """Raise ValueError unless every ``(pass name, key, value)`` of ``tuning`` names a
+    threshold of :func:`knobs` with a value it can take: numbers finite and not negative
+    (thresholds are sizes, shares, counts and margins), a range's low end not above its high
+    end."""
+    known = {(k.table, k.key): k for k in knobs()}
+    for name, key, value in tuning:
+        if (name, key) not in known:
+            raise ValueError(f"segment.{name}.{key} is not a threshold of a segmentation pass")
+        values = value if isinstance(value, tuple) else (value,)
+        for v in values:
+            if isinstance(v, bool):
+                continue
+            if not math.isfinite(float(v)) or v < 0:
+                raise ValueError(f"segment.{name}.{key} must be a finite number >= 0, got {v!r}")
+        if isinstance(value, tuple) and len(value) == 2 and value[0] > value[1]:
+            raise ValueError(f"segment.{name}.{key}: its low end {value[0]} is above {value[1]}")
 
 
 def tuned(step: Any, tuning: tuple[tuple[str, str, Any], ...]) -> Any:

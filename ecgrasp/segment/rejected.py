@@ -91,6 +91,8 @@ def joined(first: Rejected | None, then: Rejected) -> Rejected:
     n = len(first.reasons)
     labels = np.where(then.labels > 0, then.labels + n, first.labels).astype(np.int32)
     rules = first.rules if len(first.rules) == n else np.full(n, "")
+    m = len(then.reasons)
+    then_rules = then.rules if len(then.rules) == m else np.full(m, "")
     return Rejected(
         labels,
         _strings([*map(str, first.reasons), *map(str, then.reasons)]),
@@ -98,5 +100,5 @@ def joined(first: Rejected | None, then: Rejected) -> Rejected:
         np.concatenate([first.top_m, then.top_m]).astype(np.float64),
         np.concatenate([first.points_table_m, then.points_table_m]).astype(np.float32),
         np.concatenate([first.point_id, then.point_id + n]).astype(np.int32),
-        _strings([*map(str, rules), *map(str, then.rules)]),
+        _strings([*map(str, rules), *map(str, then_rules)]),
     )

@@ -312,10 +312,22 @@ def detect_frame(
 ) -> tuple[ArtifactFrame, DisplayMessage, dict[str, Any]]:
     """Detect in one :class:`~ecgrasp.camera.RGBDFrame`: its artifact record, its
     ``foxglove.ImageAnnotations`` message and its summary dict. ``plane_camera``: the table
-    plane when it is already fitted (``--roi table`` then fits none)."""
+    plane when it is already fitted; else ``--roi table`` fits it as the segmentation does
+    (``segment.table_stage.fit_frame_plane``, default parameters, the same seed), so that
+    ``ecgrasp detect`` crops as ``ecgrasp place`` does."""
     from ecgrasp.detect.roi import detect_with_roi
 
     t0 = time.perf_counter()
+    if roi == "table" and plane_camera is None and getattr(fr, "depth_m", None) is not None:
+        from ecgrasp.segment.table_stage import fit_frame_plane
+
+        fit = fit_frame_plane(
+            fr.depth_m,
+            fr.intrinsics,
+            T_base_from_camera=fr.T_base_from_camera,
+            rng=frame_rng(seed, fr.depth_m),
+        )
+        plane_camera = fit.plane if fit.status == "ok" else None
     dets, roi_info = detect_with_roi(
         detector,
         fr.color_rgb,
