@@ -3,8 +3,9 @@
 The network sees a 300x300 image: in a 640x480 frame where the table fills a third of the view,
 a 6 cm cup shrinks to a dozen network pixels. Two remedies (``ecgrasp detect --roi``):
 
-- ``table``: fit the table plane in the depth image (:func:`ecgrasp.segment.plane.fit_table_plane`,
-  the segmentation stage's RANSAC), take the pixels of the plane's inliers together with every
+- ``table``: the table plane in the depth image (the one the segmentation fits, handed in as
+  ``plane_camera`` by the stages; else :func:`ecgrasp.segment.plane.fit_table_plane` here),
+  take the pixels of the plane's inliers together with every
   point up to ``max_height_m`` above the table whose foot on the plane projects inside the
   table's pixel box, and run the detector on that box plus a margin
   (:func:`table_roi`);
