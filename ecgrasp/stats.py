@@ -24,6 +24,14 @@ def kth_smallest(a: np.ndarray, k: int) -> float:
     return float(b[k])
 
 
+def low_and_top(z: np.ndarray) -> tuple[np.floating, np.floating]:
+    """A cluster's lowest and highest height, by rank: the 2nd and 97.5th percentiles of ``z``
+    (N,) (ranks ``int(0.02 (N - 1))`` and ``int(0.975 (N - 1))``; one selection)."""
+    ranks = [int(0.02 * (len(z) - 1)), int(0.975 * (len(z) - 1))]
+    lo, hi = np.partition(z, ranks)[ranks]
+    return lo, hi
+
+
 def upper_quantile(z: np.ndarray, share: float) -> float:
     """The value with ``share`` of ``z`` above it (np.partition: O(N), unlike np.quantile)."""
     return kth_smallest(z, len(z) - 1 - int(share * len(z)))

@@ -78,3 +78,12 @@ def test_sorted_unique_is_np_unique_of_integers_and_booleans():
             got = sorted_unique(a)
             want = np.unique(a)
             assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_low_and_top_are_the_2nd_and_975th_percentiles_by_rank():
+    from ecgrasp.stats import low_and_top
+
+    z = np.random.default_rng(0).permutation(np.arange(201, dtype=np.float64))
+    lo, hi = low_and_top(z)
+    assert (lo, hi) == (4.0, 195.0)  # ranks int(0.02 * 200), int(0.975 * 200)
+    assert low_and_top(np.array([3.0])) == (3.0, 3.0)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ecgrasp.segment.board import Board
-from ecgrasp.stats import median, sorted_unique
+from ecgrasp.stats import low_and_top, median, sorted_unique
 
 
 @dataclass
@@ -134,9 +134,7 @@ def foot_clusters(
     feet: dict[int, np.ndarray] = {}
     for k in big.tolist():
         idx = order[starts[k] : starts[k] + counts[k]]
-        # its 2nd and 97.5th height percentiles (by rank)
-        ranks = [int(0.02 * (counts[k] - 1)), int(0.975 * (counts[k] - 1))]
-        lo, hi = np.partition(z[idx], ranks)[ranks]
+        lo, hi = low_and_top(z[idx])
         low[k], top[k] = float(lo), float(hi)
         feet[k] = idx[z[idx] <= lo + foot_band_m]
     return FootClusters(

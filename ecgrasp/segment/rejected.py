@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ecgrasp.stats import low_and_top
+
 
 @dataclass(frozen=True)
 class Rejected:
@@ -68,10 +70,7 @@ def rejected_of(
     starts = np.concatenate([[0], np.cumsum(counts)])
     low, top = np.empty(len(ks)), np.empty(len(ks))
     for i in range(len(ks)):
-        zk = z[order[starts[i] : starts[i + 1]]]
-        # the 2nd and 97.5th height percentiles by rank, as standing.py's
-        ranks = [int(0.02 * (len(zk) - 1)), int(0.975 * (len(zk) - 1))]
-        low[i], top[i] = np.partition(zk, ranks)[ranks]
+        low[i], top[i] = low_and_top(z[order[starts[i] : starts[i + 1]]])
     return Rejected(
         out,
         _strings([dropped[k][1] for k in ks]),

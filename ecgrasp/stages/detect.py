@@ -319,14 +319,9 @@ def detect_frame(
 
     t0 = time.perf_counter()
     if roi == "table" and plane_camera is None and getattr(fr, "depth_m", None) is not None:
-        from ecgrasp.segment.table_stage import fit_frame_plane
+        from ecgrasp.stages.table_plane import frame_plane
 
-        fit = fit_frame_plane(
-            fr.depth_m,
-            fr.intrinsics,
-            T_base_from_camera=fr.T_base_from_camera,
-            rng=frame_rng(seed, fr.depth_m),
-        )
+        fit = frame_plane(fr, seed=seed)
         plane_camera = fit.plane if fit.status == "ok" else None
     dets, roi_info = detect_with_roi(
         detector,

@@ -289,7 +289,8 @@ def run_pipeline(
     """
     from ecgrasp.io.log_reader import open_log
     from ecgrasp.stages.fit import fit_frame
-    from ecgrasp.stages.segment import clipped_warning, frame_plane, segment_log_frame
+    from ecgrasp.stages.segment import clipped_warning, segment_log_frame
+    from ecgrasp.stages.table_plane import frame_plane
 
     recs = build_records(config)
     reader, det_p, seg_p, fit_p, planner, pipe = (

@@ -321,7 +321,8 @@ def segment_log_frame(
     plane_fit: Any = None,
 ) -> tuple[ArtifactFrame, dict[str, Any]]:
     """Segment one :class:`~ecgrasp.camera.RGBDFrame` (with its detections record, if any;
-    ``plane_fit``: its table plane when already fitted, :func:`frame_plane`).
+    ``plane_fit``: its table plane when already fitted,
+    :func:`ecgrasp.stages.table_plane.frame_plane`).
 
     Returns the segment-artifact record and the frame's summary dict.
     """
@@ -376,21 +377,6 @@ def segment_log_frame(
         "timings_ms": dict(res.timings_ms),
     }
     return record, summary
-
-
-def frame_plane(fr: Any, *, params: SegmentParams, seed: int = 0) -> Any:
-    """The table plane of one :class:`~ecgrasp.camera.RGBDFrame` as :func:`segment_log_frame`
-    fits it (``ecgrasp.segment.table_stage.PlaneFit``): the pipeline fits it once and hands it
-    to the detector's table ROI and to the segmentation."""
-    from ecgrasp.segment.table_stage import fit_frame_plane
-
-    return fit_frame_plane(
-        fr.depth_m,
-        fr.intrinsics,
-        params=params,
-        T_base_from_camera=fr.T_base_from_camera,
-        rng=frame_rng(seed, fr.depth_m),
-    )
 
 
 def clipped_warning(summary: dict, height_max_m: float) -> str | None:
