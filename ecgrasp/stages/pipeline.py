@@ -318,6 +318,12 @@ def run_pipeline(
     # taken before reading: a log rewritten while it is planned is planned again next time
     made = made_from(log_p, config=config, target=target, frame=frame, detect=detect)
     timings: dict[str, float] = {}
+    loading = None
+    if detect:
+        from ecgrasp.stages.detector_loading import DetectorLoading
+
+        # loaded on a second thread while the log is read and the plane fitted
+        loading = DetectorLoading(det_p.weights, backend=det_p.backend)
     t0 = time.perf_counter()
     with open_log(
         log_p,
@@ -360,12 +366,11 @@ def run_pipeline(
     t0 = time.perf_counter()
     plane_fit = frame_plane(fr, params=seg_p, seed=pipe.seed)
     timings["plane"] = (time.perf_counter() - t0) * 1000
-    if detect:
-        from ecgrasp.detect.detector import load_detector
+    if loading is not None:
         from ecgrasp.stages.detect import detect_frame, parse_classes, resolve_class_ids
 
         t0 = time.perf_counter()
-        detector = load_detector(det_p.weights, backend=det_p.backend)
+        detector = loading.result()  # what is left of the loading, then the forward pass
         class_ids = resolve_class_ids(
             detector,
             classes=parse_classes(det_p.classes),
