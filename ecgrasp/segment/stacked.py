@@ -8,10 +8,10 @@ face shows beside the can. So, with the registered colour image:
 1. **The supporting face.** The cluster's pixels whose surface normal is vertical (``|n_z|`` ≥
    ``face_normal_z``, 0.95; the normal from the cross product of the table-frame points 2
    pixels either side) and that lie at least ``min_face_height_m`` (2 cm) above the table and
-   as far below the cluster's top form horizontal faces. Their seen area (sum of
-   (z/fx)(z/fy)) in 1 cm height windows (stepped by 5 mm) from the table up: the lowest window
-   of at least ``min_face_area_m2`` (2 cm^2) is the face, at height ``h_f`` (the window's
-   middle).
+   as far below the cluster's top (its 97.5th height percentile) form horizontal faces. Their
+   seen area (sum of (z/fx)(z/fy)) in ``face_window_m`` (1 cm) height windows (stepped by half
+   a window) from the table up: the lowest window of at least ``min_face_area_m2`` (2 cm^2) is
+   the face, at height ``h_f`` (the window's middle).
 2. **The objects on it** are the cluster's pixels more than 1 cm above ``h_f``, in 8-connected
    pieces of at least ``min_part_area_m2`` (10 cm^2) of seen area. A piece stands on the face
    when:
@@ -44,6 +44,20 @@ from ecgrasp.segment.convex import inside_depth
 from ecgrasp.segment.label_boxes import find_objects
 from ecgrasp.stats import percentile
 
+#: the pieces above the cut are 8-connected (step 2): a diagonal step joins one object's pixels
+_CONNECTIVITY = 8
+#: the cluster's top is the 97.5th percentile of its heights, as everywhere in segment
+#: (``stats.low_and_top``, ``cluster.top_height``): the highest few are mixed pixels and noise
+_TOP_RANK = 97.5
+#: fewer heights than this (every 2nd row and column) make no top to rank: a guard, not a size
+#: gate (that is ``min_part_area_m2``'s seen area, met first; 25 heights at least on the
+#: uois and simulated frames)
+_MIN_TOP_SAMPLES = 10
+#: the top from about this many of the cluster's heights at most (for speed)
+_TOP_SAMPLES = 4000
+#: the colours from about this many pixels of the piece and the rest at most (for speed)
+_COLOUR_SAMPLES = 4000
+
 
 def split_stacked(
     labels: np.ndarray,
@@ -66,6 +80,7 @@ def split_stacked(
     support_margin_m: float = 0.015,
     around_margin_m: float = 0.01,
     foot_rise_m: float = 0.003,
+    face_window_m: float = 0.01,
 ) -> tuple[np.ndarray, int]:
     """Split off the objects standing on a horizontal face of another object's cluster.
 
@@ -88,6 +103,9 @@ def split_stacked(
         Step 2's cut above the face, the face's points about it, the margins of its hull and
         of a piece's footprint, and step 3's foot above the face (metres; 1 cm, 1 cm, 1.5 cm,
         1 cm and 3 mm in the module docstring).
+    face_window_m
+        Step 1's height window whose horizontal pixels' seen area is one face (metres; the
+        windows step by half of it).
 
     Returns
     -------
@@ -114,6 +132,7 @@ def split_stacked(
         support_margin_m=support_margin_m,
         around_margin_m=around_margin_m,
         foot_rise_m=foot_rise_m,
+        face_window_m=face_window_m,
     )
     return _split_clusters(out, n, points_table, depth_m, rgb, fx=fx, fy=fy, **opts)
 
@@ -211,6 +230,7 @@ def _objects_on_face(
     support_margin_m: float,
     around_margin_m: float,
     foot_rise_m: float,
+    face_window_m: float,
     foot_from_m: float | None = None,
 ) -> tuple[list[np.ndarray], float]:
     """Steps 1-3 for one cluster (in its bounding box): the masks of the objects on its face
@@ -227,6 +247,7 @@ def _objects_on_face(
         min_face_area_m2=min_face_area_m2,
         min_face_height_m=min_face_height_m,
         face_normal_z=face_normal_z,
+        face_window_m=face_window_m,
         foot_from_m=foot_from_m,
     )
     if h_f is None:
@@ -241,7 +262,9 @@ def _objects_on_face(
         return [], float("nan")
     face_xy = _thin(face_xy)
     face_hull = cv2.convexHull(np.ascontiguousarray(face_xy, dtype=np.float32))
-    _, comp, stats, _ = cv2.connectedComponentsWithStats(upper.astype(np.uint8), connectivity=8)
+    _, comp, stats, _ = cv2.connectedComponentsWithStats(
+        upper.astype(np.uint8), connectivity=_CONNECTIVITY
+    )
     # a piece of fewer pixels than min_part_area_m2 at the cluster's farthest depth is too small
     z_far = float(np.nanmax(np.where(ok, depth, np.nan)))
     min_px = min_part_area_m2 / (inv_ff * z_far * z_far)
@@ -278,24 +301,26 @@ def _face_height(
     min_face_area_m2: float,
     min_face_height_m: float,
     face_normal_z: float,
+    face_window_m: float,
     foot_from_m: float | None,
 ) -> float | None:
     """Step 1: the height ``h_f`` (metres) of the cluster's supporting face, the middle of the
-    lowest 1 cm window of horizontal pixels seen over ``min_face_area_m2``; None when there is
-    none. ``mine`` (H, W) bool, ``pts`` (H, W, 3) table frame (metres), ``depth`` (H, W)
-    metres, ``inv_ff`` ``1 / (fx fy)``."""
+    lowest ``face_window_m`` window of horizontal pixels seen over ``min_face_area_m2``; None
+    when there is none. ``mine`` (H, W) bool, ``pts`` (H, W, 3) table frame (metres),
+    ``depth`` (H, W) metres, ``inv_ff`` ``1 / (fx fy)``."""
     # the faces on every 2nd row and column (normals from the points 2 pixels either side);
     # the full grid only once there is a face
     pts2 = pts[::2, ::2]
     ok2 = mine[::2, ::2] & np.isfinite(pts2[..., 2])
-    if ok2.sum() < 10:
+    if ok2.sum() < _MIN_TOP_SAMPLES:
         return None
     pts2 = np.where(ok2[..., None], pts2, np.float32(np.nan)).astype(np.float32, copy=False)
     z2 = pts2[..., 2]
-    top = float(percentile(_thin(z2[ok2], 4000), 97.5))
+    top = float(percentile(_thin(z2[ok2], _TOP_SAMPLES), _TOP_RANK))
     # the face lies min_face_height_m above the table, or above the face that carries this
     lowest = min_face_height_m + (0.0 if foot_from_m is None else foot_from_m)
-    if top - min_face_height_m - lowest < 0.01:
+    # the heights a face may lie at must hold one window
+    if top - min_face_height_m - lowest < face_window_m:
         return None
     with np.errstate(invalid="ignore"):
         flat = ok2 & (z2 >= lowest) & (z2 <= top - min_face_height_m)
@@ -304,8 +329,9 @@ def _face_height(
         flat &= _normal_z(pts2) >= face_normal_z
     if not flat.any():
         return None
-    # seen area of the horizontal pixels in 5 mm bins; 1 cm windows of two bins
-    edges = np.arange(lowest, top - min_face_height_m + 0.005, 0.005)
+    # seen area of the horizontal pixels in bins of half a window; windows of two bins
+    bin_m = face_window_m / 2
+    edges = np.arange(lowest, top - min_face_height_m + bin_m, bin_m)
     if len(edges) < 3:
         return None
     d2 = depth[::2, ::2][flat]
@@ -337,7 +363,7 @@ def _colour_distance(
     (``lower``; both (H, W) bool; ``lab`` (H, W, 3) uint8): of the saturated pixels' medians
     when both have them, else of the means (:func:`ecgrasp.segment.chroma.part_chroma`)."""
     both = lower | piece
-    every = max(1, int(both.sum()) // 4000)
+    every = max(1, int(both.sum()) // _COLOUR_SAMPLES)
     mean, med = part_chroma(
         lab[both][::every], piece[both][::every].astype(np.int64), 2, hue_sat=hue_sat
     )

@@ -20,7 +20,7 @@ class Params:
     face's height, the smallest piece, the face's normal, the shares of a piece over the face
     and of the face around it, the colour distance and saturation, the cut above the face,
     the face's band, the margins of the face's hull and of a piece's footprint, the foot's
-    rise."""
+    rise, the face's height window."""
 
     min_face_area_m2: float
     min_face_height_m: float = 0.02
@@ -35,6 +35,7 @@ class Params:
     support_margin_m: float = 0.015
     around_margin_m: float = 0.01
     foot_rise_m: float = 0.003
+    face_window_m: float = 0.01
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.stacked])
     meanings: ClassVar[dict[str, str]] = {
         "min_face_height_m": (
@@ -72,6 +73,9 @@ class Params:
         ),
         "foot_rise_m": (
             "how far above the face the rest's pixels in a piece's footprint join it as foot (m)"
+        ),
+        "face_window_m": (
+            "height window whose horizontal pixels' seen area makes one face; steps by half (m)"
         ),
     }
     name: ClassVar[str] = "stacked"
