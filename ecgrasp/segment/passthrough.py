@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+#: the raster cell of the hull test, metres: a point within about a cell of the hull's edge
+#: may land on either side of it
+POLYGON_CELL_M = 0.004
+
 
 def table_extent(
     points_table: np.ndarray, table_mask: np.ndarray, *, trim: float = 0.005
@@ -97,7 +101,9 @@ def table_hull(
     return hull if area2 >= 0 else hull[::-1].copy()
 
 
-def inside_polygon(xy_m: np.ndarray, polygon_m: np.ndarray, *, cell_m: float = 0.004) -> np.ndarray:
+def inside_polygon(
+    xy_m: np.ndarray, polygon_m: np.ndarray, *, cell_m: float = POLYGON_CELL_M
+) -> np.ndarray:
     """Which points lie inside a polygon, by rasterising it on a ``cell_m`` grid.
 
     Parameters
@@ -199,7 +205,7 @@ def passthrough_mask(
             idx = np.flatnonzero(keep)
             xs = points_table[..., 0].ravel().take(idx)
             ys = points_table[..., 1].ravel().take(idx)
-            inside = _inside_polygon_xy(xs, ys, polygon_m, 0.004)
+            inside = _inside_polygon_xy(xs, ys, polygon_m, POLYGON_CELL_M)
             if keep.flags.c_contiguous:
                 keep.ravel()[idx] = inside  # (np.put, 2x faster)
             else:

@@ -253,8 +253,10 @@ def _support(
 def _table_among(
     candidates: list[np.ndarray],
     support: Callable[[np.ndarray], float],
+    *,
     parallel_deg: float,
     support_ratio: float,
+    min_gap_m: float,
     min_table_extent_m: tuple[float, float],
 ) -> np.ndarray:
     """The table among the candidates (:func:`_sequential_planes`): the largest, unless a
@@ -266,12 +268,12 @@ def _table_among(
     for c in candidates:
         parallel = abs(float(c[:3] @ best[:3])) >= cos_par
         # d is the camera's distance from the plane: a smaller d is a plane closer to the
-        # camera (a table above the floor); 3 cm apart at least, so that a warped or noisy
-        # table's second band is never taken for another plane; and a box top is not a table:
-        # the candidate must span min_table_extent_m.
+        # camera (a table above the floor); min_gap_m apart at least, so that a warped or
+        # noisy table's second band is never taken for another plane; and a box top is not a
+        # table: the candidate must span min_table_extent_m.
         if not (
             parallel
-            and c[3] < chosen[3] - 0.03
+            and c[3] < chosen[3] - min_gap_m
             and c[5] >= min_table_extent_m[0]
             and c[6] >= min_table_extent_m[1]
         ):
@@ -287,17 +289,18 @@ def _table_among(
 def _refined_fit(
     pts: np.ndarray,
     plane: np.ndarray,
-    threshold_m: float,
+    bands_m: tuple[float, float],
     refine_size: int,
     rng: np.random.Generator,
 ) -> PlaneFit:
     """The chosen ``plane`` (4,) refined on the whole (N, 3) float32 cloud ``pts`` (camera
-    frame, metres), with its inlier count and RMS."""
+    frame, metres), with its inlier count and RMS (of the inliers within ``bands_m[0]``, the
+    RANSAC threshold)."""
     # Final least-squares refinement on every inlier of the full cloud (two passes: the second
     # with the tighter band of the refined plane).
     # At most ``refine_size`` random inliers: a least-squares plane through 20 000 points is as
     # good as through 300 000, for a fraction of the cost.
-    for thr in (threshold_m, 0.6 * threshold_m):
+    for thr in bands_m:
         dist = np.abs(plane_distance(pts, plane))
         inl = np.flatnonzero(dist < thr)
         if len(inl) < 3:
@@ -306,7 +309,7 @@ def _refined_fit(
             inl = inl[rng.integers(0, len(inl), size=refine_size)]
         plane = _orient(refine_plane(pts[inl]))
     dist = plane_distance(pts, plane)
-    inl = np.abs(dist) < threshold_m
+    inl = np.abs(dist) < bands_m[0]
     rms = float(np.sqrt(np.mean(dist[inl].astype(np.float64) ** 2)))
     return PlaneFit("ok", None, plane, inlier_count=int(inl.sum()), rms_m=rms)
 
@@ -321,10 +324,12 @@ def fit_table_plane(
     min_share: float = 0.08,
     parallel_deg: float = 15.0,
     support_ratio: float = 0.25,
+    min_gap_m: float = 0.03,
     min_table_extent_m: tuple[float, float] = (0.3, 0.2),
     up_base_cam: np.ndarray | None = None,
     max_tilt_deg: float = 45.0,
     refine_size: int = 20000,
+    refine_band: float = 0.6,
     pixel_index: np.ndarray | None = None,
     image_shape: tuple[int, int] | None = None,
     rng: np.random.Generator | int | None = None,
@@ -350,6 +355,9 @@ def fit_table_plane(
         A parallel candidate closer to the camera than the largest plane replaces it (table
         above the floor) if it has at least this share of the largest plane's inliers; box tops
         are smaller than that.
+    min_gap_m : float
+        ... if it lies at least this much closer (metres; a warped or noisy table's second band
+        is never taken for another plane) ...
     min_table_extent_m : (float, float)
         ... and if its inliers span at least this much (larger, smaller in-plane axis, 5-95 %
         of the points): a box top is not a table.
@@ -358,6 +366,9 @@ def fit_table_plane(
         ``max_tilt_deg`` from it (walls) are ignored.
     refine_size : int
         The least-squares refinement uses at most this many random inliers.
+    refine_band : float
+        Its second pass fits the inliers within this share of ``threshold_m`` of the first
+        pass's plane.
     pixel_index, image_shape : ndarray (N,) int and (H, W), optional
         Flat image index of each point: then a closer parallel candidate's support is its
         largest contiguous patch (on a 4x coarser grid), not its inlier count.
@@ -385,5 +396,12 @@ def fit_table_plane(
             + (" and faces the base +Z axis" if up_base_cam is not None else "")
         )
     support = partial(_support, pts, pixel_index, image_shape, threshold_m, len(sub))
-    chosen = _table_among(candidates, support, parallel_deg, support_ratio, min_table_extent_m)
-    return _refined_fit(pts, chosen[:4], threshold_m, refine_size, rng)
+    chosen = _table_among(
+        candidates,
+        support,
+        parallel_deg=parallel_deg,
+        support_ratio=support_ratio,
+        min_gap_m=min_gap_m,
+        min_table_extent_m=min_table_extent_m,
+    )
+    return _refined_fit(pts, chosen[:4], (threshold_m, refine_band * threshold_m), refine_size, rng)
