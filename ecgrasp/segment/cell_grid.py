@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+#: the least share of a cell's pixels a cluster's mean over cells divides by: a guard against
+#: 0 / 0 in the cells without a pixel of it (a cell with one covers 1 / sub^2)
+MIN_COVER = np.float32(1e-6)
+
 
 def cell_colour_points(
     mine: np.ndarray, rgb: np.ndarray, points_table: np.ndarray, sub: int
@@ -41,7 +45,7 @@ def cell_colour_points(
         # INTER_AREA at a whole factor: the mean over each cell
         rgb_c = cv2.resize(rgb_m, (ww, hh), interpolation=cv2.INTER_AREA)
         frac = cv2.resize(m8.astype(np.float32), (ww, hh), interpolation=cv2.INTER_AREA)
-        rgb_c /= np.maximum(frac, np.float32(1e-6))[..., None]
+        rgb_c /= np.maximum(frac, MIN_COVER)[..., None]
     else:
         rgb_c = rgb_m
     lab_c = cv2.cvtColor(np.clip(rgb_c + 0.5, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB)

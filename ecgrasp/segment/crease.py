@@ -9,11 +9,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecgrasp.segment.cell_grid import cell_mean, pad_to
+from ecgrasp.segment.cell_grid import MIN_COVER, cell_mean, pad_to
 from ecgrasp.stats import MAD_TO_SIGMA, median
 
 # the four image directions (with their opposites, the 8-neighbourhood)
 _DIRS = ((0, 1), (1, 0), (1, 1), (1, -1))
+# the sags' spread is measured on every k-th sag, about this many of each direction's (for
+# speed: a median absolute deviation of some 4000 values is settled)
+_NOISE_SAGS_PER_DIRECTION = 1000
+# and only from this many finite sags on: the spread of fewer is no noise level
+_MIN_NOISE_SAGS = 20
 
 
 def _triples(h: int, w: int, dy: int, dx: int):
@@ -69,10 +74,10 @@ def crease_pixels(
     thr = crease_m
     if noise_sigmas > 0:
         # the median absolute deviation of (at most ~4000 of) the sags
-        every = max(1, sags[0][1].size // 1000)
+        every = max(1, sags[0][1].size // _NOISE_SAGS_PER_DIRECTION)
         v = np.concatenate([sag.ravel()[::every] for _, sag in sags])
         v = v[np.isfinite(v)]
-        if len(v) >= 20:
+        if len(v) >= _MIN_NOISE_SAGS:
             mad = float(median(np.abs(v - median(v))))
             thr = max(thr, noise_sigmas * MAD_TO_SIGMA * mad)
     with np.errstate(invalid="ignore"):
@@ -127,7 +132,7 @@ def crease_parts(
     # 3x3 mean of the cluster's depth over the cells, NaN outside the cluster
     num = cv2.boxFilter(zs, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
     den = cv2.boxFilter(cnt, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
-    zm = np.where(cell, num / np.maximum(den, np.float32(1e-6)), np.float32(np.nan))
+    zm = np.where(cell, num / np.maximum(den, MIN_COVER), np.float32(np.nan))
     bnd = crease_pixels(zm, step_c, crease_m=crease_m, noise_sigmas=noise_sigmas)
     if not bnd.any():
         return cell.astype(np.int32), 1

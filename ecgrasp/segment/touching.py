@@ -24,21 +24,22 @@ apart only when they differ in colour (and the inside of a container stays with 
 3. **One object's parts join again:** adjacent parts whose mean CIELAB chroma (a*, b*) differ
    by less than ``part_color`` (15; lightness, which shading changes most, is left out: a
    shaded face of a saturated colour still loses some chroma), or the median chroma of their
-   saturated cells (chroma ``hue_sat`` = 12 or more, a quarter of the part's cells at least:
-   a drill's orange shell with its black grip against its orange battery), and adjacent parts
-   whose footprints (convex hulls in the table plane) overlap by ``rim_overlap`` (25 %, as
-   ``merge_overlapping``) of the smaller one with tops (97.5th percentile of the height)
-   within ``rim_top_m`` (1 cm): the outside and the inside of a cup, mug or bowl, whose
-   tops are both its rim. An object standing on another rises above it and stays apart.
+   saturated cells (chroma ``hue_sat`` = 12 or more, ``hue_sat_share`` = a quarter of the
+   part's cells at least: a drill's orange shell with its black grip against its orange
+   battery), and adjacent parts whose footprints (convex hulls in the table plane) overlap
+   by ``rim_overlap`` (25 %, as ``merge_overlapping``) of the smaller one with tops (97.5th
+   percentile of the height) within ``rim_top_m`` (1 cm): the outside and the inside of a
+   cup, mug or bowl, whose tops are both its rim. An object standing on another rises above
+   it and stays apart.
 4. **An object standing inside another stays apart** although of a like colour: a part whose
    top lies ``inside_rise_m`` (1.5 cm) above the parts it was joined to by colour, with its
-   highest points (within 1 cm of its top) a median ``inside_depth_m`` (3 cm) inside the
-   convex hull of their footprints, is a can standing in a bowl, not the bowl's inside (which
-   rises only to the rim, on the hull's border: a mug's inside lies outside the hull of its
-   front wall). The parts it separates in the image (the bowl's halves either side of the
-   can) join again when of one colour, and its cells standing 1 cm or more outside the
-   footprint of its top (the bowl's front wall below the can, whose foot it hides) go back to
-   the bowl.
+   highest points (within ``inside_top_m``, 1 cm, of its top) a median ``inside_depth_m``
+   (3 cm) inside the convex hull of their footprints, is a can standing in a bowl, not the
+   bowl's inside (which rises only to the rim, on the hull's border: a mug's inside lies
+   outside the hull of its front wall). The parts it separates in the image (the bowl's
+   halves either side of the can) join again when of one colour, and its cells standing
+   ``inside_margin_m`` (1 cm) or more outside the footprint of its top (the bowl's front
+   wall below the can, whose foot it hides) go back to the bowl.
 5. **Two objects side by side stay apart** although of a like colour: adjacent parts that both
    reach down to the table (their 2nd-percentile height within ``foot_m``, 1.5 cm) with tops
    ``apart_rise_m`` (5 cm) or more apart (a cereal box and the drill lying at its foot). One
@@ -84,7 +85,10 @@ def split_touching(
     rim_top_m: float = 0.01,
     inside_rise_m: float = 0.015,
     inside_depth_m: float = 0.03,
+    inside_top_m: float = 0.01,
+    inside_margin_m: float = 0.01,
     hue_sat: float = 12.0,
+    hue_sat_share: float = 0.25,
     apart_rise_m: float = 0.05,
     foot_m: float = 0.015,
     footprint_cell_m: float = 0.005,
@@ -110,11 +114,12 @@ def split_touching(
     baseline_m, crease_m, noise_sigmas, close_m, part_color, rim_overlap, rim_top_m
         See the module docstring (metres; robust standard deviations; CIELAB chroma
         distance; share of a footprint).
-    inside_rise_m, inside_depth_m
-        Step 4 (metres; 0 rise disables it).
-    hue_sat, apart_rise_m
-        Step 3's saturation (CIELAB chroma; 0 leaves the mean only) and step 5's rise
-        (metres; 0 disables it).
+    inside_rise_m, inside_depth_m, inside_top_m, inside_margin_m
+        Step 4: the rise, the depth, the band of the highest points and the margin of the
+        cells given back (metres; 0 rise disables it).
+    hue_sat, hue_sat_share, apart_rise_m
+        Step 3's saturation (CIELAB chroma; 0 leaves the mean only) and the share of a
+        part's cells that must have it, and step 5's rise (metres; 0 disables it).
     foot_m, footprint_cell_m
         Step 5's foot (metres above the table) and the cell of steps 3-5's footprints (metres).
 
@@ -126,24 +131,12 @@ def split_touching(
     k : int
     """
 
-    rule = _Thresholds(
-        fx=fx,
-        fy=fy,
-        min_part_area_m2=min_part_area_m2,
-        baseline_m=baseline_m,
-        crease_m=crease_m,
-        noise_sigmas=noise_sigmas,
-        close_m=close_m,
-        part_color=part_color,
-        rim_overlap=rim_overlap,
-        rim_top_m=rim_top_m,
-        inside_rise_m=inside_rise_m,
-        inside_depth_m=inside_depth_m,
-        hue_sat=hue_sat,
-        apart_rise_m=apart_rise_m,
-        foot_m=foot_m,
-        footprint_cell_m=footprint_cell_m,
-    )
+    # the keywords, fx, fy and every threshold, are the fields of _Thresholds by their names
+    # (a keyword without its field or a field without its keyword is a TypeError here)
+    keywords = dict(locals())
+    for data in ("labels", "points_table", "depth_m", "rgb"):
+        del keywords[data]
+    rule = _Thresholds(**keywords)
     return _split_clusters(labels, points_table, depth_m, rgb, rule)
 
 
@@ -164,7 +157,10 @@ class _Thresholds:
     rim_top_m: float
     inside_rise_m: float
     inside_depth_m: float
+    inside_top_m: float
+    inside_margin_m: float
     hue_sat: float
+    hue_sat_share: float
     apart_rise_m: float
     foot_m: float
     footprint_cell_m: float
@@ -187,7 +183,10 @@ class _Thresholds:
             rim_top_m=self.rim_top_m,
             inside_rise_m=self.inside_rise_m,
             inside_depth_m=self.inside_depth_m,
+            inside_top_m=self.inside_top_m,
+            inside_margin_m=self.inside_margin_m,
             hue_sat=self.hue_sat,
+            hue_sat_share=self.hue_sat_share,
             apart_rise_m=self.apart_rise_m,
             foot_m=self.foot_m,
             cell_m=self.footprint_cell_m,

@@ -22,14 +22,15 @@ def keep_inner_objects_apart(
     *,
     rise_m: float,
     depth_m: float,
+    top_band_m: float,
     part_color: float,
 ) -> tuple[np.ndarray, np.ndarray, dict[int, list[int]], dict[int, np.ndarray]]:
     """Undo the colour join of a part that stands inside the others (a can in a bowl).
 
     A part whose top lies ``rise_m`` above the top of a neighbour it was joined to, with its
-    highest points (within 1 cm of its top) a median ``depth_m`` or more inside the convex
-    hull of the whole cluster's footprint, stands inside or on the rest: the inside of a
-    container rises only to the container's own rim, on the hull's border. The neighbours
+    highest points (within ``top_band_m`` of its top) a median ``depth_m`` or more inside the
+    convex hull of the whole cluster's footprint, stands inside or on the rest: the inside of
+    a container rises only to the container's own rim, on the hull's border. The neighbours
     that such a part separates in the image (the two halves of a bowl either side of a can)
     join again when they are of one colour.
 
@@ -45,6 +46,9 @@ def keep_inner_objects_apart(
         Sampled points of the cluster in the table frame (metres) and their part.
     chroma : ndarray, (n, 2) float
         Each part's mean CIELAB chroma.
+    rise_m, depth_m, top_band_m, part_color : float
+        The rule's rise, depth and band of highest points (metres), and the chroma distance
+        below which two parts it separates are of one colour (CIELAB units).
 
     Returns
     -------
@@ -70,7 +74,7 @@ def keep_inner_objects_apart(
     for i, around in lower.items():
         rest = points_m[np.isin(pid, [j for j, _ in around]), :2]
         top = points_m[pid == i]
-        top = top[top[:, 2] >= tops_m[i] - 0.01]
+        top = top[top[:, 2] >= tops_m[i] - top_band_m]
         if len(rest) < 3 or not len(top):
             continue
         d = inside_depth(cv2.convexHull(rest.astype(np.float32)), top[:, :2])

@@ -16,6 +16,13 @@ from ecgrasp.segment.chroma import part_chroma
 from ecgrasp.segment.touching_inside import give_back_outside, keep_inner_objects_apart
 from ecgrasp.stats import percentile, sorted_unique
 
+# a part's top and low: the 97.5th and 2nd percentiles of its heights (interpolated), as
+# ``touching``'s module docstring defines them
+_TOP_PERCENT, _LOW_PERCENT = 97.5, 2.0
+# its footprint and heights are read on every k-th cell of the cluster, about this many in all
+# (for speed: a convex hull and two percentiles are settled long before)
+_MAX_HEIGHT_POINTS = 4000
+
 
 class PartHeights(NamedTuple):
     """Sampled points of a cluster's parts, their footprint cells, and each part's top and low.
@@ -47,18 +54,27 @@ def join_parts(
     rim_top_m: float,
     inside_rise_m: float = 0.0,
     inside_depth_m: float = 0.03,
+    inside_top_m: float = 0.01,
+    inside_margin_m: float = 0.01,
     hue_sat: float = 0.0,
+    hue_sat_share: float = 0.25,
     apart_rise_m: float = 0.0,
     foot_m: float = 0.015,
     cell_m: float = 0.005,
 ) -> np.ndarray:
     """Step 3: join adjacent parts of one colour, and adjacent parts whose footprints overlap
     by ``rim_overlap`` of the smaller one with tops within ``rim_top_m`` (the inside and the
-    outside of a container; footprints rasterised on ``cell_m`` cells). Returns parts 1..k."""
+    outside of a container; footprints rasterised on ``cell_m`` cells). Returns parts 1..k.
+
+    Steps 4 (``inside_rise_m``, ``inside_depth_m``, ``inside_top_m``, ``inside_margin_m``)
+    and 5 (``apart_rise_m``, ``foot_m``) and the saturated chroma (``hue_sat``,
+    ``hue_sat_share``) as ``split_touching``'s keywords of those names."""
     flat = parts.ravel()
     sel = flat > 0
     pid = flat[sel] - 1
-    chroma, med = part_chroma(lab.reshape(-1, 3)[sel], pid, n, hue_sat=hue_sat)
+    chroma, med = part_chroma(
+        lab.reshape(-1, 3)[sel], pid, n, hue_sat=hue_sat, sat_share=hue_sat_share
+    )
     uniq = adjacent_pairs(parts, n)
     if uniq is None:
         return parts
@@ -82,10 +98,11 @@ def join_parts(
             chroma,
             rise_m=inside_rise_m,
             depth_m=inside_depth_m,
+            top_band_m=inside_top_m,
             part_color=part_color,
         )
         if cut:
-            parts = give_back_outside(parts, points_table, cut, top_hulls, margin_m=0.01)
+            parts = give_back_outside(parts, points_table, cut, top_hulls, margin_m=inside_margin_m)
     return merge_pairs(parts, n, np.concatenate([uniq[join], extra]))
 
 
@@ -122,8 +139,8 @@ def part_heights(
     """Each part's top and low, and the footprint cells of its points (on ``cell_m`` cells),
     from the points (``points_table``, (H, W, 3), table frame, metres) of the cells ``sel``
     ((H * W,) bool) whose parts (0-based) are ``pid``."""
-    # at most ~4000 points (every k-th cell) for the footprints and tops
-    every = max(1, len(pid) // 4000)
+    # every k-th cell's point (_MAX_HEIGHT_POINTS or so) for the footprints and tops
+    every = max(1, len(pid) // _MAX_HEIGHT_POINTS)
     pts = points_table.reshape(-1, 3)[sel][::every]
     ok = np.isfinite(pts).all(axis=1)
     pts, pid_ok = pts[ok], pid[::every][ok]
@@ -133,7 +150,7 @@ def part_heights(
     bnds = np.searchsorted(pid_ok[srt], np.arange(n + 1))
     tops, lows = np.array(
         [
-            percentile(pts[srt[bnds[i] : bnds[i + 1]], 2], [97.5, 2.0])
+            percentile(pts[srt[bnds[i] : bnds[i + 1]], 2], [_TOP_PERCENT, _LOW_PERCENT])
             if bnds[i + 1] > bnds[i]
             else (-np.inf, np.inf)
             for i in range(n)

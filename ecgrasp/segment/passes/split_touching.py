@@ -19,8 +19,9 @@ class Params:
     """``min_part_area_m2``: the smallest part (seen area) a cut may leave. The others are the
     steps' (see ``touching.py``), with :func:`split_touching`'s defaults: the crease's
     baseline, depth and noise, the closing radius (metres; robust sigmas), the colour
-    distance, the rim's overlap and top, the inner object's rise and depth, the saturation,
-    the rise of two objects side by side, their foot and the footprints' cell."""
+    distance, the rim's overlap and top, the inner object's rise, depth, top band and margin,
+    the saturation and its share, the rise of two objects side by side, their foot and the
+    footprints' cell."""
 
     min_part_area_m2: float
     baseline_m: float = 0.008
@@ -32,7 +33,10 @@ class Params:
     rim_top_m: float = 0.01
     inside_rise_m: float = 0.015
     inside_depth_m: float = 0.03
+    inside_top_m: float = 0.01
+    inside_margin_m: float = 0.01
     hue_sat: float = 12.0
+    hue_sat_share: float = 0.25
     apart_rise_m: float = 0.05
     foot_m: float = 0.015
     footprint_cell_m: float = 0.005
@@ -61,8 +65,17 @@ class Params:
         "inside_depth_m": (
             "median depth inside its neighbours' footprint hull that keeps such a part apart (m)"
         ),
+        "inside_top_m": (
+            "how far below its top an inner part's highest points lie, tested inside the hull (m)"
+        ),
+        "inside_margin_m": (
+            "cells this far outside an inner part's top footprint go back to the part around it (m)"
+        ),
         "hue_sat": (
             "chroma from which a pixel counts as saturated for a part's median (CIELAB units)"
+        ),
+        "hue_sat_share": (
+            "share of a part's cells that must be saturated for their median chroma (share, 0-1)"
         ),
         "apart_rise_m": (
             "tops this far apart keep two parts standing on the table apart, any colour (m)"
