@@ -11,6 +11,7 @@ table around it:
 
 1. **Grid.** Every other pixel of every other row (the colour as 2x2 means), within the
    bounding box of the table's pixels: 4x fewer pixels; a marker is still 4 cells wide at 1 m.
+   With fewer than ``min_table_cells`` table cells the pass finds nothing.
 2. **The table's own models**, from its cells (neither occupied nor ``height_min_m`` off the
    plane): the local table height and colour, as box means over ``window_px`` cells of table
    cells only (the plane is fitted globally; the table warps and the depth drifts by
@@ -18,12 +19,14 @@ table around it:
    ``r = h_3x3 - local height`` and of each colour channel's residual (YCrCb: luma and two
    colour differences).
 3. **Candidates:** free cells at table level (``-height_min_m < h < max_height_m``) with
-   enough table around, whose rise exceeds ``rise_sigmas`` of its noise and whose colour
+   enough table around (at least ``min_window_table_share`` of their ``window_px`` box
+   table cells), whose rise exceeds ``rise_sigmas`` of its noise and whose colour
    differs from the local table colour by more than ``colour_sigmas`` (diagonal Mahalanobis
    distance over the three channels).
 4. **Objects:** 8-connected groups of candidates of at least ``min_samples`` cells and
    ``min_area_m2`` of seen surface (sum of (z/fx)(z/fy)) whose median height is at most
-   ``max_height_m`` and stands above a ring of table around them (2-8 cells away): above
+   ``max_height_m`` and stands above a ring of table around them (past ``grow_cells`` and
+   within ``ring_reach_cells`` of them, at least ``min_ring_table_cells`` table cells): above
    its median by ``min_rise_m`` and ``rise_noise_sigmas`` of the rise noise, and above the
    higher of its two halves across the group's long axis by ``min_side_rise_m`` and
    ``side_noise_sigmas`` (a step between two levels of the floor rises above one side
@@ -32,16 +35,17 @@ table around it:
    cells within ``near_m`` of an object already found or of readings too high to lie flat
    (the feet of standing objects, where the depth smears a wall into the table, read a few
    millimetres high and differ in colour too). Each object is grown into the
-   colour-distinct table-level cells next to it (the rise is blurred, and the depth is not
-   exactly registered to the colour) and returned at full resolution.
+   colour-distinct table-level cells within ``grow_cells`` of it (the rise is blurred, and
+   the depth is not exactly registered to the colour) and returned at full resolution.
 5. **Peeling** (with ``clusters`` and ``peel_outside_m`` > 0): a flat object touching a
    taller one (a marker at a box's foot) is linked to it by the clustering. A cluster's
    cells below ``max_height_m`` lying more than ``peel_outside_m`` outside the convex hull,
    in the table plane, of its taller cells (at least ``peel_tall_share`` of it), thick (a
    core survives a 3x3 erosion; the smear of a standing object's silhouette does not), on
-   the table (table cells in at least 30 % of a ring around the core; the low floor of a
-   bowl has none), of at least ``min_samples`` cells and ``min_area_m2``, and mostly
-   colour-distinct from the table become an object of their own.
+   the table (table cells in at least ``peel_table_share`` of a ring ``peel_ring_cells``
+   wide around the core; the low floor of a bowl has none), of at least ``min_samples``
+   cells and ``min_area_m2``, and mostly colour-distinct from the table become an object of
+   their own.
 
 Without a colour image the pass is not run: the colour test is part of every decision.
 
@@ -85,12 +89,18 @@ def flat_objects(
     max_off_table: float = 0.2,
     window_px: int = 21,
     peel_tall_share: float = 0.5,
+    min_table_cells: int = 100,
+    min_window_table_share: float = 0.3,
+    grow_cells: int = 2,
+    ring_reach_cells: int = 8,
+    min_ring_table_cells: int = 20,
+    peel_ring_cells: int = 3,
+    peel_table_share: float = 0.3,
     workspace_m: np.ndarray | None = None,
     xy_m: np.ndarray | None = None,
     polygon_m: np.ndarray | None = None,
 ) -> tuple[np.ndarray, int]:
-    """Thin objects lying on the table that the pass-through dropped as table, or that the
-    clustering joined to a taller object they touch.
+    """Thin objects lying on the table that the pass-through or the clustering missed.
 
     Parameters
     ----------
@@ -103,25 +113,20 @@ def flat_objects(
         ``clusters``; groups near them are left out), e.g. a label image.
     rgb : ndarray, (H, W, 3) uint8
         Colour image registered to the depth image (RGB order).
-    fx, fy : float
-        Focal lengths (pixels).
-    height_min_m : float
-        The pass-through's lower height bound (the table's pixels lie below it).
+    fx, fy, height_min_m : float
+        Focal lengths (pixels); the pass-through's lower height bound (the table lies below).
     clusters : ndarray, (H, W) int, optional
-        Label image of the clustered objects (0 = none): a flat part of one lying outside the
-        footprint of its part taller than ``max_height_m`` (by ``peel_outside_m``; the tall
-        part at least ``peel_tall_share`` of it), thick, colour-distinct from the table and of
-        at least ``min_samples`` cells and ``min_area_m2`` is returned as an object of its own
-        (its pixels leave the cluster). None or ``peel_outside_m`` 0: no peeling.
-    min_area_m2, min_samples, max_height_m, colour_sigmas, rise_sigmas, min_rise_m,
-    rise_noise_sigmas, min_side_rise_m, side_noise_sigmas, near_m, max_near_share,
-    max_off_table, window_px
-        See the module docstring (metres, m^2; ``min_samples`` and ``window_px`` (odd) in
-        cells of 2x2 pixels).
+        Label image of the clustered objects (0 = none), whose flat parts are peeled off
+        (step 5 of the module docstring). None or ``peel_outside_m`` 0: no peeling.
+    min_area_m2, peel_outside_m, min_samples, max_height_m, colour_sigmas, rise_sigmas, min_rise_m,
+    rise_noise_sigmas, min_side_rise_m, side_noise_sigmas, near_m, max_near_share, max_off_table,
+    window_px, peel_tall_share, min_table_cells, min_window_table_share, grow_cells,
+    ring_reach_cells, min_ring_table_cells, peel_ring_cells, peel_table_share
+        The thresholds: see the module docstring (metres, m^2, shares 0-1; ``min_samples``,
+        ``window_px`` (odd) and the ``..._cells`` in cells of 2x2 pixels).
     workspace_m, xy_m, polygon_m
-        The pass-through's workspace (see
-        :func:`ecgrasp.segment.passthrough.passthrough_mask`): objects keep only their pixels
-        inside it.
+        The pass-through's workspace (:func:`~ecgrasp.segment.passthrough.passthrough_mask`):
+        objects keep only their pixels inside it.
 
     Returns
     -------

@@ -10,6 +10,14 @@ import numpy as np
 from ecgrasp.segment.flat_rules import FlatRules
 from ecgrasp.stats import MAD_TO_SIGMA, median, median_columns, percentile
 
+#: a floor under the box filters' cell counts (float32, as they are): no division by zero
+#: where a box holds no cell
+_TINY = np.float32(1e-6)
+#: about this many table cells, a regular subsample, estimate the noise (for speed)
+_NOISE_SAMPLES = 1500
+#: the table's far depth is its cells' 95th percentile (a robust maximum)
+_FAR_PERCENTILE = 95
+
 
 def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
     """1.4826 x the median absolute deviation of ``x`` (1-D), on a regular subsample."""
@@ -37,8 +45,9 @@ class Cells:
         return ((self.colour_residual(idx) * self.inv_sig) ** 2).sum(axis=1) > self.thr2
 
 
-def _table_grid(points_table_m, occupied, *, height_min_m, window_px):
-    """The sampled heights within the table's bounding box, or None (too little table):
+def _table_grid(points_table_m, occupied, *, height_min_m, window_px, min_table_cells):
+    """The sampled heights within the table's bounding box, or None (too little table: a box
+    narrower than ``window_px`` or fewer than ``min_table_cells`` table cells):
     ``(h2, v2, occ2, free, table, oy, ox)``, (h, w) views (heights float32, metres, 0 where
     ``v2`` says no reading; the rest bool) and the box's first cell."""
     import cv2
@@ -66,7 +75,7 @@ def _table_grid(points_table_m, occupied, *, height_min_m, window_px):
     oy, ox = int(rows[0]), int(cols[0])
     box = (slice(oy, int(rows[-1]) + 1), slice(ox, int(cols[-1]) + 1))
     h2, v2, occ2, free, table = h2[box], v2[box], occ2[box], free[box], table[box]
-    if table.sum() < 100:
+    if table.sum() < min_table_cells:
         return None
     return h2, v2, occ2, free, table, oy, ox
 
@@ -76,7 +85,13 @@ def table_cells(points_table_m, depth_m, occupied, rgb, rules: FlatRules, *, hei
     import cv2
 
     window_px = rules.window_px
-    grid = _table_grid(points_table_m, occupied, height_min_m=height_min_m, window_px=window_px)
+    grid = _table_grid(
+        points_table_m,
+        occupied,
+        height_min_m=height_min_m,
+        window_px=window_px,
+        min_table_cells=rules.min_table_cells,
+    )
     if grid is None:
         return None
     h2, v2, occ2, free, table, oy, ox = grid
@@ -96,13 +111,13 @@ def table_cells(points_table_m, depth_m, occupied, rgb, rules: FlatRules, *, hei
     num_h = cv2.boxFilter(h2 * tu, -1, k2, normalize=False)
     num_c = cv2.boxFilter(cv2.bitwise_and(ycc, ycc, mask=tu), cv2.CV_32F, k2, normalize=False)
     den = cv2.boxFilter(tu, cv2.CV_32F, k2, normalize=False)
-    inv = 1.0 / np.maximum(den, np.float32(1e-6))
+    inv = 1.0 / np.maximum(den, _TINY)
     ff = free.view(np.uint8).astype(np.float32)
     hs = cv2.boxFilter(h2 * ff, -1, (3, 3), normalize=False)
-    hs /= np.maximum(cv2.boxFilter(ff, -1, (3, 3), normalize=False), np.float32(1e-6))
+    hs /= np.maximum(cv2.boxFilter(ff, -1, (3, 3), normalize=False), _TINY)
     rise = hs - num_h * inv
     t_idx = np.flatnonzero(table)
-    t_idx = t_idx[:: len(t_idx) // 1500 + 1]  # a regular subsample for the noise estimates
+    t_idx = t_idx[:: len(t_idx) // _NOISE_SAMPLES + 1]  # (a regular subsample)
     z_t = d2.ravel()[t_idx] if d2.flags.c_contiguous else d2[np.divmod(t_idx, w2_)]
     c = Cells(
         h2=h2,
@@ -115,7 +130,7 @@ def table_cells(points_table_m, depth_m, occupied, rgb, rules: FlatRules, *, hei
         rise=rise,
         oy=oy,
         ox=ox,
-        z_far=float(percentile(z_t, 95)),
+        z_far=float(percentile(z_t, _FAR_PERCENTILE)),
         shape=(h2_, w2_),
         sig_r=_robust_sigma(rise.ravel()[t_idx]),
         num_f=num_c.reshape(-1, 3),

@@ -9,19 +9,18 @@ import numpy as np
 from ecgrasp.segment.flat_cells import Cells
 from ecgrasp.segment.flat_rules import FlatRules
 
-#: the margin (cells) of a group's window: its ring of table lies 2-8 cells away
-_MARGIN = 8
-
 
 def _seed_groups(c: Cells, low: np.ndarray, rules: FlatRules, *, fx, fy):
-    """The candidates (rising above the local table by ``rise_sigmas`` of its noise, of a
-    colour of their own) and their 8-connected groups large enough to be an object, or None:
+    """The candidates (with ``min_window_table_share`` of their ``window_px`` box table
+    cells, rising above the local table by ``rise_sigmas`` of its noise, of a colour of their
+    own) and their 8-connected groups large enough to be an object, or None:
     ``(seeds, comp, sy, sx, s_lab, big)``: (h, w) uint8 candidates and int32 group labels, the
     candidates' cells and labels (K,), and the labels of the groups large enough."""
     import cv2
 
     h2_, w2_ = c.shape
-    cand = low & (c.den >= 0.3 * rules.window_px**2) & (c.rise > rules.rise_sigmas * c.sig_r)
+    enough_table = c.den >= rules.min_window_table_share * rules.window_px**2
+    cand = low & enough_table & (c.rise > rules.rise_sigmas * c.sig_r)
     c_idx = np.flatnonzero(cand)
     if len(c_idx) == 0:
         return None
@@ -64,17 +63,20 @@ def _rises_above_both_sides(h_obj, hb, sb, ring_table, *, min_rise, min_side_ris
 
 def _stands_out(c: Cells, win, sel, low, seeds, above, rules: FlatRules, *, fx, fy, rises):
     """The group ``sel`` ((h, w) uint8 in the window ``win`` of the grid) grown into the
-    colour-distinct table-level cells next to it, where it is a flat object; else None.
+    colour-distinct table-level cells next to it (within ``grow_cells``), where it is a flat
+    object; else None. Its ring of table lies past ``grow_cells`` and within
+    ``ring_reach_cells`` (the window's margin) and holds ``min_ring_table_cells`` or more.
     ``rises``: the minimum rises (metres) above the ring and above its higher half."""
     import cv2
 
-    k_in, k_out = np.ones((5, 5), np.uint8), np.ones((17, 17), np.uint8)
+    g, m = rules.grow_cells, rules.ring_reach_cells
+    k_in, k_out = np.ones((2 * g + 1,) * 2, np.uint8), np.ones((2 * m + 1,) * 2, np.uint8)
     sb = sel.view(bool)
     inner = cv2.dilate(sel, k_in).view(bool)
     ring = cv2.dilate(sel, k_out).view(bool) & ~inner
     ring_table = ring & c.table[win] & ~seeds[win].view(bool)
     n_ring = int(ring.sum())
-    if ring_table.sum() < 20 or n_ring == 0:
+    if ring_table.sum() < rules.min_ring_table_cells or n_ring == 0:
         return None
     on_table = ring & (low[win] | c.occ2[win])
     if 1.0 - on_table.sum() / n_ring > rules.max_off_table:
@@ -89,7 +91,7 @@ def _stands_out(c: Cells, win, sel, low, seeds, above, rules: FlatRules, *, fx, 
     ):
         return None
     # (within near_m at the group's median depth; the window has m >= r cells of margin)
-    r = int(min(rules.near_m * 0.5 * (fx + fy) / (2.0 * float(np.median(c.d2[win][sb]))), _MARGIN))
+    r = int(min(rules.near_m * 0.5 * (fx + fy) / (2.0 * float(np.median(c.d2[win][sb]))), m))
     near = cv2.dilate(above[win], cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
     if float(np.mean(near.view(bool)[sb])) > rules.max_near_share:
         return None
@@ -118,7 +120,7 @@ def flat_groups(c: Cells, rules: FlatRules, *, fx, fy, height_min_m):
         max(rules.min_side_rise_m, rules.side_noise_sigmas * c.sig_r),
     )
     groups = []
-    m = _MARGIN
+    m = rules.ring_reach_cells  # (the window's margin: the ring lies within it)
     for k in big:
         in_k = s_lab == k
         ky, kx = sy[in_k], sx[in_k]

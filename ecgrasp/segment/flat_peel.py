@@ -47,29 +47,31 @@ def _thick_low_clusters(c: Cells, r2, on, low, rules: FlatRules, *, fx, fy):
     return core
 
 
-def _on_table(c: Cells, core, on, r2, *, min_samples) -> np.ndarray:
+def _on_table(c: Cells, core, on, r2, rules: FlatRules) -> np.ndarray:
     """(n + 1,) bool by cluster id: the clusters with a core (a group of ``core``, (h, w)
     bool, of at least half ``min_samples`` cells) that lies on the table, with table cells in
-    at least 30 % of a ring around it."""
+    at least ``peel_table_share`` of a ring ``peel_ring_cells`` wide around it."""
     import cv2
 
     h2_, w2_ = c.shape
+    min_samples, rw = rules.min_samples, rules.peel_ring_cells
     # ... and lies on the table: table cells around most of it (the floor of a bowl, low,
     # thick and away from the bowl's tall walls in the image, has none)
     n_g, groups = cv2.connectedComponents(core.view(np.uint8), connectivity=8)
     gy, gx = np.nonzero(core)
     g_lab = groups[gy, gx]
     ok = np.zeros(int(r2.max()) + 1, dtype=bool)
-    k_ring = np.ones((7, 7), np.uint8)
+    k_ring = np.ones((2 * rw + 1, 2 * rw + 1), np.uint8)
+    m = rw + 1  # the window's margin: it holds the ring whole, with a cell to spare
     for j in np.flatnonzero(np.bincount(g_lab, minlength=n_g) >= min_samples // 2):
         if j == 0:
             continue
         jy, jx = gy[g_lab == j], gx[g_lab == j]
-        y0, y1 = max(int(jy.min()) - 4, 0), min(int(jy.max()) + 5, h2_)
-        x0, x1 = max(int(jx.min()) - 4, 0), min(int(jx.max()) + 5, w2_)
+        y0, y1 = max(int(jy.min()) - m, 0), min(int(jy.max()) + 1 + m, h2_)
+        x0, x1 = max(int(jx.min()) - m, 0), min(int(jx.max()) + 1 + m, w2_)
         sel = (groups[y0:y1, x0:x1] == j).view(np.uint8)
         ring = cv2.dilate(sel, k_ring).view(bool) & ~on[y0:y1, x0:x1]
-        if ring.any() and c.table[y0:y1, x0:x1][ring].mean() >= 0.3:
+        if ring.any() and c.table[y0:y1, x0:x1][ring].mean() >= rules.peel_table_share:
             ok[int(np.bincount(r2[jy, jx]).argmax())] = True
     return ok
 
@@ -155,7 +157,7 @@ def peeled_parts(c: Cells, points_table_m, clusters, rules: FlatRules, *, fx, fy
     core = _thick_low_clusters(c, r2, on, low, rules, fx=fx, fy=fy)
     if core is None:
         return []
-    ok = _on_table(c, core, on, r2, min_samples=rules.min_samples)
+    ok = _on_table(c, core, on, r2, rules)
     if not ok.any():
         return []
     marked, owner = _outside_hull(c, points_table_m, r2, low, ok, outside_m=rules.peel_outside_m)

@@ -12,9 +12,9 @@ from typing import Any
 @dataclass(frozen=True)
 class FlatRules:
     """What makes a group of table-level cells a flat object, or a flat part of a cluster an
-    object of its own (metres, m^2; ``min_samples`` and ``window_px`` (odd) in cells of 2x2
-    pixels; the peel's ``peel_outside_m`` and ``peel_tall_share``). Their defaults are those
-    of :func:`ecgrasp.segment.flat.flat_objects`."""
+    object of its own (metres, m^2, shares 0-1; ``min_samples``, ``window_px`` (odd) and the
+    ``..._cells`` in cells of 2x2 pixels; the peel's are ``peel_...``). Their defaults are
+    those of :func:`ecgrasp.segment.flat.flat_objects`."""
 
     min_area_m2: float
     min_samples: int
@@ -31,6 +31,13 @@ class FlatRules:
     window_px: int
     peel_outside_m: float
     peel_tall_share: float
+    min_table_cells: int
+    min_window_table_share: float
+    grow_cells: int
+    ring_reach_cells: int
+    min_ring_table_cells: int
+    peel_ring_cells: int
+    peel_table_share: float
 
     @classmethod
     def among(cls, args: Mapping[str, Any]) -> FlatRules:

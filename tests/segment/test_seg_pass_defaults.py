@@ -7,15 +7,21 @@ import inspect
 
 import pytest
 
+from ecgrasp.segment.coloured import coloured_objects
+from ecgrasp.segment.dark import dark_objects
+from ecgrasp.segment.flat import flat_objects
 from ecgrasp.segment.occlusion import merge_occluded
+from ecgrasp.segment.passes import find_coloured, find_dark, find_flat
 from ecgrasp.segment.passes import merge_occluded as merge_occluded_pass
 from ecgrasp.segment.passes import split_stacked as split_stacked_pass
 from ecgrasp.segment.passes import split_touching as split_touching_pass
 from ecgrasp.segment.stacked import split_stacked
 from ecgrasp.segment.touching import split_touching
 
-# keywords that are the frame's, not thresholds (the box gives them)
+# keywords that are the frame's, not thresholds (the box gives them; the flat finder's
+# ``clusters`` are the objects found so far)
 FRAME = {"fx", "fy", "cx", "cy", "T_camera_from_table", "origin_px", "runs"}
+FRAME |= {"height_min_m", "workspace_m", "xy_m", "polygon_m", "clusters"}
 
 
 @pytest.mark.parametrize(
@@ -24,6 +30,9 @@ FRAME = {"fx", "fy", "cx", "cy", "T_camera_from_table", "origin_px", "runs"}
         (split_touching_pass.Params, split_touching),
         (split_stacked_pass.Params, split_stacked),
         (merge_occluded_pass.Params, merge_occluded),
+        (find_flat.Params, flat_objects),
+        (find_dark.Params, dark_objects),
+        (find_coloured.Params, coloured_objects),
     ],
 )
 def test_params_hold_the_algorithms_thresholds_with_its_defaults(params, algorithm):

@@ -35,6 +35,13 @@ class Params:
     max_off_table: float = 0.2
     window_px: int = 21
     peel_tall_share: float = 0.5
+    min_table_cells: int = 100
+    min_window_table_share: float = 0.3
+    grow_cells: int = 2
+    ring_reach_cells: int = 8
+    min_ring_table_cells: int = 20
+    peel_ring_cells: int = 3
+    peel_table_share: float = 0.3
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.flat])
     meanings: ClassVar[dict[str, str]] = {
         "min_samples": (
@@ -75,6 +82,25 @@ class Params:
         ),
         "peel_tall_share": (
             "least share of tall cells in a cluster for a flat part of it to be peeled (share, 0-1)"
+        ),
+        "min_table_cells": (
+            "fewest table cells (2x2 px each) in the image for flat objects to be sought at all"
+        ),
+        "min_window_table_share": (
+            "least share of a candidate cell's window_px box that is table cells (share, 0-1)"
+        ),
+        "grow_cells": (
+            "how far a group grows into colour-distinct cells beside it; its ring lies past (cells)"
+        ),
+        "ring_reach_cells": (
+            "how far from a group reaches the ring of table its height is compared with (cells)"
+        ),
+        "min_ring_table_cells": "fewest table cells in a group's ring of table (cells of 2x2 px)",
+        "peel_ring_cells": (
+            "width of the ring around a peeled part's core that is read for table (cells of 2x2 px)"
+        ),
+        "peel_table_share": (
+            "least share of table cells in the ring around a peeled part's core (share, 0-1)"
         ),
     }
     name: ClassVar[str] = "flat"
