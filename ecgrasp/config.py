@@ -277,6 +277,7 @@ PASS_TABLES: dict[str, dict[str, str]] = {
     "merge_rims": {"enabled": "merge_rims"},
     "merge_fragments": {
         "max_area_m2": "merge_fragments_area_m2",
+        "spacing_share": "merge_fragments_spacing_share",
         "near_gap_m": "merge_fragments_near_gap_m",
     },
     "merge_occluded": {"max_seen_through": "merge_occluded_max_seen"},

@@ -52,6 +52,8 @@ MEANING: dict[tuple[str, str], str] = {
     "mixed pixels keep, m (0: off)",
     ("segment", "merge_fragments_area_m2"): "pass merge_fragments: largest fragment that "
     "rejoins a cluster of its height, m^2 (0: off)",
+    ("segment", "merge_fragments_spacing_share"): "pass merge_fragments: only where the point "
+    "spacing z/f reaches this share of the finest link (tolerance / spacing factor)",
     ("segment", "merge_fragments_near_gap_m"): "after the size filter: a small cluster this "
     "near a larger one of its height joins it, m (0: off)",
     ("segment", "merge_occluded_max_seen"): "pass merge_occluded: share of the gap between two "

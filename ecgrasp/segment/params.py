@@ -54,9 +54,12 @@ class SegmentParams:
     split_bridged_gap_m: float = 0.006
     # a cluster showing at most this area (m^2, 25 cm^2) joins the larger cluster of the same
     # height (tops within 5 mm) whose footprint comes within 11 mm (a flat top or a grazing
-    # face broken off by noise), where the point spacing z/f is at least 0.9 x
-    # cluster_tolerance_m / cluster_spacing_factor (the tolerance cap binds); 0 disables it
+    # face broken off by noise), where the point spacing z/f is at least
+    # merge_fragments_spacing_share (0.9) of the clustering's finest link, cluster_tolerance_m
+    # / cluster_spacing_factor (there the tolerance cap binds; merge_fragments_spacing_m); 0
+    # disables it
     merge_fragments_area_m2: float = 2.5e-3
+    merge_fragments_spacing_share: float = 0.9
     # ... and wherever the points are, such a fragment whose footprint comes within this far
     # (m; the far rim of a tray cut off by a row of mixed pixels, 5 mm away); 0 disables it
     merge_fragments_near_gap_m: float = 0.006
@@ -143,7 +146,12 @@ class SegmentParams:
 
     @property
     def merge_fragments_spacing_m(self) -> float:
-        """The closest point spacing ``merge_fragments`` counts as one surface: 0.9 of the
-        clustering's finest link (``cluster_tolerance_m / cluster_spacing_factor``: where the
-        tolerance cap binds), metres."""
-        return 0.9 * self.cluster_tolerance_m / self.cluster_spacing_factor
+        """The closest point spacing ``merge_fragments`` counts as one surface:
+        ``merge_fragments_spacing_share`` of the clustering's finest link
+        (``cluster_tolerance_m / cluster_spacing_factor``: where the tolerance cap binds),
+        metres. (Derived here only: the pass's ``min_spacing_m`` is this.)"""
+        return (
+            self.merge_fragments_spacing_share
+            * self.cluster_tolerance_m
+            / self.cluster_spacing_factor
+        )

@@ -12,7 +12,9 @@ from ecgrasp.segment.dark import dark_objects
 from ecgrasp.segment.flat import flat_objects
 from ecgrasp.segment.occlusion import merge_occluded
 from ecgrasp.segment.passes import find_coloured, find_dark, find_flat
+from ecgrasp.segment.passes import find_sparse as find_sparse_pass
 from ecgrasp.segment.passes import merge_occluded as merge_occluded_pass
+from ecgrasp.segment.passes import merge_rims as merge_rims_pass
 from ecgrasp.segment.passes import split_stacked as split_stacked_pass
 from ecgrasp.segment.passes import split_touching as split_touching_pass
 from ecgrasp.segment.stacked import split_stacked
@@ -33,6 +35,8 @@ FRAME |= {"height_min_m", "workspace_m", "xy_m", "polygon_m", "clusters"}
         (find_flat.Params, flat_objects),
         (find_dark.Params, dark_objects),
         (find_coloured.Params, coloured_objects),
+        (merge_rims_pass.Params, merge_rims_pass.merge_rims),
+        (find_sparse_pass.Params, find_sparse_pass.sparse_clusters),
     ],
 )
 def test_params_hold_the_algorithms_thresholds_with_its_defaults(params, algorithm):

@@ -59,7 +59,7 @@ def test_every_pass_is_frozen_params_with_the_interface():
     by_name = {s.name: s for s in rewrite_passes(p, colour=True)}
     assert by_name["merge_overlapping"].min_overlap == p.merge_overlap
     assert by_name["merge_fragments"].min_spacing_m == pytest.approx(
-        0.9 * p.cluster_tolerance_m / p.cluster_spacing_factor  # (p.merge_fragments_spacing_m)
+        p.merge_fragments_spacing_share * p.cluster_tolerance_m / p.cluster_spacing_factor
     )
 
 

@@ -11,6 +11,10 @@ import numpy as np
 from ecgrasp.segment.context import FrameContext
 from ecgrasp.segment.passes.thresholds import thresholds
 
+#: the most cells the grid may have (50 m x 50 m of 1 cm cells: readings far off any table, a
+#: wrong plane); a larger one is not binned (its counts alone would take 200 MB) and finds none
+_MAX_GRID_CELLS = 25_000_000
+
 
 def _grid_span(
     xl: np.ndarray, yl: np.ndarray, xt: np.ndarray, yt: np.ndarray, cell_m: float
@@ -136,7 +140,7 @@ def sparse_clusters(
     x0, y0, nx, ny = _grid_span(xl, yl, xt, yt, cell_m)
     ci = ((xl - x0) / cell_m).astype(np.int64)
     cj = ((yl - y0) / cell_m).astype(np.int64)
-    if nx * ny > 25_000_000:
+    if nx * ny > _MAX_GRID_CELLS:
         return out, 0
     cell = cj * nx + ci
     counts = np.bincount(cell, minlength=nx * ny).reshape(ny, nx)

@@ -14,6 +14,15 @@ from ecgrasp.segment.passes.box import ClusterBox
 from ecgrasp.segment.passes.thresholds import thresholds
 from ecgrasp.stats import median, percentile, sorted_unique
 
+#: a cluster's top: the 97.5th percentile of its heights (its few stray readings lie above it)
+_TOP_PERCENTILE = 97.5
+#: the quick area screen's margin over ``max_area_m2``: its bincount sums the areas in another
+#: order than the exact test's ``np.sum``, so that rounding drops no cluster that test keeps
+_AREA_SCREEN_MARGIN = 1.001
+#: the nearest depth (m) at which a fragment's window is grown by the gap in pixels: nearer than
+#: any camera reads, it keeps a zero depth from making the window unbounded
+_MIN_WINDOW_DEPTH_M = 0.1
+
 
 def _small_clusters(
     labels: np.ndarray,
@@ -24,6 +33,7 @@ def _small_clusters(
     min_spacing_m: float,
     fx: float,
     fy: float,
+    screen_share: float,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """The clusters that may be fragments, screened cheaply (the exact tests follow on their
     pixels in :func:`_fragment_parents`), and every label's pixel count.
@@ -36,6 +46,10 @@ def _small_clusters(
         Depth of each pixel, metres.
     n : int
         The largest label.
+    screen_share : float
+        With ``min_spacing_m``: the frame's deepest reading (every 4th pixel) and then each
+        cluster's mean depth, as a spacing z/f, must reach this share of ``min_spacing_m``
+        (the exact test on the fragment's median follows; 0 screens nothing out).
 
     Returns
     -------
@@ -48,7 +62,7 @@ def _small_clusters(
         # screen on every 4th pixel: a fragment's larger neighbour stands at its depth
         lab4 = labels[::4, ::4]
         z4 = np.asarray(depth_m)[::4, ::4][lab4 > 0]
-        if len(z4) == 0 or float(np.max(z4)) / np.sqrt(fx * fy) < 0.9 * min_spacing_m:
+        if len(z4) == 0 or float(np.max(z4)) / np.sqrt(fx * fy) < screen_share * min_spacing_m:
             return np.zeros(0, dtype=np.int64), None
     counts = np.bincount(labels.ravel(), minlength=n + 1)
     counts[0] = 0
@@ -62,11 +76,11 @@ def _small_clusters(
     if min_spacing_m > 0:
         # quick screen on the clusters' mean depth (the exact tests follow on their pixels)
         z_mean = np.bincount(flat[sel], weights=z_sel, minlength=n + 1)[small] / counts[small]
-        small = small[z_mean / np.sqrt(fx * fy) >= 0.9 * min_spacing_m]
+        small = small[z_mean / np.sqrt(fx * fy) >= screen_share * min_spacing_m]
     else:
         # on the clusters' seen area (the exact test follows on their pixels)
         area = np.bincount(flat[sel], weights=z_sel * z_sel, minlength=n + 1) / (fx * fy)
-        small = small[area[small] <= 1.001 * max_area_m2]
+        small = small[area[small] <= _AREA_SCREEN_MARGIN * max_area_m2]
     return small, counts
 
 
@@ -100,12 +114,12 @@ class _Clusters:
 
     def info(self, k: int) -> tuple[np.ndarray, float]:
         """Cluster ``k``'s (N, 2) float64 table-frame x, y of its non-mixed points, metres,
-        and its top (97.5th percentile of its height), metres."""
+        and its top (97.5th percentile of its height, ``_TOP_PERCENTILE``), metres."""
         if k not in self._info:
             sl = self.slices[k - 1]
             m = self.labels[sl] == k
             p = self.points_table[sl][m].astype(np.float64)
-            self._info[k] = (p[~self.mixed[sl][m], :2], float(percentile(p[:, 2], 97.5)))
+            self._info[k] = (p[~self.mixed[sl][m], :2], float(percentile(p[:, 2], _TOP_PERCENTILE)))
         return self._info[k]
 
     def top(self, k: int) -> float:
@@ -115,7 +129,7 @@ class _Clusters:
         if k not in self._tops:
             sl = self.slices[k - 1]
             m = self.labels[sl] == k
-            self._tops[k] = float(percentile(self.points_table[sl][..., 2][m], 97.5))
+            self._tops[k] = float(percentile(self.points_table[sl][..., 2][m], _TOP_PERCENTILE))
         return self._tops[k]
 
 
@@ -154,7 +168,7 @@ def _fragment_parents(
         if len(xy_s) == 0:
             continue
         # candidates: the clusters in the fragment's image box grown by the gap in pixels
-        r = int(np.ceil(max_gap_m * max(fx, fy) / max(float(np.min(z)), 0.1))) + 1
+        r = int(np.ceil(max_gap_m * max(fx, fy) / max(float(np.min(z)), _MIN_WINDOW_DEPTH_M))) + 1
         win_sl = (
             slice(max(sl[0].start - r, 0), min(sl[0].stop + r, h)),
             slice(max(sl[1].start - r, 0), min(sl[1].stop + r, w)),
@@ -244,6 +258,7 @@ def merge_fragments(
     fy: float,
     max_gap_m: float = 0.011,
     max_top_diff_m: float = 0.005,
+    screen_share: float = 0.9,
     local: bool = False,
 ) -> tuple[np.ndarray, int]:
     """Merge small fragments into the cluster of the same height standing next to them.
@@ -257,7 +272,9 @@ def merge_fragments(
     them is such a fragment. Only where the points are coarse, median spacing z/f of the
     fragment at least ``min_spacing_m`` (a Kinect v2 SD beyond ~0.9 m, where the link
     tolerance is capped below three point spacings; a VGA camera at 0.7 m has 1.1 mm, and
-    such frames are left unchanged; 0 tests every fragment).
+    such frames are left unchanged; 0 tests every fragment). Quick screens come first: the
+    frame's deepest reading (every 4th pixel), then each cluster's mean depth, as z/f, must
+    reach ``screen_share`` of ``min_spacing_m``.
 
     With ``local``, the footprint of a larger cluster is its points in the fragment's image
     box grown by ``max_gap_m`` (in pixels at the fragment's nearest depth), not all of them:
@@ -287,9 +304,8 @@ def merge_fragments(
     n = int(labels.max()) if labels.size else 0
     if n < 2:
         return labels, n
-    small, counts = _small_clusters(
-        labels, depth_m, n, max_area_m2=max_area_m2, min_spacing_m=min_spacing_m, fx=fx, fy=fy
-    )
+    kw = {"max_area_m2": max_area_m2, "min_spacing_m": min_spacing_m, "fx": fx, "fy": fy}
+    small, counts = _small_clusters(labels, depth_m, n, screen_share=screen_share, **kw)
     if len(small) == 0:
         return labels, n
     parent = _fragment_parents(
@@ -297,12 +313,9 @@ def merge_fragments(
         depth_m,
         small,
         counts,
-        max_area_m2=max_area_m2,
-        min_spacing_m=min_spacing_m,
-        fx=fx,
-        fy=fy,
         max_gap_m=max_gap_m,
         max_top_diff_m=max_top_diff_m,
+        **kw,
     )
     if np.all(parent == np.arange(n + 1)):
         return labels, n
@@ -312,13 +325,15 @@ def merge_fragments(
 @dataclass(frozen=True)
 class Params:
     """``max_area_m2``: the largest fragment (its seen area); ``min_spacing_m``: the closest
-    spacing of readings counted as one surface (0.9 of the clustering's finest link); the
-    footprints' gap and the tops' difference are :func:`merge_fragments`' defaults."""
+    spacing of readings counted as one surface (``SegmentParams.merge_fragments_spacing_m``,
+    a share of the clustering's finest link); the footprints' gap, the tops' difference and
+    the screens' share are :func:`merge_fragments`' defaults."""
 
     max_area_m2: float
     min_spacing_m: float
     max_gap_m: float = 0.011
     max_top_diff_m: float = 0.005
+    screen_share: float = 0.9
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
     meanings: ClassVar[dict[str, str]] = {
         "max_gap_m": (
@@ -326,6 +341,10 @@ class Params:
         ),
         "max_top_diff_m": (
             "how far the fragment's top may lie from the larger cluster's (97.5th percentiles) (m)"
+        ),
+        "screen_share": (
+            "the share of min_spacing_m the quick screens' deepest and mean depth z/f must "
+            "reach (share)"
         ),
     }
     name: ClassVar[str] = "merge_fragments"

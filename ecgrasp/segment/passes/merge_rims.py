@@ -16,6 +16,10 @@ from ecgrasp.segment.passes.box import ClusterBox
 from ecgrasp.segment.passes.thresholds import thresholds
 from ecgrasp.stats import percentile
 
+#: an arc's span: between these percentiles of its angles about their mean direction (robust to
+#: a few stray points beyond its ends)
+_ARC_PERCENTILES = (5, 95)
+
 
 def _circle_fit(xy: np.ndarray) -> tuple[np.ndarray, float]:
     """Algebraic (Kasa) least-squares circle through (N, 2) points: centre (2,), radius."""
@@ -27,12 +31,12 @@ def _circle_fit(xy: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def _arc(xy: np.ndarray, center: np.ndarray) -> tuple[float, float]:
-    """Angular span (5th-95th percentile about the mean direction) and mean direction, in
-    radians, of (N, 2) points seen from ``center``."""
+    """Angular span (5th-95th percentile about the mean direction, ``_ARC_PERCENTILES``) and
+    mean direction, in radians, of (N, 2) points seen from ``center``."""
     a = np.arctan2(xy[:, 1] - center[1], xy[:, 0] - center[0])
     mean = float(np.angle(np.exp(1j * a).mean()))
     d = np.angle(np.exp(1j * (a - mean)))
-    lo, hi = percentile(d, [5, 95])
+    lo, hi = percentile(d, _ARC_PERCENTILES)
     return float(hi - lo), mean
 
 

@@ -74,6 +74,8 @@ def _screen(
     n_pix: np.ndarray,
     lim: _Limits,
     component_kw: dict,
+    *,
+    tolerance_m: float,
 ) -> np.ndarray:
     """(n + 1,) bool: the candidates that stay candidates after the quick screen (and every
     label that was not screened).
@@ -86,7 +88,8 @@ def _screen(
     It is a shortcut, not an exact test: two objects of one height bridged across a
     horizontal gap pass as one part, so coarse clusters (mean spacing z/f at least
     ``screen_max_spacing_m``) skip it. Without ``depth_m`` in ``component_kw`` every
-    candidate is screened.
+    candidate is screened. ``tolerance_m`` is the clustering's link tolerance (metres): a
+    height step is more than twice it.
     """
     n = len(n_pix) - 1
     depth = component_kw.get("depth_m")
@@ -104,9 +107,8 @@ def _screen(
         screened = cand & (spacing < lim.screen_max_spacing_m)
     if not screened.any():
         return np.ones(n + 1, dtype=bool)
-    tol = float(component_kw.get("tolerance_m", 0.008))
     return ~screened | _two_parts_on_grid(
-        labels, points_table, flying, screened, tol=tol, min_points=lim.min_points
+        labels, points_table, flying, screened, tol=float(tolerance_m), min_points=lim.min_points
     )
 
 
@@ -271,6 +273,7 @@ def split_bridged(
     *,
     min_gap_m: float,
     min_points: int,
+    tolerance_m: float,
     min_cover: float = 0.6,
     min_share: float = 0.1,
     max_parts: int = 6,
@@ -307,8 +310,12 @@ def split_bridged(
     flying : ndarray, (H, W) bool
         Mixed pixels (:func:`flying_pixels`).
     min_points : int
+    tolerance_m : float
+        The clustering's link tolerance, metres, to cluster again with (and the image-grid
+        screen's height step is twice it).
     **component_kw
-        Passed to :func:`grid_components` (``tolerance_m``, ``depth_m``, ``focal_px``, ...).
+        Passed to :func:`grid_components` with ``tolerance_m`` (``depth_m``, ``focal_px``,
+        ``spacing_factor``, ``min_tolerance_m``).
 
     Returns
     -------
@@ -325,10 +332,14 @@ def split_bridged(
     )
     cand, n_pix = _candidates(labels, flying, n, lim)
     if cand.any():
-        cand &= _screen(labels, points_table, flying, cand, n_pix, lim, component_kw)
+        cand &= _screen(
+            labels, points_table, flying, cand, n_pix, lim, component_kw, tolerance_m=tolerance_m
+        )
     if not cand.any():
         return out, n
-    sub_all, m_all = grid_components(points_table, cand.take(labels) & ~flying, **component_kw)
+    sub_all, m_all = grid_components(
+        points_table, cand.take(labels) & ~flying, tolerance_m=tolerance_m, **component_kw
+    )
     if m_all <= n or not _cut_bridges(out, labels, points_table, sub_all, m_all, n_pix, lim):
         return out, n
     merged, sizes = relabel_by_size(out, min_points=1)
