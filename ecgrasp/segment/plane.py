@@ -253,7 +253,6 @@ def _support(
 def _table_among(
     candidates: list[np.ndarray],
     support: Callable[[np.ndarray], float],
-    *,
     parallel_deg: float,
     support_ratio: float,
     min_gap_m: float,
@@ -349,26 +348,18 @@ def fit_table_plane(
         Planes extracted in sequence (each removes its inliers) as table candidates.
     min_share : float
         A candidate must hold at least this share of the points.
-    parallel_deg : float
-        Candidates within this angle of the largest plane's normal count as parallel to it.
-    support_ratio : float
-        A parallel candidate closer to the camera than the largest plane replaces it (table
-        above the floor) if it has at least this share of the largest plane's inliers; box tops
-        are smaller than that.
-    min_gap_m : float
-        ... if it lies at least this much closer (metres; a warped or noisy table's second band
-        is never taken for another plane) ...
-    min_table_extent_m : (float, float)
-        ... and if its inliers span at least this much (larger, smaller in-plane axis, 5-95 %
-        of the points): a box top is not a table.
+    parallel_deg, support_ratio, min_gap_m, min_table_extent_m : float, float, float, (2,)
+        A candidate within ``parallel_deg`` of the largest plane's normal, at least
+        ``min_gap_m`` closer to the camera (a noisy table's second band is no other plane),
+        whose inliers span ``min_table_extent_m`` (larger, smaller in-plane axis, 5-95 % of
+        them: a box top is no table) and whose support holds ``support_ratio`` of the largest
+        plane's inliers replaces it (a table above the floor; box tops hold less).
     up_base_cam : ndarray, (3,), optional
         The base +Z axis in the camera frame (with extrinsics): candidates tilted more than
         ``max_tilt_deg`` from it (walls) are ignored.
-    refine_size : int
-        The least-squares refinement uses at most this many random inliers.
-    refine_band : float
-        Its second pass fits the inliers within this share of ``threshold_m`` of the first
-        pass's plane.
+    refine_size, refine_band : int, float
+        The least-squares refinement uses at most ``refine_size`` random inliers; its second
+        pass, those within ``refine_band`` x ``threshold_m`` of the first pass's plane.
     pixel_index, image_shape : ndarray (N,) int and (H, W), optional
         Flat image index of each point: then a closer parallel candidate's support is its
         largest contiguous patch (on a 4x coarser grid), not its inlier count.
@@ -397,11 +388,6 @@ def fit_table_plane(
         )
     support = partial(_support, pts, pixel_index, image_shape, threshold_m, len(sub))
     chosen = _table_among(
-        candidates,
-        support,
-        parallel_deg=parallel_deg,
-        support_ratio=support_ratio,
-        min_gap_m=min_gap_m,
-        min_table_extent_m=min_table_extent_m,
+        candidates, support, parallel_deg, support_ratio, min_gap_m, min_table_extent_m
     )
     return _refined_fit(pts, chosen[:4], (threshold_m, refine_band * threshold_m), refine_size, rng)
