@@ -6,7 +6,7 @@ with (``naming.py``; they never make or merge objects).
 from __future__ import annotations
 
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -34,7 +34,15 @@ from ecgrasp.segment.result import SegmentResult
 from ecgrasp.segment.standing import not_standing
 from ecgrasp.segment.table_stage import TableStage, table_stage
 
-__all__ = ["find_passes", "reject_passes", "rewrite_passes", "segment_frame"]
+__all__ = [
+    "Geometry",
+    "find_passes",
+    "name_geometry",
+    "reject_passes",
+    "rewrite_passes",
+    "segment_frame",
+    "segment_geometry",
+]
 
 
 def segment_frame(
@@ -78,7 +86,54 @@ def segment_frame(
     -------
     SegmentResult
         ``status="failed"`` (no valid depth, no plane) is a value, not an exception.
+
+    The two halves, :func:`segment_geometry` and :func:`name_geometry`, let a caller find the
+    detections while the geometry runs; this is the one after the other.
     """
+    geometry = segment_geometry(
+        depth_m,
+        intrinsics,
+        T_base_from_camera=T_base_from_camera,
+        params=params,
+        rng=rng,
+        rgb=rgb,
+        plane_fit=plane_fit,
+    )
+    return name_geometry(geometry, boxes_xyxy_px, box_labels, box_scores)
+
+
+@dataclass
+class Geometry:
+    """One frame's objects as the geometry finds them, before any detection names them
+    (:func:`segment_geometry`; :func:`name_geometry` finishes them).
+
+    ``failed`` is a failed frame's result (then the rest is None); ``labels`` (H, W) int32
+    the objects 1..``n`` (0 = none), ``timings`` the stages' times so far (ms)."""
+
+    params: SegmentParams
+    timings: dict[str, float]
+    failed: SegmentResult | None = None
+    table: TableStage | None = None
+    labels: np.ndarray | None = None
+    n: int = 0
+    board: Board | None = None
+    rejected: Rejected | None = None
+    workspace_table_m: np.ndarray | None = None
+    workspace_polygon_m: np.ndarray | None = None
+
+
+def segment_geometry(
+    depth_m: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    *,
+    T_base_from_camera: np.ndarray | None = None,
+    params: SegmentParams | None = None,
+    rng: np.random.Generator | int | None = None,
+    rgb: np.ndarray | None = None,
+    plane_fit: PlaneFit | None = None,
+) -> Geometry:
+    """:func:`segment_frame` without the detections: the table, the board and the objects
+    (the arguments are its own)."""
     p = params or SegmentParams()
     _check_registered(rgb, depth_m)
     timings: dict[str, float] = {}
@@ -87,7 +142,7 @@ def segment_frame(
     table = table_stage(depth_m, intrinsics, p, T_base_from_camera, rng, timings, plane_fit)
     if isinstance(table, SegmentResult):  # a failed frame
         timings["total"] = elapsed_ms(t_all)
-        return table
+        return Geometry(p, timings, failed=table)
     t0 = time.perf_counter()
     comps = _components(table, intrinsics, p)
     timings["components"] = elapsed_ms(t0)
@@ -102,16 +157,38 @@ def segment_frame(
     if dropped is not None:
         rejected = joined(rejected, dropped)
     timings["cluster"] = elapsed_ms(t0)
-    t0 = time.perf_counter()
-    pts_table = table.points_table_m
-    names = object_names(labels, n, boxes_xyxy_px, box_labels, box_scores, pts_table, p)
-    if boxes_xyxy_px is not None:
-        timings["detected"] = elapsed_ms(t0)
-    t0 = time.perf_counter()
-    result = objects_result(labels, n, names, pts_table, table.valid, p, timings=timings)
-    timings["collect"] = elapsed_ms(t0)
     timings["total"] = elapsed_ms(t_all)
-    return _with_table(result, table, board, rejected, workspace_table, workspace_polygon)
+    return Geometry(
+        p, timings, None, table, labels, n, board, rejected, workspace_table, workspace_polygon
+    )
+
+
+def name_geometry(
+    geometry: Geometry,
+    boxes_xyxy_px: np.ndarray | None = None,
+    box_labels: np.ndarray | None = None,
+    box_scores: np.ndarray | None = None,
+) -> SegmentResult:
+    """The :class:`SegmentResult` of a frame's :class:`Geometry`, its objects named by the
+    detections they agree with (arguments as :func:`segment_frame`'s); ``timings_ms`` adds
+    the naming's time to the geometry's, not the time between the two calls."""
+    g, p = geometry, geometry.params
+    if g.failed is not None:  # (its timings are the geometry's)
+        return g.failed
+    timings = dict(g.timings)
+    total = timings.pop("total")  # (the last key, as the stages ran)
+    t_all = time.perf_counter()
+    pts_table = g.table.points_table_m
+    names = object_names(g.labels, g.n, boxes_xyxy_px, box_labels, box_scores, pts_table, p)
+    if boxes_xyxy_px is not None:
+        timings["detected"] = elapsed_ms(t_all)
+    t0 = time.perf_counter()
+    result = objects_result(g.labels, g.n, names, pts_table, g.table.valid, p, timings=timings)
+    timings["collect"] = elapsed_ms(t0)
+    timings["total"] = total + elapsed_ms(t_all)
+    return _with_table(
+        result, g.table, g.board, g.rejected, g.workspace_table_m, g.workspace_polygon_m
+    )
 
 
 def _check_registered(rgb: np.ndarray | None, depth_m: np.ndarray) -> None:

@@ -1,47 +1,84 @@
-"""The detector, loaded on a second thread while the log is read and the table plane fitted.
+"""The detector on a second thread: loaded while the log is read and the table plane fitted,
+then run on the scene while the segmentation's geometry runs.
 
 Loading is most of the detector's cost in a one-scene run (importing onnxruntime, reading and
 checking the 18 MB model, building the session: ~0.15 s on the 2-core development box, against
-~10 ms for the forward pass), and none of it depends on the frames. onnxruntime builds its
-session and runs with the GIL released, so on a machine with a second core that time overlaps
-the log's reading and the plane's RANSAC instead of adding to them. The result is the same
-detector: loading reads nothing the main thread writes.
+~10-30 ms for the forward pass), and none of it depends on the frames; the detections are needed
+only to name the objects the geometry found. onnxruntime runs, and numpy and OpenCV compute,
+with the GIL released for most of that time, so on a machine with a second core the detector's
+time overlaps the rest instead of adding to it. The results are the same: the thread reads
+nothing the main thread writes.
 """
 
 from __future__ import annotations
 
 import os
+import time
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TypeVar
 
 if TYPE_CHECKING:
     from ecgrasp.detect.detector import Detector
 
+T = TypeVar("T")
+
 
 class DetectorLoading:
-    """A detector being loaded on its own thread; :meth:`result` waits for it.
+    """A detector being loaded on its own thread; :meth:`result` waits for it, :meth:`then`
+    runs a function of it on that thread.
 
     An error while loading (a missing or corrupt model: :class:`~ecgrasp.errors.DetectorError`)
-    is raised by :meth:`result`, in the main thread, where the loading would have raised it;
-    an error the run meets first (an unreadable log) is reported first, as before.
+    is raised by :meth:`result` (or the result of :meth:`then`'s future) in the thread that
+    asks; an error the run meets first (an unreadable log) is reported first, as before.
     """
 
     def __init__(
         self, weights: str | os.PathLike | None, *, backend: str, num_threads: int | None = None
     ) -> None:
+        _import_backend(backend)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ecgrasp-detector")
+        #: how long the loading took on its thread, ms (None until it is done)
+        self.load_ms: float | None = None
         self._future: Future[Detector] = self._pool.submit(
-            _load, weights, backend=backend, num_threads=num_threads
+            self._load, weights, backend=backend, num_threads=num_threads
         )
-        # the thread ends when the loading does: nothing more is ever submitted
-        self._pool.shutdown(wait=False)
+
+    def _load(
+        self, weights: str | os.PathLike | None, *, backend: str, num_threads: int | None
+    ) -> Detector:
+        from ecgrasp.detect.detector import load_detector
+
+        t0 = time.perf_counter()
+        try:
+            return load_detector(weights, backend=backend, num_threads=num_threads)
+        finally:
+            self.load_ms = (time.perf_counter() - t0) * 1000
 
     def result(self) -> Detector:
         """The loaded detector (waits for the loading to end; re-raises its error)."""
+        self._pool.shutdown(wait=False)  # the thread ends with what it was given
         return self._future.result()
 
+    def then(self, fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> Future[T]:
+        """``fn(detector, *args, **kwargs)`` on the loading thread, once the detector is loaded
+        (the last thing the thread runs)."""
 
-def _load(weights: str | os.PathLike | None, *, backend: str, num_threads: int | None) -> Detector:
-    from ecgrasp.detect.detector import load_detector
+        def run() -> T:
+            return fn(self._future.result(), *args, **kwargs)
 
-    return load_detector(weights, backend=backend, num_threads=num_threads)
+        future = self._pool.submit(run)
+        self._pool.shutdown(wait=False)
+        return future
+
+
+def _import_backend(backend: str) -> None:
+    """Import the detector's modules here, before the thread starts: an import is Python code
+    and file look-ups, which on a second thread wait for the GIL at every step while the main
+    thread reads the log (measured: onnxruntime's import went from ~35 ms to ~200 ms, and the
+    log's reading slowed by as much); the session's build and the model's read release it."""
+    import ecgrasp.detect.detector
+    import ecgrasp.detect.onnx_export  # noqa: F401
+
+    if backend == "onnxruntime":
+        import onnxruntime  # noqa: F401

@@ -243,6 +243,32 @@ def resolve_target(
     )
 
 
+def _detect_scene(
+    detector: Any, fr: RGBDFrame, det_p: Any, *, seed: int, plane_camera: np.ndarray | None
+) -> tuple[Any, ArtifactFrame, DisplayMessage, float]:
+    """The detector's record of the scene's frame ``fr`` (``det_p``: the ``[detect]``
+    settings; ``plane_camera``: the table plane for the crop): (the detector, the record, its
+    display message, and its time, ms: the forward pass and its crop)."""
+    from ecgrasp.stages.detect import detect_frame, parse_classes, resolve_class_ids
+
+    t0 = time.perf_counter()
+    class_ids = resolve_class_ids(
+        detector,
+        classes=parse_classes(det_p.classes),
+        exclude=tuple(parse_classes(det_p.exclude) or ()),
+    )
+    record, message, _ = detect_frame(
+        detector,
+        fr,
+        roi=det_p.roi,
+        score_threshold=det_p.score,
+        class_ids=class_ids,
+        seed=seed,
+        plane_camera=plane_camera,
+    )
+    return detector, record, message, (time.perf_counter() - t0) * 1000
+
+
 def run_pipeline(
     log_path: str | os.PathLike,
     *,
@@ -289,7 +315,7 @@ def run_pipeline(
     """
     from ecgrasp.io.log_reader import open_log
     from ecgrasp.stages.fit import fit_frame
-    from ecgrasp.stages.segment import clipped_warning, segment_log_frame
+    from ecgrasp.stages.segment import clipped_warning, name_log_frame, segment_log_geometry
     from ecgrasp.stages.table_plane import frame_plane
 
     recs = build_records(config)
@@ -366,25 +392,20 @@ def run_pipeline(
     t0 = time.perf_counter()
     plane_fit = frame_plane(fr, params=seg_p, seed=pipe.seed)
     timings["plane"] = (time.perf_counter() - t0) * 1000
+    detecting = None
     if loading is not None:
-        from ecgrasp.stages.detect import detect_frame, parse_classes, resolve_class_ids
+        # the detections are found on the loading thread while the geometry runs here
+        plane = plane_fit.plane if plane_fit.status == "ok" else None
+        detecting = loading.then(_detect_scene, fr, det_p, seed=pipe.seed, plane_camera=plane)
 
+    t0 = time.perf_counter()
+    geometry = segment_log_geometry(fr, params=seg_p, seed=pipe.seed, plane_fit=plane_fit)
+    timings["segment"] = (time.perf_counter() - t0) * 1000
+    if detecting is not None:
         t0 = time.perf_counter()
-        detector = loading.result()  # what is left of the loading, then the forward pass
-        class_ids = resolve_class_ids(
-            detector,
-            classes=parse_classes(det_p.classes),
-            exclude=tuple(parse_classes(det_p.exclude) or ()),
-        )
-        det_record, message, _ = detect_frame(
-            detector,
-            fr,
-            roi=det_p.roi,
-            score_threshold=det_p.score,
-            class_ids=class_ids,
-            seed=pipe.seed,
-            plane_camera=plane_fit.plane if plane_fit.status == "ok" else None,
-        )
+        detector, det_record, message, timings["detect"] = detecting.result()
+        timings["detect_wait"] = (time.perf_counter() - t0) * 1000
+        timings["detect_load"] = float(loading.load_ms or 0.0)
         display.append(message)
         artifacts["detect"] = Artifact(
             stage="detect",
@@ -400,12 +421,9 @@ def run_pipeline(
             },
             frames=[det_record],
         )
-        timings["detect"] = (time.perf_counter() - t0) * 1000
 
     t0 = time.perf_counter()
-    seg_record, seg_summary = segment_log_frame(
-        fr, det_record, params=seg_p, seed=pipe.seed, source_log=str(log_p), plane_fit=plane_fit
-    )
+    seg_record, seg_summary = name_log_frame(geometry, fr, det_record, source_log=str(log_p))
     if (w := clipped_warning(seg_summary, seg_p.height_max_m)) is not None:
         warnings.append(w)
     artifacts["segment"] = Artifact(
@@ -421,7 +439,7 @@ def run_pipeline(
         },
         frames=[seg_record],
     )
-    timings["segment"] = (time.perf_counter() - t0) * 1000
+    timings["segment"] += (time.perf_counter() - t0) * 1000
 
     t0 = time.perf_counter()
     obj_record = fit_frame(seg_record, rect=fit_p.rect)

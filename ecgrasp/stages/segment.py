@@ -28,7 +28,6 @@ Per frame the artifact holds (see ``docs/perception.md``):
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -44,7 +43,7 @@ from ecgrasp.io.provenance import input_record, tool_version
 from ecgrasp.segment.naming import unmatched
 from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.result import SegmentResult
-from ecgrasp.segment.segmenter import segment_frame
+from ecgrasp.segment.segmenter import Geometry, name_geometry, segment_geometry
 from ecgrasp.stages.frame_selection import frames_in, wanted_frames
 
 STAGE = "segment"
@@ -324,32 +323,49 @@ def segment_log_frame(
     ``plane_fit``: its table plane when already fitted,
     :func:`ecgrasp.stages.table_plane.frame_plane`).
 
-    Returns the segment-artifact record and the frame's summary dict.
+    Returns the segment-artifact record and the frame's summary dict. The two halves,
+    :func:`segment_log_geometry` and :func:`name_log_frame`, let the detections be found while
+    the geometry runs.
     """
+    geometry = segment_log_geometry(fr, params=params, seed=seed, plane_fit=plane_fit)
+    return name_log_frame(geometry, fr, detections, source_log=source_log)
+
+
+def segment_log_geometry(
+    fr: Any, *, params: SegmentParams, seed: int = 0, plane_fit: Any = None
+) -> Geometry:
+    """The frame's objects as the geometry finds them (:func:`segment_log_frame`'s first half;
+    the arguments are its own)."""
+    h, w = fr.depth_m.shape
+    # the colour image is registered to the depth image (RGBDFrame); it splits touching objects
+    rgb = getattr(fr, "color_rgb", None)
+    if rgb is not None and np.shape(rgb)[:2] != (h, w):
+        rgb = None
+    return segment_geometry(
+        fr.depth_m,
+        fr.intrinsics,
+        T_base_from_camera=fr.T_base_from_camera,
+        params=params,
+        rng=frame_rng(seed, fr.depth_m),
+        rgb=rgb,
+        plane_fit=plane_fit,
+    )
+
+
+def name_log_frame(
+    geometry: Geometry, fr: Any, detections: ArtifactFrame | None, *, source_log: str = ""
+) -> tuple[ArtifactFrame, dict[str, Any]]:
+    """The segment-artifact record and summary of the frame ``fr`` whose geometry is
+    ``geometry`` (:func:`segment_log_geometry`), its objects named by ``detections``."""
     h, w = fr.depth_m.shape
     boxes = labels = scores = None
     n_det = None
     if detections is not None:
         boxes, labels, scores = _boxes_for(detections, w, h)
         n_det = len(boxes)
-    # the colour image is registered to the depth image (RGBDFrame); it splits touching objects
-    rgb = getattr(fr, "color_rgb", None)
-    if rgb is not None and np.shape(rgb)[:2] != (h, w):
-        rgb = None
-    t0 = time.perf_counter()
-    res = segment_frame(
-        fr.depth_m,
-        fr.intrinsics,
-        T_base_from_camera=fr.T_base_from_camera,
-        boxes_xyxy_px=boxes,
-        box_labels=labels,
-        box_scores=scores,
-        params=params,
-        rng=frame_rng(seed, fr.depth_m),
-        rgb=rgb,
-        plane_fit=plane_fit,
-    )
-    res.timings_ms["stage_total"] = round((time.perf_counter() - t0) * 1000, 3)
+    res = name_geometry(geometry, boxes, labels, scores)
+    # the segmentation's own time (the geometry and the naming, not what ran between them)
+    res.timings_ms["stage_total"] = round(res.timings_ms["total"], 3)
     if boxes is not None and res.naming is None:
         # a failed frame has no objects to name: every detection is dropped, with why
         res.naming = unmatched(boxes, labels, scores, reason=f"frame failed: {res.reason}")

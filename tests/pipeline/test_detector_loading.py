@@ -36,10 +36,28 @@ def test_a_loading_error_is_raised_by_result_not_before(tmp_path):
         loading.result()
 
 
-def test_the_loading_thread_ends_with_the_loading():
-    DetectorLoading(None, backend="onnxruntime").result()
-    names = [t.name for t in threading.enumerate()]
-    assert not any(n.startswith("ecgrasp-detector") for n in names), names
+def _loading_threads() -> list[threading.Thread]:
+    return [t for t in threading.enumerate() if t.name.startswith("ecgrasp-detector")]
+
+
+@pytest.mark.parametrize("how", ["result", "then"])
+def test_the_loading_thread_ends_with_what_it_was_given(how):
+    loading = DetectorLoading(None, backend="onnxruntime")
+    if how == "result":
+        loading.result()
+    else:
+        assert loading.then(lambda det, k: (det.backend, k), 7).result() == ("onnxruntime", 7)
+    for t in _loading_threads():
+        t.join(timeout=10)
+    assert _loading_threads() == []
+
+
+def test_then_raises_the_loading_error(tmp_path):
+    bad = tmp_path / "bad.onnx"
+    bad.write_bytes(b"not a model")
+    future = DetectorLoading(bad, backend="onnxruntime").then(lambda det: det)
+    with pytest.raises(DetectorError, match=r"has no class list bad\.onnx\.json"):
+        future.result()
 
 
 def test_place_with_a_corrupt_model_says_so_in_one_line(tmp_path):
