@@ -1,4 +1,4 @@
-"""The table plane: seeded, vectorised RANSAC on a subsample, least-squares refinement.
+"""The table plane: seeded, vectorised RANSAC on a subsample, then a robust (Tukey) fit.
 
 The table is the dominant *supporting* plane: among the large planes of the scene that are
 parallel to the largest one (table, floor beyond it, box tops), the one closest to the camera
@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
+
+from ecgrasp.segment.plane_refine import patch_labels, plane_distance, table_plane_fit
 
 
 @dataclass(frozen=True)
@@ -127,21 +129,10 @@ def _contiguous_support(
     n_sub: int,
 ) -> float:
     """Inliers (scaled to the subsample size) of the largest 8-connected patch of a plane's
-    inlier pixels, on a grid 4x coarser than the image."""
-    import cv2
-
-    h, w = image_shape
-    hs, ws = (h + 3) // 4, (w + 3) // 4
-    inl = np.abs(plane_distance(pts, cand[:4])) < threshold_m
-    idx = pixel_index[inl]
-    cells = (idx // w // 4) * ws + (idx % w) // 4
-    count = np.bincount(cells, minlength=hs * ws).reshape(hs, ws)
-    occ = cv2.dilate((count > 0).astype(np.uint8), np.ones((3, 3), np.uint8))
-    k, lab = cv2.connectedComponents(occ, connectivity=8, ltype=cv2.CV_32S)
-    if k <= 1:
+    inlier pixels, on a grid 4x coarser than the image (``plane_refine.patch_labels``)."""
+    _, per = patch_labels(pts, pixel_index, image_shape, cand[:4], threshold_m)
+    if len(per) <= 1:
         return 0.0
-    per = np.bincount(lab.ravel(), weights=count.ravel(), minlength=k)
-    per[0] = 0
     return float(per.max()) * n_sub / max(len(pts), 1)
 
 
@@ -161,20 +152,6 @@ def _extent(points: np.ndarray, plane: np.ndarray) -> tuple[float, float]:
         part = np.partition(t, (i, j))
         spans.append(float(part[j] - part[i]))
     return spans[0], spans[1]
-
-
-def plane_distance(points: np.ndarray, plane: np.ndarray) -> np.ndarray:
-    """Signed distances ``n·p + d`` of (..., 3) points, computed column by column.
-
-    (A column-wise sum is ~10x faster than ``points @ n`` on an (N, 3) float32 array, and
-    fast on planar (component-major) storage viewed as (..., 3).)
-    """
-    n = np.asarray(plane[:3], dtype=np.float32)
-    out = points[..., 0] * n[0]
-    out += points[..., 1] * n[1]
-    out += points[..., 2] * n[2]
-    out += np.float32(plane[3])
-    return out
 
 
 def _orient(plane: np.ndarray) -> np.ndarray:
@@ -288,27 +265,26 @@ def _table_among(
 def _refined_fit(
     pts: np.ndarray,
     plane: np.ndarray,
-    bands_m: tuple[float, float],
+    threshold_m: float,
     refine_size: int,
-    rng: np.random.Generator,
+    pixel_index: np.ndarray | None,
+    image_shape: tuple[int, int] | None,
 ) -> PlaneFit:
-    """The chosen ``plane`` (4,) refined on the whole (N, 3) float32 cloud ``pts`` (camera
-    frame, metres), with its inlier count and RMS (of the inliers within ``bands_m[0]``, the
-    RANSAC threshold)."""
-    # Final least-squares refinement on every inlier of the full cloud (two passes: the second
-    # with the tighter band of the refined plane).
-    # At most ``refine_size`` random inliers: a least-squares plane through 20 000 points is as
-    # good as through 300 000, for a fraction of the cost.
-    for thr in bands_m:
-        dist = np.abs(plane_distance(pts, plane))
-        inl = np.flatnonzero(dist < thr)
-        if len(inl) < 3:
-            return _failed("the plane's inliers vanished during refinement")
-        if len(inl) > refine_size:
-            inl = inl[rng.integers(0, len(inl), size=refine_size)]
-        plane = _orient(refine_plane(pts[inl]))
+    """The chosen ``plane`` (4,) refined on the (N, 3) float32 cloud ``pts`` (camera frame,
+    metres; ``plane_refine.table_plane_fit``: Tukey's M-estimate of the table's largest patch,
+    the same points for every seed), with its inlier count and RMS on the whole cloud."""
+    plane = table_plane_fit(
+        pts,
+        plane,
+        threshold_m=threshold_m,
+        max_points=refine_size,
+        pixel_index=pixel_index,
+        image_shape=image_shape,
+    )
     dist = plane_distance(pts, plane)
-    inl = np.abs(dist) < bands_m[0]
+    inl = np.abs(dist) < threshold_m
+    if int(inl.sum()) < 3:
+        return _failed("the plane's inliers vanished during refinement")
     rms = float(np.sqrt(np.mean(dist[inl].astype(np.float64) ** 2)))
     return PlaneFit("ok", None, plane, inlier_count=int(inl.sum()), rms_m=rms)
 
@@ -327,8 +303,7 @@ def fit_table_plane(
     min_table_extent_m: tuple[float, float] = (0.3, 0.2),
     up_base_cam: np.ndarray | None = None,
     max_tilt_deg: float = 45.0,
-    refine_size: int = 20000,
-    refine_band: float = 0.6,
+    refine_size: int = 10000,
     pixel_index: np.ndarray | None = None,
     image_shape: tuple[int, int] | None = None,
     rng: np.random.Generator | int | None = None,
@@ -357,9 +332,9 @@ def fit_table_plane(
     up_base_cam : ndarray, (3,), optional
         The base +Z axis in the camera frame (with extrinsics): candidates tilted more than
         ``max_tilt_deg`` from it (walls) are ignored.
-    refine_size, refine_band : int, float
-        The least-squares refinement uses at most ``refine_size`` random inliers; its second
-        pass, those within ``refine_band`` x ``threshold_m`` of the first pass's plane.
+    refine_size : int
+        The final fit (Tukey's M-estimate of the table's largest patch, ``plane_refine.py``)
+        reads every k-th point, at most this many.
     pixel_index, image_shape : ndarray (N,) int and (H, W), optional
         Flat image index of each point: then a closer parallel candidate's support is its
         largest contiguous patch (on a 4x coarser grid), not its inlier count.
@@ -390,4 +365,4 @@ def fit_table_plane(
     chosen = _table_among(
         candidates, support, parallel_deg, support_ratio, min_gap_m, min_table_extent_m
     )
-    return _refined_fit(pts, chosen[:4], (threshold_m, refine_band * threshold_m), refine_size, rng)
+    return _refined_fit(pts, chosen[:4], threshold_m, refine_size, pixel_index, image_shape)

@@ -145,10 +145,10 @@ def _fit_plane(
     if T_base_from_camera is not None:
         up = np.asarray(T_base_from_camera, dtype=np.float64)[:3, :3].T @ np.array([0, 0, 1.0])
     n_valid = len(valid_idx)
-    # the plane fit sees at most 60 000 valid points (a random stride-free subsample); its
-    # final refinement then uses their inliers
+    # the plane fit sees at most 60 000 valid points: every k-th, so the same for every seed
+    # (RANSAC samples them at random; the final fit reads them all, seed-free)
     if n_valid > 60000:
-        valid_idx = valid_idx[rng.integers(0, n_valid, size=60000)]
+        valid_idx = valid_idx[:: -(-n_valid // 60000)]
     # the subsample gathered plane by plane (3x faster than a row gather from the
     # component-major storage) into component-major storage too, viewed as (n, 3) (the
     # plane's distances read contiguous planes)

@@ -8,8 +8,10 @@ said in its commit.
 The frames: the 9 real ``uois`` frames with their colour images and without, the 10 real
 ``6dof-graspnet`` frames and the 3 ``pcl-grabber`` frames (with colour), when ``../shared`` is
 there; and simulated 8-object scenes, which need nothing: 12 depth only (seeds 1000-1011) and
-200 with their colour images (seeds 1000-1199; recorded at 5365d2d, before issue 19's passes
-and this round's speed-ups, and reproduced by them).
+200 with their colour images (seeds 1000-1199). Recorded at 5365d2d, before issue 19's passes
+and that round's speed-ups, and reproduced by them; recorded again when the table plane's final
+fit became Tukey's M-estimate of the table's largest patch (``segment/plane_refine.py``, the
+same plane for every seed: issue 16), which moves every plane by a little and so every digest.
 """
 
 from __future__ import annotations
