@@ -13,6 +13,7 @@ border of the image.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -61,13 +62,18 @@ class Board:
         """(:meth:`distance_outside`, :meth:`distance_inside`) of (N, 2) table-frame points,
         their cells looked up once."""
         r, c, ok = self.cells_of(xy_m)
-        d_out = self._dist_out()
-        outside = np.where(ok, d_out[r, c], float(d_out.max()) + self.cell_m)
-        return outside, np.where(ok, self._dist_in()[r, c], 0.0)
+        d_out, beyond = self._dist_out
+        outside = np.where(ok, d_out[r, c], beyond)
+        return outside, np.where(ok, self._dist_in[r, c], 0.0)
 
-    def _dist_out(self) -> np.ndarray:
-        return _distance(~self.mask, self.cell_m, border=1)
+    # (each distance transform once per board: the board's rules ask for distances twice)
+    @cached_property
+    def _dist_out(self) -> tuple[np.ndarray, float]:
+        """Each cell's distance to the board, and the distance given to points off the grid."""
+        d = _distance(~self.mask, self.cell_m, border=1)
+        return d, float(d.max()) + self.cell_m
 
+    @cached_property
     def _dist_in(self) -> np.ndarray:
         return _distance(self.mask, self.cell_m, border=0)
 
