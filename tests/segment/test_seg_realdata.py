@@ -6,6 +6,8 @@ anchor pixel per object (each must fall in its own cluster) and the number of cl
 least 1500 pixels (a split object would add one, a merge remove one).
 """
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import shared_data
@@ -350,3 +352,27 @@ def test_uois_the_red_boxs_far_rim_is_part_of_the_box(colour):
     )
     rim_off = off.labels[76:78, 216:273]
     assert len(off.ids) == 4 and not (rim_off == _label_at(off.labels, 243, 128)).any()
+
+
+@pytest.mark.parametrize("i", range(9))
+def test_uois_mirrored_frames_give_the_mirrored_objects(i):
+    """The method has no left or right: the frame mirrored left-right (the principal point
+    with it) gives as many objects, each the mirror image of one (IoU >= 0.9). It also reads
+    the frame's pixels in another order, so the RANSAC subsample and every stride differ."""
+    depth, K, rgb = uois(i, rgb=True)
+    res = segment_frame(depth, K, rng=0, rgb=rgb)
+    K_m = replace(K, cx=K.width - 1 - K.cx)
+    mir = segment_frame(depth[:, ::-1].copy(), K_m, rng=0, rgb=rgb[:, ::-1].copy())
+    assert len(mir.ids) == len(res.ids)
+    back = mir.labels[:, ::-1]
+    ious = []
+    for k in res.ids:
+        mine = res.labels == k
+        ks, n = np.unique(back[mine], return_counts=True)
+        j = ks[np.argmax(n)]
+        assert j > 0
+        other = back == j
+        ious.append((mine & other).sum() / (mine | other).sum())
+    # (0.91-1.0 over the 9 frames: pixels at the boundaries differ; a split or a merge also
+    # changes the count above)
+    assert min(ious) >= 0.9, ious
