@@ -389,6 +389,10 @@ def test_the_config_command_lists_every_pass_threshold():
             r"segment\.reject_below\.ring_px must be a finite",
         ),
         ("[segment.merge_rims]\nradius_range_m = [0.2, 0.015]\n", r"its low end 0\.2 is above"),
+        (
+            "[segment.stacked]\nface_window_m = 0\n",
+            r"segment\.stacked\.face_window_m must be above 0",
+        ),
     ],
 )
 def test_bad_pass_thresholds_are_one_line_errors(text, message):
@@ -422,3 +426,34 @@ def test_every_pass_module_is_listed_for_its_thresholds():
         )
     )
     assert with_params == sorted(PASS_MODULES)
+
+
+def test_every_pass_threshold_at_zero_is_refused_in_one_line_or_runs():
+    """Zero is a legal value for most thresholds (a share, a margin); for a cell, a window or
+    a stride a pass would divide by it or step by it: those are refused (``Params.positive``)
+    and every other one segments a simulated frame without an error or a warning."""
+    import warnings
+
+    from ecgrasp import simulate
+    from ecgrasp.segment.pass_knobs import knobs
+    from ecgrasp.segment.segmenter import segment_frame
+
+    scene = simulate.random_layout(8, rng=1000, gap_range_m=(0.01, 0.03))
+    f = simulate.render_frame(scene, rng=1000)
+    refused = []
+    for k in knobs():
+        if isinstance(k.default, bool):
+            continue
+        zero = (0, 0) if isinstance(k.default, tuple) else 0
+        text = f"[segment.{k.table}]\n{k.key} = {list(zero) if isinstance(zero, tuple) else 0}\n"
+        try:
+            p = build_records(load_config(text=text, name="z.toml"))["segment"]
+        except ConfigError as err:
+            assert k.positive and "\n" not in str(err) and "must be above 0" in str(err), k
+            refused.append(k.key)
+            continue
+        assert not k.positive, k
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            segment_frame(f.depth_m, f.intrinsics, rng=0, rgb=f.color_rgb, params=p)
+    assert "face_window_m" in refused and "window_px" in refused

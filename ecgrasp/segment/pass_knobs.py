@@ -52,6 +52,8 @@ class Knob:
     default: Any
     annotation: Any
     meaning: str
+    #: whether it must be above zero (a cell, a window, a stride: ``Params.positive``)
+    positive: bool = False
 
 
 @functools.cache
@@ -62,11 +64,13 @@ def knobs() -> tuple[Knob, ...]:
         params = importlib.import_module(f"ecgrasp.segment.passes.{module}").Params
         hints = typing.get_type_hints(params)
         meanings = getattr(params, "meanings", {})
+        positive = getattr(params, "positive", frozenset())
         for f in dataclasses.fields(params):
             if f.default is dataclasses.MISSING:
                 continue  # set from the flat [segment] keys
+            meaning = meanings.get(f.name, "")
             out.append(
-                Knob(params.name, f.name, f.default, hints[f.name], meanings.get(f.name, ""))
+                Knob(params.name, f.name, f.default, hints[f.name], meaning, f.name in positive)
             )
     return tuple(out)
 
@@ -81,8 +85,8 @@ def pass_names() -> tuple[str, ...]:
 def check_tuning(tuning: tuple[tuple[str, str, Any], ...]) -> None:
     """Raise ValueError unless every ``(pass name, key, value)`` of ``tuning`` names a
     threshold of :func:`knobs` with a value it can take: numbers finite and not negative
-    (thresholds are sizes, shares, counts and margins), a range's low end not above its high
-    end."""
+    (thresholds are sizes, shares, counts and margins), above zero for the ones a pass divides
+    by or steps with (``Knob.positive``), a range's low end not above its high end."""
     known = {(k.table, k.key): k for k in knobs()}
     for name, key, value in tuning:
         if (name, key) not in known:
@@ -93,6 +97,8 @@ def check_tuning(tuning: tuple[tuple[str, str, Any], ...]) -> None:
                 continue
             if not math.isfinite(float(v)) or v < 0:
                 raise ValueError(f"segment.{name}.{key} must be a finite number >= 0, got {v!r}")
+            if v == 0 and known[(name, key)].positive:
+                raise ValueError(f"segment.{name}.{key} must be above 0, got {v!r}")
         if isinstance(value, tuple) and len(value) == 2 and value[0] > value[1]:
             raise ValueError(f"segment.{name}.{key}: its low end {value[0]} is above {value[1]}")
 

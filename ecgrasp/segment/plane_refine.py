@@ -30,6 +30,10 @@ import numpy as np
 PATCH_CELL_PX = 4
 #: rounds of patch and fit at most
 MAX_ROUNDS = 6
+#: how far the fit may turn RANSAC's normal, degrees; beyond it RANSAC's plane is kept (the
+#: real and simulated frames turn it by 1.05 at most, median 0.05; a strip of points a few
+#: noise widths wide leaves the loss flat about its axis, and the fit free to swing off it)
+MAX_TURN_DEG = 5.0
 
 
 def plane_distance(points: np.ndarray, plane: np.ndarray) -> np.ndarray:
@@ -89,6 +93,7 @@ def tukey_plane(
     ``w = (1 - u^2)^2``, replaces it. The step is halved until the loss does not rise.
     """
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    p = p[np.isfinite(p).all(axis=1)]
     c = float(scale_m)
     n = np.asarray(plane[:3], dtype=np.float64).copy()
     d = float(plane[3])
@@ -185,19 +190,31 @@ def table_plane_fit(
     point without ``pixel_index``), patch and plane iterated until the patch holds, fitted on
     every k-th point (at most ``max_points``: the same ones whatever the patch). A patch of
     fewer than a tenth of those points (a cloud too sparse for the grid) leaves the fit to all
-    of them. Returns (4,) float64, ``d >= 0``."""
+    of them; a fit that turns RANSAC's normal by more than ``MAX_TURN_DEG`` leaves RANSAC's
+    plane. Returns (4,) float64, ``d >= 0``."""
+    start = np.asarray(plane, dtype=np.float64)
     step = max(1, -(-len(points) // max_points))
     q = np.asarray(points[::step])
     if pixel_index is None or image_shape is None:
-        return tukey_plane(q, plane, scale_m=threshold_m)
+        return _kept_near(tukey_plane(q, start, scale_m=threshold_m), start)
     previous = None
+    # (a patch that still changes after MAX_ROUNDS, never seen on the real frames, would leave
+    # the plane of the last round: then the start could matter again)
     for _ in range(MAX_ROUNDS):
         lab, per = patch_labels(points, pixel_index, image_shape, plane, threshold_m)
         mine = (lab == int(np.argmax(per)))[::step]
         if previous is not None and np.array_equal(mine, previous):
             break
         if int(mine.sum()) < max(3, len(q) // 10):
-            return tukey_plane(q, plane, scale_m=threshold_m)
+            return _kept_near(tukey_plane(q, start, scale_m=threshold_m), start)
         plane = tukey_plane(q[mine], plane, scale_m=threshold_m)
         previous = mine
-    return np.asarray(plane, dtype=np.float64)
+    return _kept_near(np.asarray(plane, dtype=np.float64), start)
+
+
+def _kept_near(plane: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """``plane``, or the (oriented) ``start`` when the fit turned its normal by more than
+    ``MAX_TURN_DEG``."""
+    if abs(float(plane[:3] @ start[:3])) >= np.cos(np.radians(MAX_TURN_DEG)):
+        return plane
+    return -start if start[3] < 0 else start

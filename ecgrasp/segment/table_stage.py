@@ -118,7 +118,7 @@ def fit_frame_plane(
     rng: np.random.Generator | int | None = None,
 ) -> PlaneFit:
     """The table plane of one depth frame, exactly as :func:`ecgrasp.segment.segmenter.
-    segment_frame` fits it with the same arguments (``rng`` seeds its subsample and RANSAC):
+    segment_frame` fits it with the same arguments (``rng`` seeds RANSAC's samples):
     fitted once, it is handed to the detector's table ROI and to ``segment_frame(plane_fit=)``.
     A frame of under 100 readings gives ``status="failed"``."""
     p = params or SegmentParams()

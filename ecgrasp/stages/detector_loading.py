@@ -31,16 +31,28 @@ class DetectorLoading:
     An error while loading (a missing or corrupt model: :class:`~ecgrasp.errors.DetectorError`)
     is raised by :meth:`result` (or the result of :meth:`then`'s future) in the thread that
     asks; an error the run meets first (an unreadable log) is reported first, as before.
+
+    A detector that needs torch (``backend="torch"``, or weights that are not ``.onnx``: the
+    ONNX backends export them with torch) is loaded in the caller's thread when first asked
+    for, and :meth:`then` runs there too, as before this module: torch's import is seconds of
+    Python, which on a second thread slows the log's reading as much (measured: the plan slower
+    in 3 of 4 paired runs, by up to 0.6 s, and an unreadable log's error 2.7 s later, the exit
+    waiting for the loading).
     """
 
     def __init__(
         self, weights: str | os.PathLike | None, *, backend: str, num_threads: int | None = None
     ) -> None:
+        #: how long the loading took, ms (None until it is done)
+        self.load_ms: float | None = None
+        self._load_args = (weights, backend, num_threads)
+        self._pool: ThreadPoolExecutor | None = None
+        self._future: Future[Detector] | None = None
+        if _needs_torch(weights, backend):
+            return
         _import_backend(backend)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ecgrasp-detector")
-        #: how long the loading took on its thread, ms (None until it is done)
-        self.load_ms: float | None = None
-        self._future: Future[Detector] = self._pool.submit(
+        self._future = self._pool.submit(
             self._load, weights, backend=backend, num_threads=num_threads
         )
 
@@ -57,12 +69,18 @@ class DetectorLoading:
 
     def result(self) -> Detector:
         """The loaded detector (waits for the loading to end; re-raises its error)."""
-        self._pool.shutdown(wait=False)  # the thread ends with what it was given
+        if self._pool is not None:
+            self._pool.shutdown(wait=False)  # the thread ends with what it was given
+        if self._future is None:  # loaded here, now
+            weights, backend, num_threads = self._load_args
+            self._future = _done(self._load, weights, backend=backend, num_threads=num_threads)
         return self._future.result()
 
     def then(self, fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> Future[T]:
         """``fn(detector, *args, **kwargs)`` on the loading thread, once the detector is loaded
-        (the last thing the thread runs)."""
+        (the last thing the thread runs; here and now for a detector that needs torch)."""
+        if self._pool is None:
+            return _done(lambda: fn(self.result(), *args, **kwargs))
 
         def run() -> T:
             return fn(self._future.result(), *args, **kwargs)
@@ -82,3 +100,21 @@ def _import_backend(backend: str) -> None:
 
     if backend == "onnxruntime":
         import onnxruntime  # noqa: F401
+
+
+def _needs_torch(weights: str | os.PathLike | None, backend: str) -> bool:
+    """Whether loading imports torch (``load_detector``: the torch backend, or weights other
+    than an ONNX file, which the ONNX backends export in memory)."""
+    return backend == "torch" or (
+        weights is not None and not str(weights).lower().endswith(".onnx")
+    )
+
+
+def _done(fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> Future[T]:
+    """A future already holding ``fn(*args, **kwargs)``, or the error it raised."""
+    future: Future[T] = Future()
+    try:
+        future.set_result(fn(*args, **kwargs))
+    except Exception as err:  # (raised again by the future's result, where it is asked for)
+        future.set_exception(err)
+    return future

@@ -88,3 +88,21 @@ def test_an_unreadable_log_is_reported_before_a_corrupt_model(tmp_path):
 def _place(log: Path, cfg: Path, out: Path) -> subprocess.CompletedProcess:
     cmd = [ECGRASP, "place", str(log), "--config", str(cfg), "-o", str(out)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize(
+    "weights, backend", [(None, "torch"), ("w.pt", "onnxruntime"), ("w.pt", "opencv")]
+)
+def test_a_detector_that_needs_torch_is_loaded_in_the_callers_thread(tmp_path, weights, backend):
+    """torch's import would hold the GIL for seconds on the second thread: no thread starts,
+    and the loading (here failing: no such file) happens when the detector is asked for."""
+    path = None if weights is None else tmp_path / weights
+    before = set(_loading_threads())
+    loading = DetectorLoading(path, backend=backend)
+    assert set(_loading_threads()) == before and loading.load_ms is None
+    if path is not None:
+        future = loading.then(lambda det: det)
+        assert future.done()
+        with pytest.raises(DetectorError):
+            future.result()
+        assert loading.load_ms is not None

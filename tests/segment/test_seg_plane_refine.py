@@ -85,3 +85,25 @@ def test_the_uois_planes_are_the_same_for_every_seed(i):
     planes = np.array([fit_frame_plane(d, K_u, rng=frame_rng(s, d)).plane for s in range(16)])
     # (frame 8 before this fit: the distance spread over 9.5 mm)
     assert np.abs(planes - planes[0]).max() < 1e-7
+
+
+def test_points_without_a_reading_are_ignored():
+    rng = np.random.default_rng(3)
+    pts = _plane_cloud(rng)
+    start = np.array([0.0, 0.0, -1.0, 0.801])
+    with_nan = np.vstack([pts, [[np.nan, 0.0, 0.8], [0.0, np.inf, 0.8]]])
+    assert np.array_equal(
+        tukey_plane(with_nan, start, scale_m=0.01), tukey_plane(pts, start, scale_m=0.01)
+    )
+
+
+def test_a_narrow_strip_keeps_ransacs_plane():
+    """Points along a line (a strip a few noise widths wide): the loss is flat for turns about
+    it, and a fit free to swing could end far from any table; RANSAC's plane is kept."""
+    rng = np.random.default_rng(4)
+    t = rng.uniform(-0.4, 0.4, 3000)
+    pts = np.column_stack([t, rng.normal(0, 0.0005, 3000), 0.8 + rng.normal(0, 0.002, 3000)])
+    start = np.array([0.0, 0.0, -1.0, 0.8])
+    plane = table_plane_fit(pts, start, threshold_m=0.01, max_points=5000)
+    assert abs(float(plane[:3] @ start[:3])) >= np.cos(np.radians(5.0))
+    assert plane[3] == pytest.approx(0.8, abs=0.01)

@@ -35,6 +35,10 @@ class Params:
     sample_stride: int = 4
     max_table_samples: int = 1024
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.coloured])
+    #: the thresholds it divides by or steps with: above zero (``ecgrasp config`` checks)
+    positive: ClassVar[frozenset[str]] = frozenset(
+        {"ring_px", "sample_stride", "max_table_samples"}
+    )
     meanings: ClassVar[dict[str, str]] = {
         "min_chroma": "least chroma for a pixel to be of a colour of its own (CIELAB units)",
         "min_table_delta_e": (

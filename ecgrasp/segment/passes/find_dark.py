@@ -32,6 +32,8 @@ class Params:
     window_margin_px: int = 48
     sample_stride: int = 4
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.dark])
+    #: the thresholds it divides by or steps with: above zero (``ecgrasp config`` checks)
+    positive: ClassVar[frozenset[str]] = frozenset({"sample_stride"})
     meanings: ClassVar[dict[str, str]] = {
         "min_region_px": "fewest pixels a free dark region needs to be an object (px)",
         "min_readings": (

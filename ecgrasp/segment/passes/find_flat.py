@@ -43,6 +43,8 @@ class Params:
     peel_ring_cells: int = 3
     peel_table_share: float = 0.3
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.flat])
+    #: the thresholds it divides by or steps with: above zero (``ecgrasp config`` checks)
+    positive: ClassVar[frozenset[str]] = frozenset({"window_px"})
     meanings: ClassVar[dict[str, str]] = {
         "min_samples": (
             "fewest grid cells (2x2 px each) a flat group or a peeled part needs to be an object"

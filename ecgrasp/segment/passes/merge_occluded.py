@@ -34,6 +34,8 @@ class Params:
     min_observed: float = 0.5
     min_anchor_points: int = 160
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
+    #: the thresholds it divides by or steps with: above zero (``ecgrasp config`` checks)
+    positive: ClassVar[frozenset[str]] = frozenset({"cell_m", "max_hull_points"})
     meanings: ClassVar[dict[str, str]] = {
         "max_top_diff_m": (
             "how far apart the two parts' tops (97.5th height percentile) may lie to be tested (m)"

@@ -37,6 +37,8 @@ class Params:
     foot_rise_m: float = 0.003
     face_window_m: float = 0.01
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.stacked])
+    #: the thresholds it divides by or steps with: above zero (``ecgrasp config`` checks)
+    positive: ClassVar[frozenset[str]] = frozenset({"face_window_m"})
     meanings: ClassVar[dict[str, str]] = {
         "min_face_height_m": (
             "how far a supporting face must lie above the table and below the cluster's top (m)"

@@ -41,6 +41,8 @@ class Params:
     foot_m: float = 0.015
     footprint_cell_m: float = 0.005
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.touching])
+    #: the thresholds it divides by or steps with: above zero (``ecgrasp config`` checks)
+    positive: ClassVar[frozenset[str]] = frozenset({"footprint_cell_m"})
     meanings: ClassVar[dict[str, str]] = {
         "baseline_m": "how far on each side of a pixel the crease test reads the depth (m)",
         "crease_m": "how far the middle reading must lie behind the line through the outer two (m)",
