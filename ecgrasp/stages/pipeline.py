@@ -348,7 +348,8 @@ def run_pipeline(
     if detect:
         from ecgrasp.stages.detector_loading import DetectorLoading
 
-        # loaded on a second thread while the log is read and the plane fitted
+        # loaded on a second thread while the log is read and the plane fitted (the ONNX
+        # backends; a detector that needs torch loads when asked for: detector_loading.py)
         loading = DetectorLoading(det_p.weights, backend=det_p.backend)
     t0 = time.perf_counter()
     with open_log(
