@@ -14,7 +14,13 @@ from functools import partial
 
 import numpy as np
 
-from ecgrasp.segment.plane_refine import patch_labels, plane_distance, table_plane_fit
+from ecgrasp.segment.plane_refine import (
+    PatchGrid,
+    patch_grid,
+    patch_labels,
+    plane_distance,
+    table_plane_fit,
+)
 
 
 @dataclass(frozen=True)
@@ -121,16 +127,11 @@ def _count_inliers(pts: np.ndarray, normals: np.ndarray, ds: np.ndarray, thr: fl
 
 
 def _contiguous_support(
-    cand: np.ndarray,
-    pts: np.ndarray,
-    pixel_index: np.ndarray,
-    image_shape: tuple[int, int],
-    threshold_m: float,
-    n_sub: int,
+    cand: np.ndarray, pts: np.ndarray, grid: PatchGrid, threshold_m: float, n_sub: int
 ) -> float:
     """Inliers (scaled to the subsample size) of the largest 8-connected patch of a plane's
     inlier pixels, on a grid 4x coarser than the image (``plane_refine.patch_labels``)."""
-    _, per = patch_labels(pts, pixel_index, image_shape, cand[:4], threshold_m)
+    _, per = patch_labels(pts, grid, cand[:4], threshold_m)
     if len(per) <= 1:
         return 0.0
     return float(per.max()) * n_sub / max(len(pts), 1)
@@ -213,18 +214,14 @@ def _upright_and_large(
 
 
 def _support(
-    pts: np.ndarray,
-    pixel_index: np.ndarray | None,
-    image_shape: tuple[int, int] | None,
-    threshold_m: float,
-    n_sub: int,
-    cand: np.ndarray,
+    pts: np.ndarray, grid: PatchGrid | None, threshold_m: float, n_sub: int, cand: np.ndarray
 ) -> float:
     """A candidate's support, in inliers of the subsample of ``n_sub`` points: with pixel
-    positions its largest contiguous patch (:func:`_contiguous_support`), else its inliers."""
-    if pixel_index is None:
+    positions (the points' ``grid``) its largest contiguous patch
+    (:func:`_contiguous_support`), else its inliers."""
+    if grid is None:
         return cand[4]
-    return _contiguous_support(cand, pts, pixel_index, image_shape, threshold_m, n_sub)
+    return _contiguous_support(cand, pts, grid, threshold_m, n_sub)
 
 
 def _table_among(
@@ -267,8 +264,7 @@ def _refined_fit(
     plane: np.ndarray,
     threshold_m: float,
     refine_size: int,
-    pixel_index: np.ndarray | None,
-    image_shape: tuple[int, int] | None,
+    grid: PatchGrid | None,
 ) -> PlaneFit:
     """The chosen ``plane`` (4,) refined on the (N, 3) float32 cloud ``pts`` (camera frame,
     metres; ``plane_refine.table_plane_fit``: Tukey's M-estimate of the table's largest patch,
@@ -278,8 +274,7 @@ def _refined_fit(
         plane,
         threshold_m=threshold_m,
         max_points=refine_size,
-        pixel_index=pixel_index,
-        image_shape=image_shape,
+        grid=grid,
     )
     dist = plane_distance(pts, plane)
     inl = np.abs(dist) < threshold_m
@@ -361,8 +356,10 @@ def fit_table_plane(
             "no plane holds enough depth points"
             + (" and faces the base +Z axis" if up_base_cam is not None else "")
         )
-    support = partial(_support, pts, pixel_index, image_shape, threshold_m, len(sub))
+    # where each point falls on the patch grid: once, for every candidate and the final fit
+    grid = None if pixel_index is None else patch_grid(pixel_index, image_shape)
+    support = partial(_support, pts, grid, threshold_m, len(sub))
     chosen = _table_among(
         candidates, support, parallel_deg, support_ratio, min_gap_m, min_table_extent_m
     )
-    return _refined_fit(pts, chosen[:4], threshold_m, refine_size, pixel_index, image_shape)
+    return _refined_fit(pts, chosen[:4], threshold_m, refine_size, grid)

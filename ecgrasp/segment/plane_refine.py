@@ -23,6 +23,8 @@ the same from every seed's start.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 #: image pixels per side of a cell of the patch grid, at least (more when the points are too
@@ -99,9 +101,9 @@ def tukey_plane(
     d = float(plane[3])
     if int((np.abs(p @ n + d) < c).sum()) >= 3:
         ones = np.ones(len(p))
-        loss = _tukey_loss(p @ n + d, c)
+        r = p @ n + d
+        loss = _tukey_loss(r, c)
         for _ in range(max_steps):
-            r = p @ n + d
             u2 = (r / c) ** 2
             inside = u2 < 1.0
             w = np.where(inside, (1.0 - u2) ** 2, 0.0)
@@ -124,10 +126,11 @@ def tukey_plane(
                 n2 = n + t * (s[0] * e1 + s[1] * e2)
                 norm = np.linalg.norm(n2)
                 n2, d2 = n2 / norm, (d + t * s[2]) / norm
-                loss2 = _tukey_loss(p @ n2 + d2, c)
+                r2 = p @ n2 + d2
+                loss2 = _tukey_loss(r2, c)
                 if loss2 <= loss:
                     moved = max(float(np.abs(n2 - n).max()), abs(d2 - d))
-                    n, d, loss = n2, d2, loss2
+                    n, d, loss, r = n2, d2, loss2, r2  # (r: the next step's distances)
                     break
                 t *= 0.5
             if moved is None or moved < tolerance:
@@ -147,33 +150,46 @@ def patch_cell_px(image_shape: tuple[int, int], n_points: int) -> int:
     return max(PATCH_CELL_PX, need)
 
 
+@dataclass(frozen=True)
+class PatchGrid:
+    """Where a cloud's points fall on the patch grid: ``cells`` (N,) int64, each point's cell
+    (flat index into the (``rows``, ``cols``) grid). The same for every plane: built once per
+    cloud (:func:`patch_grid`)."""
+
+    cells: np.ndarray
+    rows: int
+    cols: int
+
+
+def patch_grid(pixel_index: np.ndarray, image_shape: tuple[int, int]) -> PatchGrid:
+    """The :class:`PatchGrid` of the points whose flat image indices are ``pixel_index`` (N,)
+    in the ``image_shape`` image: cells :func:`patch_cell_px` pixels a side."""
+    h, w = image_shape
+    s = patch_cell_px(image_shape, len(pixel_index))
+    hs, ws = (h + s - 1) // s, (w + s - 1) // s
+    idx = np.asarray(pixel_index)
+    return PatchGrid((idx // w // s) * ws + (idx % w) // s, hs, ws)
+
+
 def patch_labels(
-    points: np.ndarray,
-    pixel_index: np.ndarray,
-    image_shape: tuple[int, int],
-    plane: np.ndarray,
-    threshold_m: float,
+    points: np.ndarray, grid: PatchGrid, plane: np.ndarray, threshold_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """The contiguous patches of a plane's inlier pixels: (each point's patch, 0 = none, (N,)
     int32; each patch's inlier count, index 0 unused).
 
-    The inliers (within ``threshold_m``) are binned on a grid :func:`patch_cell_px` times
-    coarser than the ``image_shape`` image, the occupied cells grown by one cell and labelled
-    8-connected; ``pixel_index`` (N,) is each point's flat image index.
+    The inliers (within ``threshold_m``) are binned on the points' ``grid``, the occupied
+    cells grown by one cell and labelled 8-connected.
     """
     import cv2
 
-    h, w = image_shape
-    s = patch_cell_px(image_shape, len(points))
-    hs, ws = (h + s - 1) // s, (w + s - 1) // s
     inl = np.abs(plane_distance(points, plane[:4])) < threshold_m
-    cells = (pixel_index // w // s) * ws + (pixel_index % w) // s
-    count = np.bincount(cells[inl], minlength=hs * ws).reshape(hs, ws)
+    count = np.bincount(grid.cells[inl], minlength=grid.rows * grid.cols)
+    count = count.reshape(grid.rows, grid.cols)
     occ = cv2.dilate((count > 0).astype(np.uint8), np.ones((3, 3), np.uint8))
     k, lab = cv2.connectedComponents(occ, connectivity=8, ltype=cv2.CV_32S)
     per = np.bincount(lab.ravel(), weights=count.ravel(), minlength=k)
     per[0] = 0
-    return lab.ravel()[cells], per
+    return lab.ravel()[grid.cells], per
 
 
 def table_plane_fit(
@@ -182,12 +198,11 @@ def table_plane_fit(
     *,
     threshold_m: float,
     max_points: int,
-    pixel_index: np.ndarray | None = None,
-    image_shape: tuple[int, int] | None = None,
+    grid: PatchGrid | None = None,
 ) -> np.ndarray:
     """The table plane from RANSAC's ``plane`` (4,): :func:`tukey_plane` (scale ``threshold_m``)
-    of the largest patch's points (:func:`patch_labels` of all the (N, 3) ``points``; every
-    point without ``pixel_index``), patch and plane iterated until the patch holds, fitted on
+    of the largest patch's points (:func:`patch_labels` of all the (N, 3) ``points`` on their
+    ``grid``; every point without one), patch and plane iterated until the patch holds, fitted on
     every k-th point (at most ``max_points``: the same ones whatever the patch). A patch of
     fewer than a tenth of those points (a cloud too sparse for the grid) leaves the fit to all
     of them; a fit that turns RANSAC's normal by more than ``MAX_TURN_DEG`` leaves RANSAC's
@@ -195,13 +210,13 @@ def table_plane_fit(
     start = np.asarray(plane, dtype=np.float64)
     step = max(1, -(-len(points) // max_points))
     q = np.asarray(points[::step])
-    if pixel_index is None or image_shape is None:
+    if grid is None:
         return _kept_near(tukey_plane(q, start, scale_m=threshold_m), start)
     previous = None
     # (a patch that still changes after MAX_ROUNDS, never seen on the real frames, would leave
     # the plane of the last round: then the start could matter again)
     for _ in range(MAX_ROUNDS):
-        lab, per = patch_labels(points, pixel_index, image_shape, plane, threshold_m)
+        lab, per = patch_labels(points, grid, plane, threshold_m)
         mine = (lab == int(np.argmax(per)))[::step]
         if previous is not None and np.array_equal(mine, previous):
             break

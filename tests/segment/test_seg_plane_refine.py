@@ -7,7 +7,7 @@ import shared_data
 
 from ecgrasp.camera import CameraIntrinsics
 from ecgrasp.content_seed import frame_rng
-from ecgrasp.segment.plane_refine import patch_cell_px, table_plane_fit, tukey_plane
+from ecgrasp.segment.plane_refine import patch_cell_px, patch_grid, table_plane_fit, tukey_plane
 from ecgrasp.segment.table_stage import fit_frame_plane
 
 K = CameraIntrinsics(width=160, height=120, fx=150.0, fy=150.0, cx=79.5, cy=59.5)
@@ -70,9 +70,8 @@ def test_the_fit_keeps_to_the_largest_patch():
     pts = np.column_stack([(u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z])
     pix = (v * K.width + u).astype(np.int64)
     start = np.array([0.0, 0.0, -1.0, 0.797])
-    plane = table_plane_fit(
-        pts, start, threshold_m=0.01, max_points=5000, pixel_index=pix, image_shape=(120, 160)
-    )
+    grid = patch_grid(pix, (120, 160))
+    plane = table_plane_fit(pts, start, threshold_m=0.01, max_points=5000, grid=grid)
     assert plane[3] == pytest.approx(0.8, abs=3e-4)  # not pulled towards the second table
     alone = tukey_plane(pts[::2], start, scale_m=0.01)  # (all points: a compromise)
     assert abs(alone[3] - 0.8) > 1e-3
