@@ -130,7 +130,7 @@ def _contiguous_support(
     cand: np.ndarray, pts: np.ndarray, grid: PatchGrid, threshold_m: float, n_sub: int
 ) -> float:
     """Inliers (scaled to the subsample size) of the largest 8-connected patch of a plane's
-    inlier pixels, on a grid 4x coarser than the image (``plane_refine.patch_labels``)."""
+    inlier pixels, on a grid 4x coarser than the image or more (``plane_refine.patch_labels``)."""
     _, per = patch_labels(pts, grid, cand[:4], threshold_m)
     if len(per) <= 1:
         return 0.0
@@ -332,7 +332,7 @@ def fit_table_plane(
         reads every k-th point, at most this many.
     pixel_index, image_shape : ndarray (N,) int and (H, W), optional
         Flat image index of each point: then a closer parallel candidate's support is its
-        largest contiguous patch (on a 4x coarser grid), not its inlier count.
+        largest contiguous patch (on a 4x or coarser grid), not its inlier count.
     rng : Generator, int or None
         Seeds the RANSAC sampling.
 

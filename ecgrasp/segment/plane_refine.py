@@ -99,9 +99,9 @@ def tukey_plane(
     c = float(scale_m)
     n = np.asarray(plane[:3], dtype=np.float64).copy()
     d = float(plane[3])
-    if int((np.abs(p @ n + d) < c).sum()) >= 3:
+    r = p @ n + d
+    if int((np.abs(r) < c).sum()) >= 3:
         ones = np.ones(len(p))
-        r = p @ n + d
         loss = _tukey_loss(r, c)
         for _ in range(max_steps):
             u2 = (r / c) ** 2
