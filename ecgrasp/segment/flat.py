@@ -9,9 +9,14 @@ from a shadow, wood grain or a printed pattern. A pixel is a candidate only wher
 out, and a group of candidates is an object only where its height also stands out against the
 table around it:
 
-1. **Grid.** Every other pixel of every other row (the colour as 2x2 means), within the
-   bounding box of the table's pixels: 4x fewer pixels; a marker is still 4 cells wide at 1 m.
-   With fewer than ``min_table_cells`` table cells the pass finds nothing.
+1. **Grid.** Cells of 2x2 pixels within the bounding box of the table's pixels, each with the
+   means of its block's heights, depths and colours: 4x fewer pixels; a marker is still 4
+   cells wide at 1 m. A block stays a block when the image is mirrored or turned by 90
+   degrees (every other pixel, the grid until this round, does not: turned by 180 degrees,
+   two `uois` frames each gained an object). A cell is occupied when a pixel of its block
+   is; in step 5 a cell is a cluster's when three of its four pixels are, and low when none
+   reads ``max_height_m`` or more. With fewer than ``min_table_cells`` table cells the pass
+   finds nothing.
 2. **The table's own models**, from its cells (neither occupied nor ``height_min_m`` off the
    plane): the local table height and colour, as box means over ``window_px`` cells of table
    cells only (the plane is fitted globally; the table warps and the depth drifts by

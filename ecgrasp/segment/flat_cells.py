@@ -1,7 +1,6 @@
-"""The sampled grid of the flat-object search and the table's own models on it (steps 1 and 2
-of ``flat.py``'s module docstring): every other pixel of every other row within the table's
-bounding box, the local table height and colour, and the robust noise of the rise and of the
-colour residual."""
+"""The grid of the flat-object search and the table's own models on it (steps 1 and 2 of
+``flat.py``'s module docstring): cells of 2x2 pixels within the table's bounding box, the
+local table height and colour, and the robust noise of the rise and of the colour residual."""
 
 from __future__ import annotations
 
@@ -19,6 +18,37 @@ _NOISE_SAMPLES = 1500
 _FAR_PERCENTILE = 95
 
 
+def block_means(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The mean of the finite values of each 2x2 block of ``x`` ((H, W) float; an odd last
+    row or column is left out) and their count: ((H // 2, W // 2) float32, 0 where the
+    count is 0; (H // 2, W // 2) uint8, 0-4). A block is the same block when the image is
+    mirrored or turned by a multiple of 90 degrees (an even height and width), where every
+    other pixel would not be."""
+    h, w = x.shape[0] // 2, x.shape[1] // 2
+    total = np.zeros((h, w), np.float32)
+    count = np.zeros((h, w), np.uint8)
+    for dy in (0, 1):
+        for dx in (0, 1):
+            v = x[dy : 2 * h : 2, dx : 2 * w : 2]
+            ok = np.isfinite(v)
+            total += np.where(ok, v, np.float32(0.0))
+            count += ok
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(count > 0, total / count, np.float32(0.0)).astype(np.float32)
+    return mean, count
+
+
+def block_any(mask: np.ndarray) -> np.ndarray:
+    """(H // 2, W // 2) bool: a pixel of the 2x2 block is set in ``mask`` ((H, W) bool)."""
+    h, w = mask.shape[0] // 2, mask.shape[1] // 2
+    return (
+        mask[0 : 2 * h : 2, 0 : 2 * w : 2]
+        | mask[1 : 2 * h : 2, 0 : 2 * w : 2]
+        | mask[0 : 2 * h : 2, 1 : 2 * w : 2]
+        | mask[1 : 2 * h : 2, 1 : 2 * w : 2]
+    )
+
+
 def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
     """1.4826 x the median absolute deviation of ``x`` (1-D), on a regular subsample."""
     if len(x) > max_samples:
@@ -30,8 +60,8 @@ def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
 
 
 class Cells:
-    """The sampled grid (every other pixel of every other row, within the table's bounding
-    box) with the table's local models; ``oy, ox`` = the box's first cell."""
+    """The grid (cells of 2x2 pixels: their mean height, depth and colour, within the table's
+    bounding box) with the table's local models; ``oy, ox`` = the box's first cell."""
 
     def __init__(self, **kw):
         self.__dict__.update(kw)
@@ -46,7 +76,7 @@ class Cells:
 
 
 def _table_grid(points_table_m, occupied, *, height_min_m, window_px, min_table_cells):
-    """The sampled heights within the table's bounding box, or None (too little table: a box
+    """The cells' heights within the table's bounding box, or None (too little table: a box
     narrower than ``window_px`` or fewer than ``min_table_cells`` table cells):
     ``(h2, v2, occ2, free, table, oy, ox)``, (h, w) views (heights float32, metres, 0 where
     ``v2`` says no reading; the rest bool) and the box's first cell."""
@@ -56,15 +86,12 @@ def _table_grid(points_table_m, occupied, *, height_min_m, window_px, min_table_
     h2_, w2_ = H // 2, W // 2
     if h2_ < window_px or w2_ < window_px:
         return None
-    # every other pixel of every other row (a view: no full-resolution arithmetic)
-    h2 = np.ascontiguousarray(points_table_m[: 2 * h2_ : 2, : 2 * w2_ : 2, 2])
-    v2 = np.isfinite(h2)
-    h2[~v2] = 0.0
-    # an object one pixel wide may fall between the samples: grow the occupied cells by one
-    occ2 = cv2.dilate(
-        (occupied[: 2 * h2_ : 2, : 2 * w2_ : 2] != 0).view(np.uint8),
-        np.ones((3, 3), np.uint8),
-    ).view(bool)
+    # each cell is a 2x2 block of pixels: its height the mean of the block's readings
+    h2, n2 = block_means(points_table_m[..., 2])
+    v2 = n2 > 0
+    # a cell is occupied when a pixel of its block is, and grown by one cell: the depth and
+    # the colour are not exactly registered at an object's edge
+    occ2 = cv2.dilate(block_any(occupied != 0).view(np.uint8), np.ones((3, 3), np.uint8)).view(bool)
     free = v2 & ~occ2
     table = free & (np.abs(h2) < height_min_m)
     rows = np.flatnonzero(table.any(axis=1))
@@ -96,8 +123,8 @@ def table_cells(points_table_m, depth_m, occupied, rgb, rules: FlatRules, *, hei
         return None
     h2, v2, occ2, free, table, oy, ox = grid
     h2_, w2_ = h2.shape
-    # the depth of the samples, read where needed
-    d2 = depth_m[2 * oy : 2 * (oy + h2_) : 2, 2 * ox : 2 * (ox + w2_) : 2]
+    # the cells' depth (the mean of each block's readings)
+    d2 = block_means(depth_m[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_)])[0]
     small = cv2.resize(
         rgb[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_)],
         (w2_, h2_),
@@ -118,7 +145,7 @@ def table_cells(points_table_m, depth_m, occupied, rgb, rules: FlatRules, *, hei
     rise = hs - num_h * inv
     t_idx = np.flatnonzero(table)
     t_idx = t_idx[:: len(t_idx) // _NOISE_SAMPLES + 1]  # (a regular subsample)
-    z_t = d2.ravel()[t_idx] if d2.flags.c_contiguous else d2[np.divmod(t_idx, w2_)]
+    z_t = d2.ravel()[t_idx]
     c = Cells(
         h2=h2,
         v2=v2,

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecgrasp.segment.convex import inside_depth
-from ecgrasp.segment.flat_cells import Cells
+from ecgrasp.segment.flat_cells import Cells, block_any
 from ecgrasp.segment.flat_rules import FlatRules
 
 
@@ -15,7 +15,8 @@ def _thick_low_clusters(c: Cells, r2, on, low, rules: FlatRules, *, fx, fy):
     """The thick cores of the clusters' low parts away from their tall cells in the image, in
     clusters of at least ``min_samples`` low cells whose tall part is at least
     ``peel_tall_share`` of them: (h, w) bool, or None. ``r2``: (h, w) cluster ids on the grid
-    (0 = none), ``on`` = ``r2 > 0``, ``low``: its cells below ``max_height_m``."""
+    (0 = none; three of a cell's four pixels), ``on``: the cells with a pixel of a cluster,
+    ``low``: those of them with no pixel at or above ``max_height_m``."""
     import cv2
 
     min_samples = rules.min_samples
@@ -88,8 +89,17 @@ def _outside_hull(c: Cells, points_table_m, r2, low, ok, *, outside_m):
     iy, ix = np.divmod(idx, w2_)
     lab = r2[iy, ix]
     is_low = low[iy, ix]
-    X = points_table_m[..., 0][2 * (iy + oy), 2 * (ix + ox)].astype(np.float64)
-    Y = points_table_m[..., 1][2 * (iy + oy), 2 * (ix + ox)].astype(np.float64)
+    # each cell's position: the mean of its block's readings
+    XY = np.zeros((len(idx), 2), np.float64)
+    n_xy = np.zeros(len(idx), np.int64)
+    for dy in (0, 1):
+        for dx in (0, 1):
+            xy = points_table_m[2 * (iy + oy) + dy, 2 * (ix + ox) + dx, :2].astype(np.float64)
+            seen = np.isfinite(xy).all(axis=1)
+            XY[seen] += xy[seen]
+            n_xy += seen
+    XY /= np.maximum(n_xy, 1)[:, None]
+    X, Y = XY[:, 0], XY[:, 1]
     marked = np.zeros((h2_, w2_), np.uint8)
     owner = np.zeros((h2_, w2_), np.int32)
     for k in np.flatnonzero(ok):
@@ -149,11 +159,24 @@ def peeled_parts(c: Cells, points_table_m, clusters, rules: FlatRules, *, fx, fy
     part: a marker touching a box, linked to it by the clustering. (cells, cluster id) list."""
     h2_, w2_ = c.shape
     oy, ox = c.oy, c.ox
-    r2 = np.ascontiguousarray(clusters[2 * oy : 2 * (oy + h2_) : 2, 2 * ox : 2 * (ox + w2_) : 2])
-    on = r2 > 0
-    if not on.any():
+    # a cell is a cluster's when three of its block's four pixels are, and on the clusters
+    # when one is (both the same for the block wherever it lies in the image)
+    box = clusters[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_)]
+    quads = (box[0::2, 0::2], box[1::2, 0::2], box[0::2, 1::2], box[1::2, 1::2])
+    r2 = np.zeros(quads[0].shape, np.int32)
+    for a in quads[:2]:  # (three of four share a label with one of the first two)
+        votes = sum((b == a).view(np.uint8) for b in quads)
+        take = (a > 0) & (votes >= 3)
+        r2[take] = a[take]
+    on = block_any(box > 0)
+    if not (r2 > 0).any():
         return []
-    low = on & (c.h2 < rules.max_height_m)
+    # a cell is low when no pixel of its block reads max_height_m or more (one that does
+    # belongs to the tall part's footprint)
+    z = points_table_m[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_), 2]
+    z_max = np.fmax(np.fmax(z[0::2, 0::2], z[1::2, 0::2]), np.fmax(z[0::2, 1::2], z[1::2, 1::2]))
+    with np.errstate(invalid="ignore"):
+        low = on & ~(z_max >= rules.max_height_m)
     core = _thick_low_clusters(c, r2, on, low, rules, fx=fx, fy=fy)
     if core is None:
         return []

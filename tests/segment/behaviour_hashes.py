@@ -11,7 +11,10 @@ there; and simulated 8-object scenes, which need nothing: 12 depth only (seeds 1
 200 with their colour images (seeds 1000-1199). Recorded at 5365d2d, before issue 19's passes
 and that round's speed-ups, and reproduced by them; recorded again when the table plane's final
 fit became Tukey's M-estimate of the table's largest patch (``segment/plane_refine.py``, the
-same plane for every seed: issue 16), which moves every plane by a little and so every digest.
+same plane for every seed: issue 16), which moves every plane by a little and so every digest;
+and when the flat-object search took 2x2 blocks for every other pixel (the same cells in a
+turned image), which changed ``uois`` frames 6 and 7 with colour only: their markers gained
+or lost a few dozen boundary pixels.
 """
 
 from __future__ import annotations

@@ -354,6 +354,19 @@ def test_uois_the_red_boxs_far_rim_is_part_of_the_box(colour):
     assert len(off.ids) == 4 and not (rim_off == _label_at(off.labels, 243, 128)).any()
 
 
+def _ious_with(res, back: np.ndarray) -> list[float]:
+    """For each object of ``res``: the IoU of its pixels with the object of the label image
+    ``back`` (turned back into ``res``'s pixels) that holds most of them (0 if none)."""
+    ious = []
+    for k in res.ids:
+        mine = res.labels == k
+        ks, n = np.unique(back[mine], return_counts=True)
+        j = ks[np.argmax(n)]
+        other = back == j
+        ious.append(float((mine & other).sum() / (mine | other).sum()) if j > 0 else 0.0)
+    return ious
+
+
 @pytest.mark.parametrize("i", range(9))
 def test_uois_mirrored_frames_give_the_mirrored_objects(i):
     """The method has no left or right: the frame mirrored left-right (the principal point
@@ -364,15 +377,40 @@ def test_uois_mirrored_frames_give_the_mirrored_objects(i):
     K_m = replace(K, cx=K.width - 1 - K.cx)
     mir = segment_frame(depth[:, ::-1].copy(), K_m, rng=0, rgb=rgb[:, ::-1].copy())
     assert len(mir.ids) == len(res.ids)
-    back = mir.labels[:, ::-1]
-    ious = []
-    for k in res.ids:
-        mine = res.labels == k
-        ks, n = np.unique(back[mine], return_counts=True)
-        j = ks[np.argmax(n)]
-        assert j > 0
-        other = back == j
-        ious.append((mine & other).sum() / (mine | other).sum())
+    ious = _ious_with(res, mir.labels[:, ::-1])
     # (0.91-1.0 over the 9 frames: pixels at the boundaries differ; a split or a merge also
     # changes the count above)
     assert min(ious) >= 0.9, ious
+
+
+def _turned(depth, K, rgb, k):
+    """The frame turned by k x 90 degrees counter-clockwise (``np.rot90``), its intrinsics
+    with it: a wrist camera rolled about its optical axis."""
+    W, H = K.width, K.height
+    if k == 1:  # pixel (u, v) -> (v, W - 1 - u)
+        K_t = CameraIntrinsics(width=H, height=W, fx=K.fy, fy=K.fx, cx=K.cy, cy=W - 1 - K.cx)
+    elif k == 2:  # (u, v) -> (W - 1 - u, H - 1 - v)
+        K_t = replace(K, cx=W - 1 - K.cx, cy=H - 1 - K.cy)
+    else:  # (u, v) -> (H - 1 - v, u)
+        K_t = CameraIntrinsics(width=H, height=W, fx=K.fy, fy=K.fx, cx=H - 1 - K.cy, cy=K.cx)
+    return np.rot90(depth, k).copy(), K_t, np.rot90(rgb, k).copy()
+
+
+# Frame 8 is left out: the plane fit's subsample (every k-th valid pixel) and the noise
+# estimates' strides take other pixels in a turned image; its table plane moves by 0.1 mm, and
+# its two smallest clusters (136 and 42 readings of mixed pixels, the phantoms the issue-16 note
+# lists) and a 138-reading sliver come and go with that
+@pytest.mark.parametrize("k", [1, 2, 3])
+@pytest.mark.parametrize("i", range(8))
+def test_uois_turned_frames_give_the_turned_objects(i, k):
+    """The method has no up or down either: the frame turned by 90, 180 or 270 degrees gives
+    as many objects, each the turned image of one (IoU >= 0.9). The flat-object search works
+    on 2x2 blocks, which stay blocks when the image turns (it used to sample every other
+    pixel: turned by 180 degrees, frames 2 and 3 each gained an object)."""
+    depth, K, rgb = uois(i, rgb=True)
+    res = segment_frame(depth, K, rng=0, rgb=rgb)
+    depth_t, K_t, rgb_t = _turned(depth, K, rgb, k)
+    turned = segment_frame(depth_t, K_t, rng=0, rgb=rgb_t)
+    assert len(turned.ids) == len(res.ids)
+    # (0.93-1.0 over the 8 frames and 3 turns)
+    assert min(_ious_with(res, np.rot90(turned.labels, -k))) >= 0.9
