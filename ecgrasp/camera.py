@@ -177,3 +177,15 @@ def back_project(depth_m: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarra
     out[..., 1] = v[:, None] * z
     out[..., 2] = z
     return out
+
+
+def seen_area_m2(depth_m, fx: float, fy: float):
+    """The area (m^2) of a surface facing the camera that a pixel at depth ``depth_m``
+    (metres; a float or an array of any shape, whose dtype the result keeps) sees:
+    ``(z / fx)(z / fy)``. A region's seen area is the sum over its pixels, a cell of k x k
+    pixels sees k^2 times its depth's, and ``seen_area_m2(1.0, fx, fy)`` is the factor on a
+    sum of squared depths. The one definition every pass that weighs pixels by the surface
+    they see reads.
+    """
+    z = np.asarray(depth_m)
+    return z * z / (fx * fy)

@@ -1,5 +1,6 @@
 """Statistics shared by the segmentation and the fit: order statistics by selection
-(``np.partition``: O(N), where ``np.quantile`` sorts), the robust noise scale, and the sorted
+(``np.partition``: O(N), where ``np.quantile`` sorts), the robust noise scale (the one place it
+is computed), and the sorted
 distinct values of labels. Besides their speed, these keep ``numpy.ma`` out of a cold start:
 numpy's plain ``np.unique``, ``np.median(..., axis=...)`` and ``np.percentile`` of a list of
 percentages import it (30-45 ms here)."""
@@ -64,6 +65,20 @@ def median_columns(a: np.ndarray) -> np.ndarray:
     if a.ndim != 2 or len(a) < 2 or a.dtype.kind != "f":
         return np.median(a, axis=0)
     return np.array([median(a[:, j]) for j in range(a.shape[1])], dtype=a.dtype)
+
+
+def robust_sigma(x: np.ndarray) -> float:
+    """The robust noise scale of ``x`` (N,) float (finite values): ``MAD_TO_SIGMA`` x its
+    median absolute deviation; NaN when ``x`` is empty."""
+    if len(x) == 0:
+        return float("nan")
+    return MAD_TO_SIGMA * float(median(np.abs(x - median(x))))
+
+
+def robust_sigma_columns(a: np.ndarray) -> np.ndarray:
+    """:func:`robust_sigma` of each column of ``a`` (N, K) float (N >= 2), (K,) of its dtype
+    (a column-contiguous ``a``, the transpose of a C-ordered (K, N), reads fastest)."""
+    return MAD_TO_SIGMA * median_columns(np.abs(a - median_columns(a)))
 
 
 def percentile(a: np.ndarray, q: float | list[float] | tuple[float, ...]):

@@ -1,9 +1,9 @@
-"""Back-projection and intrinsics scaling against the pinhole forward model."""
+"""Back-projection, intrinsics scaling and the seen area against the pinhole forward model."""
 
 import numpy as np
 import pytest
 
-from ecgrasp.camera import CameraIntrinsics, back_project
+from ecgrasp.camera import CameraIntrinsics, back_project, seen_area_m2
 
 
 def test_back_projection_inverts_projection():
@@ -36,3 +36,16 @@ def test_scaled_intrinsics_keep_pixel_centres():
     assert q.fx == pytest.approx(540.7)
     assert q.cx == pytest.approx(479.5) and q.cy == pytest.approx(269.5)
     assert CameraIntrinsics.from_dict(q.to_dict()) == q
+
+
+def test_seen_area_is_the_pixels_footprint_at_its_depth():
+    # a pixel at 1 m with fx = fy = 500 sees 2 mm x 2 mm; at 2 m four times that
+    assert seen_area_m2(1.0, 500.0, 500.0) == pytest.approx(4e-6)
+    z = np.array([1.0, 2.0], np.float32)
+    area = seen_area_m2(z, 500.0, 500.0)
+    assert area.dtype == np.float32
+    assert area == pytest.approx([4e-6, 16e-6])
+    # a wall 0.5 m x 0.4 m facing the camera at 1.5 m: its pixels' areas sum to its area
+    fx, fy = 600.0, 580.0
+    n_px = (0.5 * fx / 1.5) * (0.4 * fy / 1.5)
+    assert n_px * seen_area_m2(1.5, fx, fy) == pytest.approx(0.2)

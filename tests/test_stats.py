@@ -4,7 +4,15 @@ and dtype) on float32 and float64 arrays: ties, tiny spreads, odd and even lengt
 import numpy as np
 import pytest
 
-from ecgrasp.stats import kth_smallest, median, median_columns, percentile
+from ecgrasp.stats import (
+    MAD_TO_SIGMA,
+    kth_smallest,
+    median,
+    median_columns,
+    percentile,
+    robust_sigma,
+    robust_sigma_columns,
+)
 
 
 def _arrays(seed, count=600):
@@ -87,3 +95,26 @@ def test_low_and_top_are_the_2nd_and_975th_percentiles_by_rank():
     lo, hi = low_and_top(z)
     assert (lo, hi) == (4.0, 195.0)  # ranks int(0.02 * 200), int(0.975 * 200)
     assert low_and_top(np.array([3.0])) == (3.0, 3.0)
+
+
+def test_robust_sigma_estimates_a_normal_sigma_and_ignores_outliers():
+    g = np.random.default_rng(3)
+    x = g.normal(0.5, 0.002, 20000)
+    assert robust_sigma(x) == pytest.approx(0.002, rel=0.03)
+    x[:2000] = 10.0  # a tenth of gross outliers moves it by little
+    assert robust_sigma(x) == pytest.approx(0.002, rel=0.2)
+    assert np.isnan(robust_sigma(np.zeros(0)))
+    # the definition: 1.4826 x the median absolute deviation
+    y = np.array([1.0, 2.0, 4.0, 8.0, 9.0])
+    assert robust_sigma(y) == MAD_TO_SIGMA * 3.0
+
+
+def test_robust_sigma_columns_is_each_columns_robust_sigma():
+    g = np.random.default_rng(4)
+    a = g.normal(size=(501, 3)).astype(np.float32) * np.array([1.0, 5.0, 0.1], np.float32)
+    cols = robust_sigma_columns(a)
+    assert cols.dtype == np.float32 and cols.shape == (3,)
+    for j in range(3):
+        assert cols[j] == pytest.approx(robust_sigma(a[:, j]), rel=1e-6)
+    # the transpose of a C-ordered (K, N) gives the same numbers
+    assert np.array_equal(robust_sigma_columns(np.ascontiguousarray(a.T).T), cols)

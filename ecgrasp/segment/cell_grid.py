@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.segment.hue import lab8
+
 #: the least share of a cell's pixels a cluster's mean over cells divides by: a guard against
 #: 0 / 0 in the cells without a pixel of it (a cell with one covers 1 / sub^2)
 MIN_COVER = np.float32(1e-6)
@@ -48,7 +50,7 @@ def cell_colour_points(
         rgb_c /= np.maximum(frac, MIN_COVER)[..., None]
     else:
         rgb_c = rgb_m
-    lab_c = cv2.cvtColor(np.clip(rgb_c + 0.5, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB)
+    lab_c = lab8(np.clip(rgb_c + 0.5, 0, 255).astype(np.uint8))
     o = sub // 2
     pts_c = pad_to(points_table, sub)[o::sub, o::sub]
     pts_c = np.where(m8[o::sub, o::sub, None] > 0, pts_c, np.float32(np.nan))

@@ -4,10 +4,14 @@ passes that look at the whole frame read them."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
+
+if TYPE_CHECKING:
+    from ecgrasp.segment.board import Board
 
 
 @dataclass(frozen=True)
@@ -36,6 +40,22 @@ class FrameContext:
         The points' (x, y) in the frame ``workspace_m`` is in, when not the table frame.
     hull_m : ndarray, (K, 2) float64
         The table's convex hull in the table frame (empty when a workspace was given).
+    T_table_from_camera : ndarray, (4, 4) float64
+        The table frame (z up the plane's normal, origin on it) from the camera's.
+    plane_rms_m : float
+        The table plane's RMS residual over its inliers, metres (its noise).
+    board : Board or None
+        The board the objects stand on (``board.py``), once it is found (None before, or
+        when there is none).
+
+    The derived products have one home each, and the passes compute them on the pixels they
+    read: the seen area of a pixel (``ecgrasp.camera.seen_area_m2``), the colour as CIELAB
+    (``segment/hue.py: lab8``, ``cielab``), the robust noise (``ecgrasp.stats.robust_sigma``).
+    A frame-wide cache of them would cost more than those subsets (a whole frame's CIELAB
+    2.9 ms, all of a frame's conversions 0.4 ms). What several passes share is cached where
+    they share it: the label runs (``label_runs.py``), the mixed pixels
+    (``passes/box.py: ClusterBox.mixed``), the clusters' counts, heights and seen areas for
+    the size rules (``passes/reject.py: Clusters``).
     """
 
     points_table_m: np.ndarray
@@ -48,6 +68,9 @@ class FrameContext:
     workspace_m: np.ndarray
     xy_m: np.ndarray | None
     hull_m: np.ndarray
+    T_table_from_camera: np.ndarray
+    plane_rms_m: float
+    board: Board | None = None
 
     @property
     def depth_m(self) -> np.ndarray:

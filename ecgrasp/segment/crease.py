@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecgrasp.segment.cell_grid import MIN_COVER, cell_mean, pad_to
-from ecgrasp.stats import MAD_TO_SIGMA, median
+from ecgrasp.stats import robust_sigma
 
 # the four image directions (with their opposites, the 8-neighbourhood)
 _DIRS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -78,8 +78,7 @@ def crease_pixels(
         v = np.concatenate([sag.ravel()[::every] for _, sag in sags])
         v = v[np.isfinite(v)]
         if len(v) >= _MIN_NOISE_SAGS:
-            mad = float(median(np.abs(v - median(v))))
-            thr = max(thr, noise_sigmas * MAD_TO_SIGMA * mad)
+            thr = max(thr, noise_sigmas * robust_sigma(v))
     with np.errstate(invalid="ignore"):
         for c, sag in sags:
             out[c] |= sag > thr  # NaN (outside the cluster) is False

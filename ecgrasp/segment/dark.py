@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ecgrasp.segment.fringe import fringe_readings
+from ecgrasp.segment.hue import lab8
 
 
 def dark_objects(
@@ -211,13 +212,12 @@ def _drop_chromatic(good, comp, stats, rgb, rules: DarkRules) -> None:
     """Clears ``good[j]`` ((n,) bool by region of ``comp``) where the region's mean CIELAB
     chroma (of ``rgb``, the window's (h, w, 3) uint8 colours) is over ``max_chroma``: black
     is grey, a shaded face keeps its object's hue."""
-    import cv2
 
     for j in np.flatnonzero(good):
         # mean chroma (8-bit CIELAB: a and b are offset by 128) of the region's pixels
         x, y, bw, bh = stats[j, :4]
         mine = comp[y : y + bh, x : x + bw] == j
         px = rgb[y : y + bh, x : x + bw][mine]
-        ab = cv2.cvtColor(px.reshape(-1, 1, 3), cv2.COLOR_RGB2LAB)[:, 0, 1:].astype(np.float64)
+        ab = lab8(px)[:, 1:].astype(np.float64)
         if np.hypot(*(ab.mean(axis=0) - 128.0)) > rules.max_chroma:
             good[j] = False

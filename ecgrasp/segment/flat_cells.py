@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ecgrasp.segment.flat_rules import FlatRules
-from ecgrasp.stats import MAD_TO_SIGMA, median, median_columns, percentile
+from ecgrasp.stats import percentile, robust_sigma, robust_sigma_columns
 
 #: a floor under the box filters' cell counts (float32, as they are): no division by zero
 #: where a box holds no cell
@@ -53,10 +53,7 @@ def _robust_sigma(x: np.ndarray, *, max_samples: int = 2000) -> float:
     """1.4826 x the median absolute deviation of ``x`` (1-D), on a regular subsample."""
     if len(x) > max_samples:
         x = x[:: len(x) // max_samples + 1]
-    if len(x) == 0:
-        return float("nan")
-    med = median(x)
-    return MAD_TO_SIGMA * float(median(np.abs(x - med)))
+    return robust_sigma(x)
 
 
 class Cells:
@@ -167,6 +164,5 @@ def table_cells(points_table_m, depth_m, occupied, rgb, rules: FlatRules, *, hei
         inv_sig=np.ones(3, np.float32),
     )
     res_t = np.ascontiguousarray(c.colour_residual(t_idx).T)  # (3, K): rows contiguous
-    mad = median_columns(np.abs(res_t - median_columns(res_t.T)[:, None]).T)
-    c.inv_sig = 1.0 / np.maximum(MAD_TO_SIGMA * mad, 1.0)
+    c.inv_sig = 1.0 / np.maximum(robust_sigma_columns(res_t.T), 1.0)
     return c

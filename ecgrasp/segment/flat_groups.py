@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.camera import seen_area_m2
 from ecgrasp.segment.flat_cells import Cells
 from ecgrasp.segment.flat_rules import FlatRules
 
@@ -33,7 +34,7 @@ def _seed_groups(c: Cells, low: np.ndarray, rules: FlatRules, *, fx, fy):
     # seen area: a sample stands for 2x2 pixels, 4 (z/fx)(z/fy)
     sy, sx = np.divmod(s_idx, w2_)
     s_lab = comp.ravel()[s_idx]
-    area = np.bincount(s_lab, weights=c.d2[sy, sx] ** 2, minlength=n) * (4.0 / (fx * fy))
+    area = np.bincount(s_lab, weights=seen_area_m2(c.d2[sy, sx], fx, fy), minlength=n) * 4.0
     count = np.bincount(s_lab, minlength=n)
     big = np.flatnonzero((area[1:] >= rules.min_area_m2) & (count[1:] >= rules.min_samples)) + 1
     if len(big) == 0:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.camera import seen_area_m2
 from ecgrasp.segment.convex import inside_depth
 from ecgrasp.segment.flat_cells import Cells, block_any
 from ecgrasp.segment.flat_rules import FlatRules
@@ -138,7 +139,7 @@ def _parts(c: Cells, marked, owner, rules: FlatRules, *, fx, fy):
         ys, xs = my[sel], mx[sel]
         if (
             len(ys) < min_samples
-            or float((c.d2[ys, xs] ** 2).sum()) * 4.0 / (fx * fy) < rules.min_area_m2
+            or 4.0 * float(seen_area_m2(c.d2[ys, xs], fx, fy).sum()) < rules.min_area_m2
         ):
             continue
         if int(core[ys, xs].sum()) < min_samples // 2:

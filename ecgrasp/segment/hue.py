@@ -11,13 +11,21 @@ import numpy as np
 from ecgrasp.stats import median_columns, sorted_unique
 
 
-def cielab(rgb: np.ndarray) -> np.ndarray:
-    """(..., 3) float32 CIELAB (L in 0..100, a and b signed) of uint8 RGB pixels."""
+def lab8(rgb: np.ndarray) -> np.ndarray:
+    """(..., 3) uint8 CIELAB in OpenCV's 8-bit encoding (L x 255 / 100; a and b offset by
+    128) of uint8 RGB pixels (..., 3): the one colour conversion the passes read, on the
+    pixels each one looks at (a whole frame's costs 2.9 ms, more than all of a frame's
+    conversions of the pixels the passes read, 0.4 ms)."""
     import cv2
 
-    shape = rgb.shape
+    shape = np.shape(rgb)
     lab = cv2.cvtColor(np.ascontiguousarray(rgb).reshape(-1, 1, 3), cv2.COLOR_RGB2LAB)
-    lab = lab.reshape(shape).astype(np.float32)
+    return lab.reshape(shape)
+
+
+def cielab(rgb: np.ndarray) -> np.ndarray:
+    """(..., 3) float32 CIELAB (L in 0..100, a and b signed) of uint8 RGB pixels."""
+    lab = lab8(rgb).astype(np.float32)
     lab[..., 0] *= 100.0 / 255.0
     lab[..., 1:] -= 128.0
     return lab

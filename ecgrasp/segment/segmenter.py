@@ -152,8 +152,10 @@ def segment_geometry(
     timings["board"] = elapsed_ms(t0)
     # the objects are what the geometry and its passes find; detections only name them
     t0 = time.perf_counter()
-    frame = replace(table.frame, keep=keep, rgb=None if rgb is None else np.asarray(rgb))
-    labels, n, dropped = _objects(comps, frame, p, T_table_from_camera=table.T_tc, timings=timings)
+    frame = replace(
+        table.frame, keep=keep, rgb=None if rgb is None else np.asarray(rgb), board=board
+    )
+    labels, n, dropped = _objects(comps, frame, p, timings=timings)
     if dropped is not None:
         rejected = joined(rejected, dropped)
     timings["cluster"] = elapsed_ms(t0)
@@ -290,7 +292,6 @@ def _objects(
     frame: FrameContext,
     p: SegmentParams,
     *,
-    T_table_from_camera: np.ndarray,
     timings: dict[str, float],
 ) -> tuple[np.ndarray, int, Rejected | None]:
     """The objects from the connected components: the size filter's first cut, the rewrite
@@ -317,7 +318,7 @@ def _objects(
             frame_depth_m=frame.depth_m,
             rgb=frame.rgb[box] if colour else None,
             intrinsics=frame.intrinsics,
-            T_table_from_camera=T_table_from_camera,
+            T_table_from_camera=frame.T_table_from_camera,
         )
         rest[box] = run_rewrites(rest[box], view, rewrites, timings)
         if view.mixed_if_found is not None:

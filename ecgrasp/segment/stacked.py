@@ -39,8 +39,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.camera import seen_area_m2
 from ecgrasp.segment.chroma import part_chroma
 from ecgrasp.segment.convex import inside_depth
+from ecgrasp.segment.hue import lab8
 from ecgrasp.segment.label_boxes import find_objects
 from ecgrasp.stats import percentile
 
@@ -151,10 +153,9 @@ def _split_clusters(
     """:func:`split_stacked` on ``out`` ((H, W) int32, clusters 1..n; relabelled in place),
     with the keywords ``opts`` of :func:`_objects_on_face`."""
     depth = np.asarray(depth_m, dtype=np.float32)
-    inv_ff = np.float32(1.0 / (fx * fy))
+    inv_ff = np.float32(seen_area_m2(1.0, fx, fy))
     sel = out > 0
-    z_sel = depth[sel]
-    seen = np.bincount(out[sel], weights=z_sel * z_sel, minlength=n + 1) * inv_ff
+    seen = np.bincount(out[sel], weights=seen_area_m2(depth[sel], fx, fy), minlength=n + 1)
     next_label = n + 1
     for k, box in enumerate(find_objects(out, max_label=n), start=1):
         # a cluster too small for two objects of min_part_area_m2 is not looked at
@@ -282,7 +283,7 @@ def _objects_on_face(
         if (inside_depth(hull, face_xy) <= -around_margin_m).mean() < face_around:
             continue
         if lab is None:
-            lab = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2LAB)
+            lab = lab8(rgb)
         if _colour_distance(lab, lower, piece, hue_sat=hue_sat) < part_color:
             continue
         # its foot below the cut: the rest's pixels rising above the face inside its footprint

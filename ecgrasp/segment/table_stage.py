@@ -105,6 +105,8 @@ def table_stage(
         workspace_m=ws_test,
         xy_m=xy_ws,
         hull_m=hull,
+        T_table_from_camera=T_tc,
+        plane_rms_m=float(fit.rms_m),
     )
     return TableStage(frame, fit, T_tc, T_bt, valid, workspace_table)
 

@@ -57,6 +57,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ecgrasp.camera import seen_area_m2
 from ecgrasp.segment.cell_grid import cell_colour_points, cells_to_pixels
 from ecgrasp.segment.chroma import part_chroma
 from ecgrasp.segment.crease import crease_parts, crease_pixels
@@ -173,7 +174,7 @@ class _Thresholds:
     @property
     def inv_ff(self) -> float:
         """``1 / (fx fy)`` (1 / pixels^2): a pixel at depth z sees (z^2 inv_ff) m^2."""
-        return 1.0 / (self.fx * self.fy)
+        return float(seen_area_m2(1.0, self.fx, self.fy))
 
     def join_options(self) -> dict[str, float]:
         """The keywords of :func:`ecgrasp.segment.touching_join.join_parts` (steps 3-5)."""

@@ -7,6 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ecgrasp.camera import seen_area_m2
 from ecgrasp.segment.label_boxes import find_objects
 from ecgrasp.segment.label_runs import LabelRuns
 from ecgrasp.segment.nearest import nearest_distances
@@ -79,7 +80,7 @@ def _small_clusters(
         small = small[z_mean / np.sqrt(fx * fy) >= screen_share * min_spacing_m]
     else:
         # on the clusters' seen area (the exact test follows on their pixels)
-        area = np.bincount(flat[sel], weights=z_sel * z_sel, minlength=n + 1) / (fx * fy)
+        area = np.bincount(flat[sel], weights=seen_area_m2(z_sel, fx, fy), minlength=n + 1)
         small = small[area[small] <= _AREA_SCREEN_MARGIN * max_area_m2]
     return small, counts
 
@@ -160,7 +161,7 @@ def _fragment_parents(
         sl = slices[s - 1]
         m = labels[sl] == s
         z = z_img[sl][m].astype(np.float64)
-        if np.sum(z * z) / (fx * fy) > max_area_m2:
+        if seen_area_m2(z, fx, fy).sum() > max_area_m2:
             continue
         if min_spacing_m > 0 and median(z) / np.sqrt(fx * fy) < min_spacing_m:
             continue

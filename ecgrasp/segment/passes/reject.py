@@ -8,6 +8,7 @@ from typing import ClassVar, Protocol
 
 import numpy as np
 
+from ecgrasp.camera import seen_area_m2
 from ecgrasp.segment.context import FrameContext
 
 
@@ -70,7 +71,7 @@ class Clusters:
         def area() -> np.ndarray:
             K = self.frame.intrinsics
             z = self.frame.depth_m[self.selected]
-            return np.bincount(self.ids, weights=z * z / (K.fx * K.fy), minlength=self.n + 1)
+            return np.bincount(self.ids, weights=seen_area_m2(z, K.fx, K.fy), minlength=self.n + 1)
 
         return self._once("area", area)
 
