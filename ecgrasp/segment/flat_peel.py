@@ -91,16 +91,19 @@ def _outside_hull(c: Cells, points_table_m, r2, low, ok, *, outside_m):
     lab = r2[iy, ix]
     is_low = low[iy, ix]
     # each cell's position: the mean of its block's readings
-    XY = np.zeros((len(idx), 2), np.float64)
+    X, Y = np.zeros(len(idx)), np.zeros(len(idx))
     n_xy = np.zeros(len(idx), np.int64)
+    px, py = points_table_m[..., 0], points_table_m[..., 1]
     for dy in (0, 1):
         for dx in (0, 1):
-            xy = points_table_m[2 * (iy + oy) + dy, 2 * (ix + ox) + dx, :2].astype(np.float64)
-            seen = np.isfinite(xy).all(axis=1)
-            XY[seen] += xy[seen]
+            flat = (2 * (iy + oy) + dy) * px.shape[1] + 2 * (ix + ox) + dx
+            x, y = px.ravel().take(flat), py.ravel().take(flat)
+            seen = np.isfinite(x) & np.isfinite(y)
+            X += np.where(seen, x.astype(np.float64), 0.0)
+            Y += np.where(seen, y.astype(np.float64), 0.0)
             n_xy += seen
-    XY /= np.maximum(n_xy, 1)[:, None]
-    X, Y = XY[:, 0], XY[:, 1]
+    X /= np.maximum(n_xy, 1)
+    Y /= np.maximum(n_xy, 1)
     marked = np.zeros((h2_, w2_), np.uint8)
     owner = np.zeros((h2_, w2_), np.int32)
     for k in np.flatnonzero(ok):
@@ -155,29 +158,47 @@ def _parts(c: Cells, marked, owner, rules: FlatRules, *, fx, fy):
     return parts
 
 
+def _cells_of_clusters(c: Cells, points_table_m, clusters, max_height_m):
+    """The clusters on the grid: ``(r2, on, low)``, (h, w) int32 and bool. A cell is a
+    cluster's (``r2``, 0 = none) when three of its block's four pixels are, on the clusters
+    (``on``) when one is, and low (``low``, of those on them) when no pixel of its block
+    reads ``max_height_m`` or more (one that does belongs to the tall part's footprint): the
+    same for the block wherever it lies in the image. Read at the cells on the clusters
+    only."""
+    h2_, w2_ = c.shape
+    box = clusters[2 * c.oy : 2 * (c.oy + h2_), 2 * c.ox : 2 * (c.ox + w2_)]
+    on = block_any(box > 0)
+    cells = np.flatnonzero(on)
+    r2 = np.zeros((h2_, w2_), np.int32)
+    low = np.zeros((h2_, w2_), bool)
+    if not len(cells):
+        return r2, on, low
+    # each cell's four pixels, as flat indices into the (H, W) images
+    W = clusters.shape[1]
+    iy, ix = np.divmod(cells, w2_)
+    first = 2 * (iy + c.oy) * W + 2 * (ix + c.ox)
+    quad = (first, first + W, first + 1, first + W + 1)
+    flat = np.ascontiguousarray(clusters).ravel()
+    q0, q1, q2, q3 = (flat.take(i) for i in quad)
+    e01, e02, e03 = q0 == q1, q0 == q2, q0 == q3
+    # three equal pixels are q0 and two others, or q1, q2 and q3
+    with_q0 = (e01 & (e02 | e03)) | (e02 & e03)
+    r2.ravel()[cells] = np.where(with_q0, q0, np.where((q1 == q2) & (q1 == q3), q1, 0))
+    z = np.ascontiguousarray(points_table_m[..., 2]).ravel()
+    with np.errstate(invalid="ignore"):  # (NaN: no reading, not tall)
+        tall = z.take(quad[0]) >= max_height_m
+        for i in quad[1:]:
+            tall |= z.take(i) >= max_height_m
+    low.ravel()[cells] = ~tall
+    return r2, on, low
+
+
 def peeled_parts(c: Cells, points_table_m, clusters, rules: FlatRules, *, fx, fy):
     """Flat parts of clusters lying on the table outside the footprint of the cluster's tall
     part: a marker touching a box, linked to it by the clustering. (cells, cluster id) list."""
-    h2_, w2_ = c.shape
-    oy, ox = c.oy, c.ox
-    # a cell is a cluster's when three of its block's four pixels are, and on the clusters
-    # when one is (both the same for the block wherever it lies in the image)
-    box = clusters[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_)]
-    quads = (box[0::2, 0::2], box[1::2, 0::2], box[0::2, 1::2], box[1::2, 1::2])
-    r2 = np.zeros(quads[0].shape, np.int32)
-    for a in quads[:2]:  # (three of four share a label with one of the first two)
-        votes = sum((b == a).view(np.uint8) for b in quads)
-        take = (a > 0) & (votes >= 3)
-        r2[take] = a[take]
-    on = block_any(box > 0)
+    r2, on, low = _cells_of_clusters(c, points_table_m, clusters, rules.max_height_m)
     if not (r2 > 0).any():
         return []
-    # a cell is low when no pixel of its block reads max_height_m or more (one that does
-    # belongs to the tall part's footprint)
-    z = points_table_m[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_), 2]
-    z_max = np.fmax(np.fmax(z[0::2, 0::2], z[1::2, 0::2]), np.fmax(z[0::2, 1::2], z[1::2, 1::2]))
-    with np.errstate(invalid="ignore"):
-        low = on & ~(z_max >= rules.max_height_m)
     core = _thick_low_clusters(c, r2, on, low, rules, fx=fx, fy=fy)
     if core is None:
         return []
