@@ -43,6 +43,23 @@ def block_means(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return total / np.maximum(count, 1), count  # (a block without a reading has total 0)
 
 
+def block_means_at(x: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """``block_means(x)[0][rows, cols]`` without the other blocks: (K,) float32, the mean of
+    the finite values of the 2x2 blocks (rows, cols) ((K,) int, in blocks) of ``x`` ((H, W)
+    float), the same numbers (the same order of sums)."""
+    W = x.shape[1]
+    flat = np.ascontiguousarray(x).ravel()
+    first = 2 * np.asarray(rows) * W + 2 * np.asarray(cols)
+    total = count = None
+    for i in (first, first + 1, first + W, first + W + 1):  # (0, 0), (0, 1), (1, 0), (1, 1)
+        v = flat.take(i).astype(np.float32, copy=False)
+        ok = np.isfinite(v)
+        v = np.where(ok, v, np.float32(0.0))
+        total = v if total is None else total + v
+        count = ok.view(np.uint8) if count is None else count + ok.view(np.uint8)
+    return total / np.maximum(count, 1)
+
+
 def block_any(mask: np.ndarray) -> np.ndarray:
     """(H // 2, W // 2) bool: a pixel of the 2x2 block is set in ``mask`` ((H, W) bool)."""
     h, w = mask.shape[0] // 2, mask.shape[1] // 2
@@ -67,6 +84,11 @@ class Cells:
 
     def __init__(self, **kw):
         self.__dict__.update(kw)
+
+    def depth_at(self, iy: np.ndarray, ix: np.ndarray) -> np.ndarray:
+        """(K,) float32: the mean depth (metres) of the cells (iy, ix) ((K,) int) of the grid
+        (read where needed: a few groups' cells)."""
+        return block_means_at(self.depth_m, np.asarray(iy) + self.oy, np.asarray(ix) + self.ox)
 
     def colour_residual(self, idx: np.ndarray) -> np.ndarray:
         """(K, 3) colour minus the local table colour at flat cell indices ``idx``."""
@@ -125,8 +147,6 @@ def table_cells(points_table_m, depth_m, occupied, rgb, rules: FlatRules, *, hei
         return None
     h2, v2, occ2, free, table, oy, ox = grid
     h2_, w2_ = h2.shape
-    # the cells' depth (the mean of each block's readings)
-    d2 = block_means(depth_m[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_)])[0]
     small = cv2.resize(
         rgb[2 * oy : 2 * (oy + h2_), 2 * ox : 2 * (ox + w2_)],
         (w2_, h2_),
@@ -147,14 +167,14 @@ def table_cells(points_table_m, depth_m, occupied, rgb, rules: FlatRules, *, hei
     rise = hs - num_h * inv
     t_idx = np.flatnonzero(table)
     t_idx = t_idx[:: len(t_idx) // _NOISE_SAMPLES + 1]  # (a regular subsample)
-    z_t = d2.ravel()[t_idx]
+    z_t = block_means_at(depth_m, t_idx // w2_ + oy, t_idx % w2_ + ox)
     c = Cells(
         h2=h2,
         v2=v2,
         occ2=occ2,
         free=free,
         table=table,
-        d2=d2,
+        depth_m=depth_m,
         den=den,
         rise=rise,
         oy=oy,

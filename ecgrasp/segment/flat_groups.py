@@ -34,7 +34,7 @@ def _seed_groups(c: Cells, low: np.ndarray, rules: FlatRules, *, fx, fy):
     # seen area: a sample stands for 2x2 pixels, 4 (z/fx)(z/fy)
     sy, sx = np.divmod(s_idx, w2_)
     s_lab = comp.ravel()[s_idx]
-    area = np.bincount(s_lab, weights=seen_area_m2(c.d2[sy, sx], fx, fy), minlength=n) * 4.0
+    area = np.bincount(s_lab, weights=seen_area_m2(c.depth_at(sy, sx), fx, fy), minlength=n) * 4.0
     count = np.bincount(s_lab, minlength=n)
     big = np.flatnonzero((area[1:] >= rules.min_area_m2) & (count[1:] >= rules.min_samples)) + 1
     if len(big) == 0:
@@ -92,7 +92,9 @@ def _stands_out(c: Cells, win, sel, low, seeds, above, rules: FlatRules, *, fx, 
     ):
         return None
     # (within near_m at the group's median depth; the window has m >= r cells of margin)
-    r = int(min(rules.near_m * 0.5 * (fx + fy) / (2.0 * float(np.median(c.d2[win][sb]))), m))
+    by, bx = np.nonzero(sb)
+    z_group = float(np.median(c.depth_at(by + win[0].start, bx + win[1].start)))
+    r = int(min(rules.near_m * 0.5 * (fx + fy) / (2.0 * z_group), m))
     near = cv2.dilate(above[win], cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
     if float(np.mean(near.view(bool)[sb])) > rules.max_near_share:
         return None

@@ -142,7 +142,7 @@ def _parts(c: Cells, marked, owner, rules: FlatRules, *, fx, fy):
         ys, xs = my[sel], mx[sel]
         if (
             len(ys) < min_samples
-            or 4.0 * float(seen_area_m2(c.d2[ys, xs], fx, fy).sum()) < rules.min_area_m2
+            or 4.0 * float(seen_area_m2(c.depth_at(ys, xs), fx, fy).sum()) < rules.min_area_m2
         ):
             continue
         if int(core[ys, xs].sum()) < min_samples // 2:
