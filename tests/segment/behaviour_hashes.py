@@ -14,7 +14,10 @@ fit became Tukey's M-estimate of the table's largest patch (``segment/plane_refi
 same plane for every seed: issue 16), which moves every plane by a little and so every digest;
 and when the flat-object search took 2x2 blocks for every other pixel (the same cells in a
 turned image), which changed ``uois`` frames 6 and 7 with colour only: their markers gained
-or lost a few dozen boundary pixels.
+or lost a few dozen boundary pixels; and when the sparse pass let a large group touch the
+cells next to a found object with a few of its points (``passes/find_sparse.py``), which
+changed simulated scenes 1024, 1074, 1088 and 1089 (3 objects missed before found, one of
+them merged with a neighbour).
 """
 
 from __future__ import annotations

@@ -195,6 +195,53 @@ def test_sparse_pass_is_not_blocked_by_one_stray_pixel_of_another_object():
     assert k2 == 0
 
 
+def _dark_beside_found(per_cell: int, *, cols: int = 8, seed: int = 5):
+    """A dark object's scattered returns, ``per_cell`` in each 1 cm cell of x 0-``cols`` cm,
+    y 0-6 cm (4-6 cm high), and an object already found beside its corner, x from
+    ``cols`` + 0.5 cm, y 0-1.5 cm: a grid of points whose cells border two of the dark
+    object's cells."""
+    rng = np.random.default_rng(seed)
+    h, w = 60, 60
+    pts = np.full((h, w, 3), np.nan, np.float32)
+    flat = pts.reshape(-1, 3)
+    cx, cy = np.meshgrid(np.arange(cols), np.arange(6))
+    cx, cy = np.repeat(cx.ravel(), per_cell), np.repeat(cy.ravel(), per_cell)
+    n_dark = len(cx)
+    flat[:n_dark, 0] = 0.01 * (cx + rng.uniform(0.1, 0.9, n_dark))
+    flat[:n_dark, 1] = 0.01 * (cy + rng.uniform(0.1, 0.9, n_dark))
+    flat[:n_dark, 2] = rng.uniform(0.04, 0.06, n_dark)
+    found = np.arange(n_dark, n_dark + 400)
+    flat[found, 0] = 0.01 * cols + 0.005 + 0.055 * (np.arange(400) % 20) / 19
+    flat[found, 1] = 0.015 * (np.arange(400) // 20) / 19
+    flat[found, 2] = 0.05
+    leftover = np.zeros(h * w, bool)
+    leftover[:n_dark] = True
+    taken = np.zeros(h * w, bool)
+    taken[found] = True
+    return pts, leftover.reshape(h, w), taken.reshape(h, w)
+
+
+def test_sparse_pass_finds_a_dark_object_beside_a_found_one_but_not_a_fragment():
+    """A sparse group with a few of its points in the cells next to a found object's is a new
+    object when it is large (a dark object a centimetre from another: the Kinect's colour
+    camera's finer pixels bring its group to them), and not when it is small (the rest of an
+    object the first pass found part of)."""
+    from ecgrasp.segment.passes.find_sparse import sparse_clusters
+
+    pts, leftover, taken = _dark_beside_found(8)  # 384 points, 2 of 48 cells touching
+    out, k = sparse_clusters(pts, leftover, taken, cell_m=0.01, min_points=40)
+    assert k == 1 and (out[leftover] == 1).mean() > 0.95
+    # the same rule with no touching allowed (the rule before): the group is barred
+    _, k0 = sparse_clusters(pts, leftover, taken, cell_m=0.01, min_points=40, max_busy_share=0)
+    assert k0 == 0
+    # 72 points (2 in each of 36 cells; under 2 x min_points) touching the found object: not
+    # a new object, though it would be one without the size bar
+    pts, leftover, taken = _dark_beside_found(2, cols=6)
+    kw = {"cell_m": 0.01, "min_points": 40}
+    assert sparse_clusters(pts, leftover, taken, **kw)[1] == 0
+    assert sparse_clusters(pts, leftover, taken, **kw, touching_points_factor=0)[1] == 1
+
+
 def _fragment_scene(*, frag_col0=32, frag_top=0.03, depth=1.2):
     """A 20x30-pixel flat top (3 mm grid, 3 cm high) and a 6x5-pixel piece beside it."""
     h, w = 24, 60

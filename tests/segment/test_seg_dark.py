@@ -3,6 +3,8 @@ readings, which no clustering links; its dark, grey image region with readings w
 table is an object. Shadows, shaded faces of bright objects, the unread part of an object found
 and its fringe are not; the real uois and pcl-grabber frames are unchanged."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from test_seg_realdata import with_and_without
@@ -142,9 +144,16 @@ def test_no_readings_or_no_table_gives_nothing():
     )
 
 
+# the sparse pass as it was before a large group could touch a found object's cells: then it
+# left this box to the dark pass
+_SPARSE_APART = (("sparse", "max_busy_share", 0.0),)
+
+
 def test_a_simulated_black_box_is_found_only_with_the_dark_pass():
     """Simulated scene 171: a black box (14 x 7 x 6 cm) 1.3 cm behind a red cylinder, 18 % of its
-    1102 pixels with a reading, is missed without the pass and found with it."""
+    1102 pixels with a reading, is missed without the pass and found with it (the sparse pass
+    barred from the cylinder's cells, as it was when the dark pass was made; by default the
+    sparse pass finds it first, with half its readings)."""
     from ecgrasp.simulate import random_layout, render_frame
 
     scene = random_layout(8, rng=171, gap_range_m=(0.01, 0.03))
@@ -152,8 +161,18 @@ def test_a_simulated_black_box_is_found_only_with_the_dark_pass():
     box = f.instance_mask == 8
     assert np.isfinite(f.depth_m[box]).mean() < 0.2
     kw = {"T_base_from_camera": f.T_base_from_camera, "rng": 171, "rgb": f.color_rgb}
+    default = segment_frame(f.depth_m, f.intrinsics, **kw)
+    by_sparse = segment_frame(f.depth_m, f.intrinsics, params=OFF, **kw)
+    # by default the sparse pass finds it first, the box alone, with the readings in its cells
+    # of two or more: half of them (the dark pass takes 80 % or more, below)
+    for res, share in ((default, 0.4), (by_sparse, 0.4)):
+        ks, counts = np.unique(res.labels[box & (res.labels > 0)], return_counts=True)
+        assert (f.instance_mask[res.labels == ks[np.argmax(counts)]] == 8).mean() > 0.95
+        assert counts.max() >= share * np.isfinite(f.depth_m[box]).sum()
+    kw["params"] = SegmentParams(tuning=_SPARSE_APART)
     with_pass = segment_frame(f.depth_m, f.intrinsics, **kw)
-    without = segment_frame(f.depth_m, f.intrinsics, params=OFF, **kw)
+    kw["params"] = replace(OFF, tuning=_SPARSE_APART)
+    without = segment_frame(f.depth_m, f.intrinsics, **kw)
     assert (without.labels[box] > 0).sum() < 5
     ks, counts = np.unique(with_pass.labels[box & (with_pass.labels > 0)], return_counts=True)
     k = ks[np.argmax(counts)]
@@ -163,6 +182,7 @@ def test_a_simulated_black_box_is_found_only_with_the_dark_pass():
     assert len(with_pass.ids) == len(without.ids) + 1
     # with a detection of another object (which only names it) the box is found all the same
     ys, xs = np.nonzero(f.instance_mask == 1)
+    kw["params"] = SegmentParams(tuning=_SPARSE_APART)
     det = segment_frame(
         f.depth_m,
         f.intrinsics,

@@ -70,6 +70,8 @@ def _new_objects(
     *,
     min_points: int,
     min_median_height_m: float,
+    max_busy_share: float,
+    touching_points_factor: float,
 ) -> np.ndarray:
     """(k,) bool: the groups of cells (``comp``, (ny, nx) int32 labels 0..k-1, 0 = none) that
     are new objects; ``cell`` (N,) int64 is each leftover point's flat cell, ``z_left`` (N,)
@@ -81,9 +83,17 @@ def _new_objects(
     high_per = np.bincount(point_comp, weights=high.astype(np.float64), minlength=k)
     # points per group (the sum of its cells' counts)
     all_per = np.bincount(point_comp, minlength=k)
-    touching = np.zeros(k, dtype=bool)
-    touching[comp.ravel()[np.flatnonzero(busy.ravel())]] = True
-    good = (all_per >= min_points) & ~touching & (high_per >= 0.5 * np.maximum(all_per, 1))
+    # ... none of them in the cells of the objects found or next to them, or, for a group of
+    # touching_points_factor x min_points or more, at most max_busy_share: the leftovers of
+    # a found object (its fringe) lie there all but whole, and the rest of a sparse object
+    # the first pass found part of is small; a dark object standing a centimetre from
+    # another touches them along one side (1-2 % of its points in the simulated Kinect v2
+    # scenes; with the colour camera's finer pixels its group reaches them more often)
+    busy_per = np.bincount(point_comp, weights=busy.ravel()[cell], minlength=k)
+    apart = (busy_per == 0) | (
+        (busy_per <= max_busy_share * all_per) & (all_per >= touching_points_factor * min_points)
+    )
+    good = (all_per >= min_points) & apart & (high_per >= 0.5 * np.maximum(all_per, 1))
     good[0] = False
     return good
 
@@ -98,6 +108,8 @@ def sparse_clusters(
     min_cell_points: int = 2,
     min_median_height_m: float = 0.02,
     min_taken_cell_points: int = 2,
+    max_busy_share: float = 0.1,
+    touching_points_factor: float = 2.0,
 ) -> tuple[np.ndarray, int]:
     """Second pass for objects whose depth is too sparse and noisy to link pixel by pixel.
 
@@ -106,8 +118,10 @@ def sparse_clusters(
     pixels left over are binned on a ``cell_m`` grid in the table plane; cells with at least
     ``min_cell_points`` points (the table's own noise above the height threshold is far
     sparser) are grouped 8-connected, and a group of at least ``min_points`` points, half of
-    them at least ``min_median_height_m`` high, that does not touch a cell of an object already
-    found is a new object.
+    them at least ``min_median_height_m`` high, with none of them in the cells of an object
+    already found or next to them, or at most ``max_busy_share`` of them for a group of
+    ``touching_points_factor`` x ``min_points`` points or more (a found object's fringe lies
+    there all but whole), is a new object.
 
     Parameters
     ----------
@@ -159,6 +173,8 @@ def sparse_clusters(
         busy,
         min_points=min_points,
         min_median_height_m=min_median_height_m,
+        max_busy_share=max_busy_share,
+        touching_points_factor=touching_points_factor,
     )
     lut = np.zeros(k, dtype=np.int32)
     lut[good] = np.arange(1, int(good.sum()) + 1, dtype=np.int32)
@@ -176,6 +192,8 @@ class Params:
     min_cell_points: int = 2
     min_median_height_m: float = 0.02
     min_taken_cell_points: int = 2
+    max_busy_share: float = 0.1
+    touching_points_factor: float = 2.0
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
     meanings: ClassVar[dict[str, str]] = {
         "min_cell_points": (
@@ -186,6 +204,12 @@ class Params:
         ),
         "min_taken_cell_points": (
             "the found objects' points that bar a cell and its 8 neighbours to new objects (points)"
+        ),
+        "max_busy_share": (
+            "the most share of a new object's points that may lie in barred cells (share, 0-1)"
+        ),
+        "touching_points_factor": (
+            "a new object with points in barred cells has this many times min_points or more (x)"
         ),
     }
     name: ClassVar[str] = "sparse"
