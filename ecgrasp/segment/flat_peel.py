@@ -93,11 +93,12 @@ def _outside_hull(c: Cells, points_table_m, r2, low, ok, *, outside_m):
     # each cell's position: the mean of its block's readings
     X, Y = np.zeros(len(idx)), np.zeros(len(idx))
     n_xy = np.zeros(len(idx), np.int64)
-    px, py = points_table_m[..., 0], points_table_m[..., 1]
+    W = points_table_m.shape[1]
+    px, py = (np.ascontiguousarray(points_table_m[..., k]).ravel() for k in (0, 1))
     for dy in (0, 1):
         for dx in (0, 1):
-            flat = (2 * (iy + oy) + dy) * px.shape[1] + 2 * (ix + ox) + dx
-            x, y = px.ravel().take(flat), py.ravel().take(flat)
+            flat = (2 * (iy + oy) + dy) * W + 2 * (ix + ox) + dx
+            x, y = px.take(flat), py.take(flat)
             seen = np.isfinite(x) & np.isfinite(y)
             X += np.where(seen, x.astype(np.float64), 0.0)
             Y += np.where(seen, y.astype(np.float64), 0.0)

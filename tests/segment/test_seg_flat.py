@@ -217,3 +217,37 @@ def test_uois_peel_cuts_the_green_marker_off_the_big_box_and_nothing_else(i):
     assert res.labels[231, 511] == box  # the big box itself
     moved = base.labels != res.labels
     assert (res.labels[moved] == new[0]).all()
+
+
+def test_the_grid_cells_are_2x2_blocks_the_same_in_a_turned_image():
+    """The flat search's cells (``flat_cells.py``): each 2x2 block's mean of its finite values
+    and their count, read whole or at some cells; and the block's pixels are the same ones
+    when the image is turned by 180 degrees or mirrored, where every other pixel is not."""
+    from ecgrasp.segment.flat_cells import block_any, block_means, block_means_at
+
+    g = np.random.default_rng(7)
+    x = g.uniform(0.5, 1.5, (8, 10)).astype(np.float32)
+    x[g.random((8, 10)) < 0.3] = np.nan
+    x[0:2, 0:2] = np.nan  # a block without a reading
+    x[2, 3] = np.inf  # no reading either
+    mean, count = block_means(x)
+    assert mean.shape == count.shape == (4, 5) and mean.dtype == np.float32
+    blocks = x.reshape(4, 2, 5, 2).transpose(0, 2, 1, 3).reshape(4, 5, 4)
+    ok = np.isfinite(blocks)
+    assert np.array_equal(count, ok.sum(axis=2))
+    expect = np.where(ok, blocks, 0).sum(axis=2) / np.maximum(ok.sum(axis=2), 1)
+    assert np.allclose(mean, expect, rtol=1e-6) and mean[0, 0] == 0.0
+    rows, cols = np.array([0, 1, 3, 2]), np.array([0, 4, 2, 1])
+    assert np.array_equal(block_means_at(x, rows, cols), mean[rows, cols])  # bit for bit
+    # turned by 180 degrees: the same blocks, turned (their means up to the order of sums)
+    mean_t, count_t = block_means(x[::-1, ::-1].copy())
+    assert np.array_equal(count_t, count[::-1, ::-1])
+    assert np.allclose(mean_t, mean[::-1, ::-1], rtol=1e-6)
+    # every other pixel would see other pixels: the sample of the turned image is not the
+    # turned sample
+    z = np.nan_to_num(x, nan=0.0, posinf=0.0)
+    assert not np.array_equal(z[::-1, ::-1][::2, ::2], z[::2, ::2][::-1, ::-1])
+    m = np.zeros((6, 6), bool)
+    m[3, 4] = True
+    assert np.argwhere(block_any(m)).tolist() == [[1, 2]]
+    assert np.argwhere(block_any(m[::-1, ::-1])).tolist() == [[1, 0]]
