@@ -127,16 +127,13 @@ def sparse_clusters(
     ----------
     points_table : ndarray, (H, W, 3) float
         Organized cloud in the table frame, metres.
-    leftover : ndarray, (H, W) bool
-        Pass-through pixels no object took.
-    taken : ndarray, (H, W) bool
-        Pixels of the objects already found.
+    leftover, taken : ndarray, (H, W) bool
+        Pass-through pixels no object took; the pixels of the objects already found.
 
     Returns
     -------
-    labels : ndarray, (H, W) int32
-        New objects 1..k on the leftover pixels (0 elsewhere).
-    k : int
+    labels, k : ndarray, (H, W) int32, and int
+        New objects 1..k on the leftover pixels (0 elsewhere), and k.
     """
     import cv2
 
