@@ -33,6 +33,10 @@ MEANING: dict[tuple[str, str], str] = {
     "z/f times this (clipped to the tolerances)",
     ("segment", "cluster_tolerance_min_m"): "clustering: smallest link tolerance, m",
     ("segment", "min_cluster_points"): "size filter: fewest readings of an object",
+    ("segment", "work_pixels"): (
+        "image size the thresholds were set at, pixels: a frame of 2.25x it or more is "
+        "segmented on whole-factor bins nearest it (0: never)"
+    ),
     ("segment", "min_cluster_area_m2"): "size filter: least seen area of an object, m^2",
     ("segment", "max_cluster_points"): "size filter: most readings of an object (None: no limit)",
     ("segment", "plane_threshold_m"): "table plane: inlier distance of the RANSAC fit, m",

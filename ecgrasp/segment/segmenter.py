@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
+from ecgrasp.segment import binning
 from ecgrasp.segment.board import Board, workspace_of, workspace_polygon_of
 from ecgrasp.segment.cluster import grid_components, relabel_by_size
 from ecgrasp.segment.collect import object_names, objects_result
@@ -108,7 +109,9 @@ class Geometry:
     (:func:`segment_geometry`; :func:`name_geometry` finishes them).
 
     ``failed`` is a failed frame's result (then the rest is None); ``labels`` (H, W) int32
-    the objects 1..``n`` (0 = none), ``timings`` the stages' times so far (ms)."""
+    the objects 1..``n`` (0 = none), ``timings`` the stages' times so far (ms). A frame
+    segmented on its bins (``binning.py``) has its own cloud and readings in
+    ``points_table_m`` (H, W, 3) and ``valid`` (H, W); else they are the table stage's."""
 
     params: SegmentParams
     timings: dict[str, float]
@@ -120,6 +123,8 @@ class Geometry:
     rejected: Rejected | None = None
     workspace_table_m: np.ndarray | None = None
     workspace_polygon_m: np.ndarray | None = None
+    points_table_m: np.ndarray | None = None
+    valid: np.ndarray | None = None
 
 
 def segment_geometry(
@@ -133,9 +138,22 @@ def segment_geometry(
     plane_fit: PlaneFit | None = None,
 ) -> Geometry:
     """:func:`segment_frame` without the detections: the table, the board and the objects
-    (the arguments are its own)."""
+    (the arguments are its own). A frame of far more pixels than ``params.work_pixels`` is
+    segmented on its bins (``binning.py``) and its objects given back its own pixels."""
     p = params or SegmentParams()
     _check_registered(rgb, depth_m)
+    b = binning.bin_factor(np.shape(depth_m), p.work_pixels)
+    if b > 1:
+
+        def segment(depth, K, rgb_b):
+            return _geometry(depth, K, T_base_from_camera, p, rng, rgb_b, plane_fit)
+
+        return binning.segment_on_bins(depth_m, intrinsics, rgb, b, segment)
+    return _geometry(depth_m, intrinsics, T_base_from_camera, p, rng, rgb, plane_fit)
+
+
+def _geometry(depth_m, intrinsics, T_base_from_camera, p, rng, rgb, plane_fit) -> Geometry:
+    """:func:`segment_geometry` at the frame's own size."""
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
     rng = np.random.default_rng(rng)
@@ -180,12 +198,13 @@ def name_geometry(
     timings = dict(g.timings)
     total = timings.pop("total")  # (the last key, as the stages ran)
     t_all = time.perf_counter()
-    pts_table = g.table.points_table_m
+    pts_table = g.table.points_table_m if g.points_table_m is None else g.points_table_m
+    valid = g.table.valid if g.valid is None else g.valid
     names = object_names(g.labels, g.n, boxes_xyxy_px, box_labels, box_scores, pts_table, p)
     if boxes_xyxy_px is not None:
         timings["detected"] = elapsed_ms(t_all)
     t0 = time.perf_counter()
-    result = objects_result(g.labels, g.n, names, pts_table, g.table.valid, p, timings=timings)
+    result = objects_result(g.labels, g.n, names, pts_table, valid, p, timings=timings)
     timings["collect"] = elapsed_ms(t0)
     timings["total"] = total + elapsed_ms(t_all)
     return _with_table(
