@@ -4,6 +4,9 @@
 2. Speed on the 9 real 640x480 ``uois`` frames, side by side with the straightforward Open3D
    pipeline (``segment_plane`` + ``cluster_dbscan`` + ``get_minimal_oriented_bounding_box``),
    with the ratio.
+   Then the same frames at twice their size (1280x960): segment + fit binned to 640x480 (the
+   default, ``work_pixels``) against the same at their own size, and which give the 640x480
+   object count.
 3. Real 6dof-graspnet frames: IoU of each object's best cluster with its true mask (target
    >= 0.85 in every frame).
 4. Accuracy over N seeded random scenes of 8 objects with 1-3 cm gaps (ground truth from the
@@ -30,6 +33,7 @@ import os
 import statistics
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -85,6 +89,41 @@ def uois_frames():
         d = np.load(REAL / f"image_{i:04d}.npy", allow_pickle=True).item()
         out.append((d["depth"].astype(np.float32) / 1000.0, K, d["rgb"]))
     return out
+
+
+def large_frames(frames, reps):
+    """The uois frames at twice their size (each reading on 2 x 2 pixels, the colour
+    interpolated): segment + fit binned to 640x480 (the default, ``work_pixels``) against
+    the same at the frame's own size, and whether each gives the 640x480 object count."""
+    import cv2
+
+    from ecgrasp.segment.params import SegmentParams
+
+    own_size = SegmentParams(work_pixels=0)
+    rows = []
+    for depth, K, rgb in frames:
+        h, w = depth.shape
+        d2 = cv2.resize(depth, (2 * w, 2 * h), interpolation=cv2.INTER_NEAREST)
+        c2 = cv2.resize(rgb, (2 * w, 2 * h), interpolation=cv2.INTER_LINEAR)
+        K2 = CameraIntrinsics(2 * w, 2 * h, 2 * K.fx, 2 * K.fy, 2 * K.cx + 0.5, 2 * K.cy + 0.5)
+        n = len(segment_frame(depth, K, rng=0, rgb=rgb).ids)
+        counts, wall = [], []
+        for q in (None, own_size):
+            counts.append(len(segment_frame(d2, K2, rng=0, rgb=c2, params=q).ids))
+            wall.append(median_ms(partial(run_segment_fit, d2, K2, rgb=c2, params=q), reps)[0])
+        rows.append((n, *counts, *wall))
+    same = [sum(r[0] == r[k] for r in rows) for k in (1, 2)]
+    med = [statistics.median(r[k] for r in rows) for k in (3, 4)]
+    print("\nthe 9 uois frames at 1280x960: segment + fit binned (default) / at their own size")
+    print(f"  wall ms median {med[0]:.1f} / {med[1]:.1f} (ratio {med[1] / med[0]:.2f})")
+    print(f"  frames giving the 640x480 object count: {same[0]} / {same[1]} of {len(rows)}")
+    return {
+        "binned_ms_median": round(med[0], 1),
+        "own_size_ms_median": round(med[1], 1),
+        "frames_same_count_binned": same[0],
+        "frames_same_count_own_size": same[1],
+        "frames": len(rows),
+    }
 
 
 def graspnet_ious(use_rgb=True):
@@ -278,6 +317,8 @@ def main() -> int:
             f"  {'cpu':>5} {co:10.1f} {cu:10.1f} {co / cu:6.1f} {cd:11.1f} {co / cd:6.1f}"
             "   (CPU ms, this process)"
         )
+
+        results["uois_1280x960_binned"] = large_frames(frames, reps)
 
     # 3. real 6dof-graspnet frames
     if GRASPNET.is_dir():

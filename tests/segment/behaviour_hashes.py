@@ -56,11 +56,13 @@ def _digest(res, tab) -> str:
     return h.hexdigest()
 
 
-def run_segment_fit(depth_m, K, *, rgb=None, T_base_from_camera=None, rng=0):
+def run_segment_fit(depth_m, K, *, rgb=None, T_base_from_camera=None, rng=0, params=None):
     from ecgrasp.segment.segmenter import segment_frame
     from ecgrasp.stages.fit import fit_objects
 
-    res = segment_frame(depth_m, K, T_base_from_camera=T_base_from_camera, rng=rng, rgb=rgb)
+    res = segment_frame(
+        depth_m, K, T_base_from_camera=T_base_from_camera, rng=rng, rgb=rgb, params=params
+    )
     tab = fit_objects(
         res.points_table_m,
         res.point_object_id,
