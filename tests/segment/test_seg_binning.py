@@ -72,6 +72,7 @@ def _twice(depth, K, rgb):
     return d2, K2, c2
 
 
+@pytest.mark.realdata
 @pytest.mark.parametrize("i", range(9))
 def test_a_uois_frame_at_twice_its_size_gives_its_objects(i):
     """At 1280x960 each `uois` frame gives as many objects as at 640x480, each on the pixels
@@ -94,6 +95,7 @@ def test_a_uois_frame_at_twice_its_size_gives_its_objects(i):
     assert big.point_counts.sum() == pytest.approx(4 * res.point_counts.sum(), rel=0.02)
 
 
+@pytest.mark.realdata
 def test_work_pixels_0_segments_a_large_frame_at_its_own_size():
     depth, K, rgb = uois(0, rgb=True)
     d2, K2, c2 = _twice(depth, K, rgb)
