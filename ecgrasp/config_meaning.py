@@ -34,7 +34,7 @@ MEANING: dict[tuple[str, str], str] = {
     ("segment", "cluster_tolerance_min_m"): "clustering: smallest link tolerance, m",
     ("segment", "min_cluster_points"): "size filter: fewest readings of an object",
     ("segment", "work_pixels"): (
-        "image size the thresholds were set at, pixels: a frame of 2.25x it or more is "
+        "image size the thresholds were set at, pixels: a frame of 2.8x it or more is "
         "segmented on whole-factor bins nearest it (0: never)"
     ),
     ("segment", "min_cluster_area_m2"): "size filter: least seen area of an object, m^2",

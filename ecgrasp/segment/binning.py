@@ -6,10 +6,11 @@ and margin in pixels, the flat pass's window in cells, ...) were set on 640x480 
 (RealSense and Kinect v2 frames, 0.2-0.3 Mpx). A 1280x720 or 1920x1080 frame (a RealSense's
 or an Azure Kinect's colour-registered depth) puts 3-7 times as many pixels on each object:
 resampled to twice its size, the same `uois` frame gave another object count in 5 of 9
-frames. Such a frame is binned by the whole factor that brings it nearest the tuned size
-(the mean of each block's readings, the mean colour, the intrinsics of the coarser grid:
-what a lower-resolution camera at the same place would read), segmented there, and each
-object is given back the frame's pixels with a reading in its blocks.
+frames. Such a frame is binned by the largest whole factor whose bins still number
+``MIN_SHARE`` x the tuned size (the mean of each block's readings, the mean colour, the
+intrinsics of the coarser grid: what a lower-resolution camera at the same place would
+read), segmented there, and each object is given back the frame's pixels with a reading in
+its blocks.
 """
 
 from __future__ import annotations

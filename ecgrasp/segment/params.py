@@ -133,13 +133,13 @@ class SegmentParams:
     # placement's default clearance; plus half a cell, board.workspace_polygon_of), so no
     # placement leaves it
     board_clearance_m: float = 0.01
+    # the image size (pixels) the thresholds were set at (640 x 480): a frame of 2.8x it or
+    # more (1280x720 and up) is segmented on bins of the largest whole factor whose bins
+    # still number 0.7x it (binning.py); 0: never binned
+    work_pixels: int = 307_200
     # every pass's own thresholds that the configuration sets (``[segment.<pass>]`` tables,
     # ecgrasp/segment/pass_knobs.py): (pass name, key, value); the others keep their
     # defaults, the fields of each pass's ``Params``
-    # the image size (pixels) the thresholds were set at (640 x 480): a frame of 2.25x it or
-    # more (1280x720 and up) is segmented on bins of the whole factor that brings it nearest
-    # (binning.py); 0: never binned
-    work_pixels: int = 307_200
     tuning: tuple[tuple[str, str, Any], ...] = ()
 
     def __post_init__(self) -> None:

@@ -138,8 +138,8 @@ def segment_geometry(
     plane_fit: PlaneFit | None = None,
 ) -> Geometry:
     """:func:`segment_frame` without the detections: the table, the board and the objects
-    (the arguments are its own). A frame of far more pixels than ``params.work_pixels`` is
-    segmented on its bins (``binning.py``) and its objects given back its own pixels."""
+    (the arguments are its own). A frame of 2.8x ``params.work_pixels`` or more is segmented
+    on its bins (``binning.py``) and its objects given back its own pixels."""
     p = params or SegmentParams()
     _check_registered(rgb, depth_m)
     b = binning.bin_factor(np.shape(depth_m), p.work_pixels)
