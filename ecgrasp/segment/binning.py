@@ -114,8 +114,9 @@ def segment_on_bins(depth_m, intrinsics, rgb, b: int, segment):
     g = segment(*small, rgb_b)
     t0 = time.perf_counter()
     shape = np.shape(depth_m)
-    if g.failed is not None:
-        g.failed = replace(g.failed, labels=np.zeros(shape, np.int32))
+    if g.failed is not None:  # (its counts are the bins')
+        reason = f"{g.failed.reason} (counted on its {b}x{b} bins)"
+        g.failed = replace(g.failed, labels=np.zeros(shape, np.int32), reason=reason)
     else:
         pts_cam = back_project_planar(depth_m, intrinsics)
         g.valid = np.isfinite(pts_cam[..., 2])

@@ -101,3 +101,12 @@ def test_work_pixels_0_segments_a_large_frame_at_its_own_size():
     d2, K2, c2 = _twice(depth, K, rgb)
     res = segment_frame(d2, K2, rng=0, rgb=c2, params=replace(SegmentParams(), work_pixels=0))
     assert "bin" not in res.timings_ms and res.labels.shape == (960, 1280)
+
+
+def test_a_large_frame_with_too_few_readings_fails_at_its_own_size():
+    depth = np.full((960, 1280), np.nan, np.float32)
+    depth[400:410, 600:610] = 0.8  # 100 readings: 25 bins
+    K = CameraIntrinsics(1280, 960, 1230.0, 1230.0, 640.0, 480.0)
+    res = segment_frame(depth, K, rng=0)
+    assert res.status == "failed" and res.labels.shape == (960, 1280)
+    assert res.reason == "only 25 pixels have a depth reading (counted on its 2x2 bins)"
