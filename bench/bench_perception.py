@@ -17,11 +17,13 @@ Timings exclude process start and file I/O (the arrays are in memory). The machi
 compare the two pipelines only within one run.
 
 Usage: .venv/bin/python bench/bench_perception.py [--scenes 50] [--first-seed 0] [--repeats 15]
-[--depth-only]
+[--depth-only] [--resolution sd|qhd]
 (scenes 0-149, ``--first-seed`` 0, 50 and 100, were all used to tune and diagnose the
 clustering; ``--first-seed 150`` gives scenes no step was tuned or looked at on)
 Writes bench/results/perception.json (perception_heldout.json for --first-seed 50,
-perception_seeds<N>.json for other first seeds).
+perception_seeds<N>.json for other first seeds; ``_depth_only`` and ``_qhd`` added for
+those options: ``--resolution qhd`` renders the accuracy scenes as the Kinect's colour camera
+sees them, 960x540).
 """
 
 from __future__ import annotations
@@ -224,6 +226,13 @@ def main() -> int:
         action="store_true",
         help="segment without the colour images (no split of touching objects)",
     )
+    ap.add_argument(
+        "--resolution",
+        choices=("sd", "qhd"),
+        default="sd",
+        help="the simulated Kinect v2 stream of the accuracy scenes: sd (512x424, the depth "
+        "camera's) or qhd (960x540, registered to the colour camera)",
+    )
     args = ap.parse_args()
     from ecgrasp.simulate import random_layout, render_frame
 
@@ -340,7 +349,7 @@ def main() -> int:
     t0 = time.perf_counter()
     for seed in range(args.first_seed, args.first_seed + args.scenes):
         sc = random_layout(8, rng=seed, gap_range_m=(0.01, 0.03))
-        f = render_frame(sc, rng=seed)
+        f = render_frame(sc, rng=seed, resolution=args.resolution)
         res, tab = ours(
             f.depth_m,
             f.intrinsics,
@@ -403,7 +412,8 @@ def main() -> int:
     a = results["accuracy_sim_8_objects"]
     print(
         f"\naccuracy, {n_scenes} simulated scenes (seeds {args.first_seed}-"
-        f"{args.first_seed + n_scenes - 1}) x 8 objects, gaps 1-3 cm ({n} visible objects)"
+        f"{args.first_seed + n_scenes - 1}) x 8 objects, gaps 1-3 cm ({n} visible objects), "
+        f"Kinect v2 {args.resolution}"
     )
     print(
         f"  found {a['found']}  missed {a['missed']}  split {a['split']}  merged {a['merged']}"
@@ -425,7 +435,10 @@ def main() -> int:
     )
     if args.depth_only:
         name = name.replace(".json", "_depth_only.json")
+    if args.resolution != "sd":
+        name = name.replace(".json", f"_{args.resolution}.json")
     results["colour_images_used"] = not args.depth_only
+    results["accuracy_resolution"] = args.resolution
     out = ROOT / "bench" / "results" / name
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
