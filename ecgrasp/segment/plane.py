@@ -155,10 +155,6 @@ def _extent(points: np.ndarray, plane: np.ndarray) -> tuple[float, float]:
     return spans[0], spans[1]
 
 
-def _orient(plane: np.ndarray) -> np.ndarray:
-    return -plane if plane[3] < 0 else plane
-
-
 def _sequential_planes(
     sub: np.ndarray,
     rng: np.random.Generator,
