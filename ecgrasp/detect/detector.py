@@ -345,6 +345,14 @@ def _onnx_runner(data: bytes, backend: str, n_classes: int, num_threads: int | N
     return raw
 
 
+def needs_torch(weights: str | os.PathLike | None, backend: str) -> bool:
+    """Whether :func:`load_detector` imports torch for these arguments: the torch backend, or
+    weights other than an ONNX file (the ONNX backends export them in memory, with torch)."""
+    return backend == "torch" or (
+        weights is not None and not str(weights).lower().endswith(".onnx")
+    )
+
+
 def load_detector(
     weights: str | os.PathLike | None = None,
     *,
@@ -384,7 +392,7 @@ def load_detector(
         raise DetectorError(
             f"{weights} is an ONNX file; use it with --backend onnxruntime or opencv"
         )
-    if backend != "torch" and (weights is None or is_onnx):
+    if not needs_torch(weights, backend):
         model = load_onnx_model(weights)
         return Detector(
             class_names=model.class_names,

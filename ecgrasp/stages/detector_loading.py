@@ -48,7 +48,9 @@ class DetectorLoading:
         self._load_args = (weights, backend, num_threads)
         self._pool: ThreadPoolExecutor | None = None
         self._future: Future[Detector] | None = None
-        if _needs_torch(weights, backend):
+        from ecgrasp.detect.detector import needs_torch
+
+        if needs_torch(weights, backend):
             return
         _import_backend(backend)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ecgrasp-detector")
@@ -100,14 +102,6 @@ def _import_backend(backend: str) -> None:
 
     if backend == "onnxruntime":
         import onnxruntime  # noqa: F401
-
-
-def _needs_torch(weights: str | os.PathLike | None, backend: str) -> bool:
-    """Whether loading imports torch (``load_detector``: the torch backend, or weights other
-    than an ONNX file, which the ONNX backends export in memory)."""
-    return backend == "torch" or (
-        weights is not None and not str(weights).lower().endswith(".onnx")
-    )
 
 
 def _done(fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> Future[T]:
