@@ -8,7 +8,7 @@ import numpy as np
 
 from ecgrasp.camera import seen_area_m2
 from ecgrasp.segment.convex import inside_depth
-from ecgrasp.segment.flat_cells import Cells, block_any
+from ecgrasp.segment.flat_cells import Cells, block_any, block_means_at
 from ecgrasp.segment.flat_rules import FlatRules
 
 
@@ -91,20 +91,9 @@ def _outside_hull(c: Cells, points_table_m, r2, low, ok, *, outside_m):
     lab = r2[iy, ix]
     is_low = low[iy, ix]
     # each cell's position: the mean of its block's readings
-    X, Y = np.zeros(len(idx)), np.zeros(len(idx))
-    n_xy = np.zeros(len(idx), np.int64)
-    W = points_table_m.shape[1]
-    px, py = (np.ascontiguousarray(points_table_m[..., k]).ravel() for k in (0, 1))
-    for dy in (0, 1):
-        for dx in (0, 1):
-            flat = (2 * (iy + oy) + dy) * W + 2 * (ix + ox) + dx
-            x, y = px.take(flat), py.take(flat)
-            seen = np.isfinite(x) & np.isfinite(y)
-            X += np.where(seen, x.astype(np.float64), 0.0)
-            Y += np.where(seen, y.astype(np.float64), 0.0)
-            n_xy += seen
-    X /= np.maximum(n_xy, 1)
-    Y /= np.maximum(n_xy, 1)
+    X, Y = (
+        block_means_at(points_table_m[..., k], iy + oy, ix + ox).astype(np.float64) for k in (0, 1)
+    )
     marked = np.zeros((h2_, w2_), np.uint8)
     owner = np.zeros((h2_, w2_), np.int32)
     for k in np.flatnonzero(ok):
