@@ -15,9 +15,13 @@ its blocks.
 
 from __future__ import annotations
 
+import time
+from dataclasses import replace
+
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
+from ecgrasp.segment.organized import back_project_planar, transform_planar
 
 #: the bins number at least this share of ``work_pixels``: a Kinect v2's 512x424 (0.71 of
 #: 640x480) is a size the thresholds were set at too, 320x240 (0.25) is not (the resampled
@@ -102,11 +106,6 @@ def segment_on_bins(depth_m, intrinsics, rgb, b: int, segment):
     run on the frame's b x b bins, its objects and rejected clusters given back the frame's
     own pixels with a reading in their bins, and the frame's own cloud and readings kept with
     them (``points_table_m``, ``valid``); the binning's time in ``timings`` (``bin``)."""
-    import time
-    from dataclasses import replace
-
-    from ecgrasp.segment.organized import back_project_planar, transform_planar
-
     t0 = time.perf_counter()
     rgb_b = None if rgb is None else bin_colour(np.asarray(rgb), b)
     small = bin_depth(depth_m, b), bin_intrinsics(intrinsics, b)
