@@ -17,13 +17,14 @@ Timings exclude process start and file I/O (the arrays are in memory). The machi
 compare the two pipelines only within one run.
 
 Usage: .venv/bin/python bench/bench_perception.py [--scenes 50] [--first-seed 0] [--repeats 15]
-[--depth-only] [--resolution sd|qhd]
+[--depth-only] [--resolution sd|qhd|d435] [--standoff kinect|near]
 (scenes 0-149, ``--first-seed`` 0, 50 and 100, were all used to tune and diagnose the
 clustering; ``--first-seed 150`` gives scenes no step was tuned or looked at on)
 Writes bench/results/perception.json (perception_heldout.json for --first-seed 50,
 perception_seeds<N>.json for other first seeds; ``_depth_only`` and ``_qhd`` added for
-those options: ``--resolution qhd`` renders the accuracy scenes as the Kinect's colour camera
-sees them, 960x540).
+those options, ``_d435`` and ``_near`` likewise: ``--resolution qhd`` renders the accuracy
+scenes as the Kinect's colour camera sees them, 960x540; ``--resolution d435`` as a RealSense
+D435 (active stereo, docs/simulate.md), with ``--standoff near`` from RealSense distances).
 """
 
 from __future__ import annotations
@@ -228,13 +229,22 @@ def main() -> int:
     )
     ap.add_argument(
         "--resolution",
-        choices=("sd", "qhd"),
+        choices=("sd", "qhd", "d435"),
         default="sd",
-        help="the simulated Kinect v2 stream of the accuracy scenes: sd (512x424, the depth "
-        "camera's) or qhd (960x540, registered to the colour camera)",
+        help="the simulated stream of the accuracy scenes: the Kinect v2's sd (512x424, the "
+        "depth camera's) or qhd (960x540, registered to the colour camera), or a RealSense "
+        "D435's d435 (640x480 active stereo, registered to the colour camera)",
+    )
+    ap.add_argument(
+        "--standoff",
+        choices=("kinect", "near"),
+        default="kinect",
+        help="the random camera's stand-off: kinect (objects 1.1-1.7 m away) or near "
+        "(0.45-0.8 m above the table, framing the objects, as RealSense frames are taken)",
     )
     args = ap.parse_args()
     from ecgrasp.simulate import random_layout, render_frame
+    from ecgrasp.simulate.render import stream_intrinsics
 
     results: dict = {"machine_note": "shared 2-core machine; compare within this run only"}
 
@@ -348,7 +358,13 @@ def main() -> int:
     rows, phantoms, n_scenes = [], 0, 0
     t0 = time.perf_counter()
     for seed in range(args.first_seed, args.first_seed + args.scenes):
-        sc = random_layout(8, rng=seed, gap_range_m=(0.01, 0.03))
+        sc = random_layout(
+            8,
+            rng=seed,
+            gap_range_m=(0.01, 0.03),
+            camera_intrinsics=stream_intrinsics(args.resolution),
+            camera_standoff=args.standoff,
+        )
         f = render_frame(sc, rng=seed, resolution=args.resolution)
         res, tab = ours(
             f.depth_m,
@@ -413,7 +429,7 @@ def main() -> int:
     print(
         f"\naccuracy, {n_scenes} simulated scenes (seeds {args.first_seed}-"
         f"{args.first_seed + n_scenes - 1}) x 8 objects, gaps 1-3 cm ({n} visible objects), "
-        f"Kinect v2 {args.resolution}"
+        f"stream {args.resolution}, stand-off {args.standoff}"
     )
     print(
         f"  found {a['found']}  missed {a['missed']}  split {a['split']}  merged {a['merged']}"
@@ -437,8 +453,11 @@ def main() -> int:
         name = name.replace(".json", "_depth_only.json")
     if args.resolution != "sd":
         name = name.replace(".json", f"_{args.resolution}.json")
+    if args.standoff != "kinect":
+        name = name.replace(".json", f"_{args.standoff}.json")
     results["colour_images_used"] = not args.depth_only
     results["accuracy_resolution"] = args.resolution
+    results["accuracy_standoff"] = args.standoff
     out = ROOT / "bench" / "results" / name
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")

@@ -226,26 +226,29 @@ def project_table_points(scene_T_table_from_camera: np.ndarray, points_table_m, 
     return np.stack([u, v], axis=1), z
 
 
-def _random_camera(rng: np.random.Generator, workspace) -> np.ndarray:
-    """A realistic Kinect pose that sees the whole workspace (up to 0.3 m above the table)."""
-    x0, y0, x1, y1 = workspace
-    corners = np.array(
-        [[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (0.0, 0.30)], dtype=np.float64
-    )
-    intr = kinect.SD_INTRINSICS
+def _random_camera(
+    rng: np.random.Generator,
+    corners_table_m: np.ndarray,
+    intr: CameraIntrinsics,
+    *,
+    min_range_m: float,
+    height_range_m: tuple[float, float],
+) -> np.ndarray:
+    """A realistic camera pose from which ``intr`` sees all of ``corners_table_m`` ((N, 3),
+    table frame) beyond ``min_range_m``, looking at their middle from ``height_range_m`` above
+    the table."""
+    lo, hi = corners_table_m.min(axis=0), corners_table_m.max(axis=0)
     for _ in range(100):
-        target = (
-            np.array([(x0 + x1) / 2, (y0 + y1) / 2, 0.0]) + np.r_[rng.uniform(-0.05, 0.05, 2), 0]
-        )
+        target = np.r_[(lo[:2] + hi[:2]) / 2, 0.0] + np.r_[rng.uniform(-0.05, 0.05, 2), 0]
         elevation = math.radians(rng.uniform(35.0, 65.0))
-        height = rng.uniform(0.7, 1.1)
+        height = rng.uniform(*height_range_m)
         azimuth = math.radians(rng.uniform(-25.0, 25.0))
         horiz = height / math.tan(elevation)
         eye = target + np.array([-horiz * math.sin(azimuth), horiz * math.cos(azimuth), height])
         T_table_from_camera = look_at(eye, target)
-        uv, z = project_table_points(T_table_from_camera, corners, intr)
+        uv, z = project_table_points(T_table_from_camera, corners_table_m, intr)
         if (
-            np.all(z > kinect.MIN_RANGE_M + 0.05)
+            np.all(z > min_range_m + 0.05)
             and np.all(uv[:, 0] >= 5)
             and np.all(uv[:, 0] <= intr.width - 6)
             and np.all(uv[:, 1] >= 5)
@@ -253,6 +256,30 @@ def _random_camera(rng: np.random.Generator, workspace) -> np.ndarray:
         ):
             return T_BASE_FROM_TABLE @ T_table_from_camera
     return camera_pose(DEFAULT_CAMERA_EYE_TABLE_M, DEFAULT_CAMERA_TARGET_TABLE_M)
+
+
+#: The random camera's stand-offs: ``"kinect"`` sees the whole workspace from 0.7-1.1 m above
+#: the table (objects 1.1-1.7 m away); ``"near"`` frames the objects themselves from 0.45-0.8 m
+#: above it (0.6-1.1 m away, as the ``uois`` RealSense frames are taken).
+CAMERA_STANDOFFS = ("kinect", "near")
+
+
+def _workspace_corners(workspace) -> np.ndarray:
+    """(8, 3) corners of the workspace up to 0.3 m above the table."""
+    x0, y0, x1, y1 = workspace
+    return np.array(
+        [[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (0.0, 0.30)], dtype=np.float64
+    )
+
+
+def _object_corners(objects) -> np.ndarray:
+    """(8 N, 3) corners of the objects' envelope boxes, table frame."""
+    out = []
+    for o in objects:
+        xy = o.footprint().corners_m()
+        for z in (0.0, o.height_m):
+            out.append(np.c_[xy, np.full(len(xy), z)])
+    return np.concatenate(out)
 
 
 def _random_object(rng, label: str, i: int, xy, yaw) -> SceneObject:
@@ -300,6 +327,8 @@ def random_layout(
     cluster_prob: float = 0.8,
     workspace_table_m: tuple[float, float, float, float] = DEFAULT_WORKSPACE_TABLE_M,
     random_camera: bool = True,
+    camera_intrinsics: CameraIntrinsics | None = None,
+    camera_standoff: str = "kinect",
     max_tries: int = 300,
 ) -> Scene:
     """A random cluttered table: ``n_objects`` objects (target included), never interpenetrating.
@@ -329,6 +358,13 @@ def random_layout(
     random_camera : bool
         Draw a realistic camera pose (0.7–1.1 m above the table, 35–65° below the horizontal,
         ±25° azimuth, seeing the whole workspace); else the default pose.
+    camera_intrinsics : CameraIntrinsics, optional
+        The camera the random pose must frame the scene with (default: the Kinect's ``sd``
+        depth camera; the RealSense's narrower colour camera needs other poses).
+    camera_standoff : {"kinect", "near"}
+        ``"kinect"``: the pose above (the whole workspace in view); ``"near"``: 0.45-0.8 m
+        above the table, framing the objects (:data:`CAMERA_STANDOFFS`). Neither this nor
+        ``camera_intrinsics`` changes the objects drawn.
     max_tries : int
         Placement attempts per object before giving up.
 
@@ -387,7 +423,16 @@ def random_layout(
     objects = [replace(placed[j], id=int(i + 1)) for i, j in enumerate(order)]
     target_id = int(np.nonzero(order == 0)[0][0]) + 1
     if random_camera:
-        T_base_from_camera = _random_camera(gen, workspace_table_m)
+        intr = kinect.SD_INTRINSICS if camera_intrinsics is None else camera_intrinsics
+        if camera_standoff == "kinect":
+            corners, heights = _workspace_corners(workspace_table_m), (0.7, 1.1)
+        elif camera_standoff == "near":
+            corners, heights = _object_corners(objects), (0.45, 0.8)
+        else:
+            raise ConfigError(f"camera_standoff must be one of {CAMERA_STANDOFFS}")
+        T_base_from_camera = _random_camera(
+            gen, corners, intr, min_range_m=kinect.MIN_RANGE_M, height_range_m=heights
+        )
     else:
         T_base_from_camera = camera_pose(DEFAULT_CAMERA_EYE_TABLE_M, DEFAULT_CAMERA_TARGET_TABLE_M)
     return Scene(

@@ -1,4 +1,4 @@
-"""Render a :class:`~ecgrasp.simulate.scene.Scene` as a Kinect v2 sees it.
+"""Render a :class:`~ecgrasp.simulate.scene.Scene` as a Kinect v2 or a RealSense D435 sees it.
 
 Open3D's CPU ray caster (``open3d.t.geometry.RaycastingScene``) intersects the camera rays with
 triangle meshes of the table (a board with an edge), the floor below it and every object
@@ -12,6 +12,12 @@ get ``supersample²`` sub-pixel rays as well:
 - the sub-pixel rays give the colour (averaged: anti-aliased edges) and the returns from which
   :func:`ecgrasp.simulate.tof_noise.tof_depth` makes the measured depth (flying pixels, noise,
   dropouts); inside a smooth surface every sub-pixel takes the centre sample.
+
+The ``d435`` stream (:mod:`ecgrasp.simulate.realsense`) is an active-stereo camera instead: its
+depth is the centre rays' depth made measured by
+:func:`ecgrasp.simulate.stereo_noise.stereo_depth`, and each centre ray's surface point is cast
+a ray to from both infrared imagers, so that a point one of them cannot see has no reading (the
+stereo shadow).
 
 Colour: Lambertian shading, ``albedo (0.35 + 0.65 max(0, n·l) s)`` with one directional light
 ``l`` and a shadow ray (s = 0 in shadow, else 1); a faint wood grain on the table; Gaussian
@@ -28,8 +34,9 @@ from typing import Any
 import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
-from ecgrasp.simulate import kinect
+from ecgrasp.simulate import kinect, realsense
 from ecgrasp.simulate.scene import Scene, SceneObject
+from ecgrasp.simulate.stereo_noise import StereoNoiseModel, stereo_depth
 from ecgrasp.simulate.tof_noise import TofNoiseModel, tof_depth
 from ecgrasp.transforms import invert_transform, rotation_z
 
@@ -130,6 +137,8 @@ class CastView:
         Per sub-pixel ray: depth (NaN = no return), IR amplitude ``ρ cos θ / r²``, incidence.
     color_linear : ndarray, (H, W, 3) float32
         Shaded colour in [0, 1], averaged over the sub-pixel rays (before noise).
+    stereo : StereoCast or None
+        For a stereo stream (``d435``): what its depth noise needs; None for the Kinect.
     """
 
     intrinsics: CameraIntrinsics
@@ -140,6 +149,26 @@ class CastView:
     sub_amplitude: np.ndarray
     sub_incidence_rad: np.ndarray
     color_linear: np.ndarray
+    stereo: StereoCast | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class StereoCast:
+    """The centre rays' returns of a stereo camera's view.
+
+    Attributes
+    ----------
+    seen_by_both : ndarray, (H, W) bool
+        The pixel centre's surface point is in view of both infrared imagers.
+    amplitude : ndarray, (H, W) float32
+        Infrared return ``ρ cos θ / r²`` of the centre ray (0 = no surface).
+    incidence_rad : ndarray, (H, W) float32
+        Incidence angle of the centre ray on its surface.
+    """
+
+    seen_by_both: np.ndarray
+    amplitude: np.ndarray
+    incidence_rad: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -240,19 +269,55 @@ def _trace(rc: Any, o3d: Any, scene: Scene, albedo: np.ndarray, rays: np.ndarray
     }
 
 
+#: The streams the renderer takes: the Kinect v2's two and the RealSense D435's aligned one.
+STREAMS = (*kinect.RESOLUTIONS, realsense.STREAM)
+
+
+def stream_intrinsics(resolution: str) -> CameraIntrinsics:
+    """Intrinsics of a stream of :data:`STREAMS` (``sd``, ``qhd`` or ``d435``)."""
+    if resolution == realsense.STREAM:
+        return realsense.COLOR_INTRINSICS
+    if resolution not in kinect.RESOLUTIONS:
+        raise ValueError(f"resolution must be one of {STREAMS}, got {resolution!r}")
+    return kinect.intrinsics_for(resolution)
+
+
+def _seen_by_both_imagers(rc: Any, o3d: Any, T_table_from_camera: np.ndarray, pts: np.ndarray):
+    """(M,) bool: table-frame points (NaN = none) that both infrared imagers of the D435 see,
+    each tested with a ray from the imager that stops 3 mm short of the point."""
+    seen = np.isfinite(pts[:, 0])
+    idx = np.flatnonzero(seen)
+    for imager_in_color in (realsense.LEFT_IMAGER_IN_COLOR_M, realsense.RIGHT_IMAGER_IN_COLOR_M):
+        origin = T_table_from_camera[:3, :3] @ imager_in_color + T_table_from_camera[:3, 3]
+        d = pts[idx] - origin
+        far = 1.0 - 0.003 / np.sqrt(np.einsum("ij,ij->i", d, d))
+        rays = np.concatenate([np.broadcast_to(origin, d.shape), d], axis=1).astype(np.float32)
+        occ = rc.test_occlusions(
+            o3d.core.Tensor(np.ascontiguousarray(rays)), tnear=0.0, tfar=float(far.min())
+        ).numpy()
+        # tfar is one number for all rays: the stop short of each point is redone per ray
+        if occ.any():
+            hit = np.flatnonzero(occ)
+            ans = rc.cast_rays(o3d.core.Tensor(np.ascontiguousarray(rays[hit])))
+            occ[hit] = ans["t_hit"].numpy() < far[hit]
+        seen[idx[occ.astype(bool)]] = False
+    return seen
+
+
 def cast_view(scene: Scene, *, resolution: str = "sd", supersample: int = 2) -> CastView:
-    """Ray-cast the scene from the Kinect's ``sd`` (depth) or ``qhd`` (colour) camera.
+    """Ray-cast the scene from the Kinect's ``sd`` (depth) or ``qhd`` (colour) camera, or from
+    the RealSense D435's colour camera (``d435``, with its imagers' stereo shadows).
 
     Parameters
     ----------
     scene : Scene
-    resolution : {"sd", "qhd"}
+    resolution : {"sd", "qhd", "d435"}
     supersample : int
         ``supersample x supersample`` sub-pixel rays per pixel (≥ 1).
     """
     import open3d as o3d
 
-    intr = kinect.intrinsics_for(resolution)
+    intr = stream_intrinsics(resolution)
     T_table_from_base = invert_transform(scene.T_base_from_table)
     T_table_from_camera = T_table_from_base @ scene.T_base_from_camera_for(resolution)
 
@@ -281,13 +346,16 @@ def cast_view(scene: Scene, *, resolution: str = "sd", supersample: int = 2) -> 
     h, w = intr.height, intr.width
     # 1. one ray through every pixel centre: mask, true depth, and where the surfaces change
     vv, uu = np.mgrid[0:h, 0:w]
-    centre = _trace(
-        rc,
-        o3d,
-        scene,
-        albedo,
-        _pixel_rays(intr, T_table_from_camera, uu.ravel() * 1.0, vv.ravel() * 1.0),
-    )
+    centre_rays = _pixel_rays(intr, T_table_from_camera, uu.ravel() * 1.0, vv.ravel() * 1.0)
+    centre = _trace(rc, o3d, scene, albedo, centre_rays)
+    stereo = None
+    if resolution == realsense.STREAM:
+        pts = centre_rays[:, :3] + centre["depth"][:, None] * centre_rays[:, 3:]
+        stereo = StereoCast(
+            seen_by_both=_seen_by_both_imagers(rc, o3d, T_table_from_camera, pts).reshape(h, w),
+            amplitude=centre["amplitude"].reshape(h, w),
+            incidence_rad=centre["incidence"].reshape(h, w),
+        )
     depth_c = centre["depth"].reshape(h, w)
     gid_c = centre["gid"].reshape(h, w)
     mask = np.where(gid_c >= 2, gid_c - 1, 0).astype(np.uint16)
@@ -317,6 +385,7 @@ def cast_view(scene: Scene, *, resolution: str = "sd", supersample: int = 2) -> 
         sub_amplitude=sub["amplitude"].reshape(n_sub, h, w),
         sub_incidence_rad=sub["incidence"].reshape(n_sub, h, w),
         color_linear=sub["color"].reshape(n_sub, h, w, 3).mean(axis=0).astype(np.float32),
+        stereo=stereo,
     )
 
 
@@ -349,23 +418,36 @@ def render_frame(
     resolution: str = "sd",
     rng: int | np.random.Generator | None = None,
     view: CastView | None = None,
-    noise: TofNoiseModel | None = None,
+    noise: TofNoiseModel | StereoNoiseModel | None = None,
 ) -> RenderedFrame:
-    """One noisy Kinect frame of ``scene``.
+    """One noisy Kinect (``sd``, ``qhd``) or RealSense (``d435``) frame of ``scene``.
 
     Parameters
     ----------
     scene : Scene
-    resolution : {"sd", "qhd"}
+    resolution : {"sd", "qhd", "d435"}
+        Ignored when ``view`` is given: the view's stream is rendered.
     rng : seed or Generator
         Noise of this frame (depth and colour).
     view : CastView, optional
         A :func:`cast_view` of the same scene and resolution, to reuse across frames.
-    noise : TofNoiseModel, optional
+    noise : TofNoiseModel or StereoNoiseModel, optional
+        The depth noise of the view's camera (time-of-flight for the Kinect, stereo for d435).
     """
     gen = np.random.default_rng(rng)
     v = view if view is not None else cast_view(scene, resolution=resolution)
-    depth = tof_depth(v.sub_depth_m, v.sub_amplitude, v.sub_incidence_rad, rng=gen, model=noise)
+    if v.stereo is not None:
+        if noise is not None and not isinstance(noise, StereoNoiseModel):
+            raise TypeError("a d435 view takes a StereoNoiseModel")
+        st = v.stereo
+        depth = stereo_depth(
+            v.depth_m, st.seen_by_both, st.amplitude, st.incidence_rad, rng=gen, model=noise
+        )
+        resolution = realsense.STREAM
+    else:
+        if noise is not None and not isinstance(noise, TofNoiseModel):
+            raise TypeError("a Kinect view takes a TofNoiseModel")
+        depth = tof_depth(v.sub_depth_m, v.sub_amplitude, v.sub_incidence_rad, rng=gen, model=noise)
     col = v.color_linear * 255.0 + gen.normal(0.0, COLOR_NOISE_SIGMA, v.color_linear.shape)
     color = np.clip(np.rint(col), 0, 255).astype(np.uint8)
     return RenderedFrame(
