@@ -75,6 +75,9 @@ MEANING: dict[tuple[str, str], str] = {
     ("segment", "small_low_top_m"): "the height such a small cluster's top must reach, m",
     ("segment", "drop_smears"): "drop small smears of mixed pixels behind objects' edges (colour)",
     ("segment", "drop_table_edges"): "drop the table's own far edge rising off the plane (colour)",
+    ("segment", "trim_fattened"): (
+        "free a stereo camera's fattened edges: outline pixels of the background's colour (colour)"
+    ),
     ("segment", "dark_max_luma_ratio"): "pass find_dark (colour): darker than this share of "
     "the table's luminance (0: off)",
     ("segment", "coloured_min_hue_deg"): "pass find_coloured (colour): hue difference from "

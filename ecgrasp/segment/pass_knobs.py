@@ -32,6 +32,7 @@ PASS_MODULES = (
     "find_coloured",
     "find_flat",
     "reject_short",
+    "reject_noise",
     "reject_small",
     "reject_low",
     "reject_smear",

@@ -9,6 +9,7 @@ import time
 import numpy as np
 
 from ecgrasp.segment.context import FrameContext
+from ecgrasp.segment.fattening import trim_fattened
 from ecgrasp.segment.label_runs import label_runs, merged_runs
 from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.pass_knobs import tuned
@@ -18,6 +19,7 @@ from ecgrasp.segment.passes import (
     find_flat,
     find_sparse,
     reject_low,
+    reject_noise,
     reject_short,
     reject_small,
     reject_smear,
@@ -58,6 +60,7 @@ def reject_passes(p: SegmentParams, *, colour: bool) -> list[RejectPass]:
         reject_short.Params(min_height_m=p.min_object_height_m)
         if p.min_object_height_m > 0
         else None,
+        reject_noise.Params(),
         reject_small.Params(min_area_m2=p.min_cluster_area_m2) if area else None,
         reject_low.Params(max_area_m2=p.small_low_area_m2, min_top_m=p.small_low_top_m)
         if small_low
@@ -187,3 +190,15 @@ def run_finds(
         n = _add_objects(objects, n, new, n_new)
         timings[step.name] = elapsed_ms(t0)
     return n
+
+
+def trim_edges(
+    objects: np.ndarray, n: int, frame: FrameContext, p: SegmentParams, timings: dict[str, float]
+) -> None:
+    """With the colour image and ``p.trim_fattened``: free the clusters' fattened edges
+    (``fattening.py``) in ``objects`` (1..n), in place, timed as ``trim_fattened``."""
+    if frame.rgb is None or not n or not p.trim_fattened:
+        return
+    t0 = time.perf_counter()
+    trim_fattened(objects, n, frame.depth_m, np.asarray(frame.rgb))
+    timings["trim_fattened"] = elapsed_ms(t0)

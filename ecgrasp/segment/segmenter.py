@@ -25,6 +25,7 @@ from ecgrasp.segment.pass_order import (
     run_finds,
     run_rejects,
     run_rewrites,
+    trim_edges,
 )
 from ecgrasp.segment.passes.box import ClusterBox
 from ecgrasp.segment.passes.merge_fragments import merge_fragments
@@ -345,6 +346,7 @@ def _objects(
             mixed[box] = view.mixed_if_found
     n_rest = int(rest.max()) if rest.size else 0
     n_rest = run_finds(rest, n_rest, frame, find_passes(p, colour=colour), timings)
+    trim_edges(rest, n_rest, frame, p, timings)
     dropped = None
     if n_rest:
         n_rest, dropped = _size_filter(rest, n_rest, frame, p, mixed, timings)

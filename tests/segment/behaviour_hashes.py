@@ -17,7 +17,11 @@ turned image), which changed ``uois`` frames 6 and 7 with colour only: their mar
 or lost a few dozen boundary pixels; and when the sparse pass let a large group touch the
 cells next to a found object with a few of its points (``passes/find_sparse.py``), which
 changed simulated scenes 1024, 1074, 1088 and 1089 (3 objects missed before found, one of
-them merged with a neighbour).
+them merged with a neighbour); and when a cluster no higher than the table's noise at its
+depth became noise (``passes/reject_noise.py``), which changed ``uois`` frame 8 without
+colour only: a sliver on the table's far edge is no longer an object; and when the clusters'
+fattened edges were freed with the colour image (``segment/fattening.py``), which changes
+every frame with colour by a few outline pixels of its objects (57-601 a ``uois`` frame).
 """
 
 from __future__ import annotations

@@ -172,7 +172,9 @@ UOIS_COLOUR = {
             (468, 185),  # marker, standing
             (395, 150, (352, 134, 446, 172)),  # marker lying flat
         ],
-        4,  # all 5 objects right: 4 big clusters and the lying marker (under BIG)
+        # all 5 objects right: 3 big clusters and the two markers (under BIG: the standing one
+        # holds 1489 points, 1500 or more before its fattened outline was freed)
+        3,
     ),
     8: (
         [

@@ -15,7 +15,14 @@ from ecgrasp.segment.segmenter import reject_passes, segment_frame
 from ecgrasp.stages.segment import result_to_frame
 from tests.segment.synth_scene import KINECT_SD, Thing, camera_pose, render_depth
 
-ALL = ["reject_short", "reject_small", "reject_low", "reject_smear", "reject_table_edge"]
+ALL = [
+    "reject_short",
+    "reject_noise",
+    "reject_small",
+    "reject_low",
+    "reject_smear",
+    "reject_table_edge",
+]
 OBJECT = Thing("box", (0.0, 0.0), (0.08, 0.06, 0.05))
 SPECK = Thing("box", (0.12, 0.05), (0.01, 0.01, 0.012))  # ~1.3 cm^2 seen: no object
 PLATE = Thing("box", (0.15, 0.05), (0.08, 0.08, 0.008))  # every point under 1 cm
@@ -30,7 +37,7 @@ def _segment(*things, params=None):
 def test_the_default_list_and_its_order():
     assert [s.name for s in reject_passes(SegmentParams(), colour=True)] == ALL
     # the smear and table-edge rules need the colour image
-    assert [s.name for s in reject_passes(SegmentParams(), colour=False)] == ALL[:3]
+    assert [s.name for s in reject_passes(SegmentParams(), colour=False)] == ALL[:4]
 
 
 @pytest.mark.parametrize(

@@ -60,11 +60,17 @@ STRIPS = [
 @pytest.mark.parametrize("frame, box", STRIPS)
 def test_the_strips_along_the_uois_tables_far_edges_are_dropped(frame, box):
     d, K, rgb = uois(frame, rgb=True)
-    # the rule alone (the board's rim rule drops some of these strips too: standing.py)
-    alone = SegmentParams(board_reject=False)
+    # the rule alone (the board's rim rule drops some of these strips too: standing.py; and
+    # the noise rule frame 8's, a strip no higher than the table's noise there: reject_noise)
+    off = (("reject_noise", "noise_sigmas", 0.0),)
+    alone = SegmentParams(board_reject=False, tuning=off)
     a = segment_frame(d, K, rng=0, rgb=rgb, params=alone)
     b = segment_frame(
-        d, K, rng=0, rgb=rgb, params=SegmentParams(drop_table_edges=False, board_reject=False)
+        d,
+        K,
+        rng=0,
+        rgb=rgb,
+        params=SegmentParams(drop_table_edges=False, board_reject=False, tuning=off),
     )
     assert len(a.ids) == len(b.ids) - 1
     x0, y0, x1, y1 = box
