@@ -136,7 +136,10 @@ def fattened_pixels(
     edge_of = free.copy()
     fat = np.zeros(free.shape, dtype=bool)
     for _ in range(rings):
-        rr, cc = np.nonzero(cluster & _beside(edge_of) & (farther | _beside(fat)) & one_cluster)
+        # (the inner pixels, the clusters' reference, stay: no cluster is emptied)
+        rr, cc = np.nonzero(
+            cluster & ~inner & _beside(edge_of) & (farther | _beside(fat)) & one_cluster
+        )
         if not len(rr):
             break
         bg = edge_of & ~_beside(cluster)  # the background beyond the outlines' own pixels

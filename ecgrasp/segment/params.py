@@ -103,8 +103,8 @@ class SegmentParams:
     drop_table_edges: bool = True
     # with a registered colour image: a cluster's outline pixels that read its depth but show
     # the background's colour, beside a farther or missing reading, are a stereo camera's
-    # fattened edge and are freed before the size filter (ecgrasp/segment/fattening.py);
-    # False keeps them
+    # fattened edge and are freed, the last step of the clustering (ecgrasp/segment/
+    # fattening.py); False keeps them
     trim_fattened: bool = True
     # with a registered colour image: a region darker than this share of the table's
     # luminance that holds readings well above the table no object took is a dark object

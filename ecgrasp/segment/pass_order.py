@@ -192,13 +192,18 @@ def run_finds(
     return n
 
 
-def trim_edges(
+def after_filter(
     objects: np.ndarray, n: int, frame: FrameContext, p: SegmentParams, timings: dict[str, float]
-) -> None:
-    """With the colour image and ``p.trim_fattened``: free the clusters' fattened edges
-    (``fattening.py``) in ``objects`` (1..n), in place, timed as ``trim_fattened``."""
-    if frame.rgb is None or not n or not p.trim_fattened:
-        return
-    t0 = time.perf_counter()
-    trim_fattened(objects, n, frame.depth_m, np.asarray(frame.rgb))
-    timings["trim_fattened"] = elapsed_ms(t0)
+) -> int:
+    """What follows the size filter, on ``objects`` (1..n), in place: the find passes after it
+    (in the readings of the small clusters it dropped, free again), then, with the colour
+    image and ``p.trim_fattened``, the clusters' fattened edges freed (``fattening.py``, timed
+    as ``trim_fattened``; last, so the size filter read the sizes the clusters were found
+    with). The new count."""
+    after = find_passes(p, colour=frame.rgb is not None, after_filter=True)
+    n = run_finds(objects, n, frame, after, timings)
+    if frame.rgb is not None and n and p.trim_fattened:
+        t0 = time.perf_counter()
+        trim_fattened(objects, n, frame.depth_m, np.asarray(frame.rgb))
+        timings["trim_fattened"] = elapsed_ms(t0)
+    return n

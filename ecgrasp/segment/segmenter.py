@@ -18,6 +18,7 @@ from ecgrasp.segment.collect import object_names, objects_result
 from ecgrasp.segment.context import FrameContext
 from ecgrasp.segment.params import SegmentParams
 from ecgrasp.segment.pass_order import (
+    after_filter,
     elapsed_ms,
     find_passes,
     reject_passes,
@@ -25,7 +26,6 @@ from ecgrasp.segment.pass_order import (
     run_finds,
     run_rejects,
     run_rewrites,
-    trim_edges,
 )
 from ecgrasp.segment.passes.box import ClusterBox
 from ecgrasp.segment.passes.merge_fragments import merge_fragments
@@ -316,8 +316,9 @@ def _objects(
 ) -> tuple[np.ndarray, int, Rejected | None]:
     """The objects from the connected components: the size filter's first cut, the rewrite
     passes on the clusters' box, the find passes, the size filter (the reject passes) and the
-    near merge, the find passes after it. Returns the label image (H, W) int32 (1..n), n, and
-    the clusters the size filter dropped (None when there were none to filter)."""
+    near merge, the find passes after it, and last the fattened edges freed. Returns the
+    label image (H, W) int32 (1..n), n, and the clusters the size filter dropped (None when
+    there were none to filter)."""
     rest, _ = relabel_by_size(
         comps, min_points=p.min_cluster_points, max_points=p.max_cluster_points
     )
@@ -346,13 +347,10 @@ def _objects(
             mixed[box] = view.mixed_if_found
     n_rest = int(rest.max()) if rest.size else 0
     n_rest = run_finds(rest, n_rest, frame, find_passes(p, colour=colour), timings)
-    trim_edges(rest, n_rest, frame, p, timings)
     dropped = None
     if n_rest:
         n_rest, dropped = _size_filter(rest, n_rest, frame, p, mixed, timings)
-    # after the size filter: the readings of the small clusters it dropped are free again
-    after = find_passes(p, colour=colour, after_filter=True)
-    return rest, run_finds(rest, n_rest, frame, after, timings), dropped
+    return rest, after_filter(rest, n_rest, frame, p, timings), dropped
 
 
 def _size_filter(

@@ -21,7 +21,7 @@ them merged with a neighbour); and when a cluster no higher than the table's noi
 depth became noise (``passes/reject_noise.py``), which changed ``uois`` frame 8 without
 colour only: a sliver on the table's far edge is no longer an object; and when the clusters'
 fattened edges were freed with the colour image (``segment/fattening.py``), which changes
-every frame with colour by a few outline pixels of its objects (57-601 a ``uois`` frame).
+every frame with colour by a few outline pixels of its objects (59-520 a ``uois`` frame).
 """
 
 from __future__ import annotations

@@ -121,7 +121,7 @@ def test_the_find_passes_before_and_after_the_size_filter():
 
 
 def test_a_find_pass_sees_only_free_readings_and_its_objects_are_added(monkeypatch):
-    from ecgrasp.segment import segmenter
+    from ecgrasp.segment import pass_order, segmenter
     from ecgrasp.segment.context import FrameContext
 
     scene = random_layout(5, rng=4, gap_range_m=(0.02, 0.04))
@@ -143,13 +143,14 @@ def test_a_find_pass_sees_only_free_readings_and_its_objects_are_added(monkeypat
             return out, 1
 
     real = segmenter.find_passes
-    monkeypatch.setattr(
-        segmenter,
-        "find_passes",
-        lambda p, colour, after_filter=False: (
-            [OnePixel()] if after_filter else real(p, colour=colour)
-        ),
-    )
+
+    def passes(p, colour, after_filter=False):
+        return [OnePixel()] if after_filter else real(p, colour=colour)
+
+    # (the passes before the size filter are run by the segmenter, those after it by
+    # pass_order.after_filter)
+    monkeypatch.setattr(segmenter, "find_passes", passes)
+    monkeypatch.setattr(pass_order, "find_passes", passes)
     res = segment_frame(fr.depth_m, fr.intrinsics, rng=0)
     assert seen["free"] > 0 and "one_pixel" in res.timings_ms
     assert len(res.ids) == len(base.ids) + 1 and (res.labels == len(res.ids)).sum() == 1
