@@ -44,15 +44,19 @@ def _beside(mask: np.ndarray) -> np.ndarray:
     return cv2.dilate(mask.view(np.uint8), _CROSS).view(bool)
 
 
+def _integral(mask: np.ndarray, rgba: np.ndarray) -> np.ndarray:
+    """(h+1, w+1, 4) int32: the integral image of ``rgba`` (RGB and alpha 255, uint8) over the
+    pixels of ``mask`` (h, w) bool: one sums the colours and counts the pixels."""
+    return cv2.integral(cv2.bitwise_and(rgba, rgba, mask=mask.view(np.uint8)))
+
+
 def _window_sums(
-    mask: np.ndarray, rgba: np.ndarray, rr: np.ndarray, cc: np.ndarray, window_px: int
+    integ: np.ndarray, rr: np.ndarray, cc: np.ndarray, window_px: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """At pixels (rr, cc): over the ``window_px`` window around each (cut at the borders), how
-    many pixels of ``mask`` (h, w) bool there are, (m,) float32, and their RGB sum (m, 3)
-    float32. ``rgba`` is the (h, w, 4) uint8 image of RGB and alpha 255 (one integral image
-    sums all four)."""
-    integ = cv2.integral(cv2.bitwise_and(rgba, rgba, mask=mask.view(np.uint8)))  # (h+1, w+1, 4)
-    h, w = mask.shape
+    many pixels of a mask there are, (m,) float32, and their RGB sum (m, 3) float32, from the
+    mask's :func:`_integral`."""
+    h, w = integ.shape[0] - 1, integ.shape[1] - 1
     r = window_px // 2
     y0, y1 = np.maximum(rr - r, 0), np.minimum(rr + r + 1, h)
     x0, x1 = np.maximum(cc - r, 0), np.minimum(cc + r + 1, w)
@@ -129,9 +133,11 @@ def fattened_pixels(
     one_cluster = _one_cluster_within(inner, lab, window_px)
     free = ~taken
     # a free 4-neighbour that reads jump_m farther, or nothing
-    far = np.where(free, np.where(np.isfinite(depth), depth, np.inf), -np.inf)
+    far = np.nan_to_num(depth, nan=np.inf, posinf=np.inf)
+    far[taken] = -np.inf
     with np.errstate(invalid="ignore"):
-        farther = taken & (cv2.dilate(far.astype(np.float32), _CROSS) > depth + jump_m)
+        farther = taken & (cv2.dilate(far, _CROSS) > depth + jump_m)
+    integ_in = _integral(inner, rgba)
     cluster = taken.copy()
     edge_of = free.copy()
     fat = np.zeros(free.shape, dtype=bool)
@@ -143,8 +149,8 @@ def fattened_pixels(
         if not len(rr):
             break
         bg = edge_of & ~_beside(cluster)  # the background beyond the outlines' own pixels
-        n_i, sum_in = _window_sums(inner, rgba, rr, cc, window_px)
-        n_o, sum_out = _window_sums(bg, rgba, rr, cc, window_px)
+        n_i, sum_in = _window_sums(integ_in, rr, cc, window_px)
+        n_o, sum_out = _window_sums(_integral(bg, rgba), rr, cc, window_px)
         c_in = chromaticity(sum_in / np.maximum(n_i, 1.0)[:, None])
         c_out = chromaticity(sum_out / np.maximum(n_o, 1.0)[:, None])
         px = chromaticity(colour[rr, cc])
