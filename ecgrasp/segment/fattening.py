@@ -71,6 +71,9 @@ def _inner_pixels(lab: np.ndarray, taken: np.ndarray) -> np.ndarray:
     inner1 = taken & (cv2.erode(labf, _CROSS) == cv2.dilate(labf, _CROSS))
     inner2 = cv2.erode(inner1.view(np.uint8), _CROSS).view(bool)
     thin = np.bincount(lab[inner2], minlength=int(lab.max()) + 1) == 0
+    thin[0] = False
+    if not thin.any():
+        return inner2
     return inner2 | (inner1 & thin[lab])
 
 
@@ -126,7 +129,7 @@ def fattened_pixels(
     )
     lab = np.asarray(labels)[box]
     taken = taken_all[box]
-    depth = np.asarray(depth_m, dtype=np.float32)[box]
+    depth = np.ascontiguousarray(np.asarray(depth_m)[box], dtype=np.float32)
     colour = np.ascontiguousarray(np.asarray(rgb)[box], dtype=np.uint8)
     rgba = cv2.cvtColor(colour, cv2.COLOR_RGB2RGBA)  # alpha 255: the count, times 255
     inner = _inner_pixels(lab, taken)
