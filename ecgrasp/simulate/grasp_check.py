@@ -36,6 +36,18 @@ def _match(scene: Scene, plan: Mapping[str, Any]) -> dict[int, SceneObject]:
     return out
 
 
+def _moved_as_planned(true: SceneObject, move: Mapping[str, Any]) -> SceneObject:
+    """The true object moved as the plan's ``move`` moves its estimate: rigidly, about the
+    estimate's box centre."""
+    pick = np.asarray(move["pick"]["center_table_m"][:2], dtype=np.float64)
+    place = np.asarray(move["place"]["center_table_m"][:2], dtype=np.float64)
+    dyaw = float(move["place"]["yaw_rad"]) - float(move["pick"]["yaw_rad"])
+    c, s = math.cos(dyaw), math.sin(dyaw)
+    off = np.asarray(true.center_xy_table_m) - pick
+    new_xy = place + np.array([c * off[0] - s * off[1], s * off[0] + c * off[1]])
+    return true.moved(tuple(new_xy), true.yaw_rad + dyaw)
+
+
 def _box_footprint(box: Mapping[str, Any]) -> Footprint:
     length, width = (float(v) for v in box["size_m"])
     yaw = float(box["yaw_rad"])
@@ -90,14 +102,7 @@ def grasp_collisions(scene: Scene, plan: Mapping[str, Any]) -> list[str]:
             raise ValueError(f"move {m['step']} records no pick grasp")
         standing = [o for k, o in state.items() if k != true.id]
         lines += _meets(grasp, standing, f"move {m['step']} (pick of object {oid})")
-        # move the true object as the plan moves its estimate (rigidly, about the box centre)
-        pick = np.asarray(m["pick"]["center_table_m"][:2], dtype=np.float64)
-        place = np.asarray(m["place"]["center_table_m"][:2], dtype=np.float64)
-        dyaw = float(m["place"]["yaw_rad"]) - float(m["pick"]["yaw_rad"])
-        c, s = math.cos(dyaw), math.sin(dyaw)
-        off = np.asarray(true.center_xy_table_m) - pick
-        new_xy = place + np.array([c * off[0] - s * off[1], s * off[0] + c * off[1]])
-        state[true.id] = true.moved(tuple(new_xy), true.yaw_rad + dyaw)
+        state[true.id] = _moved_as_planned(true, m)
     return lines + _final(plan, match, state)
 
 
@@ -126,6 +131,26 @@ def placements_clear(scene: Scene, plan: Mapping[str, Any]) -> bool:
         o = objs[m["object_id"]].moved(
             tuple(m["place"]["center_table_m"][:2]), m["place"]["yaw_rad"]
         )
+        if not footprint_inside(o.footprint(), scene.workspace_table_m):
+            return False
+        fp = o.footprint()
+        if any(k != o.id and footprint_distance(fp, p.footprint()) <= 0 for k, p in objs.items()):
+            return False
+        objs[o.id] = o
+    return True
+
+
+def perceived_placements_clear(scene: Scene, plan: Mapping[str, Any]) -> bool:
+    """:func:`placements_clear` for a plan made on *perceived* objects: each moved object is
+    the true object nearest its estimate's centre (within :data:`MATCH_RADIUS_M`), moved
+    rigidly as the plan moves the estimate; False when a moved object matches none."""
+    match = _match(scene, plan)
+    objs = {o.id: o for o in scene.objects}
+    for m in plan["moves"]:
+        oid = int(m["object_id"])
+        if oid not in match:
+            return False
+        o = _moved_as_planned(objs[match[oid].id], m)
         if not footprint_inside(o.footprint(), scene.workspace_table_m):
             return False
         fp = o.footprint()
