@@ -153,3 +153,29 @@ def test_the_papers_experiments_need_no_move_with_the_gripper(name):
     plan = _plan(scene, "gripper")
     assert plan["status"] == "no_interference" and _valid(scene, plan)
     assert _plan(scene, "dt")["moves"]  # the paper moves them
+
+
+def test_a_perceived_plan_is_checked_on_the_true_objects_it_matches():
+    from ecgrasp.simulate.grasp_check import perceived_placements_clear
+
+    scene = named_layout("experiment3")
+    a, b = scene.objects[1], scene.objects[2]
+    # the estimates: ids of their own, centres 1 cm off the truth (a perception's errors)
+    est = {"id": 17, "center_table_m": [a.center_xy_table_m[0] + 0.01, a.center_xy_table_m[1], 0]}
+
+    def plan_moving_to(xy, oid=17):
+        pick = {"center_table_m": est["center_table_m"], "yaw_rad": 0.0}
+        place = {"center_table_m": [*xy, 0.0], "yaw_rad": 0.0}
+        return {"objects": [est], "moves": [{"object_id": oid, "pick": pick, "place": place}]}
+
+    x0, y0, x1, y1 = scene.workspace_table_m
+    free_xy = (x0 + 0.06, y0 + 0.06)  # a free corner of the workspace
+    assert all(np.hypot(*np.subtract(o.center_xy_table_m, free_xy)) > 0.15 for o in scene.objects)
+    assert perceived_placements_clear(scene, plan_moving_to(free_xy))
+    # set down on another true object, or outside the workspace: not clear
+    on_b = (b.center_xy_table_m[0] + 0.01, b.center_xy_table_m[1])
+    assert not perceived_placements_clear(scene, plan_moving_to(on_b))
+    assert not perceived_placements_clear(scene, plan_moving_to((x1 + 0.2, y1)))
+    # a moved estimate that matches no true object
+    est["center_table_m"] = [x0 - 1.0, y0 - 1.0, 0.0]
+    assert not perceived_placements_clear(scene, plan_moving_to(free_xy))
