@@ -25,10 +25,10 @@ The test runs ``rings`` times, one ring of the outline at a time.
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
-_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+#: the 4-neighbourhood (OpenCV is imported where it is used, as in the other passes)
+_CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=np.uint8)
 
 
 def chromaticity(rgb: np.ndarray) -> np.ndarray:
@@ -41,12 +41,16 @@ def chromaticity(rgb: np.ndarray) -> np.ndarray:
 
 def _beside(mask: np.ndarray) -> np.ndarray:
     """(h, w) bool: pixels of ``mask`` or with a 4-neighbour in it."""
+    import cv2
+
     return cv2.dilate(mask.view(np.uint8), _CROSS).view(bool)
 
 
 def _integral(mask: np.ndarray, rgba: np.ndarray) -> np.ndarray:
     """(h+1, w+1, 4) int32: the integral image of ``rgba`` (RGB and alpha 255, uint8) over the
     pixels of ``mask`` (h, w) bool: one sums the colours and counts the pixels."""
+    import cv2
+
     return cv2.integral(cv2.bitwise_and(rgba, rgba, mask=mask.view(np.uint8)))
 
 
@@ -67,6 +71,8 @@ def _window_sums(
 def _inner_pixels(lab: np.ndarray, taken: np.ndarray) -> np.ndarray:
     """(h, w) bool: the clusters' inner pixels, whose every 4-neighbour and theirs are of the
     same cluster (2 px in); for a thin cluster without them, those 1 px in."""
+    import cv2
+
     labf = lab.astype(np.float32)
     inner1 = taken & (cv2.erode(labf, _CROSS) == cv2.dilate(labf, _CROSS))
     inner2 = cv2.erode(inner1.view(np.uint8), _CROSS).view(bool)
@@ -81,6 +87,8 @@ def _one_cluster_within(inner: np.ndarray, lab: np.ndarray, window_px: int) -> n
     """(h, w) bool: pixels whose window holds the inner pixels of one cluster at most (where
     it holds two clusters', their mean is neither's: such outline pixels, of two objects a
     few pixels apart, are left as they are)."""
+    import cv2
+
     window = np.ones((window_px, window_px), np.uint8)
     inner_lab = np.where(inner, lab, 0).astype(np.float32)
     lowest = -cv2.dilate(np.where(inner, -inner_lab, -np.inf).astype(np.float32), window)
@@ -116,6 +124,8 @@ def fattened_pixels(
     ndarray, (H, W) bool
         The clusters' pixels that are their fattened edges.
     """
+    import cv2
+
     out = np.zeros(np.shape(labels), dtype=bool)
     taken_all = np.asarray(labels) > 0
     if rings <= 0 or not taken_all.any():
