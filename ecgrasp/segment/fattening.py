@@ -95,6 +95,26 @@ def _one_cluster_within(inner: np.ndarray, lab: np.ndarray, window_px: int) -> n
     return cv2.dilate(inner_lab, window) == lowest
 
 
+def _box_of(mask: np.ndarray, margin: int) -> tuple[slice, slice]:
+    """The bounding box of ``mask``'s pixels (some) with ``margin`` around, cut at the image."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    return (
+        slice(max(rows[0] - margin, 0), rows[-1] + margin + 1),
+        slice(max(cols[0] - margin, 0), cols[-1] + margin + 1),
+    )
+
+
+def _farther_beside(depth_m: np.ndarray, taken: np.ndarray, jump_m: float) -> np.ndarray:
+    """(h, w) bool: the clusters' pixels with a free 4-neighbour that reads ``jump_m`` farther
+    than they do, or nothing."""
+    import cv2
+
+    far = np.nan_to_num(depth_m, nan=np.inf, posinf=np.inf)
+    far[taken] = -np.inf
+    with np.errstate(invalid="ignore"):
+        return taken & (cv2.dilate(far, _CROSS) > depth_m + jump_m)
+
+
 def fattened_pixels(
     labels: np.ndarray,
     depth_m: np.ndarray,
@@ -130,13 +150,7 @@ def fattened_pixels(
     taken_all = np.asarray(labels) > 0
     if rings <= 0 or not taken_all.any():
         return out
-    # the work lies in the clusters' bounding box (with the windows' margin)
-    rows, cols = np.flatnonzero(taken_all.any(axis=1)), np.flatnonzero(taken_all.any(axis=0))
-    m = window_px // 2 + rings + 1
-    box = (
-        slice(max(rows[0] - m, 0), rows[-1] + m + 1),
-        slice(max(cols[0] - m, 0), cols[-1] + m + 1),
-    )
+    box = _box_of(taken_all, window_px // 2 + rings + 1)  # where the work lies
     lab = np.asarray(labels)[box]
     taken = taken_all[box]
     depth = np.ascontiguousarray(np.asarray(depth_m)[box], dtype=np.float32)
@@ -145,11 +159,7 @@ def fattened_pixels(
     inner = _inner_pixels(lab, taken)
     one_cluster = _one_cluster_within(inner, lab, window_px)
     free = ~taken
-    # a free 4-neighbour that reads jump_m farther, or nothing
-    far = np.nan_to_num(depth, nan=np.inf, posinf=np.inf)
-    far[taken] = -np.inf
-    with np.errstate(invalid="ignore"):
-        farther = taken & (cv2.dilate(far, _CROSS) > depth + jump_m)
+    farther = _farther_beside(depth, taken, jump_m)
     integ_in = _integral(inner, rgba)
     cluster = taken.copy()
     edge_of = free.copy()
