@@ -7,10 +7,10 @@ and margin in pixels, the flat pass's window in cells, ...) were set on 640x480 
 or an Azure Kinect's colour-registered depth) puts 3-7 times as many pixels on each object:
 resampled to twice its size, the same `uois` frame gave another object count in 5 of 9
 frames. Such a frame is binned by the largest whole factor whose bins still number
-``MIN_SHARE`` x the tuned size (the mean of each block's readings, the mean colour, the
-intrinsics of the coarser grid: what a lower-resolution camera at the same place would
-read), segmented there, and each object is given back the frame's pixels with a reading in
-its blocks.
+``MIN_SHARE`` x the tuned size (the mean of each block's readings on its nearer surface,
+the mean colour, the intrinsics of the coarser grid: what a lower-resolution camera at the
+same place would read), segmented there, and each object is given back the frame's pixels
+with a reading in its blocks.
 """
 
 from __future__ import annotations
@@ -41,16 +41,26 @@ def bin_factor(shape: tuple[int, int], work_pixels: int) -> int:
     return max(1, min(b, h, w))
 
 
+#: a block's readings farther than this behind its nearest one lie on another surface: a
+#: block across a depth edge reads its nearer surface, not a depth between the two (which
+#: would bridge objects a centimetre apart, as a time-of-flight camera's mixed pixels do)
+EDGE_M = 0.01
+
+
 def bin_depth(depth_m: np.ndarray, b: int) -> np.ndarray:
     """(H // b, W // b) float32: the mean of each b x b block's readings of ``depth_m`` ((H, W)
-    metres; NaN, 0 or a non-finite value = no reading), NaN where the block has none. The
-    last rows and columns that fill no block are left out."""
+    metres; NaN, 0 or a non-finite value = no reading) within :data:`EDGE_M` of its nearest
+    one, NaN where the block has none. The last rows and columns that fill no block are left
+    out."""
     import cv2
 
     h, w = depth_m.shape[0] // b, depth_m.shape[1] // b
     z = np.array(depth_m[: h * b, : w * b], dtype=np.float32)  # (a contiguous copy)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(z) & (z > 0)
+    z[~ok] = np.inf
+    nearest = z.reshape(h, b, w, b).min(axis=(1, 3))
+    ok &= z <= np.repeat(np.repeat(nearest, b, axis=0), b, axis=1) + np.float32(EDGE_M)
     z[~ok] = 0.0
     # INTER_AREA at a whole factor: each block's mean (the readings' share of it, for the
     # mask), 10x faster than numpy's sum over the reshaped blocks' axes

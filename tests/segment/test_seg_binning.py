@@ -40,12 +40,18 @@ def test_the_bin_factor_brings_a_frame_nearest_the_tuned_size(shape, b):
 
 def test_bins_hold_the_mean_reading_and_project_where_their_pixels_do():
     z = np.array(
-        [[1.0, 3.0, np.nan, np.nan], [np.nan, 2.0, 0.0, np.nan], [5.0, 5.0, 7.0, 9.0]],
+        [
+            [1.000, 1.006, np.nan, np.nan, 0.90, 1.30],
+            [np.nan, 1.003, 0.0, np.nan, 1.30, 1.30],
+            [5.0, 5.0, 7.0, 9.0, 1.0, 1.0],
+        ],
         np.float32,
     )
     binned = bin_depth(z, 2)
-    assert binned.shape == (1, 2)  # (the last row fills no bin)
-    assert binned[0, 0] == pytest.approx(2.0) and np.isnan(binned[0, 1])  # (0 = no reading)
+    assert binned.shape == (1, 3)  # (the last row fills no bin)
+    assert binned[0, 0] == pytest.approx(1.003) and np.isnan(binned[0, 1])  # (0 = no reading)
+    # a block across a depth edge reads its nearer surface, no depth between the two
+    assert binned[0, 2] == pytest.approx(0.90)
     K = CameraIntrinsics(1280, 720, 900.0, 910.0, 641.3, 359.2)
     Kb = bin_intrinsics(K, 2)
     assert (Kb.width, Kb.height, Kb.fx, Kb.fy) == (640, 360, 450.0, 455.0)
