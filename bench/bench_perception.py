@@ -17,7 +17,7 @@ Timings exclude process start and file I/O (the arrays are in memory). The machi
 compare the two pipelines only within one run.
 
 Usage: .venv/bin/python bench/bench_perception.py [--scenes 50] [--first-seed 0] [--repeats 15]
-[--depth-only] [--resolution sd|qhd|d435] [--standoff kinect|near]
+[--depth-only] [--resolution sd|qhd|d435|d435_hd] [--standoff kinect|near]
 (scenes 0-149, ``--first-seed`` 0, 50 and 100, were all used to tune and diagnose the
 clustering; ``--first-seed 150`` gives scenes no step was tuned or looked at on)
 Writes bench/results/perception.json (perception_heldout.json for --first-seed 50,
@@ -229,11 +229,12 @@ def main() -> int:
     )
     ap.add_argument(
         "--resolution",
-        choices=("sd", "qhd", "d435"),
+        choices=("sd", "qhd", "d435", "d435_hd"),
         default="sd",
         help="the simulated stream of the accuracy scenes: the Kinect v2's sd (512x424, the "
         "depth camera's) or qhd (960x540, registered to the colour camera), or a RealSense "
-        "D435's d435 (640x480 active stereo, registered to the colour camera)",
+        "D435's d435 (640x480 active stereo, registered to the colour camera) or d435_hd "
+        "(1280x720, binned by 2 by default)",
     )
     ap.add_argument(
         "--standoff",

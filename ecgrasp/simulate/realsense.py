@@ -17,8 +17,10 @@ import numpy as np
 
 from ecgrasp.camera import CameraIntrinsics
 
-#: The stream name accepted by the renderer beside the Kinect's ``sd`` and ``qhd``.
+#: The stream names accepted by the renderer beside the Kinect's ``sd`` and ``qhd``: the
+#: colour camera at 640x480 and at 1280x720 (its HD mode, a wider view).
 STREAM = "d435"
+STREAM_HD = "d435_hd"
 
 #: Colour camera, 640x480: what ``/camera/color/camera_info`` reports (distortion rectified).
 COLOR_INTRINSICS = CameraIntrinsics(
@@ -28,6 +30,18 @@ COLOR_INTRINSICS = CameraIntrinsics(
     fy=615.0,
     cx=319.5,
     cy=239.5,
+    distortion_model="plumb_bob",
+    distortion=(0.0, 0.0, 0.0, 0.0, 0.0),
+)
+
+#: Colour camera, 1280x720 (a 69 x 42 degree view).
+COLOR_INTRINSICS_HD = CameraIntrinsics(
+    width=1280,
+    height=720,
+    fx=920.0,
+    fy=920.0,
+    cx=639.5,
+    cy=359.5,
     distortion_model="plumb_bob",
     distortion=(0.0, 0.0, 0.0, 0.0, 0.0),
 )

@@ -270,13 +270,15 @@ def _trace(rc: Any, o3d: Any, scene: Scene, albedo: np.ndarray, rays: np.ndarray
 
 
 #: The streams the renderer takes: the Kinect v2's two and the RealSense D435's aligned one.
-STREAMS = (*kinect.RESOLUTIONS, realsense.STREAM)
+STREAMS = (*kinect.RESOLUTIONS, realsense.STREAM, realsense.STREAM_HD)
 
 
 def stream_intrinsics(resolution: str) -> CameraIntrinsics:
     """Intrinsics of a stream of :data:`STREAMS` (``sd``, ``qhd`` or ``d435``)."""
     if resolution == realsense.STREAM:
         return realsense.COLOR_INTRINSICS
+    if resolution == realsense.STREAM_HD:
+        return realsense.COLOR_INTRINSICS_HD
     if resolution not in kinect.RESOLUTIONS:
         raise ValueError(f"resolution must be one of {STREAMS}, got {resolution!r}")
     return kinect.intrinsics_for(resolution)
@@ -311,7 +313,7 @@ def cast_view(scene: Scene, *, resolution: str = "sd", supersample: int = 2) -> 
     Parameters
     ----------
     scene : Scene
-    resolution : {"sd", "qhd", "d435"}
+    resolution : {"sd", "qhd", "d435", "d435_hd"}
     supersample : int
         ``supersample x supersample`` sub-pixel rays per pixel (≥ 1).
     """
@@ -349,7 +351,7 @@ def cast_view(scene: Scene, *, resolution: str = "sd", supersample: int = 2) -> 
     centre_rays = _pixel_rays(intr, T_table_from_camera, uu.ravel() * 1.0, vv.ravel() * 1.0)
     centre = _trace(rc, o3d, scene, albedo, centre_rays)
     stereo = None
-    if resolution == realsense.STREAM:
+    if resolution in (realsense.STREAM, realsense.STREAM_HD):
         pts = centre_rays[:, :3] + centre["depth"][:, None] * centre_rays[:, 3:]
         stereo = StereoCast(
             seen_by_both=_seen_by_both_imagers(rc, o3d, T_table_from_camera, pts).reshape(h, w),
@@ -425,7 +427,7 @@ def render_frame(
     Parameters
     ----------
     scene : Scene
-    resolution : {"sd", "qhd", "d435"}
+    resolution : {"sd", "qhd", "d435", "d435_hd"}
         Ignored when ``view`` is given: the view's stream is rendered.
     rng : seed or Generator
         Noise of this frame (depth and colour).
@@ -443,7 +445,7 @@ def render_frame(
         depth = stereo_depth(
             v.depth_m, st.seen_by_both, st.amplitude, st.incidence_rad, rng=gen, model=noise
         )
-        resolution = realsense.STREAM
+        resolution = realsense.STREAM  # (both D435 streams: the scene's camera pose)
     else:
         if noise is not None and not isinstance(noise, TofNoiseModel):
             raise TypeError("a Kinect view takes a TofNoiseModel")

@@ -337,7 +337,9 @@ class Scene:
     def T_base_from_camera_for(self, resolution: str) -> np.ndarray:
         """Pose of the optical frame of the ``sd`` (IR) or ``qhd`` (colour) stream, or of the
         ``d435`` stream: a RealSense's colour camera put where the Kinect's IR camera is."""
-        if resolution == "d435" or kinect.optical_frame_for(resolution) == kinect.IR_OPTICAL_FRAME:
+        if resolution in ("d435", "d435_hd") or (
+            kinect.optical_frame_for(resolution) == kinect.IR_OPTICAL_FRAME
+        ):
             return self.T_base_from_camera.copy()
         return self.T_base_from_camera @ invert_transform(kinect.T_RGB_FROM_IR)
 

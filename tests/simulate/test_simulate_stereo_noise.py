@@ -127,3 +127,13 @@ def test_a_random_d435_scene_is_framed_and_its_readings_follow_the_truth():
     assert np.median(np.abs(err)) < 0.004
     with pytest.raises(ValueError, match="resolution must be one of"):
         stream_intrinsics("hd")
+
+
+def test_the_hd_stream_is_the_colour_cameras_1280x720_with_the_same_model():
+    intr = stream_intrinsics("d435_hd")
+    assert (intr.width, intr.height) == (1280, 720) and intr == realsense.COLOR_INTRINSICS_HD
+    frame = render_frame(_box_scene(), resolution="d435_hd", rng=0)
+    assert frame.depth_m.shape == (720, 1280) and frame.color_rgb.shape == (720, 1280, 3)
+    ok = np.isfinite(frame.depth_m) & np.isfinite(frame.true_depth_m)
+    assert np.median(np.abs(frame.depth_m[ok] - frame.true_depth_m[ok])) < 0.003
+    assert np.isnan(frame.depth_m[frame.instance_mask == 0]).mean() > 0.005  # its shadows
