@@ -131,12 +131,21 @@ def placements_clear(scene: Scene, plan: Mapping[str, Any]) -> bool:
         o = objs[m["object_id"]].moved(
             tuple(m["place"]["center_table_m"][:2]), m["place"]["yaw_rad"]
         )
-        if not footprint_inside(o.footprint(), scene.workspace_table_m):
+        if not _set_down_clear(o, objs, scene.workspace_table_m):
             return False
-        fp = o.footprint()
-        if any(k != o.id and footprint_distance(fp, p.footprint()) <= 0 for k, p in objs.items()):
-            return False
-        objs[o.id] = o
+    return True
+
+
+def _set_down_clear(o: SceneObject, objs: dict[int, SceneObject], workspace) -> bool:
+    """Whether ``o``, set down where it now is, lies inside the workspace with its footprint
+    clear of every other object of ``objs`` (id -> object, as the scene stands); if so it is
+    recorded there, in place."""
+    if not footprint_inside(o.footprint(), workspace):
+        return False
+    fp = o.footprint()
+    if any(k != o.id and footprint_distance(fp, p.footprint()) <= 0 for k, p in objs.items()):
+        return False
+    objs[o.id] = o
     return True
 
 
@@ -150,11 +159,8 @@ def perceived_placements_clear(scene: Scene, plan: Mapping[str, Any]) -> bool:
         oid = int(m["object_id"])
         if oid not in match:
             return False
-        o = _moved_as_planned(objs[match[oid].id], m)
-        if not footprint_inside(o.footprint(), scene.workspace_table_m):
+        if not _set_down_clear(
+            _moved_as_planned(objs[match[oid].id], m), objs, scene.workspace_table_m
+        ):
             return False
-        fp = o.footprint()
-        if any(k != o.id and footprint_distance(fp, p.footprint()) <= 0 for k, p in objs.items()):
-            return False
-        objs[o.id] = o
     return True
