@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.segment.hue import padded_box
+
 #: the 4-neighbourhood (OpenCV is imported where it is used, as in the other passes)
 _CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=np.uint8)
 
@@ -95,13 +97,10 @@ def _one_cluster_within(inner: np.ndarray, lab: np.ndarray, window_px: int) -> n
     return cv2.dilate(inner_lab, window) == lowest
 
 
-def _box_of(mask: np.ndarray, margin: int) -> tuple[slice, slice]:
-    """The bounding box of ``mask``'s pixels (some) with ``margin`` around, cut at the image."""
+def _work_box(mask: np.ndarray, margin: int) -> tuple[slice, slice]:
+    """Where the work lies: the bounding box of ``mask``'s pixels (some), ``margin`` around."""
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    return (
-        slice(max(rows[0] - margin, 0), rows[-1] + margin + 1),
-        slice(max(cols[0] - margin, 0), cols[-1] + margin + 1),
-    )
+    return padded_box(rows[0], rows[-1] + 1, cols[0], cols[-1] + 1, pad=margin, shape=mask.shape)
 
 
 def _farther_beside(depth_m: np.ndarray, taken: np.ndarray, jump_m: float) -> np.ndarray:
@@ -150,7 +149,7 @@ def fattened_pixels(
     taken_all = np.asarray(labels) > 0
     if rings <= 0 or not taken_all.any():
         return out
-    box = _box_of(taken_all, window_px // 2 + rings + 1)  # where the work lies
+    box = _work_box(taken_all, window_px // 2 + rings + 1)
     lab = np.asarray(labels)[box]
     taken = taken_all[box]
     depth = np.ascontiguousarray(np.asarray(depth_m)[box], dtype=np.float32)
