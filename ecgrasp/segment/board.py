@@ -340,9 +340,7 @@ def erode_polygon(
     # distance to the nearest empty cell) as an erosion by the disk of the offsets whose
     # length, in the same float32 arithmetic, falls short of thr: a cell is kept when no
     # empty cell lies at such an offset (the same cells, in half the time)
-    keep = cv2.erode(
-        raster, _disk_short_of(float(distance_m) + 2 * cell_m, cell_m), borderValue=0
-    )
+    keep = cv2.erode(raster, _disk_short_of(float(distance_m) + 2 * cell_m, cell_m), borderValue=0)
     if not keep.any():
         return None
     contours, _ = cv2.findContours(keep, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
