@@ -346,10 +346,10 @@ _Box = tuple[float, float, float, float, float, float, float, float]
 
 def _sphere_params(c_xy: np.ndarray, r: float, height: float) -> _Box:
     """The footprint of a sphere fitted with centre ``c_xy`` (2,), radius ``r``."""
-    # the fitted radius runs short of the true one by the mixed pixels at the silhouette; the
-    # height (the sphere's top) is the other estimate of the diameter
-    d = max(2.0 * r, height)
-    r = d / 2
+    # (the radius is the resting fit's, within a millimetre of the ball's: the height, the
+    # other estimate of the diameter that the free fit's short radius once needed, rises with
+    # the noise of the top and is the diameter only of a ball on the table)
+    d = 2.0 * r
     return (c_xy[0], c_xy[1], 0.0, d, d, height, SQRT2 * r, SQRT2 * r)
 
 

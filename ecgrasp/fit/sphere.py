@@ -426,7 +426,74 @@ def _sphere_accept(
         return None
     if not _round_in_every_view(upper, res, rs):
         return None
-    return c3[:2], rs
+    return resting_sphere(upper, c3[:2], rs)
+
+
+#: Gauss-Newton steps of :func:`resting_sphere` at most, and the step (metres) that ends it
+RESTING_MAX_STEPS = 20
+RESTING_TOLERANCE_M = 1e-7
+#: a resting fit whose radius leaves the free fit's by more than this share is not taken
+RESTING_MAX_CHANGE = 0.25
+
+
+def resting_sphere(
+    points_table_m: np.ndarray, center_xy_m: np.ndarray, radius_m: float
+) -> tuple[np.ndarray, float]:
+    """The sphere that rests on the table (its centre ``radius`` above the plane z = 0) and
+    best fits the points: the least-squares geometric fit of ``(cx, cy, r)``, minimising
+    ``sum((|p - (cx, cy, r)| - r)^2)`` by Gauss-Newton steps from the free fit's centre and
+    radius.
+
+    Why: one view sees the front half of a ball, and on half a sphere the radius and the
+    centre's distance along the line of sight trade off against each other, so a free fit's
+    radius follows the noise and runs short where the silhouette's mixed pixels pull the rim
+    in. A ball on the table touches it, and fixing the centre's height by that removes the
+    trade-off. Measured on the found balls of simulated scenes 150-199 (``bench``'s
+    ``random_layout``, 8 objects, gaps 1-3 cm), diameter error median / p10 / p90 / mean
+    absolute, mm: D435 ``near`` (85 balls) free fit -0.4 / -3.4 / +1.5 / 1.5, resting +0.2 /
+    -0.5 / +1.1 / 0.5; D435 at the Kinect's stand-off (70) -1.8 / -6.0 / +1.1 / 2.7 against
+    +0.5 / -0.8 / +2.0 / 1.0; Kinect v2 ``sd`` (56) -6.8 / -9.8 / -4.3 / 6.8 against
+    +0.1 / -0.3 / +0.4 / 0.2. (The algebraic fit with the same constraint is biased by
+    +0.8 to +7.6 mm: not used.)
+
+    Parameters
+    ----------
+    points_table_m : ndarray, (N, 3) float
+        The ball's points (those the sphere test took), table frame, metres.
+    center_xy_m : ndarray, (2,) float
+        The free fit's centre in the table plane, metres (the start).
+    radius_m : float
+        The free fit's radius, metres (the start).
+
+    Returns
+    -------
+    (center_xy (2,) float64, radius float)
+        The resting fit; the start when the steps do not settle, leave the numbers finite or
+        move the radius by more than ``RESTING_MAX_CHANGE`` of it (no resting ball there).
+    """
+    p = np.asarray(points_table_m, dtype=np.float64)
+    x = np.array([center_xy_m[0], center_xy_m[1], radius_m], dtype=np.float64)
+    for _ in range(RESTING_MAX_STEPS):
+        d = p - x  # (the centre is (cx, cy, r): x itself)
+        dist = np.sqrt(np.einsum("ij,ij->i", d, d))
+        if not np.all(dist > 0):
+            break
+        res = dist - x[2]
+        # d res / d (cx, cy, r) = (-dx / |d|, -dy / |d|, -dz / |d| - 1)
+        J = -d / dist[:, None]
+        J[:, 2] -= 1.0
+        try:
+            step = np.linalg.solve(J.T @ J, -(J.T @ res))
+        except np.linalg.LinAlgError:
+            break
+        x += step
+        if not np.all(np.isfinite(x)):
+            break
+        if float(np.abs(step).max()) < RESTING_TOLERANCE_M:
+            if x[2] > 0 and abs(x[2] - radius_m) <= RESTING_MAX_CHANGE * radius_m:
+                return x[:2].copy(), float(x[2])
+            break
+    return np.asarray(center_xy_m, dtype=np.float64)[:2].copy(), float(radius_m)
 
 
 #: The roundness tests of :func:`_round_in_every_view` (see :func:`sphere_footprint`).

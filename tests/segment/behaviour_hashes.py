@@ -21,7 +21,10 @@ them merged with a neighbour); and when a cluster no higher than the table's noi
 depth became noise (``passes/reject_noise.py``), which changed ``uois`` frame 8 without
 colour only: a sliver on the table's far edge is no longer an object; and when the clusters'
 fattened edges were freed with the colour image (``segment/fattening.py``), which changes
-every frame with colour by a few outline pixels of its objects (59-520 a ``uois`` frame).
+every frame with colour by a few outline pixels of its objects (59-520 a ``uois`` frame); and
+when a ball's footprint became the sphere resting on the table that fits its points
+(``fit/sphere.py``, ``resting_sphere``), which changes the fits (not the labels) of every
+simulated scene with a ball and no real frame.
 """
 
 from __future__ import annotations

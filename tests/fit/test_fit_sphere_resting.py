@@ -1,0 +1,73 @@
+"""A ball's footprint is the sphere resting on the table that fits its points
+(``fit/sphere.py: resting_sphere``): its diameter is the ball's to a millimetre where the free
+fit's runs short by the silhouette's mixed pixels, and a sphere that does not rest on the
+table keeps the free fit.
+
+Rendered with the simulator's Kinect v2 model (``viewed_objects.py``: time-of-flight noise and
+flying pixels at the silhouette), balls of 6-12 cm from the camera poses of the roundness tests.
+"""
+
+import numpy as np
+from viewed_objects import object_points
+
+from ecgrasp.fit.footprint import fit_footprint
+from ecgrasp.fit.sphere import _sphere_fit, resting_sphere, sphere_footprint
+from ecgrasp.simulate.scene import SceneObject
+from ecgrasp.stats import upper_quantile
+
+EYES = [(-0.15, 0.0, 0.70), (-0.15, 0.1, 0.45), (0.2, 0.1, 0.9), (-0.5, -0.05, 0.6)]
+PLACES = [(-0.2, -0.5), (-0.35, -0.6), (0.0, -0.4)]
+
+
+def _ball(diameter_m, xy=(-0.2, -0.5)):
+    return SceneObject(1, "apple", "sphere", xy, 0.0, (diameter_m,) * 3, (0.7, 0.1, 0.1))
+
+
+def test_the_resting_fit_gives_the_balls_diameter_and_centre():
+    # 3 sizes x 4 camera poses x 3 places; on this grid the resting fit's diameter lies within
+    # +0.02..+1.46 mm of the ball's, its centre within 1.63 mm; the free fit's diameter within
+    # -5.1..+24.5 mm (a camera low over the table sees a thin cap of the ball)
+    err_rest, err_free, seen = [], [], 0
+    for diameter_m in (0.06, 0.08, 0.12):
+        for eye in EYES:
+            for xy in PLACES:
+                pts = object_points(_ball(diameter_m, xy), eye_table_m=eye, rng=3)
+                top = upper_quantile(pts[:, 2], 0.005)
+                found = sphere_footprint(pts, top)
+                if found is None:  # (seen from low down at the far corner: not a ball)
+                    continue
+                seen += 1
+                centre, r = found
+                assert abs(2 * r - diameter_m) < 0.002, (diameter_m, eye, xy, 2 * r)
+                assert np.hypot(*(np.asarray(centre) - xy)) < 0.002, (diameter_m, eye, xy)
+                _, r_free = _sphere_fit(pts[pts[:, 2] >= 0.25 * top])
+                err_rest.append(abs(2 * r - diameter_m))
+                err_free.append(abs(2 * r_free - diameter_m))
+                # the footprint a gripper is planned on is the ball's
+                f = fit_footprint(pts)
+                assert f.round_ and abs(f.size_m[1] - diameter_m) < 0.002
+    assert seen >= 30
+    assert np.mean(err_rest) < np.mean(err_free) / 5
+
+
+def test_a_sphere_off_the_table_keeps_the_free_fit():
+    # half a sphere of radius 4 cm whose centre is 10 cm up (held above the table): no sphere
+    # resting on the table fits it within a quarter of its radius
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(3000, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    d = d[d[:, 0] < 0]  # the half towards a camera on -x
+    pts = np.array([0.1, -0.3, 0.10]) + 0.04 * d
+    c3, r = _sphere_fit(pts)
+    centre, r_out = resting_sphere(pts, c3[:2], r)
+    assert r_out == r and np.array_equal(centre, c3[:2])
+
+
+def test_an_exact_resting_sphere_is_recovered_from_a_poor_start():
+    rng = np.random.default_rng(1)
+    d = rng.normal(size=(2000, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    d = d[(d[:, 0] < 0.2) & (d[:, 2] > -0.5)]  # the front and top, as a camera sees them
+    pts = np.array([0.05, 0.02, 0.035]) + 0.035 * d
+    centre, r = resting_sphere(pts, np.array([0.06, 0.01]), 0.03)
+    assert abs(r - 0.035) < 1e-6 and np.allclose(centre, [0.05, 0.02], atol=1e-6)
