@@ -45,6 +45,13 @@ def camera_pose(eye_table_m: Sequence[float], target_table_m: Sequence[float]) -
     return T_BASE_FROM_TABLE @ look_at(np.asarray(eye_table_m), np.asarray(target_table_m))
 
 
+#: The paper's experiments' apple: a medium apple, 76 mm (3 in). The catalogue's apple (80 mm)
+#: is exactly the default gripper's usable opening (85 mm less two 2.5 mm margins), so whether
+#: the sample log's plan was feasible turned on the sign of a sub-millimetre measurement
+#: error; the sample log is the first thing a user runs.
+PAPER_APPLE_M = (0.076, 0.076, 0.076)
+
+
 def _obj(i: int, label: str, xy: tuple[float, float], yaw: float = 0.0, color: int = 0, size=None):
     cls = CATALOGUE[label]
     return SceneObject(
@@ -77,7 +84,7 @@ def _experiment1() -> Scene:
     return _scene(
         "experiment1",
         [
-            _obj(1, "apple", (-0.15, -0.50)),
+            _obj(1, "apple", (-0.15, -0.50), size=PAPER_APPLE_M),
             _obj(2, "cup", (-0.05, -0.46)),
             _obj(3, "box", (-0.33, -0.62), 0.4),
             _obj(4, "beverage", (0.09, -0.36)),
@@ -91,7 +98,7 @@ def _experiment2() -> Scene:
     return _scene(
         "experiment2",
         [
-            _obj(1, "apple", (-0.36, -0.38)),
+            _obj(1, "apple", (-0.36, -0.38), size=PAPER_APPLE_M),
             _obj(2, "box", (-0.25, -0.44), -0.5, color=1),
             _obj(3, "beverage", (0.05, -0.60), color=1),
         ],
@@ -104,7 +111,7 @@ def _experiment3() -> Scene:
     return _scene(
         "experiment3",
         [
-            _obj(1, "apple", (-0.12, -0.50)),
+            _obj(1, "apple", (-0.12, -0.50), size=PAPER_APPLE_M),
             _obj(2, "cup", (-0.02, -0.53)),
             _obj(3, "box", (-0.20, -0.61), 0.25),
             _obj(4, "beverage", (0.08, -0.335)),

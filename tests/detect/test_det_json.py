@@ -1,8 +1,8 @@
 """``ecgrasp detect --json``: per frame every box, and class names in any case.
 
 On the repository's own sample log (no shared data): frame 0 of ``sample_data/experiment3.mcap``
-over the full frame at score 0.2 holds one detection, the simulated table the COCO model calls a
-"bench" (0.24), which the default ``--exclude`` would drop.
+over the full frame at score 0.15 holds two detections, the simulated table top the COCO model
+calls a "laptop" (0.20) and a "bench" (0.19); the default ``--exclude`` drops the bench.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from ecgrasp.io.artifact import read_artifact
 from ecgrasp_cli.app import app
 
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "experiment3.mcap"
-BASE = ["--frames", "0", "--roi", "full", "--score", "0.2", "--threads", "1", "--json"]
+BASE = ["--frames", "0", "--roi", "full", "--score", "0.15", "--threads", "1", "--json"]
 runner = CliRunner()
 
 
@@ -45,11 +45,13 @@ def test_json_holds_every_box_as_in_the_artifact(tmp_path):
         np.testing.assert_allclose(box["box_xyxy_px"], table["box_xyxy_px"][k], atol=0.05)
         x0, y0, x1, y1 = box["box_xyxy_px"]
         assert x1 > x0 and y1 > y0
-    assert frame["boxes"][0]["label"] == "bench" and frame["boxes"][0]["coco_id"] == 15
+    assert [(b["label"], b["coco_id"]) for b in frame["boxes"]] == [("laptop", 73), ("bench", 15)]
 
 
 def test_json_boxes_are_empty_without_detections(tmp_path):
     summary, _ = _detect(tmp_path)  # the default --exclude drops the bench
+    assert [b["label"] for b in summary["frames"][0]["boxes"]] == ["laptop"]
+    summary, _ = _detect(tmp_path, "--exclude", "laptop,bench", "--overwrite")
     assert summary["frames"][0]["detections"] == 0 and summary["frames"][0]["boxes"] == []
 
 
@@ -57,7 +59,7 @@ def test_json_boxes_are_empty_without_detections(tmp_path):
 def test_class_names_match_in_any_case(tmp_path, spelling):
     summary, table = _detect(tmp_path, "--classes", spelling, "--exclude", "")
     assert list(table["label"]) == ["bench"]  # stored as the detector spells it
-    summary, table = _detect(tmp_path, "--exclude", f"{spelling},Dining Table", "--overwrite")
+    summary, table = _detect(tmp_path, "--exclude", f"{spelling},Laptop", "--overwrite")
     assert summary["frames"][0]["boxes"] == [] and len(table["label"]) == 0
 
 

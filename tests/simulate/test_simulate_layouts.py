@@ -176,7 +176,7 @@ def test_random_layout_error_messages():
 
 def test_centres_in_both_frames():
     scene = named_layout("experiment3")
-    np.testing.assert_allclose(scene.centers_table_m[0], [-0.12, -0.50, 0.04])
+    np.testing.assert_allclose(scene.centers_table_m[0], [-0.12, -0.50, 0.038])  # a 76 mm apple
     np.testing.assert_allclose(scene.centers_base_m - scene.centers_table_m, [[0, 0, -0.04]] * 4)
     assert scene.workspace_base_m == scene.workspace_table_m
 
