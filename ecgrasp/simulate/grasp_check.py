@@ -7,7 +7,10 @@ simulator's *true* footprints (rectangles, or circles for cylinders and spheres)
 objects as the plan says, and measures each box against each standing object with the exact
 footprint distance of :func:`ecgrasp.simulate.footprint.footprint_distance`. A box meets an
 object when their footprints overlap (distance ≤ 0) and the object's top is above the box's
-bottom (the hand comes down from above to that height).
+bottom (the hand comes down from above to that height). The fingers are measured against the
+object they grasp too: the open fingers come down beside it, so a finger that meets it is a
+gripper opened for a narrower object than the true one (a perceived width or centre off by
+more than the margin).
 """
 
 from __future__ import annotations
@@ -56,9 +59,13 @@ def _box_footprint(box: Mapping[str, Any]) -> Footprint:
     return Footprint("rect", tuple(float(v) for v in box["center_table_m"][:2]), yaw, length, width)
 
 
-def _meets(grasp: Mapping[str, Any], standing: list[SceneObject], where: str) -> list[str]:
+def _meets(
+    grasp: Mapping[str, Any], standing: list[SceneObject], where: str, *, fingers_only=False
+) -> list[str]:
     out = []
     for box in grasp["finger_boxes"]:
+        if fingers_only and box["name"] == "palm":
+            continue
         fp = _box_footprint(box)
         for obj in standing:
             if float(obj.size_m[2]) <= float(box["z_min_m"]):
@@ -73,7 +80,10 @@ def _meets(grasp: Mapping[str, Any], standing: list[SceneObject], where: str) ->
 
 
 def grasp_collisions(scene: Scene, plan: Mapping[str, Any]) -> list[str]:
-    """Every finger box of every pick and of the target's grasp that meets a true object.
+    """Every finger box of every pick and of the target's grasp that meets a true object, and
+    every finger (not the palm, which stops at its top) that meets the object it grasps: the
+    open fingers come down beside it, so one that meets it is a gripper opened for a narrower
+    object than the true one.
 
     Parameters
     ----------
@@ -101,7 +111,9 @@ def grasp_collisions(scene: Scene, plan: Mapping[str, Any]) -> list[str]:
         if grasp is None:
             raise ValueError(f"move {m['step']} records no pick grasp")
         standing = [o for k, o in state.items() if k != true.id]
-        lines += _meets(grasp, standing, f"move {m['step']} (pick of object {oid})")
+        where = f"move {m['step']} (pick of object {oid})"
+        lines += _meets(grasp, standing, where)
+        lines += _meets(grasp, [true], f"{where}, its own object", fingers_only=True)
         state[true.id] = _moved_as_planned(true, m)
     return lines + _final(plan, match, state)
 
@@ -119,7 +131,9 @@ def _final(
     if tid not in match:
         raise ValueError(f"the target, object {tid}, matches no true object")
     standing = [o for k, o in state.items() if k != match[tid].id]
-    return _meets(grasp, standing, "the target's grasp")
+    return _meets(grasp, standing, "the target's grasp") + _meets(
+        grasp, [state[match[tid].id]], "the target's grasp, the target itself", fingers_only=True
+    )
 
 
 def placements_clear(scene: Scene, plan: Mapping[str, Any]) -> bool:
