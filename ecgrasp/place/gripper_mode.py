@@ -22,6 +22,8 @@ from ecgrasp.place.gripper import (
     ways_from_gaps,
 )
 from ecgrasp.place.moves import Outcome, Run
+from ecgrasp.place.opening import opened_wide
+from ecgrasp.place.params import PlannerParams
 from ecgrasp.place.scene import SceneState, object_name
 from ecgrasp.place.sequence import Candidate, search_sequences
 
@@ -86,7 +88,8 @@ def plan_gripper(run: Run) -> Outcome:
         kt = max(first.target_grasps, key=lambda k: float(room[t_row][k].min()))
         left = {r: "not in the gripper's way" for r in within}
         search_rec["sequences_tried"] = 0
-        return Outcome("no_interference", None, run, grasps[t_row][kt], left, search_rec)
+        tg = _opened_wide(grasps[t_row][kt], scene, params)
+        return Outcome("no_interference", None, run, tg, left, search_rec)
     best, first_reason, tried = _best_sequence(
         run, res.candidates[:_SEQUENCE_CANDIDATES], grasps, blockers, ways, room
     )
@@ -97,7 +100,18 @@ def plan_gripper(run: Run) -> Outcome:
     _, kept, tg = best
     moved = {m["object_id"] for m in kept.moves}
     left = {r: "not in the gripper's way" for r in within if int(scene.ids[r]) not in moved}
-    return Outcome("ok", None, kept, tg, left, search_rec)
+    return Outcome("ok", None, kept, _opened_wide(tg, kept.scene, params), left, search_rec)
+
+
+def _opened_wide(grasp: Grasp, scene: SceneState, params: PlannerParams) -> Grasp:
+    """The target's grasp as the plan records it: chosen at the least opening, then opened as
+    wide as the scene after the moves allows (:func:`opened_wide`)."""
+    return opened_wide(
+        grasp,
+        scene.boxes(),
+        clearance_m=params.clearance_m,
+        max_opening_m=params.gripper.max_opening_m,
+    )
 
 
 def _grasps_and_ways(

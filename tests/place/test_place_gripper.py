@@ -1,5 +1,6 @@
 """The gripper model: grasps of an object, the hand's sweep, and what stands in its way."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -14,6 +15,7 @@ from ecgrasp.place.gripper import (
     rect_gaps_m,
     width_across,
 )
+from ecgrasp.place.opening import opened_wide
 from ecgrasp.simulate.footprint import footprint_distance
 from ecgrasp.simulate.scene import Footprint
 
@@ -145,3 +147,25 @@ def test_gripper_parameters_are_checked():
         GripperParams(max_opening_m=0)
     with pytest.raises(ValueError, match="approach"):
         GripperParams(approach="side")
+
+
+def test_a_grasp_opens_as_wide_as_the_neighbours_let_it():
+    # a 6 cm cup at the origin, grasped along x (opening 6.5 cm: fingers 3.25-4.25 cm out)
+    (g, *_), _ = _grasps((0.06, 0.06, 0.1), round_=True)
+    assert g.yaw_rad == pytest.approx(0.0) and g.opening_m == pytest.approx(0.065)
+    # alone it opens fully
+    alone = _boxes([(0.0, 0.0, 0.0, 0.06, 0.06, 0.1)])
+    assert opened_wide(g, alone, clearance_m=0.01, max_opening_m=0.085).opening_m == (
+        pytest.approx(0.085)
+    )
+    # a box whose near face is 6.0 cm out along +x: finger 1's outer face (o/2 + 1 cm) must
+    # keep 1 cm from it, o/2 <= 6.0 - 1 - 1 = 4.0 cm
+    boxes = _boxes([(0.0, 0.0, 0.0, 0.06, 0.06, 0.1), (0.08, 0.0, 0.0, 0.04, 0.04, 0.1)])
+    wide = opened_wide(g, boxes, clearance_m=0.01, max_opening_m=0.085)
+    assert wide.opening_m == pytest.approx(0.080) and wide.yaw_rad == g.yaw_rad
+    assert in_the_way(wide, boxes, clearance_m=0.01) == []
+    wider = dataclasses.replace(wide, opening_m=wide.opening_m + 0.002)
+    assert in_the_way(wider, boxes, clearance_m=0.01) != []
+    # one already in the way at the least opening: the grasp stays as it is
+    tight = _boxes([(0.0, 0.0, 0.0, 0.06, 0.06, 0.1), (0.065, 0.0, 0.0, 0.04, 0.04, 0.1)])
+    assert opened_wide(g, tight, clearance_m=0.01, max_opening_m=0.085) is g

@@ -179,3 +179,29 @@ def test_a_perceived_plan_is_checked_on_the_true_objects_it_matches():
     # a moved estimate that matches no true object
     est["center_table_m"] = [x0 - 1.0, y0 - 1.0, 0.0]
     assert not perceived_placements_clear(scene, plan_moving_to(free_xy))
+
+
+def test_a_grasp_opened_for_a_narrower_target_than_the_true_one_meets_it(monkeypatch):
+    # the plan on the true boxes is clear; the same scene with the target estimated 2 cm too
+    # narrow (a target seen as a sliver behind another): at the least opening a finger comes
+    # down into the true target; opened as wide as the scene allows (the plan's grasp), not
+    import dataclasses
+
+    import ecgrasp.place.gripper_mode as gripper_mode
+
+    scene = named_layout("experiment3")
+    plan = _plan(scene, "gripper")
+    assert plan["status"] == "no_interference" and grasp_collisions(scene, plan) == []
+    t = scene.target
+    thin = dataclasses.replace(t, size_m=(t.size_m[0] - 0.02, t.size_m[1] - 0.02, t.size_m[2]))
+    estimated = dataclasses.replace(
+        scene, objects=tuple(thin if o.id == t.id else o for o in scene.objects)
+    )
+    wide = _plan(estimated, "gripper")
+    assert wide["grasp"]["gripper"]["opening_m"] == pytest.approx(0.085)
+    assert grasp_collisions(scene, wide) == []
+    monkeypatch.setattr(gripper_mode, "opened_wide", lambda grasp, *a, **k: grasp)
+    least = _plan(estimated, "gripper")
+    assert least["grasp"]["gripper"]["opening_m"] == pytest.approx(0.056 + 0.005)
+    lines = grasp_collisions(scene, least)
+    assert lines and all("the target itself" in line for line in lines)
