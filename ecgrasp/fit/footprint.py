@@ -33,6 +33,7 @@ import numpy as np
 
 from ecgrasp.fit.sphere import (
     _centred_sphere_normal_equations,
+    _resting_accept,
     _sphere_accept,
     _sphere_on,
     _sphere_screen,
@@ -683,22 +684,25 @@ def fit_footprints(
                 **_SCREEN_LIMITS,
             )
             for i, j in enumerate(cand):
-                if scr["rejected"][i]:
-                    continue
                 r = rows(j)
-                if scr["decided"][i] and _sphere_shape_surely_rejected(
-                    U[:, r],
-                    scr["center"][i],
-                    float(scr["r0"][i]),
-                    float(scr["r_lo"][i]),
-                    float(scr["r_hi"][i]),
-                    float(scr["dc"][i]),
-                    max_residual=_SPHERE_LIMITS["max_residual"],
-                    min_span_rad=_SPHERE_LIMITS["min_span_rad"],
-                ):
-                    continue
                 top = tops[ib[j]]
-                rnd = _sphere_accept(np.ascontiguousarray(U[:, r].T), top, **_SPHERE_LIMITS)
+                free_fails = bool(scr["rejected"][i]) or bool(
+                    scr["decided"][i]
+                    and _sphere_shape_surely_rejected(
+                        U[:, r],
+                        scr["center"][i],
+                        float(scr["r0"][i]),
+                        float(scr["r_lo"][i]),
+                        float(scr["r_hi"][i]),
+                        float(scr["dc"][i]),
+                        max_residual=_SPHERE_LIMITS["max_residual"],
+                        min_span_rad=_SPHERE_LIMITS["min_span_rad"],
+                    )
+                )
+                upper_j = np.ascontiguousarray(U[:, r].T)
+                rnd = None if free_fails else _sphere_accept(upper_j, top, **_SPHERE_LIMITS)
+                if rnd is None:  # the second look: the resting sphere (a ball partly seen)
+                    rnd = _resting_accept(upper_j, top, **_SPHERE_LIMITS)
                 if rnd is not None:
                     fits[ib[j]] = _sphere_params(rnd[0], rnd[1], max(top, 0.0))
                     spheres.add(ib[j])

@@ -2,10 +2,14 @@
 
 :func:`sphere_footprint` is the exact test; the screens (:func:`_sphere_screen` and the
 others) bound the least-squares fit from the normal equations, so that they reject only what
-the exact test would reject, for many objects at once (``fit_footprints``).
+the exact test would reject, for many objects at once (``fit_footprints``). What they and
+the free fit's tests reject gets a second look by the sphere resting on the table
+(:func:`_resting_accept`); what either accepts is footprinted by :func:`resting_sphere`.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -383,6 +387,14 @@ def _sphere_on(
     if n_sel < 40:
         return None
     # the screen costs ~60 us, lstsq as much on 500 points and 10x more on 10 000
+    limits = {
+        "max_residual": max_residual,
+        "max_center_offset": max_center_offset,
+        "max_height_diff": max_height_diff,
+        "min_span_rad": min_span_rad,
+        "max_radius_m": max_radius_m,
+    }
+    upper = np.compress(sel, pts, axis=0)
     if n_sel >= 500 and _sphere_surely_rejected(
         _upper_columns(pts, sel) if cols is None else cols,
         top_m,
@@ -390,16 +402,9 @@ def _sphere_on(
         max_height_diff=max_height_diff,
         max_radius_m=max_radius_m,
     ):
-        return None
-    return _sphere_accept(
-        np.compress(sel, pts, axis=0),
-        top_m,
-        max_residual=max_residual,
-        max_center_offset=max_center_offset,
-        max_height_diff=max_height_diff,
-        min_span_rad=min_span_rad,
-        max_radius_m=max_radius_m,
-    )
+        return _resting_accept(upper, top_m, **limits)
+    found = _sphere_accept(upper, top_m, **limits)
+    return found if found is not None else _resting_accept(upper, top_m, **limits)
 
 
 def _sphere_accept(
@@ -434,6 +439,11 @@ RESTING_MAX_STEPS = 20
 RESTING_TOLERANCE_M = 1e-7
 #: a resting fit whose radius leaves the free fit's by more than this share is not taken
 RESTING_MAX_CHANGE = 0.25
+#: the second look (:func:`_resting_accept`) judges every k-th point, at most this many
+SECOND_LOOK_POINTS = 600
+#: ... in at most this many Gauss-Newton steps (the balls of simulated scenes 150-199 settle in
+#: 4-7; what is no ball often does not settle at all)
+SECOND_LOOK_STEPS = 10
 
 
 def resting_sphere(
@@ -471,29 +481,129 @@ def resting_sphere(
         The resting fit; the start when the steps do not settle, leave the numbers finite or
         move the radius by more than ``RESTING_MAX_CHANGE`` of it (no resting ball there).
     """
+    x = _resting_fit(points_table_m, center_xy_m, radius_m)
+    if x is not None and abs(x[2] - radius_m) <= RESTING_MAX_CHANGE * radius_m:
+        return x[:2].copy(), float(x[2])
+    return np.asarray(center_xy_m, dtype=np.float64)[:2].copy(), float(radius_m)
+
+
+def _resting_fit(
+    points_table_m: np.ndarray,
+    center_xy_m: np.ndarray,
+    radius_m: float,
+    *,
+    max_steps: int = RESTING_MAX_STEPS,
+) -> np.ndarray | None:
+    """(cx, cy, r) of :func:`resting_sphere`'s Gauss-Newton steps from the given start, or None
+    when they do not settle within ``max_steps``, or leave the numbers finite and r > 0."""
     p = np.asarray(points_table_m, dtype=np.float64)
     x = np.array([center_xy_m[0], center_xy_m[1], radius_m], dtype=np.float64)
-    for _ in range(RESTING_MAX_STEPS):
+    for _ in range(max_steps):
         d = p - x  # (the centre is (cx, cy, r): x itself)
         dist = np.sqrt(np.einsum("ij,ij->i", d, d))
-        if not np.all(dist > 0):
-            break
+        if not float(dist.min()) > 0:
+            return None
         res = dist - x[2]
         # d res / d (cx, cy, r) = (-dx / |d|, -dy / |d|, -dz / |d| - 1)
         J = -d / dist[:, None]
         J[:, 2] -= 1.0
-        try:
-            step = np.linalg.solve(J.T @ J, -(J.T @ res))
-        except np.linalg.LinAlgError:
-            break
+        step = _solve3(J.T @ J, -(J.T @ res))
+        if step is None:
+            return None
         x += step
-        if not np.all(np.isfinite(x)):
-            break
+        if not all(math.isfinite(v) for v in x):
+            return None
         if float(np.abs(step).max()) < RESTING_TOLERANCE_M:
-            if x[2] > 0 and abs(x[2] - radius_m) <= RESTING_MAX_CHANGE * radius_m:
-                return x[:2].copy(), float(x[2])
-            break
-    return np.asarray(center_xy_m, dtype=np.float64)[:2].copy(), float(radius_m)
+            return x if x[2] > 0 else None
+    return None
+
+
+def _solve3(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """``a^-1 b`` for a (3, 3) ``a`` by its adjugate (a few microseconds where numpy's solve
+    takes tens on so small a system); None when ``a`` is singular."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
+    c00, c01, c02 = a11 * a22 - a12 * a21, a12 * a20 - a10 * a22, a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    if not (math.isfinite(det) and det != 0.0):
+        return None
+    inv = np.array(
+        [
+            [c00, a02 * a21 - a01 * a22, a01 * a12 - a02 * a11],
+            [c01, a00 * a22 - a02 * a20, a02 * a10 - a00 * a12],
+            [c02, a01 * a20 - a00 * a21, a00 * a11 - a01 * a10],
+        ]
+    )
+    return (inv @ b) / det
+
+
+def _upright_cylinder_residual(upper: np.ndarray, center_xy_m: np.ndarray, top_m: float) -> float:
+    """The median distance of points (N, 3) to the upright cylinder about ``center_xy_m`` that
+    they would be the side and top of (its radius the median distance from the axis of the
+    points below 80 % of ``top_m``, its top at ``top_m``), over that radius: outside it, their
+    distance from its side; inside, from its side or its top, the nearer."""
+    rho = np.hypot(upper[:, 0] - center_xy_m[0], upper[:, 1] - center_xy_m[1])
+    side = upper[:, 2] < 0.8 * top_m
+    radius = float(np.median(rho[side] if np.count_nonzero(side) > 10 else rho))
+    if not radius > 0:
+        return float("inf")
+    d = np.abs(rho - radius)
+    inside = rho <= radius
+    d[inside] = np.minimum(d[inside], np.abs(upper[inside, 2] - top_m))
+    return float(np.median(d)) / radius
+
+
+def _resting_accept(
+    upper: np.ndarray,
+    top_m: float,
+    *,
+    max_residual: float,
+    max_height_diff: float,
+    min_span_rad: float,
+    max_radius_m: float,
+    **_,
+) -> tuple[np.ndarray, float] | None:
+    """The second look at points (N, 3) whose free sphere failed the tests: the sphere resting
+    on the table from a start of the height's radius, judged by the same tests (its radius, its
+    diameter against the height, its median residual, the points' span around its centre and
+    :func:`_round_in_every_view`; the centre's height is the radius by construction), and it
+    must explain them better than an upright cylinder does (:func:`_upright_cylinder_residual`
+    above the sphere's median residual, both over the radius).
+
+    Why: a ball partly hidden behind another object, or far from a time-of-flight camera, shows
+    a cap too small or too noisy for the free fit, whose radius and centre then follow the
+    noise (Kinect v2 at 1.1-1.7 m: 64 mm for a 75 mm apple, its centre 1.36 radii up, the
+    median residual 0.069 of the radius) while the resting fit gives the ball (75.4 mm). An
+    upright cup's flat top and side fit a resting sphere 20-30 mm wider than the cup as well
+    as such a cap by the tests alone; the cylinder explains them better.
+    """
+    if len(upper) < 40 or not top_m > 0:
+        return None
+    # (a ball's footprint is at most ROUND_MAX_EXTENT of a diameter within max_height_diff of
+    # the height: a longer one is no ball, and is not fitted)
+    # judged on every k-th point, at most SECOND_LOOK_POINTS (the statistics are settled by
+    # then: the look runs on most objects, which are no balls), then fitted on all of them
+    q = upper[:: max(1, -(-len(upper) // SECOND_LOOK_POINTS))]
+    span = q[:, :2].max(axis=0) - q[:, :2].min(axis=0)
+    if float(span.max()) > ROUND_MAX_EXTENT * top_m / (1.0 - max_height_diff):
+        return None
+    x = _resting_fit(q, q[:, :2].mean(axis=0), 0.5 * top_m, max_steps=SECOND_LOOK_STEPS)
+    if x is None:
+        return None
+    c_xy, r = x[:2].copy(), float(x[2])
+    if not (r <= max_radius_m and abs(2 * r - top_m) <= max_height_diff * top_m):
+        return None
+    res = np.abs(np.linalg.norm(q - x, axis=1) - r)
+    med = median(res)
+    if med > max_residual * r or _angular_span(q[:, :2], c_xy) < min_span_rad:
+        return None
+    if not _round_in_every_view(q, res, r):
+        return None
+    if _upright_cylinder_residual(q, c_xy, top_m) <= med / r:
+        return None
+    if len(q) == len(upper):
+        return c_xy, r
+    full = _resting_fit(upper, c_xy, r)
+    return (full[:2].copy(), float(full[2])) if full is not None else (c_xy, r)
 
 
 #: The roundness tests of :func:`_round_in_every_view` (see :func:`sphere_footprint`).

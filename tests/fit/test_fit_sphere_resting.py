@@ -1,17 +1,19 @@
 """A ball's footprint is the sphere resting on the table that fits its points
 (``fit/sphere.py: resting_sphere``): its diameter is the ball's to a millimetre where the free
 fit's runs short by the silhouette's mixed pixels, and a sphere that does not rest on the
-table keeps the free fit.
+table keeps the free fit. A ball whose free fit fails the tests gets a second look by the
+resting sphere (``_resting_accept``); an upright cup does not pass it.
 
 Rendered with the simulator's Kinect v2 model (``viewed_objects.py``: time-of-flight noise and
 flying pixels at the silhouette), balls of 6-12 cm from the camera poses of the roundness tests.
 """
 
 import numpy as np
+import pytest
 from viewed_objects import object_points
 
 from ecgrasp.fit.footprint import fit_footprint
-from ecgrasp.fit.sphere import _sphere_fit, resting_sphere, sphere_footprint
+from ecgrasp.fit.sphere import _sphere_accept, _sphere_fit, resting_sphere, sphere_footprint
 from ecgrasp.simulate.scene import SceneObject
 from ecgrasp.stats import upper_quantile
 
@@ -71,3 +73,31 @@ def test_an_exact_resting_sphere_is_recovered_from_a_poor_start():
     pts = np.array([0.05, 0.02, 0.035]) + 0.035 * d
     centre, r = resting_sphere(pts, np.array([0.06, 0.01]), 0.03)
     assert abs(r - 0.035) < 1e-6 and np.allclose(centre, [0.05, 0.02], atol=1e-6)
+
+
+LIMITS = dict(
+    max_residual=0.07,
+    max_center_offset=0.35,
+    max_height_diff=0.25,
+    min_span_rad=np.radians(100.0),
+    max_radius_m=0.15,
+)
+
+
+@pytest.mark.parametrize("eye,rng", [((-1.0, 0.3, 1.0), 0), ((0.4, -1.5, 0.9), 1)])
+def test_a_far_ball_the_free_fits_tests_miss_gets_the_second_look(eye, rng):
+    # a 7 cm ball 1.6-1.8 m from the camera: ~200 noisy points of its cap, whose free sphere
+    # fails the tests; the resting sphere explains them, and better than an upright cylinder
+    pts = object_points(_ball(0.07), eye_table_m=eye, rng=rng)
+    top = upper_quantile(pts[:, 2], 0.005)
+    upper = np.ascontiguousarray(pts[pts[:, 2] >= 0.25 * top])
+    assert _sphere_accept(upper, top, **LIMITS) is None
+    f = fit_footprint(pts)
+    assert f.round_ and abs(f.size_m[1] - 0.07) < 0.002
+    assert np.hypot(*(f.center_m[:2] - (-0.2, -0.5))) < 0.003
+
+
+@pytest.mark.parametrize("eye", [*EYES, (-1.2, 0.0, 0.9), (-1.0, 0.3, 1.0)])
+def test_an_upright_cup_is_no_ball_near_or_far(eye):
+    cup = SceneObject(1, "cup", "cylinder", (-0.2, -0.5), 0.0, (0.075, 0.075, 0.09), (0.9,) * 3)
+    assert not fit_footprint(object_points(cup, eye_table_m=eye, rng=0)).round_

@@ -24,7 +24,10 @@ fattened edges were freed with the colour image (``segment/fattening.py``), whic
 every frame with colour by a few outline pixels of its objects (59-520 a ``uois`` frame); and
 when a ball's footprint became the sphere resting on the table that fits its points
 (``fit/sphere.py``, ``resting_sphere``), which changes the fits (not the labels) of every
-simulated scene with a ball and no real frame.
+simulated scene with a ball and no real frame; and when the balls the free fit's tests miss
+got a second look by the resting fit (``fit/sphere.py``, ``_resting_accept``), which changes
+the fits of simulated scenes with such a ball and of two ``pcl-grabber`` frames (a chair glide
+fitted as a 5 cm ball), no label.
 """
 
 from __future__ import annotations
