@@ -578,11 +578,11 @@ def _resting_accept(
     """
     if len(upper) < 40 or not top_m > 0:
         return None
-    # (a ball's footprint is at most ROUND_MAX_EXTENT of a diameter within max_height_diff of
-    # the height: a longer one is no ball, and is not fitted)
     # judged on every k-th point, at most SECOND_LOOK_POINTS (the statistics are settled by
     # then: the look runs on most objects, which are no balls), then fitted on all of them
     q = upper[:: max(1, -(-len(upper) // SECOND_LOOK_POINTS))]
+    # a ball's footprint is at most ROUND_MAX_EXTENT of a diameter within max_height_diff of
+    # the height: a longer one is no ball, and is not fitted
     span = q[:, :2].max(axis=0) - q[:, :2].min(axis=0)
     if float(span.max()) > ROUND_MAX_EXTENT * top_m / (1.0 - max_height_diff):
         return None
