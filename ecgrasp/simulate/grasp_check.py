@@ -60,7 +60,7 @@ def _box_footprint(box: Mapping[str, Any]) -> Footprint:
 
 
 def _meets(
-    grasp: Mapping[str, Any], standing: list[SceneObject], where: str, *, fingers_only=False
+    grasp: Mapping[str, Any], standing: list[SceneObject], where: str, *, fingers_only: bool = False
 ) -> list[str]:
     out = []
     for box in grasp["finger_boxes"]:
