@@ -602,8 +602,7 @@ def _resting_accept(
         return None
     if len(q) == len(upper):
         return c_xy, r
-    full = _resting_fit(upper, c_xy, r)
-    return (full[:2].copy(), float(full[2])) if full is not None else (c_xy, r)
+    return resting_sphere(upper, c_xy, r)
 
 
 #: The roundness tests of :func:`_round_in_every_view` (see :func:`sphere_footprint`).
