@@ -623,6 +623,18 @@ def _resting_accept(
 ROUND_MIN_EXTENT = 0.65  # visible footprint's length / fitted diameter, at least
 ROUND_MAX_EXTENT = 1.25  # ... and at most: a longer object is no ball of that radius
 ROUND_MAX_ASPECT = 2.2  # visible footprint's length / width, at most (a half disc is 2:1)
+#: ... or at most this where the points fit the sphere tightly (90 % within ROUND_TIGHT_Q90 and
+#: half within ROUND_TIGHT_MEDIAN radii): a ball partly hidden behind a nearer object shows a
+#: strip of its front half. Data (simulated scenes 150-299, D435 at both stand-offs, Kinect v2
+#: ``sd``): of the balls failing the roundness tests by their aspect alone, those hidden in part
+#: read aspects 2.4-2.5 at 90th percentiles 0.038-0.067 and medians 0.016-0.019 radii (scenes
+#: 260 and 268: the target apple, 27 mm of it seen across, so the gripper opened for a 27 mm
+#: sliver); the boxes and cups failing by their aspect alone fit no closer than 0.099 / 0.056
+#: radii; what fits as tightly and is no ball (upright cans and bottles, 0.018-0.070 /
+#: 0.008-0.030 radii) is 0.26-0.50 of its sphere's diameter long, which ROUND_MIN_EXTENT rejects.
+ROUND_MAX_ASPECT_TIGHT = 3.0
+ROUND_TIGHT_Q90 = 0.07
+ROUND_TIGHT_MEDIAN = 0.03
 ROUND_MAX_RESIDUAL_Q90 = 0.18  # 90th percentile of the radial residuals / radius, at most
 ROUND_TRIM = 0.005  # share of points left out at each end of an extent (flying pixels)
 
@@ -640,14 +652,17 @@ def _round_in_every_view(upper: np.ndarray, residuals_m: np.ndarray, radius_m: f
     - It is at most :data:`ROUND_MAX_ASPECT` times as long as wide: a ball's visible footprint
       is a disc or, seen from low down, the front half of one (2:1 at the horizon); a lying
       bottle's is its length by its diameter, a strip of a sphere's surface (the face of a
-      bottle) longer than wide.
+      bottle) longer than wide. Points that fit the sphere tightly (:data:`ROUND_TIGHT_Q90`,
+      :data:`ROUND_TIGHT_MEDIAN`) may be up to :data:`ROUND_MAX_ASPECT_TIGHT` times as long
+      as wide: a ball partly hidden behind a nearer object.
     - 90 % of the points lie within :data:`ROUND_MAX_RESIDUAL_Q90` radii of the sphere (the
       height profile is the sphere's everywhere, not only at the median): a cup's rim and
       inside stand off the sphere through its wall (18.6 % in ``uois`` frame 7).
     """
     n = len(upper)
     k90 = int(0.9 * (n - 1))
-    if kth_smallest(residuals_m, k90) > ROUND_MAX_RESIDUAL_Q90 * radius_m:
+    q90 = kth_smallest(residuals_m, k90)
+    if q90 > ROUND_MAX_RESIDUAL_Q90 * radius_m:
         return False
     xy = upper[:, :2] - upper[:, :2].mean(axis=0)
     cov = xy.T @ xy
@@ -660,7 +675,12 @@ def _round_in_every_view(upper: np.ndarray, residuals_m: np.ndarray, radius_m: f
         ext.append(float(c[n - 1 - k] - c[k]))
     width, length = min(ext), max(ext)
     diameter = 2.0 * radius_m
+    if not ROUND_MIN_EXTENT * diameter <= length <= ROUND_MAX_EXTENT * diameter:
+        return False
+    if length <= ROUND_MAX_ASPECT * width:
+        return True
     return (
-        ROUND_MIN_EXTENT * diameter <= length <= ROUND_MAX_EXTENT * diameter
-        and length <= ROUND_MAX_ASPECT * width
+        length <= ROUND_MAX_ASPECT_TIGHT * width
+        and q90 <= ROUND_TIGHT_Q90 * radius_m
+        and median(residuals_m) <= ROUND_TIGHT_MEDIAN * radius_m
     )

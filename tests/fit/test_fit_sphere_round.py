@@ -86,6 +86,45 @@ def test_a_ball_is_still_a_sphere(diameter_m):
         assert f.round_
 
 
+def _hidden_at_the_side(points, eye_table_m, share):
+    """The points left of ``share`` of them hidden by a nearer object's vertical edge beside
+    the line of sight: those whose bearing from the eye (in the table plane) is furthest to
+    one side."""
+    eye = np.asarray(eye_table_m)
+    ahead = (points.mean(axis=0) - eye)[:2]
+    ahead /= np.linalg.norm(ahead)
+    rel = points[:, :2] - eye[:2]
+    bearing = (rel @ [-ahead[1], ahead[0]]) / (rel @ ahead)
+    return points[bearing > np.quantile(bearing, share)]
+
+
+@pytest.mark.parametrize(
+    ("eye", "share"),
+    [((-0.15, 0.0, 0.70), 0.7), ((-0.15, 0.0, 0.70), 0.75), ((-0.5, -0.05, 0.6), 0.65)],
+)
+def test_a_ball_mostly_hidden_behind_a_nearer_object_is_still_a_ball(eye, share):
+    # a 10 cm ball with 65-75 % of its points hidden at the side: its points lie on the sphere,
+    # but their footprint is more than ROUND_MAX_ASPECT times as long as wide (these three were
+    # rectangles of the sliver before ROUND_MAX_ASPECT_TIGHT)
+    obj = SceneObject(1, "ball", "sphere", (-0.2, -0.5), 0.3, (0.1,) * 3, (0.7, 0.1, 0.1))
+    pts = _hidden_at_the_side(object_points(obj, eye_table_m=eye, rng=1), eye, share)
+    f = fit_footprint(pts)
+    assert f.round_ and abs(f.size_m[1] - 0.1) < 0.002
+    assert np.hypot(*(f.center_m[:2] - (-0.2, -0.5))) < 0.002
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "box"])
+def test_a_cup_or_a_box_partly_hidden_is_no_ball(shape):
+    for size in (0.07, 0.1):
+        dims = (size, size, 0.1) if shape == "cylinder" else (size,) * 3
+        obj = SceneObject(1, "x", shape, (-0.2, -0.5), 0.3, dims, (0.7, 0.1, 0.1))
+        for eye in EYES:
+            pts = object_points(obj, eye_table_m=eye, rng=1)
+            for share in (0.55, 0.65, 0.75):
+                f = fit_footprint(_hidden_at_the_side(pts, eye, share))
+                assert not f.round_, (shape, size, eye, share)
+
+
 def _sphere_points(rng, n, radius_m, center):
     v = rng.normal(size=(n, 3))
     v /= np.linalg.norm(v, axis=1)[:, None]
