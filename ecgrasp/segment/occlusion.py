@@ -25,6 +25,18 @@ hidden part of one object). No other cluster's footprint hull may overlap the jo
 ``min_inside_area_m2`` or more. On 150 simulated 8-object scenes the parts of one object had
 tops within 2 mm and at most 0.04 seen through; neighbours passing the height test at least
 0.14.
+
+With the colour image, the two parts must also be of one colour (:func:`_one_colour`: their mean
+CIELAB chroma (a*, b*; lightness, which shading changes most, left out) within
+``same_hue_deg`` of hue when both are coloured, or within ``grey_chroma_gap`` of chroma when
+either is grey, under ``grey_chroma``). Two objects of one height on either side of a nearer
+one pass the free-space test as one (simulated D435 scenes 348 and 377: an orange and an apple,
+a black box and an apple, each made one object 25 cm long, the apple lost). Data (simulated
+scenes 150-399, D435 at both stand-offs, Kinect ``sd``, every pair the test joined): the parts
+of one object, 20 pairs, hue gaps 0.0-5.6° where both are coloured (the shaded side darker,
+its chroma up to a third lower) and both grey otherwise; two objects, 9 pairs, hue gaps
+22-72° or one part grey (chroma 3) and the other coloured (29-50), but for one pair of one
+colour. No real frame has a pair that the test joins.
 """
 
 from __future__ import annotations
@@ -60,6 +72,10 @@ def merge_occluded(
     max_hull_points: int = 4000,
     min_observed: float = 0.5,
     min_anchor_points: int = 160,
+    same_hue_deg: float = 12.0,
+    grey_chroma: float = 8.0,
+    grey_chroma_gap: float = 10.0,
+    rgb: np.ndarray | None = None,
     runs: LabelRuns | None = None,
 ) -> tuple[np.ndarray, int]:
     """Merge clusters that are the visible parts of one object.
@@ -80,6 +96,8 @@ def merge_occluded(
         Intrinsics of the depth image, pixels.
     origin_px : (int, int)
         (row, column) of the window's first pixel in the whole image.
+    rgb : ndarray, (h, w, 3) uint8, optional
+        The registered colour image on the same pixels as ``labels`` (None: no colour test).
     runs : LabelRuns, optional
         :func:`label_runs` of these very labels and points, when the caller has it (None: it
         is computed here).
@@ -102,10 +120,13 @@ def merge_occluded(
         max_hull_points=max_hull_points,
         min_observed=min_observed,
         min_anchor_points=min_anchor_points,
+        same_hue_deg=same_hue_deg,
+        grey_chroma=grey_chroma,
+        grey_chroma_gap=grey_chroma_gap,
     )
     intrinsics = (fx, fy, cx, cy)
     return _merge(
-        labels, points_table, depth_m, T_camera_from_table, intrinsics, origin_px, runs, rule
+        labels, points_table, depth_m, T_camera_from_table, intrinsics, origin_px, runs, rule, rgb
     )
 
 
@@ -124,6 +145,9 @@ class _Rule:
     max_hull_points: int
     min_observed: float
     min_anchor_points: int
+    same_hue_deg: float
+    grey_chroma: float
+    grey_chroma_gap: float
 
 
 class _Camera(NamedTuple):
@@ -169,9 +193,11 @@ def _merge(
     origin_px: tuple[int, int],
     runs: LabelRuns | None,
     rule: _Rule,
+    rgb: np.ndarray | None = None,
 ) -> tuple[np.ndarray, int]:
     """:func:`merge_occluded` with its thresholds in ``rule`` and ``intrinsics`` (fx, fy, cx,
-    cy): the candidate pairs, each tested (:func:`_one_object`) unless already joined."""
+    cy): the candidate pairs, each tested (:func:`_one_colour` with ``rgb``, then
+    :func:`_one_object`) unless already joined."""
     runs = runs if runs is not None else label_runs(labels, points_table)
     if runs is None:
         return labels.astype(np.int32), int(labels.max()) if labels.size else 0
@@ -185,14 +211,41 @@ def _merge(
     cam_height = float(-(R.T @ t)[2])  # the camera centre's height above the table
     camera = _Camera(R, t, cam_height, *intrinsics, np.asarray(depth_m), labels, origin_px)
     hulls = _Hulls(runs, rule.max_hull_points)
+    chroma = _mean_chroma(labels, rgb, n) if rgb is not None else None
     groups = UnionFind(n)
     for i, j in zip(*np.nonzero(cand), strict=True):
         i, j = int(i), int(j)
         if groups.root(i) == groups.root(j):
             continue
+        if chroma is not None and not _one_colour(chroma[i], chroma[j], rule):
+            continue
         if _one_object(i, j, tops, runs.boxes, hulls, camera, rule):
             groups.union(i, j)
     return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(runs.bounds))
+
+
+def _mean_chroma(labels: np.ndarray, rgb: np.ndarray, n: int) -> np.ndarray:
+    """Each cluster's mean CIELAB chroma (a*, b*) over its pixels: (n, 2) float64 for the
+    clusters 1..n of ``labels`` ((h, w) int) on the colour image ``rgb`` ((h, w, 3) uint8)."""
+    from ecgrasp.segment.chroma import part_chroma
+    from ecgrasp.segment.hue import lab8
+
+    flat = labels.ravel()
+    sel = flat > 0
+    mean, _ = part_chroma(lab8(rgb.reshape(-1, 3)[sel]), flat[sel] - 1, n, hue_sat=0.0)
+    return mean
+
+
+def _one_colour(ab_i: np.ndarray, ab_j: np.ndarray, rule: _Rule) -> bool:
+    """Whether two parts of mean chroma ``ab_i``, ``ab_j`` ((2,) a*, b*) are of one colour:
+    hues within ``same_hue_deg`` when both are coloured (chroma ``grey_chroma`` or more),
+    chromas within ``grey_chroma_gap`` when either is grey."""
+    from ecgrasp.segment.hue import hue_gap_deg
+
+    c_i, c_j = float(np.hypot(*ab_i)), float(np.hypot(*ab_j))
+    if min(c_i, c_j) < rule.grey_chroma:
+        return abs(c_i - c_j) < rule.grey_chroma_gap
+    return float(hue_gap_deg(ab_i, ab_j)) < rule.same_hue_deg
 
 
 def _candidate_pairs(runs: LabelRuns, tops: np.ndarray, rule: _Rule) -> np.ndarray:

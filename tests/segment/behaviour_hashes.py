@@ -27,7 +27,10 @@ when a ball's footprint became the sphere resting on the table that fits its poi
 simulated scene with a ball and no real frame; and when the balls the free fit's tests miss
 got a second look by the resting fit (``fit/sphere.py``, ``_resting_accept``), which changes
 the fits of simulated scenes with such a ball and of two ``pcl-grabber`` frames (a chair glide
-fitted as a 5 cm ball), no label.
+fitted as a 5 cm ball), no label; and when, with the colour image, the parts that
+``merge_occluded`` joins had to be of one colour (``segment/occlusion.py``, ``_one_colour``),
+which changes simulated scenes 1015, 1138 and 1156 with colour only: two objects either side of
+a nearer one, each pair one object before, are two (an apple and an orange, a box and a bowl).
 """
 
 from __future__ import annotations

@@ -5,6 +5,7 @@ Scenes from the simulator (Kinect v2 SD, its ToF noise) with the default camera 
 """
 
 import numpy as np
+import pytest
 
 from ecgrasp import simulate
 from ecgrasp.segment.params import SegmentParams
@@ -83,3 +84,39 @@ def test_two_boxes_either_side_of_a_taller_can_stay_two():
     owners = [_owners(frame, res, i) for i in (1, 2, 3)]
     assert all(len(o) == 1 for o in owners)
     assert len({o[0] for o in owners}) == 3
+
+
+@pytest.mark.parametrize(("seed", "pair"), [(1015, (7, 8)), (1138, (4, 8)), (1156, (5, 8))])
+def test_two_objects_of_one_height_and_two_colours_behind_a_nearer_one_stay_two(seed, pair):
+    # random 8-object scenes where two objects of one height stand either side of a nearer
+    # one and the camera sees nothing between them: from the depth alone they are one object
+    # (the free-space test cannot tell), with the colour image two (their hues differ)
+    scene = simulate.random_layout(8, rng=seed, gap_range_m=(0.01, 0.03))
+    frame = simulate.render_frame(scene, rng=seed)
+    depth_only = _segment(frame)
+    a, b = pair
+    assert set(_owners(frame, depth_only, a)) & set(_owners(frame, depth_only, b))
+    res = segment_frame(
+        frame.depth_m,
+        frame.intrinsics,
+        T_base_from_camera=frame.T_base_from_camera,
+        rng=0,
+        rgb=frame.color_rgb,
+    )
+    (ka,) = _owners(frame, res, a)
+    (kb,) = _owners(frame, res, b)
+    assert ka != kb
+    assert min(_purity(frame, res, ka, a), _purity(frame, res, kb, b)) > 0.9
+
+
+def test_a_book_split_by_the_bottle_in_front_is_one_object_with_colour_too():
+    frame = _frame(BOOK_BEHIND_BOTTLE)
+    res = segment_frame(
+        frame.depth_m,
+        frame.intrinsics,
+        T_base_from_camera=frame.T_base_from_camera,
+        rng=0,
+        rgb=frame.color_rgb,
+    )
+    (k,) = _owners(frame, res, 2)
+    assert _purity(frame, res, k, 2) > 0.95 and len(res.ids) == 2

@@ -22,7 +22,7 @@ from ecgrasp.segment.touching import split_touching
 
 # keywords that are the frame's, not thresholds (the box gives them; the flat finder's
 # ``clusters`` are the objects found so far)
-FRAME = {"fx", "fy", "cx", "cy", "T_camera_from_table", "origin_px", "runs"}
+FRAME = {"fx", "fy", "cx", "cy", "T_camera_from_table", "origin_px", "runs", "rgb"}
 FRAME |= {"height_min_m", "workspace_m", "xy_m", "polygon_m", "clusters"}
 
 

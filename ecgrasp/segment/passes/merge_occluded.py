@@ -20,7 +20,8 @@ class Params:
     ``occlusion.py``), with :func:`merge_occluded`'s defaults: the pair's top difference, gap
     and joint extent (metres), the sampling grid, the depth below the lower top and the margin
     of a reading (metres), the occluder's overlap (m^2), the hull's points, the share of
-    samples that must tell, and the larger part's pixels."""
+    samples that must tell, and the larger part's pixels; with the colour image, the colour
+    test's hue gap (degrees), grey chroma and chroma gap (CIELAB units)."""
 
     max_seen_through: float
     max_top_diff_m: float = 0.005
@@ -33,6 +34,9 @@ class Params:
     max_hull_points: int = 4000
     min_observed: float = 0.5
     min_anchor_points: int = 160
+    same_hue_deg: float = 12.0
+    grey_chroma: float = 8.0
+    grey_chroma_gap: float = 10.0
     #: one line of meaning per threshold with a default (`ecgrasp config`, [segment.<name>])
     #: the thresholds it divides by or steps with: above zero (``ecgrasp config`` checks)
     positive: ClassVar[frozenset[str]] = frozenset({"cell_m", "max_hull_points"})
@@ -61,6 +65,14 @@ class Params:
         "min_anchor_points": (
             "the pixels the larger of the two parts must have for the pair to be tested (points)"
         ),
+        "same_hue_deg": (
+            "with colour, the widest gap between two coloured parts' mean hues to join them (deg)"
+        ),
+        "grey_chroma": "with colour, the mean chroma under which a part is grey (CIELAB units)",
+        "grey_chroma_gap": (
+            "with colour, the widest gap of mean chroma between a grey part and the other "
+            "(CIELAB units)"
+        ),
     }
     name: ClassVar[str] = "merge_occluded"
     uses_runs: ClassVar[bool] = True
@@ -78,6 +90,7 @@ class Params:
             cy=K.cy,
             origin_px=box.origin_px,
             **thresholds(self),
+            rgb=box.rgb,
             runs=runs,
         )
         return out
