@@ -594,7 +594,10 @@ def _resting_accept(
         return None
     res = np.abs(np.linalg.norm(q - x, axis=1) - r)
     med = median(res)
-    if med > max_residual * r or _angular_span(q[:, :2], c_xy) < min_span_rad:
+    if med > max_residual * r:
+        return None
+    span = _angular_span(q[:, :2], c_xy)
+    if span < min_span_rad and not (span >= ROUND_TIGHT_MIN_SPAN_RAD and _fits_tightly(res, r)):
         return None
     if not _round_in_every_view(q, res, r):
         return None
@@ -635,6 +638,12 @@ ROUND_MAX_ASPECT = 2.2  # visible footprint's length / width, at most (a half di
 ROUND_MAX_ASPECT_TIGHT = 3.0
 ROUND_TIGHT_Q90 = 0.07
 ROUND_TIGHT_MEDIAN = 0.03
+#: ... and, fitting so tightly, may be as short as this share of the diameter, and (the second
+#: look) span as little as this angle around the centre: a ball hidden but for a cap at its
+#: side. Data (the same scenes and 300-399): such balls are 0.58-0.64 of their diameter long,
+#: 84-116° of span; the upright cans and bottles that fit as tightly 0.27-0.48.
+ROUND_MIN_EXTENT_TIGHT = 0.55
+ROUND_TIGHT_MIN_SPAN_RAD = math.radians(80.0)
 ROUND_MAX_RESIDUAL_Q90 = 0.18  # 90th percentile of the radial residuals / radius, at most
 ROUND_TRIM = 0.005  # share of points left out at each end of an extent (flying pixels)
 
@@ -675,12 +684,19 @@ def _round_in_every_view(upper: np.ndarray, residuals_m: np.ndarray, radius_m: f
         ext.append(float(c[n - 1 - k] - c[k]))
     width, length = min(ext), max(ext)
     diameter = 2.0 * radius_m
-    if not ROUND_MIN_EXTENT * diameter <= length <= ROUND_MAX_EXTENT * diameter:
+    if not ROUND_MIN_EXTENT_TIGHT * diameter <= length <= ROUND_MAX_EXTENT * diameter:
         return False
-    if length <= ROUND_MAX_ASPECT * width:
+    if ROUND_MIN_EXTENT * diameter <= length <= ROUND_MAX_ASPECT * width:
         return True
+    return length <= ROUND_MAX_ASPECT_TIGHT * width and _fits_tightly(residuals_m, radius_m, q90)
+
+
+def _fits_tightly(residuals_m: np.ndarray, radius_m: float, q90: float | None = None) -> bool:
+    """Whether 90 % of the radial residuals (N,) lie within :data:`ROUND_TIGHT_Q90` and half
+    within :data:`ROUND_TIGHT_MEDIAN` of the radius (``q90``: their 90th percentile, when
+    known)."""
+    if q90 is None:
+        q90 = kth_smallest(residuals_m, int(0.9 * (len(residuals_m) - 1)))
     return (
-        length <= ROUND_MAX_ASPECT_TIGHT * width
-        and q90 <= ROUND_TIGHT_Q90 * radius_m
-        and median(residuals_m) <= ROUND_TIGHT_MEDIAN * radius_m
+        q90 <= ROUND_TIGHT_Q90 * radius_m and median(residuals_m) <= ROUND_TIGHT_MEDIAN * radius_m
     )

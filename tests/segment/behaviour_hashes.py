@@ -30,7 +30,11 @@ the fits of simulated scenes with such a ball and of two ``pcl-grabber`` frames 
 fitted as a 5 cm ball), no label; and when, with the colour image, the parts that
 ``merge_occluded`` joins had to be of one colour (``segment/occlusion.py``, ``_one_colour``),
 which changes simulated scenes 1015, 1138 and 1156 with colour only: two objects either side of
-a nearer one, each pair one object before, are two (an apple and an orange, a box and a bowl).
+a nearer one, each pair one object before, are two (an apple and an orange, a box and a bowl);
+and when a ball seen only as a cap at its side, fitting its sphere tightly, became a ball
+(``fit/sphere.py``, ``ROUND_MIN_EXTENT_TIGHT``, ``ROUND_TIGHT_MIN_SPAN_RAD``), which changes the
+fit of simulated scene 1139 with colour only: an 85 mm apple, a 56 x 18 mm rectangle of its cap
+before, is an 87 mm ball 4 mm from its centre.
 """
 
 from __future__ import annotations
