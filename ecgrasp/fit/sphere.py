@@ -431,7 +431,10 @@ def _sphere_accept(
         return None
     if not _round_in_every_view(upper, res, rs):
         return None
-    return resting_sphere(upper, c3[:2], rs)
+    centre, r = resting_sphere(upper, c3[:2], rs)
+    if _flat_topped(upper, centre, r):
+        return None
+    return centre, r
 
 
 #: Gauss-Newton steps of :func:`resting_sphere` at most, and the step (metres) that ends it
@@ -552,6 +555,45 @@ def _upright_cylinder_residual(upper: np.ndarray, center_xy_m: np.ndarray, top_m
     return float(np.median(d)) / radius
 
 
+#: a ball's top is no flatter than this share of its sphere's fit there (:func:`_flat_topped`)
+FLAT_TOP_RATIO = 0.5
+#: ... judged on the points within this share of the radius from the axis, above the centre
+FLAT_TOP_REACH = 0.6
+
+
+def _flat_topped(points_table_m: np.ndarray, center_xy_m: np.ndarray, radius_m: float) -> bool:
+    """Whether points (N, 3) taken for the resting sphere at ``center_xy_m`` of ``radius_m``
+    have a flat top: where the sphere's crown would be (within :data:`FLAT_TOP_REACH` radii of
+    its axis, above its centre), their heights' median deviation from their median is under
+    :data:`FLAT_TOP_RATIO` of their median distance from the sphere (fewer than 10 points
+    there: not judged).
+
+    Why: the flat top and the side of an upright cup fit a sphere 20-30 mm wider than the cup
+    well enough for the other tests (cups of 78-87 mm as balls of 97-120 mm: 2-3 in 100
+    simulated scenes). Over its crown a ball's surface falls away (by 0.2 radii at 0.6 radii
+    out) and a cup's top does not. Data (simulated scenes 150-299, D435 at both stand-offs,
+    Kinect ``sd``; what the roundness tests pass): balls 0.38-5.8, 5th percentile 0.98 (the
+    free fit's 518) and 0.59-2.1 (the second look's 47); cups 0.15-0.68, median 0.4 (26). Cups
+    taken for balls, before → after: scenes 150-299 D435 ``near`` 3 → 0, 150-249 D435 at the
+    Kinect's stand-off 2 → 2, ``sd`` 0 → 0; held out, scenes 500-599, 1 → 0, 3 → 1, 2 → 2;
+    balls taken 261 → 259 of 271 (two oranges), 152 and 153 of 181 and 180 unchanged, and 139,
+    124, 132 held out unchanged. The real frames: the tapered cup of ``uois`` frame 7 without
+    colour, taken for a ball by the second look, 0.41: no ball now.
+    """
+    cx, cy = float(center_xy_m[0]), float(center_xy_m[1])
+    p = points_table_m
+    rho = np.hypot(p[:, 0] - cx, p[:, 1] - cy)
+    crown = (rho < FLAT_TOP_REACH * radius_m) & (p[:, 2] > radius_m)
+    if np.count_nonzero(crown) < 10:
+        return False
+    q = p[crown]
+    z = q[:, 2]
+    flat = median(np.abs(z - median(z)))
+    d = q - [cx, cy, radius_m]
+    on_sphere = median(np.abs(np.sqrt(np.einsum("ij,ij->i", d, d)) - radius_m))
+    return flat < FLAT_TOP_RATIO * on_sphere
+
+
 def _resting_accept(
     upper: np.ndarray,
     top_m: float,
@@ -602,6 +644,8 @@ def _resting_accept(
     if not _round_in_every_view(q, res, r):
         return None
     if _upright_cylinder_residual(q, c_xy, top_m) <= med / r:
+        return None
+    if _flat_topped(q, c_xy, r):
         return None
     if len(q) == len(upper):
         return c_xy, r

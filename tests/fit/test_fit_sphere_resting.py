@@ -13,7 +13,13 @@ import pytest
 from viewed_objects import object_points
 
 from ecgrasp.fit.footprint import fit_footprint
-from ecgrasp.fit.sphere import _sphere_accept, _sphere_fit, resting_sphere, sphere_footprint
+from ecgrasp.fit.sphere import (
+    _flat_topped,
+    _sphere_accept,
+    _sphere_fit,
+    resting_sphere,
+    sphere_footprint,
+)
 from ecgrasp.simulate.scene import SceneObject
 from ecgrasp.stats import upper_quantile
 
@@ -101,3 +107,50 @@ def test_a_far_ball_the_free_fits_tests_miss_gets_the_second_look(eye, rng):
 def test_an_upright_cup_is_no_ball_near_or_far(eye):
     cup = SceneObject(1, "cup", "cylinder", (-0.2, -0.5), 0.0, (0.075, 0.075, 0.09), (0.9,) * 3)
     assert not fit_footprint(object_points(cup, eye_table_m=eye, rng=0)).round_
+
+
+@pytest.mark.parametrize(("seed", "cup_id"), [(216, 3), (254, 1), (264, 3)])
+def test_an_upright_cup_whose_top_and_side_fit_a_wider_ball_is_no_ball(seed, cup_id):
+    # rendered D435 scenes where a cup's flat top and side passed every test of a sphere
+    # 20-30 mm wider (97-111 mm balls for 78-85 mm cups) until the flat top was checked
+    from ecgrasp.simulate import random_layout
+    from ecgrasp.simulate.render import render_frame, stream_intrinsics
+    from tests.segment.behaviour_hashes import run_segment_fit
+
+    K = stream_intrinsics("d435")
+    scene = random_layout(
+        8, rng=seed, gap_range_m=(0.01, 0.03), camera_intrinsics=K, camera_standoff="near"
+    )
+    frame = render_frame(scene, rng=seed, resolution="d435")
+    res, tab = run_segment_fit(
+        frame.depth_m,
+        frame.intrinsics,
+        rgb=frame.color_rgb,
+        T_base_from_camera=frame.T_base_from_camera,
+        rng=seed,
+    )
+    cup = scene.objects[cup_id - 1]
+    assert cup.label == "cup"
+    mask = frame.instance_mask
+    (k,) = [k for k in res.ids if np.bincount(mask[res.labels == k]).argmax() == cup_id]
+    i = list(tab["id"]).index(k)
+    assert not tab["round"][i]
+    assert tab["size_m"][i][0] < cup.size_m[0] + 0.005
+
+
+def test_a_flat_top_is_told_from_a_balls_crown():
+    rng = np.random.default_rng(2)
+    d = rng.normal(size=(4000, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    ball = np.array([0.0, -0.5, 0.04]) + 0.04 * d[d[:, 2] > -0.3]
+    ball += rng.normal(scale=0.001, size=ball.shape)
+    assert not _flat_topped(ball, np.array([0.0, -0.5]), 0.04)
+    # a cup of 4 cm radius, 9 cm tall (its top and the side facing the camera), against the
+    # wider sphere a fit would put through it (5 cm radius, centre 5 cm up)
+    t = rng.uniform(0, 2 * np.pi, 3000)
+    rr = 0.04 * np.sqrt(rng.uniform(0, 1, 3000))
+    top = np.c_[rr * np.cos(t), -0.5 + rr * np.sin(t), np.full(3000, 0.09)]
+    a = rng.uniform(0, np.pi, 2000)
+    side = np.c_[0.04 * np.cos(a), -0.5 - 0.04 * np.sin(a), rng.uniform(0.02, 0.09, 2000)]
+    cup = np.concatenate([top, side]) + rng.normal(scale=0.001, size=(5000, 3))
+    assert _flat_topped(cup, np.array([0.0, -0.5]), 0.05)

@@ -34,7 +34,9 @@ a nearer one, each pair one object before, are two (an apple and an orange, a bo
 and when a ball seen only as a cap at its side, fitting its sphere tightly, became a ball
 (``fit/sphere.py``, ``ROUND_MIN_EXTENT_TIGHT``, ``ROUND_TIGHT_MIN_SPAN_RAD``), which changes the
 fit of simulated scene 1139 with colour only: an 85 mm apple, a 56 x 18 mm rectangle of its cap
-before, is an 87 mm ball 4 mm from its centre.
+before, is an 87 mm ball 4 mm from its centre; and when a flat top was no ball's crown
+(``fit/sphere.py``, ``_flat_topped``), which changes the fit of ``uois`` frame 7 without colour
+only: its tapered cup, taken for an 85 mm ball by the second look, is a rectangle again.
 """
 
 from __future__ import annotations
