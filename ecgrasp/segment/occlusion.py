@@ -196,8 +196,8 @@ def _merge(
     rgb: np.ndarray | None = None,
 ) -> tuple[np.ndarray, int]:
     """:func:`merge_occluded` with its thresholds in ``rule`` and ``intrinsics`` (fx, fy, cx,
-    cy): the candidate pairs, each tested (:func:`_one_colour` with ``rgb``, then
-    :func:`_one_object`) unless already joined."""
+    cy): the candidate pairs, each tested (:func:`_one_object`, then :func:`_one_colour` with
+    ``rgb``) unless already joined."""
     runs = runs if runs is not None else label_runs(labels, points_table)
     if runs is None:
         return labels.astype(np.int32), int(labels.max()) if labels.size else 0
@@ -211,29 +211,36 @@ def _merge(
     cam_height = float(-(R.T @ t)[2])  # the camera centre's height above the table
     camera = _Camera(R, t, cam_height, *intrinsics, np.asarray(depth_m), labels, origin_px)
     hulls = _Hulls(runs, rule.max_hull_points)
-    chroma = _mean_chroma(labels, rgb, n) if rgb is not None else None
+    chroma = _Chroma(labels, rgb) if rgb is not None else None
     groups = UnionFind(n)
     for i, j in zip(*np.nonzero(cand), strict=True):
         i, j = int(i), int(j)
         if groups.root(i) == groups.root(j):
             continue
-        if chroma is not None and not _one_colour(chroma[i], chroma[j], rule):
-            continue
-        if _one_object(i, j, tops, runs.boxes, hulls, camera, rule):
+        # the colours only of the pairs the free-space test joins (a few a frame, if any)
+        if _one_object(i, j, tops, runs.boxes, hulls, camera, rule) and (
+            chroma is None or _one_colour(chroma[i], chroma[j], rule)
+        ):
             groups.union(i, j)
     return merge_by_roots(labels, groups.roots(), sizes_px=np.diff(runs.bounds))
 
 
-def _mean_chroma(labels: np.ndarray, rgb: np.ndarray, n: int) -> np.ndarray:
-    """Each cluster's mean CIELAB chroma (a*, b*) over its pixels: (n, 2) float64 for the
-    clusters 1..n of ``labels`` ((h, w) int) on the colour image ``rgb`` ((h, w, 3) uint8)."""
-    from ecgrasp.segment.chroma import part_chroma
-    from ecgrasp.segment.hue import lab8
+class _Chroma:
+    """Each cluster's mean CIELAB chroma (a*, b*; (2,) float64) over its pixels, by cluster
+    (0-based), computed when first asked for: the clusters 1..n of ``labels`` ((h, w) int) on
+    the colour image ``rgb`` ((h, w, 3) uint8)."""
 
-    flat = labels.ravel()
-    sel = flat > 0
-    mean, _ = part_chroma(lab8(rgb.reshape(-1, 3)[sel]), flat[sel] - 1, n, hue_sat=0.0)
-    return mean
+    def __init__(self, labels: np.ndarray, rgb: np.ndarray):
+        self._labels, self._rgb = labels, rgb
+        self._chroma: dict[int, np.ndarray] = {}
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        if k not in self._chroma:
+            from ecgrasp.segment.hue import lab8
+
+            lab = lab8(self._rgb[self._labels == k + 1])
+            self._chroma[k] = lab[:, 1:].mean(axis=0, dtype=np.float64) - 128.0
+        return self._chroma[k]
 
 
 def _one_colour(ab_i: np.ndarray, ab_j: np.ndarray, rule: _Rule) -> bool:
