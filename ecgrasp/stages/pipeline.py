@@ -315,6 +315,7 @@ def run_pipeline(
     """
     from ecgrasp.io.log_reader import open_log
     from ecgrasp.stages.fit import fit_frame
+    from ecgrasp.stages.hidden_target import hidden_target
     from ecgrasp.stages.segment import clipped_warning, name_log_frame, segment_log_geometry
     from ecgrasp.stages.table_plane import frame_plane
 
@@ -482,6 +483,14 @@ def run_pipeline(
             write_artifacts(stage_items, overwrite=overwrite)
         raise
     target_source = plan["pipeline"]["target_source"]
+    fitted = obj_record.tables["objects"]
+    round_ids = {int(k) for k, r in zip(fitted["id"], fitted["round"], strict=True) if r}
+    share, hidden = hidden_target(
+        plan, seg_record.arrays["labels"], fr.depth_m, round_ids=round_ids
+    )
+    plan["pipeline"]["target_hidden_outline_share"] = None if share is None else round(share, 3)
+    if hidden is not None:
+        plan["pipeline"]["warnings"].append(hidden)
     plan["input"] = input_record(log_p)
     plan[MADE_FROM_KEY] = made
     if stage_items or plan_output is not None:

@@ -431,3 +431,26 @@ def test_a_pixel_beside_an_object_of_the_log_snaps_to_it_and_warns(tmp_path):
     assert snap["distance_px"] == pytest.approx(nearest, abs=1e-3) and nearest <= 2.0
     assert snap["warning"] in plan["pipeline"]["warnings"]
     assert r.stderr.count(f"warning: target pixel ({u}, {v}) is on no object; took object 1") == 1
+
+
+def test_a_target_hidden_in_part_behind_a_nearer_object_is_warned_of(tmp_path):
+    # an apple behind a cereal box, seen only as a 2 cm sliver at the box's side: its
+    # footprint is the part seen, and the plan says so; the sample log's target is in the open
+    from ecgrasp.simulate import layouts
+    from ecgrasp.simulate.recorder import record_scene
+
+    objs = [layouts._obj(1, "apple", (-0.26, -0.62)), layouts._obj(2, "cereal_box", (-0.15, -0.50))]
+    log = tmp_path / "hidden.mcap"
+    record_scene(layouts._scene("hidden-apple", objs, target_id=1), log, frames=1, seed=0)
+    cfg = load_config()
+    plan = run_pipeline(log, config=cfg, detect=False, target="id:2").plan
+    by_id = {o["id"]: o for o in plan["objects"]}
+    assert min(by_id[2]["size_m"][:2]) < 0.03  # the sliver
+    share = plan["pipeline"]["target_hidden_outline_share"]
+    assert share >= 0.3
+    (w,) = [w for w in plan["pipeline"]["warnings"] if "hidden in part" in w]
+    assert w.startswith("the target, object 2, is hidden in part")
+    for k in (1, 2, 3, 4):  # every object of the sample log, each in the open
+        sample = run_pipeline(SAMPLE, config=cfg, detect=False, target=f"id:{k}").plan
+        assert sample["pipeline"]["target_hidden_outline_share"] < 0.3
+        assert not any("hidden in part" in w for w in sample["pipeline"]["warnings"])
