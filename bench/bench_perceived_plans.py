@@ -17,7 +17,9 @@ for a narrower object than the true one; ``grasp_check.grasp_collisions``). Besi
 it, the same scene planned on the true boxes (``objects_table_from_scene``), checked the same
 way: the plans perception could at best give. The figure of merit is the share of the
 scenes the true boxes plan validly that perception plans validly too (tight clutter leaves
-many targets without room for the gripper, on the true boxes as well).
+many targets without room for the gripper, on the true boxes as well). Each row also says
+whether ``place LOG`` would warn that the target is hidden in part (``stages/hidden_target.py``):
+how many of the invalid and of the valid plans carry that warning.
 
 Usage: .venv/bin/python bench/bench_perceived_plans.py [--resolution sd|d435]
 [--standoff kinect|near] [--first-seed 150] [--scenes 40]
@@ -50,6 +52,7 @@ from ecgrasp.simulate.grasp_check import (  # noqa: E402
 )
 from ecgrasp.simulate.render import render_frame, stream_intrinsics  # noqa: E402
 from ecgrasp.stages.fit import fit_frame  # noqa: E402
+from ecgrasp.stages.hidden_target import hidden_target  # noqa: E402
 from ecgrasp.stages.place import plan_record  # noqa: E402
 from ecgrasp.stages.segment import result_to_frame  # noqa: E402
 
@@ -103,7 +106,7 @@ def perceived_plan(scene, frame, seed: int) -> dict:
     if d.min() > MATCH_M:
         return {"status": "target not found"}
     target = int(np.asarray(table["id"])[int(np.argmin(d))])
-    return plan_record(
+    plan = plan_record(
         objs,
         path=Path("rendered"),
         default_log="rendered",
@@ -112,6 +115,12 @@ def perceived_plan(scene, frame, seed: int) -> dict:
         workspace_table_m=scene.workspace_table_m,
         rng=0,
     ).plan
+    # what `place LOG` adds: the warning for a target hidden in part
+    round_ids = {int(k) for k, r in zip(table["id"], table["round"], strict=True) if r}
+    share, warning = hidden_target(plan, res.labels, frame.depth_m, round_ids=round_ids)
+    plan["target_hidden_outline_share"] = share
+    plan["target_hidden_warned"] = warning is not None
+    return plan
 
 
 def main() -> int:
@@ -158,6 +167,7 @@ def main() -> int:
                 "status": plan["status"],
                 "reason": plan.get("reason"),
                 "moves": len(plan.get("moves", [])),
+                "target_hidden_warned": bool(plan.get("target_hidden_warned", False)),
                 "true_boxes_valid": ok_t,
                 "true_boxes_why_not": why_t,
                 "true_boxes_moves": len(truth["moves"]),
@@ -194,6 +204,10 @@ def main() -> int:
         "why_not": {
             w: sum(r["why_not"] == w for r in rows) for w in sorted({r["why_not"] for r in rows})
         },
+        # the plans that `place LOG` warns of (the target hidden in part): among the invalid
+        # and among the valid ones where the true boxes plan validly
+        "hidden_warned_invalid": sum(r["target_hidden_warned"] for r in solvable if not r["valid"]),
+        "hidden_warned_valid": sum(r["target_hidden_warned"] for r in both),
         "target": {"valid_rate_where_true_boxes_valid": 0.95},
         "seconds": round(time.perf_counter() - t0, 1),
         "rows": rows,
@@ -207,6 +221,11 @@ def main() -> int:
         f"{same_moves} of them with as many moves"
     )
     print(f"why not: {out['why_not']}")
+    print(
+        f"warned of a target hidden in part: {out['hidden_warned_invalid']} of the "
+        f"{len(solvable) - len(both)} invalid, {out['hidden_warned_valid']} of the {len(both)} "
+        "valid (where the true boxes plan validly)"
+    )
     name = f"perceived_plans_{args.resolution}_{args.standoff}_seeds{args.first_seed}.json"
     path = ROOT / "bench" / "results" / name
     path.write_text(json.dumps(out, indent=2) + "\n")
