@@ -678,7 +678,8 @@ ROUND_MAX_ASPECT = 2.2  # visible footprint's length / width, at most (a half di
 #: 260 and 268: the target apple, 27 mm of it seen across, so the gripper opened for a 27 mm
 #: sliver); the boxes and cups failing by their aspect alone fit no closer than 0.099 / 0.056
 #: radii; what fits as tightly and is no ball (upright cans and bottles, 0.018-0.070 /
-#: 0.008-0.030 radii) is 0.26-0.50 of its sphere's diameter long, which ROUND_MIN_EXTENT rejects.
+#: 0.008-0.030 radii) is 0.26-0.50 of its sphere's diameter long, which the length test
+#: rejects (ROUND_MIN_EXTENT_TIGHT below).
 ROUND_MAX_ASPECT_TIGHT = 3.0
 ROUND_TIGHT_Q90 = 0.07
 ROUND_TIGHT_MEDIAN = 0.03
@@ -701,7 +702,8 @@ def _round_in_every_view(upper: np.ndarray, residuals_m: np.ndarray, radius_m: f
       :data:`ROUND_MAX_EXTENT` of the fitted diameter along its longer axis: one view of a ball
       shows its whole width across the line of sight; the front face of a bottle or a box fits
       a sphere as wide as the object is tall (the upright mustard of ``uois`` frame 1: a
-      0.166 m sphere through a face 0.091 m wide).
+      0.166 m sphere through a face 0.091 m wide). Points that fit the sphere tightly may span
+      as little as :data:`ROUND_MIN_EXTENT_TIGHT`: a ball hidden but for a cap at its side.
     - It is at most :data:`ROUND_MAX_ASPECT` times as long as wide: a ball's visible footprint
       is a disc or, seen from low down, the front half of one (2:1 at the horizon); a lying
       bottle's is its length by its diameter, a strip of a sphere's surface (the face of a
