@@ -100,27 +100,21 @@ def _hidden_at_the_side(points, eye_table_m, share):
 
 @pytest.mark.parametrize(
     ("eye", "share"),
-    [((-0.15, 0.0, 0.70), 0.7), ((-0.15, 0.0, 0.70), 0.75), ((-0.5, -0.05, 0.6), 0.65)],
+    [
+        ((-0.15, 0.0, 0.70), 0.7),
+        ((-0.15, 0.0, 0.70), 0.75),
+        ((-0.5, -0.05, 0.6), 0.65),
+        ((-0.15, 0.0, 0.70), 0.85),
+        ((-0.15, 0.1, 0.45), 0.7),
+        ((-0.15, 0.1, 0.45), 0.8),
+    ],
 )
 def test_a_ball_mostly_hidden_behind_a_nearer_object_is_still_a_ball(eye, share):
-    # a 10 cm ball with 65-75 % of its points hidden at the side: its points lie on the sphere,
-    # but their footprint is more than ROUND_MAX_ASPECT times as long as wide (these three were
-    # rectangles of the sliver before ROUND_MAX_ASPECT_TIGHT)
-    obj = SceneObject(1, "ball", "sphere", (-0.2, -0.5), 0.3, (0.1,) * 3, (0.7, 0.1, 0.1))
-    pts = _hidden_at_the_side(object_points(obj, eye_table_m=eye, rng=1), eye, share)
-    f = fit_footprint(pts)
-    assert f.round_ and abs(f.size_m[1] - 0.1) < 0.002
-    assert np.hypot(*(f.center_m[:2] - (-0.2, -0.5))) < 0.002
-
-
-@pytest.mark.parametrize(
-    ("eye", "share"),
-    [((-0.15, 0.0, 0.70), 0.85), ((-0.15, 0.1, 0.45), 0.7), ((-0.15, 0.1, 0.45), 0.8)],
-)
-def test_a_ball_hidden_but_for_a_cap_at_its_side_is_still_a_ball(eye, share):
-    # 70-85 % of a 10 cm ball hidden: what is left is shorter than ROUND_MIN_EXTENT of the
-    # diameter or spans less than 100° around the centre, but lies on the sphere (these three
-    # were rectangles of the cap before ROUND_MIN_EXTENT_TIGHT and ROUND_TIGHT_MIN_SPAN_RAD)
+    # a 10 cm ball with 65-85 % of its points hidden at the side: its points lie on the sphere,
+    # but their footprint is more than ROUND_MAX_ASPECT times as long as wide (the first three:
+    # rectangles of the sliver before ROUND_MAX_ASPECT_TIGHT), or shorter than ROUND_MIN_EXTENT
+    # of the diameter or spans less than 100° around the centre (the last three: rectangles of
+    # the cap before ROUND_MIN_EXTENT_TIGHT and ROUND_TIGHT_MIN_SPAN_RAD)
     obj = SceneObject(1, "ball", "sphere", (-0.2, -0.5), 0.3, (0.1,) * 3, (0.7, 0.1, 0.1))
     pts = _hidden_at_the_side(object_points(obj, eye_table_m=eye, rng=1), eye, share)
     f = fit_footprint(pts)

@@ -21,13 +21,14 @@ def _frame(objects, seed=3):
     return frame
 
 
-def _segment(frame, params=None):
+def _segment(frame, params=None, *, rgb=None):
     return segment_frame(
         frame.depth_m,
         frame.intrinsics,
         T_base_from_camera=frame.T_base_from_camera,
         params=params,
         rng=0,
+        rgb=rgb,
     )
 
 
@@ -96,13 +97,7 @@ def test_two_objects_of_one_height_and_two_colours_behind_a_nearer_one_stay_two(
     depth_only = _segment(frame)
     a, b = pair
     assert set(_owners(frame, depth_only, a)) & set(_owners(frame, depth_only, b))
-    res = segment_frame(
-        frame.depth_m,
-        frame.intrinsics,
-        T_base_from_camera=frame.T_base_from_camera,
-        rng=0,
-        rgb=frame.color_rgb,
-    )
+    res = _segment(frame, rgb=frame.color_rgb)
     (ka,) = _owners(frame, res, a)
     (kb,) = _owners(frame, res, b)
     assert ka != kb
@@ -111,12 +106,6 @@ def test_two_objects_of_one_height_and_two_colours_behind_a_nearer_one_stay_two(
 
 def test_a_book_split_by_the_bottle_in_front_is_one_object_with_colour_too():
     frame = _frame(BOOK_BEHIND_BOTTLE)
-    res = segment_frame(
-        frame.depth_m,
-        frame.intrinsics,
-        T_base_from_camera=frame.T_base_from_camera,
-        rng=0,
-        rgb=frame.color_rgb,
-    )
+    res = _segment(frame, rgb=frame.color_rgb)
     (k,) = _owners(frame, res, 2)
     assert _purity(frame, res, k, 2) > 0.95 and len(res.ids) == 2
