@@ -12,8 +12,8 @@ Scenes whose target is hidden (under 200 pixels with a reading) are left out. A 
 *valid* when its status is ok or no_interference, every moved object's true
 footprint, moved as the plan moves its estimate, lands inside the workspace clear of every
 other true footprint (``grasp_check.perceived_placements_clear``), and no finger box of any
-pick or of the target's grasp meets a true object, the one it grasps included (a gripper opened
-for a narrower object than the true one; ``grasp_check.grasp_collisions``). Beside
+pick, set-down or of the target's grasp meets a true object, the one it grasps included (a
+gripper opened for a narrower object than the true one; ``grasp_check.grasp_collisions``). Beside
 it, the same scene planned on the true boxes (``objects_table_from_scene``), checked the same
 way: the plans perception could at best give. The figure of merit is the share of the
 scenes the true boxes plan validly that perception plans validly too (tight clutter leaves

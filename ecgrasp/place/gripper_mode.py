@@ -212,6 +212,7 @@ def _try_sequence(
             in_the_way=why.get(r, {"rule": "gripper", "reason": "in the way"}),
             keep_out=keep,
             keep_out_names=names,
+            open_wide=True,
         )
         if reason is not None:
             return reason

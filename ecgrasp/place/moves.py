@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -17,6 +17,7 @@ from ecgrasp.place.constraints import PlacementCheck, PlacementConstraints, chec
 from ecgrasp.place.gripper import Grasp, wrap_half_pi
 from ecgrasp.place.methods import ellipse_fields
 from ecgrasp.place.methods import method as _method
+from ecgrasp.place.opening import widest_clear_opening
 from ecgrasp.place.params import PlannerParams
 from ecgrasp.place.result import StageRecord
 from ecgrasp.place.scene import SceneState, copy_scene, object_name
@@ -63,9 +64,12 @@ class Run:
         in_the_way: dict[str, Any],
         keep_out: Sequence[Ellipse] = (),
         keep_out_names: Sequence[str] = (),
+        open_wide: bool = False,
     ) -> str | None:
         """Place object row ``g`` (the method's proposal, checked); None when done, else why
-        not. The move is recorded with its pick grasp and why it was in the way."""
+        not. The move is recorded with its pick grasp and why it was in the way; with
+        ``open_wide``, that grasp opened as wide as the scene lets the hand come down both at
+        the pick and at the set-down (:func:`widest_clear_opening`)."""
         scene, params = self.scene, self.params
         step = len(self.moves) + 1
         xy = scene.xy()
@@ -90,7 +94,7 @@ class Run:
             return (
                 f"method {params.method} proposed an invalid placement for {label}: {check.reason}"
             )
-        self._record_move(step, g, prop, moved_e, check, grasp, in_the_way)
+        self._record_move(step, g, prop, moved_e, check, grasp, in_the_way, open_wide)
         return None
 
     def _propose(
@@ -140,10 +144,12 @@ class Run:
         check: PlacementCheck,
         grasp: Grasp,
         in_the_way: dict[str, Any],
+        open_wide: bool,
     ) -> None:
         """Record the move of row ``g`` to ``prop`` (its footprint there ``moved_e``) and make
         it in the scene: the box centre turns with the footprint about the ellipse centre."""
         scene = self.scene
+        boxes_at_pick = scene.boxes()
         e_g = scene.ellipses[g]
         dyaw = prop.yaw_rad - e_g.yaw_rad
         pick_c = scene.centers_table_m[g].copy()
@@ -155,6 +161,18 @@ class Run:
             [c * off[0] - s * off[1], s * off[0] + c * off[1]]
         )
         new_yaw = wrap_half_pi(scene.yaws_rad[g] + dyaw)
+        pick_yaw = float(scene.yaws_rad[g])
+        scene.ellipses[g] = moved_e
+        scene.centers_table_m[g] = place_c
+        scene.yaws_rad[g] = new_yaw
+        put = grasp.moved((place_c[0], place_c[1]), dyaw)
+        if open_wide:
+            opening = widest_clear_opening(
+                [(grasp, boxes_at_pick), (put, scene.boxes())],
+                clearance_m=self.params.clearance_m,
+                max_opening_m=self.params.gripper.max_opening_m,
+            )
+            grasp, put = replace(grasp, opening_m=opening), replace(put, opening_m=opening)
         self.moves.append(
             {
                 "step": step,
@@ -162,7 +180,7 @@ class Run:
                 "pick": {
                     "center_table_m": [float(v) for v in pick_c],
                     "center_base_m": _to_base(self.T_bt, pick_c),
-                    "yaw_rad": float(scene.yaws_rad[g]),
+                    "yaw_rad": pick_yaw,
                     "grasp_width_m": float(scene.sizes_m[g, 1]),
                     "grasp": grasp.to_dict(),
                 },
@@ -170,16 +188,13 @@ class Run:
                     "center_table_m": [float(v) for v in place_c],
                     "center_base_m": _to_base(self.T_bt, place_c),
                     "yaw_rad": float(new_yaw),
-                    "grasp": grasp.moved((place_c[0], place_c[1]), dyaw).to_dict(),
+                    "grasp": put.to_dict(),
                 },
                 "field_value": float(prop.field_value),
                 "clearance_m": float(check.clearance_m),
                 "in_the_way": in_the_way,
             }
         )
-        scene.ellipses[g] = moved_e
-        scene.centers_table_m[g] = place_c
-        scene.yaws_rad[g] = new_yaw
 
 
 def _no_placement_reason(

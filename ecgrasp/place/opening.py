@@ -7,6 +7,7 @@ nothing stands in the way (docs/method.md, "A grasp").
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -30,12 +31,28 @@ def opened_wide(grasp: Grasp, boxes: Boxes, *, clearance_m: float, max_opening_m
     come down as far out as the scene allows, so what the estimate missed has room between
     them. The fingers' positions still keep ``clearance_m`` from every other object.
     """
-    lo = float(grasp.opening_m)
+    opening = widest_clear_opening(
+        [(grasp, boxes)], clearance_m=clearance_m, max_opening_m=max_opening_m
+    )
+    return grasp if opening == grasp.opening_m else replace(grasp, opening_m=opening)
+
+
+def widest_clear_opening(
+    sites: Sequence[tuple[Grasp, Boxes]], *, clearance_m: float, max_opening_m: float
+) -> float:
+    """The widest opening of one hand that comes down at several ``sites`` (each a grasp and
+    the boxes standing around it then; the grasps share their opening): up to
+    ``max_opening_m`` in steps of :data:`OPENING_STEP_M` from the first grasp's, the first
+    whose sweep keeps ``clearance_m`` from every other box at every site; the first grasp's
+    own opening when no wider one is clear everywhere. A pick's hand comes down at the
+    object and again where it sets it down (``moves.py``), and must be clear at both."""
+    lo = float(sites[0][0].opening_m)
     n = int(np.floor((float(max_opening_m) - lo) / OPENING_STEP_M + 1e-9))
     if n <= 0:
-        return grasp
-    wider = [replace(grasp, opening_m=lo + k * OPENING_STEP_M) for k in range(n, 0, -1)]
-    for g, way in zip(wider, ways_of(wider, boxes, clearance_m=clearance_m), strict=True):
-        if not way:
-            return g
-    return grasp
+        return lo
+    openings = [lo + k * OPENING_STEP_M for k in range(n, 0, -1)]
+    clear = np.ones(n, dtype=bool)
+    for grasp, boxes in sites:
+        wider = [replace(grasp, opening_m=o) for o in openings]
+        clear &= np.array([not way for way in ways_of(wider, boxes, clearance_m=clearance_m)])
+    return openings[int(np.argmax(clear))] if clear.any() else lo

@@ -2,15 +2,15 @@
 
 The planner decides what is in the gripper's way from the *estimated* boxes with its own
 separating-axis test (:mod:`ecgrasp.place.gripper`). This module shares none of that: it takes
-the finger boxes the plan records (``moves[k].pick.grasp`` and ``grasp.gripper``) and the
-simulator's *true* footprints (rectangles, or circles for cylinders and spheres), moves the true
-objects as the plan says, and measures each box against each standing object with the exact
-footprint distance of :func:`ecgrasp.simulate.footprint.footprint_distance`. A box meets an
-object when their footprints overlap (distance ≤ 0) and the object's top is above the box's
-bottom (the hand comes down from above to that height). The fingers are measured against the
-object they grasp too: the open fingers come down beside it, so a finger that meets it is a
-gripper opened for a narrower object than the true one (a perceived width or centre off by
-more than the margin).
+the finger boxes the plan records (``moves[k].pick.grasp``, ``moves[k].place.grasp`` and
+``grasp.gripper``) and the simulator's *true* footprints (rectangles, or circles for cylinders
+and spheres), moves the true objects as the plan says, and measures each box against each
+standing object with the exact footprint distance of
+:func:`ecgrasp.simulate.footprint.footprint_distance`. A box meets an object when their
+footprints overlap (distance ≤ 0) and the object's top is above the box's bottom (the hand
+comes down from above to that height). The fingers are measured against the object they grasp
+too: the open fingers come down beside it, so a finger that meets it is a gripper opened for a
+narrower object than the true one (a perceived width or centre off by more than the margin).
 """
 
 from __future__ import annotations
@@ -80,10 +80,11 @@ def _meets(
 
 
 def grasp_collisions(scene: Scene, plan: Mapping[str, Any]) -> list[str]:
-    """Every finger box of every pick and of the target's grasp that meets a true object, and
-    every finger (not the palm, which stops at its top) that meets the object it grasps: the
-    open fingers come down beside it, so one that meets it is a gripper opened for a narrower
-    object than the true one.
+    """Every finger box of every pick, of every set-down (where the plan records the hand there,
+    ``moves[k].place.grasp``: it opens to let the object go) and of the target's grasp that
+    meets a true object, and every finger (not the palm, which stops at its top) that meets the
+    object it grasps: the open fingers come down beside it, so one that meets it is a gripper
+    opened for a narrower object than the true one.
 
     Parameters
     ----------
@@ -115,6 +116,9 @@ def grasp_collisions(scene: Scene, plan: Mapping[str, Any]) -> list[str]:
         lines += _meets(grasp, standing, where)
         lines += _meets(grasp, [true], f"{where}, its own object", fingers_only=True)
         state[true.id] = _moved_as_planned(true, m)
+        put = m["place"].get("grasp")
+        if put is not None:  # the hand opens to let go where it set the object down
+            lines += _meets(put, standing, f"move {m['step']} (set-down of object {oid})")
     return lines + _final(plan, match, state)
 
 

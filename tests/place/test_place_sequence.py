@@ -205,3 +205,101 @@ def test_a_grasp_opened_for_a_narrower_target_than_the_true_one_meets_it(monkeyp
     assert least["grasp"]["gripper"]["opening_m"] == pytest.approx(0.056 + 0.005)
     lines = grasp_collisions(scene, least)
     assert lines and all("the target itself" in line for line in lines)
+
+
+def test_a_pick_opened_as_wide_as_pick_and_set_down_allow_keeps_an_off_centre_estimate_clear(
+    monkeypatch,
+):
+    # the bottle the target's grasp needs moved, estimated 4 mm off its true centre along the
+    # jaws: at the least opening (its width + 2 x 2.5 mm) a finger comes down into the true
+    # bottle; opened as wide as the scene lets the hand come down at the pick and where it
+    # sets the bottle down (the plan's pick), neither finger meets it
+    import dataclasses
+    import math
+
+    import ecgrasp.place.moves as moves
+
+    scene = random_layout(10, rng=5, random_camera=False)
+    (move,) = _plan(scene, "gripper")["moves"]
+    bottle = next(o for o in scene.objects if o.id == move["object_id"])
+    yaw = move["pick"]["grasp"]["yaw_rad"]
+    off = dataclasses.replace(
+        bottle,
+        center_xy_table_m=(
+            bottle.center_xy_table_m[0] + 0.004 * math.cos(yaw),
+            bottle.center_xy_table_m[1] + 0.004 * math.sin(yaw),
+        ),
+    )
+    estimated = dataclasses.replace(
+        scene, objects=tuple(off if o.id == bottle.id else o for o in scene.objects)
+    )
+    wide = _plan(estimated, "gripper")
+    (pick,) = [m["pick"]["grasp"] for m in wide["moves"]]
+    least_opening = pick["width_m"] + 2 * 0.0025
+    assert least_opening + 0.004 < pick["opening_m"] <= 0.085
+    assert wide["moves"][0]["place"]["grasp"]["opening_m"] == pick["opening_m"]
+    assert grasp_collisions(scene, wide) == []
+    monkeypatch.setattr(moves, "widest_clear_opening", lambda sites, **k: sites[0][0].opening_m)
+    least = _plan(estimated, "gripper")
+    assert least["moves"][0]["pick"]["grasp"]["opening_m"] == pytest.approx(least_opening)
+    lines = grasp_collisions(scene, least)
+    assert lines and all("its own object" in line for line in lines)
+
+
+def test_the_picks_openings_keep_the_clearance_at_the_pick_and_at_the_set_down():
+    # the planner's own boxes: each pick's hand, as wide as it was opened, keeps --clearance
+    # from every other object where it picks and where it sets down (the scene as it stands
+    # at that move); never narrower than the object plus the margins
+    from ecgrasp.place.gripper import Boxes, Grasp, in_the_way
+
+    def grasp_of(rec, row):
+        palm = next(b for b in rec["finger_boxes"] if b["name"] == "palm")
+        return Grasp(
+            row, rec["yaw_rad"], rec["width_m"], rec["opening_m"], tuple(palm["center_table_m"]),
+            rec["z_tip_table_m"], 0.02, 0.01, 0.05,
+        )  # fmt: skip
+
+    widened = 0
+    scenes = [random_layout(5 + seed % 6, rng=seed, random_camera=False) for seed in range(12)]
+    for scene in [named_layout("ring"), *scenes]:
+        plan = _plan(scene, "gripper")
+        objs = {o["id"]: o for o in plan["objects"]}
+        ids = list(objs)
+        xy = np.array([objs[i]["center_table_m"][:2] for i in ids], dtype=np.float64)
+        yaw = np.array([objs[i]["yaw_rad"] for i in ids], dtype=np.float64)
+        size = np.array([objs[i]["size_m"] for i in ids], dtype=np.float64)
+        for m in plan["moves"]:
+            row = ids.index(m["object_id"])
+            pick = m["pick"]["grasp"]
+            assert pick["width_m"] + 0.005 - 1e-9 <= pick["opening_m"] <= 0.085 + 1e-9
+            widened += pick["opening_m"] > pick["width_m"] + 0.005 + 1e-9
+            boxes = Boxes(xy.copy(), yaw.copy(), size[:, :2] / 2, size[:, 2].copy())
+            assert in_the_way(grasp_of(pick, row), boxes, clearance_m=0.01) == []
+            xy[row] = m["place"]["center_table_m"][:2]
+            yaw[row] = m["place"]["yaw_rad"]
+            if pick["opening_m"] > pick["width_m"] + 0.005 + 1e-9:
+                boxes = Boxes(xy.copy(), yaw.copy(), size[:, :2] / 2, size[:, 2].copy())
+                put = grasp_of(m["place"]["grasp"], row)
+                assert in_the_way(put, boxes, clearance_m=0.01) == []
+    assert widened >= 2  # (the ring's pick and one on the random tables)
+
+
+def test_a_set_down_hand_that_meets_a_true_object_is_reported():
+    # the ring's plan is clear; its set-down finger moved onto another object is not
+    import copy
+
+    scene = named_layout("ring")
+    plan = _plan(scene, "gripper")
+    assert plan["moves"] and grasp_collisions(scene, plan) == []
+    move = plan["moves"][0]
+    other = next(o for o in scene.objects if o.id not in (move["object_id"], scene.target_id))
+    bad = copy.deepcopy(plan)
+    finger = bad["moves"][0]["place"]["grasp"]["finger_boxes"][0]
+    finger["center_table_m"] = list(other.center_xy_table_m)
+    finger["z_min_m"] = 0.0
+    lines = grasp_collisions(scene, bad)
+    assert len(lines) == 1 and lines[0].endswith(" mm deep")
+    assert lines[0].startswith(
+        f"move 1 (set-down of object {move['object_id']}): finger 1 meets the true "
+        f"{other.label} (id {other.id}), "
+    )
