@@ -67,7 +67,7 @@ def plan_gripper(run: Run) -> Outcome:
         reason = (
             f"the target, {object_name(scene, t_row)}, is {narrowest[t_row]:.3f} m across at its "
             f"narrowest, more than the gripper's {gp.max_opening_m:.3f} m opening less "
-            f"2 x {gp.opening_margin_m:.4f} m margin"
+            f"2 x {gp.opening_margin_m:.4f} m margin{_too_wide_by(narrowest[t_row], gp)}"
         )
         return Outcome("infeasible", reason, run, None, search=search_rec)
     res = search_sequences(
@@ -112,6 +112,13 @@ def _opened_wide(grasp: Grasp, scene: SceneState, params: PlannerParams) -> Gras
         clearance_m=params.clearance_m,
         max_opening_m=params.gripper.max_opening_m,
     )
+
+
+def _too_wide_by(width_m: float, gp: GripperParams) -> str:
+    """The reason's last words: by how much ``width_m`` is over the widest object a grasp takes
+    (to the tenth of a millimetre: at three decimals in metres an object 0.3 mm over reads as
+    wide as the limit)."""
+    return f" ({gp.widest_object_m:.4f} m), by {1e3 * (width_m - gp.widest_object_m):.1f} mm"
 
 
 def _grasps_and_ways(
@@ -331,7 +338,7 @@ def _no_sequence_reason(
             f"{object_name(scene, r)} is in the gripper's way to the target at {counts[r]} of its "
             f"{k_all} grasps and cannot itself be grasped: it is {narrowest[r]:.3f} m across at "
             f"its narrowest, more than the gripper's {gp.max_opening_m:.3f} m opening less the "
-            "margins"
+            f"margins{_too_wide_by(narrowest[r], gp)}"
         )
     # a blocker of the target's least blocked grasp that no grasp of its own leaves clear of
     # what must stay (the target, objects that cannot be grasped)

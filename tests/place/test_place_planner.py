@@ -108,6 +108,22 @@ def test_a_too_wide_target_is_refused():
     plan = _plan(tab, target="box")
     assert plan["status"] == "infeasible" and plan["interference"]["target_grasps_fit"] == 0
     assert plan["reason"].startswith("the target, object 1 (box), is 0.120 m across at its")
+    assert plan["reason"].endswith("margin (0.0800 m), by 40.0 mm")
+
+
+def test_a_target_a_fraction_of_a_millimetre_too_wide_says_by_how_much():
+    # 80.3 mm reads 0.080 m at three decimals, as the 80 mm the margins leave: the reason says
+    # by how much it is over
+    tab = table([(1, "apple", 0.0, 0.0, 0.0, 0.0803, 0.0803, 0.08)], round_=[True])
+    plan = _plan(tab, target="apple")
+    assert plan["status"] == "infeasible"
+    assert plan["reason"] == (
+        "the target, object 1 (apple), is 0.080 m across at its narrowest, more than the "
+        "gripper's 0.085 m opening less 2 x 0.0025 m margin (0.0800 m), by 0.3 mm"
+    )
+    # at 80.0 mm it fits
+    tab = table([(1, "apple", 0.0, 0.0, 0.0, 0.08, 0.08, 0.08)], round_=[True])
+    assert _plan(tab, target="apple")["status"] == "no_interference"
 
 
 @pytest.mark.parametrize("seed", range(6))
