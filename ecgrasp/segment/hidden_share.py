@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ecgrasp.segment.hue import padded_box
+
 
 def hidden_outline_share(
     labels: np.ndarray,
@@ -43,11 +45,12 @@ def hidden_outline_share(
     if not mine.any():
         return float("nan")
     ys, xs = np.nonzero(mine)
-    pad = ring_px + 1
-    y0, y1 = max(int(ys.min()) - pad, 0), min(int(ys.max()) + pad + 1, labels.shape[0])
-    x0, x1 = max(int(xs.min()) - pad, 0), min(int(xs.max()) + pad + 1, labels.shape[1])
-    m = mine[y0:y1, x0:x1].astype(np.uint8)
-    d = np.asarray(depth_m[y0:y1, x0:x1], dtype=np.float64)
+    box = padded_box(
+        int(ys.min()), int(ys.max()) + 1, int(xs.min()), int(xs.max()) + 1,
+        pad=ring_px + 1, shape=labels.shape,
+    )  # fmt: skip
+    m = mine[box].astype(np.uint8)
+    d = np.asarray(depth_m[box], dtype=np.float64)
     d = np.where(np.isfinite(d) & (d > 0), d, np.nan)
     kernel = np.ones((2 * ring_px + 1, 2 * ring_px + 1), np.uint8)
     ring = cv2.dilate(m, kernel).astype(bool) & ~m.astype(bool)
