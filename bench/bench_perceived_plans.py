@@ -91,10 +91,11 @@ def perceived_plan(scene, frame, seed: int) -> dict:
         res,
         index=0,
         log_time_ns=0,
-        intrinsics={},
+        intrinsics=frame.intrinsics.to_dict(),
         camera_frame_id="camera",
         source_log="rendered",
         n_detections=None,
+        depth_m=frame.depth_m,
     )
     objs = fit_frame(seg)
     table = objs.tables["objects"]

@@ -247,7 +247,7 @@ def real_frames_plans() -> dict | None:
                 "cy": K.cy}  # fmt: skip
         seg = result_to_frame(
             res, index=0, log_time_ns=0, intrinsics=intr, camera_frame_id="camera",
-            source_log=name, n_detections=None,
+            source_log=name, n_detections=None, depth_m=depth,
         )  # fmt: skip
         obj = fit_frame(seg)
         ids = [int(i) for i in obj.tables["objects"]["id"]]

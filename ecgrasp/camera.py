@@ -189,3 +189,17 @@ def seen_area_m2(depth_m, fx: float, fy: float):
     """
     z = np.asarray(depth_m)
     return z * z / (fx * fy)
+
+
+def depth_mm_of(depth_m: np.ndarray) -> np.ndarray:
+    """(H, W) uint16: a depth image (metres, NaN or 0 = no reading) in whole millimetres, 0 =
+    no reading (as ROS ``16UC1`` depth images; readings beyond 65.535 m are none)."""
+    import cv2
+
+    mm = np.multiply(depth_m, np.float32(1000.0), dtype=np.float32)
+    cv2.patchNaNs(mm, 0.0)
+    # beyond 65535 mm (and +inf) none, then at or below 0 none; to the nearest millimetre
+    cv2.threshold(mm, 65535.49, 0.0, cv2.THRESH_TOZERO_INV, dst=mm)
+    cv2.threshold(mm, 0.0, 0.0, cv2.THRESH_TOZERO, dst=mm)
+    np.rint(mm, out=mm)
+    return mm.astype(np.uint16)

@@ -1,4 +1,5 @@
-"""Back-projection, intrinsics scaling and the seen area against the pinhole forward model."""
+"""Back-projection, intrinsics scaling, the seen area against the pinhole forward model, and depth
+images in whole millimetres."""
 
 import numpy as np
 import pytest
@@ -49,3 +50,15 @@ def test_seen_area_is_the_pixels_footprint_at_its_depth():
     fx, fy = 600.0, 580.0
     n_px = (0.5 * fx / 1.5) * (0.4 * fy / 1.5)
     assert n_px * seen_area_m2(1.5, fx, fy) == pytest.approx(0.2)
+
+
+def test_depth_in_millimetres_rounds_and_marks_no_reading_as_zero():
+    from ecgrasp.camera import depth_mm_of
+
+    d = np.array([[np.nan, 0.0, -0.5, 0.0004, 0.0006, 1.2344, 1.2346, 65.535, 65.6, np.inf]])
+    mm = depth_mm_of(d.astype(np.float32))
+    assert mm.dtype == np.uint16 and mm.shape == d.shape
+    assert mm.tolist() == [[0, 0, 0, 0, 1, 1234, 1235, 65535, 0, 0]]
+    # a real frame's readings to within half a millimetre
+    z = np.random.default_rng(0).uniform(0.3, 4.0, size=(48, 64)).astype(np.float32)
+    assert np.abs(depth_mm_of(z) / 1000.0 - z).max() <= 0.0005 + 1e-7

@@ -31,14 +31,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ecgrasp.fit.hidden_ball import CameraView, hidden_ball_of_fit
 from ecgrasp.fit.sphere import (
     _centred_sphere_normal_equations,
-    _resting_accept,
     _sphere_accept,
     _sphere_on,
     _sphere_screen,
     _sphere_shape_surely_rejected,
     _upper_columns,
+    resting_look,
 )
 from ecgrasp.stats import upper_quantile
 
@@ -566,8 +567,12 @@ def fit_footprints(
     noise_sigma_m: float = 0.0,
     foot_share: float = 0.25,
     complete_round: bool = True,
+    view: CameraView | None = None,
+    object_ids: np.ndarray | None = None,
 ) -> list[Footprint]:
-    """:func:`fit_footprint` of many objects at once, with the same results.
+    """:func:`fit_footprint` of many objects at once, with the same results (and, given the
+    ``view`` they were seen in, a third look at what the two looks at a ball reject: a ball
+    hidden in part, ``hidden_ball.py``).
 
     Object k is rows ``starts[k]:ends[k]`` of ``points_table_m``. The per-point work of all
     objects is done in a few passes over all points (the height thresholds, the selection
@@ -587,6 +592,12 @@ def fit_footprints(
         Each object's rows; every object needs at least 3 points.
     method, trim, square_tol, noise_sigma_m, foot_share, complete_round
         As for :func:`fit_footprint`.
+    view : CameraView, optional
+        The frame the objects were seen in, with ``object_ids`` (K,) int, their labels in
+        it: an object that both looks at a ball reject after the resting fit settled is
+        judged as a ball hidden in part (:func:`ecgrasp.fit.hidden_ball.hidden_ball_of_fit`;
+        not the few that go through :func:`fit_footprint` itself, with under 3 points above a
+        quarter of their height).
 
     Returns
     -------
@@ -701,10 +712,18 @@ def fit_footprints(
                 )
                 upper_j = np.ascontiguousarray(U[:, r].T)
                 rnd = None if free_fails else _sphere_accept(upper_j, top, **_SPHERE_LIMITS)
+                height = max(top, 0.0)
                 if rnd is None:  # the second look: the resting sphere (a ball partly seen)
-                    rnd = _resting_accept(upper_j, top, **_SPHERE_LIMITS)
+                    rnd, fitted = resting_look(upper_j, top, **_SPHERE_LIMITS)
+                    if rnd is None and view is not None and fitted is not None:
+                        # the third: a ball hidden in part behind nearer objects, as tall as
+                        # its diameter (its crown may be hidden too)
+                        k_id = int(object_ids[ib[j]])  # type: ignore[index]
+                        rnd = hidden_ball_of_fit(upper_j, *fitted, top, k_id, view)
+                        if rnd is not None:
+                            height = max(height, 2.0 * rnd[1])
                 if rnd is not None:
-                    fits[ib[j]] = _sphere_params(rnd[0], rnd[1], max(top, 0.0))
+                    fits[ib[j]] = _sphere_params(rnd[0], rnd[1], height)
                     spheres.add(ib[j])
     left = [j for j, k in enumerate(ib) if fits[k] is None]
     if method == "pca":

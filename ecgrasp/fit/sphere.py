@@ -4,7 +4,9 @@
 others) bound the least-squares fit from the normal equations, so that they reject only what
 the exact test would reject, for many objects at once (``fit_footprints``). What they and
 the free fit's tests reject gets a second look by the sphere resting on the table
-(:func:`_resting_accept`); what either accepts is footprinted by :func:`resting_sphere`.
+(:func:`_resting_accept`); what either accepts is footprinted by :func:`resting_sphere`. What
+both reject once the resting fit has settled gets a third look, given the frame it was seen
+in: a ball hidden in part behind nearer objects (``hidden_ball.py``).
 """
 
 from __future__ import annotations
@@ -597,13 +599,22 @@ def _flat_topped(points_table_m: np.ndarray, center_xy_m: np.ndarray, radius_m: 
 def _resting_accept(
     upper: np.ndarray,
     top_m: float,
+    **limits,
+) -> tuple[np.ndarray, float] | None:
+    """:func:`resting_look`'s verdict only."""
+    return resting_look(upper, top_m, **limits)[0]
+
+
+def resting_look(
+    upper: np.ndarray,
+    top_m: float,
     *,
     max_residual: float,
     max_height_diff: float,
     min_span_rad: float,
     max_radius_m: float,
     **_,
-) -> tuple[np.ndarray, float] | None:
+) -> tuple[tuple[np.ndarray, float] | None, tuple[np.ndarray, np.ndarray] | None]:
     """The second look at points (N, 3) whose free sphere failed the tests: the sphere resting
     on the table from a start of the height's radius, judged by the same tests (its radius, its
     diameter against the height, its median residual, the points' span around its centre and
@@ -617,9 +628,13 @@ def _resting_accept(
     median residual 0.069 of the radius) while the resting fit gives the ball (75.4 mm). An
     upright cup's flat top and side fit a resting sphere 20-30 mm wider than the cup as well
     as such a cap by the tests alone; the cylinder explains them better.
+
+    Returns the verdict (centre (2,), radius, or None) and the fit it judged, ``(q, x)``: the
+    points judged (K, 3) and the settled ``(cx, cy, r)`` (None when none settled), which the
+    look at a ball hidden in part judges again (``hidden_ball.py``).
     """
     if len(upper) < 40 or not top_m > 0:
-        return None
+        return None, None
     # judged on every k-th point, at most SECOND_LOOK_POINTS (the statistics are settled by
     # then: the look runs on most objects, which are no balls), then fitted on all of them
     q = upper[:: max(1, -(-len(upper) // SECOND_LOOK_POINTS))]
@@ -627,29 +642,30 @@ def _resting_accept(
     # the height: a longer one is no ball, and is not fitted
     span = q[:, :2].max(axis=0) - q[:, :2].min(axis=0)
     if float(span.max()) > ROUND_MAX_EXTENT * top_m / (1.0 - max_height_diff):
-        return None
+        return None, None
     x = _resting_fit(q, q[:, :2].mean(axis=0), 0.5 * top_m, max_steps=SECOND_LOOK_STEPS)
     if x is None:
-        return None
+        return None, None
+    fitted = (q, x)
     c_xy, r = x[:2].copy(), float(x[2])
     if not (r <= max_radius_m and abs(2 * r - top_m) <= max_height_diff * top_m):
-        return None
+        return None, fitted
     res = np.abs(np.linalg.norm(q - x, axis=1) - r)
     med = median(res)
     if med > max_residual * r:
-        return None
+        return None, fitted
     span = _angular_span(q[:, :2], c_xy)
     if span < min_span_rad and not (span >= ROUND_TIGHT_MIN_SPAN_RAD and _fits_tightly(res, r)):
-        return None
+        return None, fitted
     if not _round_in_every_view(q, res, r):
-        return None
+        return None, fitted
     if _upright_cylinder_residual(q, c_xy, top_m) <= med / r:
-        return None
+        return None, fitted
     if _flat_topped(q, c_xy, r):
-        return None
+        return None, fitted
     if len(q) == len(upper):
-        return c_xy, r
-    return resting_sphere(upper, c_xy, r)
+        return (c_xy, r), fitted
+    return resting_sphere(upper, c_xy, r), fitted
 
 
 #: The roundness tests of :func:`_round_in_every_view` (see :func:`sphere_footprint`).

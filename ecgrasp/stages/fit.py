@@ -19,6 +19,7 @@ import numpy as np
 
 from ecgrasp.errors import ArtifactError
 from ecgrasp.fit.footprint import fit_footprints
+from ecgrasp.fit.hidden_ball import CameraView
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_artifact
 from ecgrasp.io.atomic import check_output_path
 from ecgrasp.io.provenance import tool_version
@@ -55,6 +56,7 @@ def fit_objects(
     T_base_from_table: np.ndarray | None,
     rect: str = "pca",
     noise_sigma_m: float = 0.0,
+    view: CameraView | None = None,
 ) -> dict[str, np.ndarray]:
     """Fit every object of one segmented frame.
 
@@ -72,6 +74,10 @@ def fit_objects(
     noise_sigma_m : float
         Depth noise for the height estimate (the segment's ``plane_rms_m``), see
         :func:`ecgrasp.fit.footprint.fit_footprint`.
+    view : CameraView, optional
+        The frame the objects were seen in (their labels are the segment's ids): an object
+        taken for no ball gets a look as a ball hidden in part behind nearer objects
+        (``fit_footprints``; :mod:`ecgrasp.fit.hidden_ball`). Without it, no such look.
 
     Returns
     -------
@@ -100,6 +106,8 @@ def fit_objects(
         ends[sel],
         method=rect,
         noise_sigma_m=noise_sigma_m,
+        view=view,
+        object_ids=ids[sel],
     )
     center_t = np.array([f.center_m for f in fits])
     if T_base_from_table is not None:
@@ -128,6 +136,39 @@ def fit_objects(
     }
 
 
+def camera_view(
+    labels: np.ndarray,
+    depth_mm: np.ndarray,
+    intrinsics: dict[str, Any],
+    T_table_from_camera: np.ndarray,
+) -> CameraView:
+    """The :class:`CameraView` of a segmented frame: its ``labels`` (H, W), its depth in
+    millimetres (``camera.depth_mm_of``, as the segment artifact holds it), the intrinsics
+    (``fx``, ``fy``, ``cx``, ``cy``) and the table frame's pose."""
+    return CameraView(
+        labels=np.asarray(labels),
+        depth_mm=np.asarray(depth_mm, dtype=np.uint16),
+        fx=float(intrinsics["fx"]),
+        fy=float(intrinsics["fy"]),
+        cx=float(intrinsics["cx"]),
+        cy=float(intrinsics["cy"]),
+        T_camera_from_table=np.linalg.inv(np.asarray(T_table_from_camera, dtype=np.float64)),
+    )
+
+
+def _record_view(seg: ArtifactFrame) -> CameraView | None:
+    """The :class:`CameraView` of a segment-artifact record; None when it lacks its depth
+    (an artifact written before ``depth_mm`` was recorded), labels, intrinsics or pose."""
+    K = seg.meta.get("intrinsics") or {}
+    T_tc = seg.meta.get("T_table_from_camera")
+    depth_mm, labels = seg.arrays.get("depth_mm"), seg.arrays.get("labels")
+    if depth_mm is None or labels is None or T_tc is None:
+        return None
+    if not all(key in K for key in ("fx", "fy", "cx", "cy")):
+        return None
+    return camera_view(labels, depth_mm, K, np.asarray(T_tc))
+
+
 def fit_frame(seg: ArtifactFrame, *, rect: str = "pca") -> ArtifactFrame:
     """The objects-artifact record of one segment-artifact record."""
     t0 = time.perf_counter()
@@ -150,6 +191,7 @@ def fit_frame(seg: ArtifactFrame, *, rect: str = "pca") -> ArtifactFrame:
             T_base_from_table=None if T_bt is None else np.asarray(T_bt),
             rect=rect,
             noise_sigma_m=float(meta_in.get("plane_rms_m") or 0.0),
+            view=_record_view(seg),
         )
     else:
         table = empty_objects_table()

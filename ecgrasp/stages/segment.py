@@ -22,7 +22,9 @@ Per frame the artifact holds (see ``docs/perception.md``):
   ``label`` str, ``score`` float32, ``object_id`` int32 (the object it names, -1 = dropped),
   ``reason`` str, ``iou`` float32, ``size_m`` float32 (see ``ecgrasp/segment/naming.py``);
 - arrays ``labels`` (H, W) int32, ``points_table_m`` (M, 3) float32 (every object's points in
-  the table frame, in id order) and ``point_object_id`` (M,) int32.
+  the table frame, in id order), ``point_object_id`` (M,) int32 and ``depth_mm`` (H, W)
+  uint16 (the frame's depth in whole millimetres, 0 = no reading: what the fit reads to judge
+  a ball hidden in part, ``fit/hidden_ball.py``).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ecgrasp.camera import depth_mm_of
 from ecgrasp.content_seed import frame_rng
 from ecgrasp.errors import ArtifactError, ConfigError
 from ecgrasp.io.artifact import Artifact, ArtifactFrame, read_artifact, write_artifact
@@ -98,8 +101,11 @@ def result_to_frame(
     camera_frame_id: str,
     source_log: str,
     n_detections: int | None,
+    depth_m: np.ndarray | None = None,
 ) -> ArtifactFrame:
-    """The artifact record of one :class:`SegmentResult`."""
+    """The artifact record of one :class:`SegmentResult`; with the frame's ``depth_m`` (H, W)
+    float, metres, its ``depth_mm`` array too (what the fit's look at balls hidden in part
+    reads: ``stages/fit.py``)."""
     meta = {
         "status": res.status,
         "reason": res.reason,
@@ -135,6 +141,8 @@ def result_to_frame(
         "points_table_m": res.points_table_m.astype(np.float32),
         "point_object_id": res.point_object_id.astype(np.int32),
     }
+    if depth_m is not None:
+        arrays["depth_mm"] = depth_mm_of(depth_m)
     tables = {"objects": table}
     rej = res.rejected
     if rej is not None:
@@ -377,6 +385,7 @@ def name_log_frame(
         camera_frame_id=fr.camera_frame_id,
         source_log=source_log,
         n_detections=n_det,
+        depth_m=fr.depth_m,
     )
     summary = {
         "index": fr.index,

@@ -433,24 +433,41 @@ def test_a_pixel_beside_an_object_of_the_log_snaps_to_it_and_warns(tmp_path):
     assert r.stderr.count(f"warning: target pixel ({u}, {v}) is on no object; took object 1") == 1
 
 
-def test_a_target_hidden_in_part_behind_a_nearer_object_is_warned_of(tmp_path):
-    # an apple behind a cereal box, seen only as a 2 cm sliver at the box's side: its
-    # footprint is the part seen, and the plan says so; the sample log's target is in the open
+def _hidden_behind_a_cereal_box(tmp_path, label):
+    """The plan for a ``label`` object behind a cereal box, seen only as a 2 cm sliver at the
+    box's side."""
     from ecgrasp.simulate import layouts
     from ecgrasp.simulate.recorder import record_scene
 
-    objs = [layouts._obj(1, "apple", (-0.26, -0.62)), layouts._obj(2, "cereal_box", (-0.15, -0.50))]
-    log = tmp_path / "hidden.mcap"
-    record_scene(layouts._scene("hidden-apple", objs, target_id=1), log, frames=1, seed=0)
-    cfg = load_config()
-    plan = run_pipeline(log, config=cfg, detect=False, target="id:2").plan
+    objs = [layouts._obj(1, label, (-0.26, -0.62)), layouts._obj(2, "cereal_box", (-0.15, -0.50))]
+    log = tmp_path / f"hidden-{label}.mcap"
+    record_scene(layouts._scene(f"hidden-{label}", objs, target_id=1), log, frames=1, seed=0)
+    return run_pipeline(log, config=load_config(), detect=False, target="id:2").plan
+
+
+def test_a_target_hidden_in_part_behind_a_nearer_object_is_warned_of(tmp_path):
+    # a can behind a cereal box: its footprint is the part seen, and the plan says so; the
+    # sample log's target is in the open
+    plan = _hidden_behind_a_cereal_box(tmp_path, "can")
     by_id = {o["id"]: o for o in plan["objects"]}
     assert min(by_id[2]["size_m"][:2]) < 0.03  # the sliver
     share = plan["pipeline"]["target_hidden_outline_share"]
     assert share >= 0.3
     (w,) = [w for w in plan["pipeline"]["warnings"] if "hidden in part" in w]
     assert w.startswith("the target, object 2, is hidden in part")
+    cfg = load_config()
     for k in (1, 2, 3, 4):  # every object of the sample log, each in the open
         sample = run_pipeline(SAMPLE, config=cfg, detect=False, target=f"id:{k}").plan
         assert sample["pipeline"]["target_hidden_outline_share"] < 0.3
         assert not any("hidden in part" in w for w in sample["pipeline"]["warnings"])
+
+
+def test_a_ball_hidden_in_part_is_the_whole_ball_and_no_warning(tmp_path):
+    # an 80 mm apple in the can's place: the strip seen is the ball the view explains
+    # (fit/hidden_ball.py), fitted whole, so nothing of it is left to warn of
+    plan = _hidden_behind_a_cereal_box(tmp_path, "apple")
+    apple = {o["id"]: o for o in plan["objects"]}[2]
+    assert apple["size_m"][0] == pytest.approx(0.080, abs=0.003)
+    assert apple["size_m"][0] == apple["size_m"][1]
+    assert plan["pipeline"]["target_hidden_outline_share"] >= 0.3
+    assert not any("hidden in part" in w for w in plan["pipeline"]["warnings"])

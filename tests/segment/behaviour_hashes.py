@@ -36,7 +36,12 @@ and when a ball seen only as a cap at its side, fitting its sphere tightly, beca
 fit of simulated scene 1139 with colour only: an 85 mm apple, a 56 x 18 mm rectangle of its cap
 before, is an 87 mm ball 4 mm from its centre; and when a flat top was no ball's crown
 (``fit/sphere.py``, ``_flat_topped``), which changes the fit of ``uois`` frame 7 without colour
-only: its tapered cup, taken for an 85 mm ball by the second look, is a rectangle again.
+only: its tapered cup, taken for an 85 mm ball by the second look, is a rectangle again; and
+when a ball hidden in part behind nearer objects became the resting sphere that the view
+explains (``fit/hidden_ball.py``; the fit now reads the frame's labels and depth), which
+changes the fits of simulated scenes 1043, 1060, 1085, 1105, 1154, 1166, 1174 and 1178 with
+colour only: eight balls (seven of them the target apple), strips 16-33 mm wide before, are
+balls 0-7 mm wider than they are, their centres 1.1-9.2 mm off; no label, no real frame.
 """
 
 from __future__ import annotations
@@ -76,18 +81,23 @@ def _digest(res, tab) -> str:
 
 
 def run_segment_fit(depth_m, K, *, rgb=None, T_base_from_camera=None, rng=0, params=None):
+    from ecgrasp.camera import depth_mm_of
     from ecgrasp.segment.segmenter import segment_frame
-    from ecgrasp.stages.fit import fit_objects
+    from ecgrasp.stages.fit import camera_view, fit_objects
 
     res = segment_frame(
         depth_m, K, T_base_from_camera=T_base_from_camera, rng=rng, rgb=rgb, params=params
     )
+    view = None
+    if res.status == "ok":  # (as the segment artifact records the frame for the fit)
+        view = camera_view(res.labels, depth_mm_of(depth_m), K.to_dict(), res.T_table_from_camera)
     tab = fit_objects(
         res.points_table_m,
         res.point_object_id,
         {"id": res.ids, "label": res.object_labels, "source": res.sources, "score": res.scores},
         T_base_from_table=res.T_base_from_table,
         noise_sigma_m=res.plane_rms_m if np.isfinite(res.plane_rms_m) else 0.0,
+        view=view,
     )
     return res, tab
 
