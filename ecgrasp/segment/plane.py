@@ -127,11 +127,19 @@ def _count_inliers(pts: np.ndarray, normals: np.ndarray, ds: np.ndarray, thr: fl
 
 
 def _contiguous_support(
-    cand: np.ndarray, pts: np.ndarray, grid: PatchGrid, threshold_m: float, n_sub: int
+    cand: np.ndarray,
+    pts: np.ndarray,
+    grid: PatchGrid,
+    threshold_m: float,
+    n_sub: int,
+    away_from: np.ndarray,
+    gap_m: float,
 ) -> float:
     """Inliers (scaled to the subsample size) of the largest 8-connected patch of a plane's
-    inlier pixels, on a grid 4x coarser than the image or more (``plane_refine.patch_labels``)."""
-    _, per = patch_labels(pts, grid, cand[:4], threshold_m)
+    inlier pixels, on a grid 4x coarser than the image or more (``plane_refine.patch_labels``),
+    of the points at least ``gap_m`` from the plane ``away_from`` (4,) only."""
+    keep = np.abs(plane_distance(pts, away_from[:4])) >= gap_m
+    _, per = patch_labels(pts, grid, cand[:4], threshold_m, keep=keep)
     if len(per) <= 1:
         return 0.0
     return float(per.max()) * n_sub / max(len(pts), 1)
@@ -210,19 +218,26 @@ def _upright_and_large(
 
 
 def _support(
-    pts: np.ndarray, grid: PatchGrid | None, threshold_m: float, n_sub: int, cand: np.ndarray
+    pts: np.ndarray,
+    grid: PatchGrid | None,
+    threshold_m: float,
+    n_sub: int,
+    cand: np.ndarray,
+    away_from: np.ndarray,
+    gap_m: float,
 ) -> float:
     """A candidate's support, in inliers of the subsample of ``n_sub`` points: with pixel
-    positions (the points' ``grid``) its largest contiguous patch
-    (:func:`_contiguous_support`), else its inliers."""
+    positions (the points' ``grid``) its largest contiguous patch of the points at least
+    ``gap_m`` from the plane ``away_from`` it would replace (:func:`_contiguous_support`),
+    else its inliers (found once ``away_from``'s were removed)."""
     if grid is None:
         return cand[4]
-    return _contiguous_support(cand, pts, grid, threshold_m, n_sub)
+    return _contiguous_support(cand, pts, grid, threshold_m, n_sub, away_from, gap_m)
 
 
 def _table_among(
     candidates: list[np.ndarray],
-    support: Callable[[np.ndarray], float],
+    support: Callable[[np.ndarray, np.ndarray, float], float],
     parallel_deg: float,
     support_ratio: float,
     min_gap_m: float,
@@ -249,8 +264,11 @@ def _table_among(
             continue
         # Its support: with pixel positions, only its largest contiguous patch in the image
         # counts (a table is one surface; the tops of several objects standing at one height
-        # are as many small patches).
-        if support(c) >= support_ratio * best[4]:
+        # are as many small patches), of its points min_gap_m or more from the largest plane
+        # (a table above the floor shares none of the floor's points; a plane tilted a few
+        # degrees through the table and some objects' tops shares a band of the table's,
+        # D435 scenes 1219 and 1251: then no object stood on the plane taken).
+        if support(c, best, min_gap_m) >= support_ratio * best[4]:
             chosen = c
     return chosen
 

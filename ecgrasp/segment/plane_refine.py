@@ -172,17 +172,25 @@ def patch_grid(pixel_index: np.ndarray, image_shape: tuple[int, int]) -> PatchGr
 
 
 def patch_labels(
-    points: np.ndarray, grid: PatchGrid, plane: np.ndarray, threshold_m: float
+    points: np.ndarray,
+    grid: PatchGrid,
+    plane: np.ndarray,
+    threshold_m: float,
+    *,
+    keep: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The contiguous patches of a plane's inlier pixels: (each point's patch, 0 = none, (N,)
     int32; each patch's inlier count, index 0 unused).
 
-    The inliers (within ``threshold_m``) are binned on the points' ``grid``, the occupied
-    cells grown by one cell and labelled 8-connected.
+    The inliers (within ``threshold_m``; of the points ``keep`` (N,) bool only, when given) are
+    binned on the points' ``grid``, the occupied cells grown by one cell and labelled
+    8-connected.
     """
     import cv2
 
     inl = np.abs(plane_distance(points, plane[:4])) < threshold_m
+    if keep is not None:
+        inl &= keep
     count = np.bincount(grid.cells[inl], minlength=grid.rows * grid.cols)
     count = count.reshape(grid.rows, grid.cols)
     occ = cv2.dilate((count > 0).astype(np.uint8), np.ones((3, 3), np.uint8))

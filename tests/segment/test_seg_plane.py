@@ -94,3 +94,33 @@ def test_refine_plane_and_distance_agree():
     plane = refine_plane(pts)
     assert plane[3] > 0
     assert np.abs(plane_distance(pts, plane)).max() < 1e-4
+
+
+@pytest.mark.parametrize("seed", [1219, 1251])
+def test_a_plane_tilted_through_the_table_is_not_taken_for_a_table_above_it(seed):
+    # rendered D435 scenes: a plane 6-7 degrees off the table, through a band of it and some
+    # objects' tops, held a contiguous patch of a quarter of the table's support when the band
+    # counted, and was taken for a table above the floor: no object stood on it
+    from ecgrasp.segment.segmenter import segment_frame
+    from ecgrasp.simulate import random_layout
+    from ecgrasp.simulate.render import render_frame, stream_intrinsics
+
+    K = stream_intrinsics("d435")
+    scene = random_layout(
+        8, rng=seed, gap_range_m=(0.01, 0.03), camera_intrinsics=K, camera_standoff="near"
+    )
+    frame = render_frame(scene, rng=seed, resolution="d435")
+    res = segment_frame(
+        frame.depth_m,
+        frame.intrinsics,
+        T_base_from_camera=frame.T_base_from_camera,
+        rng=seed,
+        rgb=frame.color_rgb,
+    )
+    T_ct = np.linalg.inv(frame.T_base_from_camera) @ scene.T_base_from_table
+    normal, origin = T_ct[:3, 2], T_ct[:3, 3]
+    true = np.r_[normal, -normal @ origin]
+    true = true if true[3] > 0 else -true
+    assert np.degrees(np.arccos(min(1.0, abs(res.plane_camera[:3] @ true[:3])))) < 0.5
+    assert abs(res.plane_camera[3] - true[3]) < 0.005
+    assert len(res.ids) == 8
