@@ -29,13 +29,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ecgrasp.fit.sphere import (
-    SECOND_LOOK_POINTS,
-    SECOND_LOOK_STEPS,
-    _flat_topped,
-    _resting_fit,
-    resting_sphere,
-)
+from ecgrasp.circle_fit import kasa_circle
+from ecgrasp.fit.sphere import _flat_topped, resting_sphere, second_look_fit
 from ecgrasp.stats import kth_smallest, median
 
 
@@ -205,12 +200,8 @@ def _side_fits_sphere_better(
         return False
     d = side - center
     sphere = median(np.abs(np.sqrt(np.einsum("ij,ij->i", d, d)) - radius_m))
-    x, y = side[:, 0], side[:, 1]
-    A = np.c_[x, y, np.ones(len(x))]
-    s = np.linalg.lstsq(A, x * x + y * y, rcond=None)[0]
-    cx, cy = s[0] / 2, s[1] / 2
-    rc = math.sqrt(max(s[2] + cx * cx + cy * cy, 0.0))
-    cylinder = median(np.abs(np.hypot(x - cx, y - cy) - rc))
+    c, rc = kasa_circle(side[:, :2])
+    cylinder = median(np.abs(np.hypot(side[:, 0] - c[0], side[:, 1] - c[1]) - rc))
     return sphere <= cylinder
 
 
@@ -246,15 +237,13 @@ def hidden_ball(
     upper = np.ascontiguousarray(pts[pts[:, 2] >= 0.25 * top_m], dtype=np.float64)
     if len(upper) < 40:
         return None
-    q = upper[:: max(1, -(-len(upper) // SECOND_LOOK_POINTS))]
     # a footprint longer than the largest ball's within the height's limits is none
-    span = q[:, :2].max(axis=0) - q[:, :2].min(axis=0)
-    if float(span.max()) > limits.max_extent * (1.0 + limits.max_rise) * top_m:
+    fitted = second_look_fit(
+        upper, top_m, max_span_m=limits.max_extent * (1.0 + limits.max_rise) * top_m
+    )
+    if fitted is None:
         return None
-    x = _resting_fit(q, q[:, :2].mean(axis=0), 0.5 * top_m, max_steps=SECOND_LOOK_STEPS)
-    if x is None:
-        return None
-    return hidden_ball_of_fit(upper, q, x, top_m, object_id, view, limits=limits)
+    return hidden_ball_of_fit(upper, *fitted, top_m, object_id, view, limits=limits)
 
 
 def hidden_ball_of_fit(

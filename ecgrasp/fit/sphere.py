@@ -596,6 +596,22 @@ def _flat_topped(points_table_m: np.ndarray, center_xy_m: np.ndarray, radius_m: 
     return flat < FLAT_TOP_RATIO * on_sphere
 
 
+def second_look_fit(
+    upper: np.ndarray, top_m: float, *, max_span_m: float
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The resting fit a second look judges: ``(q, x)``, every k-th of the points ``upper``
+    (N, 3) (at most :data:`SECOND_LOOK_POINTS`: the statistics are settled by then) and the
+    ``(cx, cy, r)`` that :func:`_resting_fit` settles on from their mean and half of ``top_m``
+    in at most :data:`SECOND_LOOK_STEPS`; None when their footprint spans more than
+    ``max_span_m`` along x or y (no ball that long, and not fitted) or no fit settles."""
+    q = upper[:: max(1, -(-len(upper) // SECOND_LOOK_POINTS))]
+    span = q[:, :2].max(axis=0) - q[:, :2].min(axis=0)
+    if float(span.max()) > max_span_m:
+        return None
+    x = _resting_fit(q, q[:, :2].mean(axis=0), 0.5 * top_m, max_steps=SECOND_LOOK_STEPS)
+    return None if x is None else (q, x)
+
+
 def _resting_accept(
     upper: np.ndarray,
     top_m: float,
@@ -635,18 +651,15 @@ def resting_look(
     """
     if len(upper) < 40 or not top_m > 0:
         return None, None
-    # judged on every k-th point, at most SECOND_LOOK_POINTS (the statistics are settled by
-    # then: the look runs on most objects, which are no balls), then fitted on all of them
-    q = upper[:: max(1, -(-len(upper) // SECOND_LOOK_POINTS))]
-    # a ball's footprint is at most ROUND_MAX_EXTENT of a diameter within max_height_diff of
-    # the height: a longer one is no ball, and is not fitted
-    span = q[:, :2].max(axis=0) - q[:, :2].min(axis=0)
-    if float(span.max()) > ROUND_MAX_EXTENT * top_m / (1.0 - max_height_diff):
+    # judged on every k-th point (the look runs on most objects, which are no balls), then
+    # fitted on all of them; a ball's footprint is at most ROUND_MAX_EXTENT of a diameter
+    # within max_height_diff of the height: a longer one is no ball, and is not fitted
+    fitted = second_look_fit(
+        upper, top_m, max_span_m=ROUND_MAX_EXTENT * top_m / (1.0 - max_height_diff)
+    )
+    if fitted is None:
         return None, None
-    x = _resting_fit(q, q[:, :2].mean(axis=0), 0.5 * top_m, max_steps=SECOND_LOOK_STEPS)
-    if x is None:
-        return None, None
-    fitted = (q, x)
+    q, x = fitted
     c_xy, r = x[:2].copy(), float(x[2])
     if not (r <= max_radius_m and abs(2 * r - top_m) <= max_height_diff * top_m):
         return None, fitted

@@ -7,6 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ecgrasp.circle_fit import kasa_circle
 from ecgrasp.segment.cluster import (
     UnionFind,
     merge_by_roots,
@@ -19,15 +20,6 @@ from ecgrasp.stats import percentile
 #: an arc's span: between these percentiles of its angles about their mean direction (robust to
 #: a few stray points beyond its ends)
 _ARC_PERCENTILES = (5, 95)
-
-
-def _circle_fit(xy: np.ndarray) -> tuple[np.ndarray, float]:
-    """Algebraic (Kasa) least-squares circle through (N, 2) points: centre (2,), radius."""
-    A = np.c_[2.0 * xy, np.ones(len(xy))]
-    b = (xy * xy).sum(axis=1)
-    s = np.linalg.lstsq(A, b, rcond=None)[0]
-    c = s[:2]
-    return c, float(np.sqrt(max(s[2] + c @ c, 0.0)))
 
 
 def _arc(xy: np.ndarray, center: np.ndarray) -> tuple[float, float]:
@@ -75,7 +67,7 @@ def _one_rim(
     if min(len(r) for r in rims) < min_rim_points:
         return False
     xy = np.concatenate(rims)
-    c, r = _circle_fit(xy)
+    c, r = kasa_circle(xy)
     if not radius_range_m[0] <= r <= radius_range_m[1]:
         return False
     share = float((np.abs(np.linalg.norm(xy - c, axis=1) - r) < ring_tolerance * r).mean())
