@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from rendered_scene import rendered_d435
 
 from ecgrasp.camera import depth_mm_of
 from ecgrasp.fit.hidden_ball import (
@@ -75,29 +76,6 @@ def test_the_shares_tell_hidden_from_seen_through():
     assert abs(sum(s[1:]) - 1.0) < 1e-12
 
 
-def _rendered(seed):
-    from ecgrasp.simulate import random_layout
-    from ecgrasp.simulate.render import render_frame, stream_intrinsics
-    from tests.segment.behaviour_hashes import run_segment_fit
-
-    scene = random_layout(
-        8,
-        rng=seed,
-        gap_range_m=(0.01, 0.03),
-        camera_intrinsics=stream_intrinsics("d435"),
-        camera_standoff="near",
-    )
-    frame = render_frame(scene, rng=seed, resolution="d435")
-    res, tab = run_segment_fit(
-        frame.depth_m,
-        frame.intrinsics,
-        rgb=frame.color_rgb,
-        T_base_from_camera=frame.T_base_from_camera,
-        rng=seed,
-    )
-    return scene, frame, res, tab
-
-
 def _row_of(frame, res, tab, true_id):
     mask = frame.instance_mask
     (k,) = [k for k in res.ids if np.bincount(mask[res.labels == k]).argmax() == true_id]
@@ -108,7 +86,7 @@ def _row_of(frame, res, tab, true_id):
 def test_a_target_apple_seen_as_a_strip_behind_others_is_the_whole_ball(seed):
     # rendered D435 scenes where the target apple, most of it behind nearer objects, was a
     # strip 16-27 mm wide: the gripper opened for it came down into the apple
-    scene, frame, res, tab = _rendered(seed)
+    scene, frame, res, tab = rendered_d435(seed)
     apple = scene.target
     assert apple.label == "apple"
     k, i = _row_of(frame, res, tab, apple.id)
@@ -196,7 +174,7 @@ def test_a_can_whose_side_fits_a_resting_sphere_is_no_ball():
     # D435 scene 184: a can, a quarter of it hidden, fits the resting sphere of half its
     # height (65 mm radius) with residuals a ball's (median 0.027 of the radius); its top is
     # flat where the sphere's crown would be
-    scene, frame, res, tab = _rendered(184)
+    scene, frame, res, tab = rendered_d435(184)
     can = scene.objects[0]
     assert can.label == "can"
     _, i = _row_of(frame, res, tab, can.id)
@@ -217,7 +195,7 @@ def test_the_segment_artifact_carries_the_depth_the_fit_judges_by():
     from ecgrasp.stages.fit import fit_frame
     from ecgrasp.stages.segment import result_to_frame
 
-    scene, frame, res, _ = _rendered(861)
+    scene, frame, res, _ = rendered_d435(861)
     record = result_to_frame(
         res,
         index=0,

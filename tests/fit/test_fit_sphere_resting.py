@@ -10,6 +10,7 @@ flying pixels at the silhouette), balls of 6-12 cm from the camera poses of the 
 
 import numpy as np
 import pytest
+from rendered_scene import rendered_d435
 from viewed_objects import object_points
 
 from ecgrasp.fit.footprint import fit_footprint
@@ -113,22 +114,7 @@ def test_an_upright_cup_is_no_ball_near_or_far(eye):
 def test_an_upright_cup_whose_top_and_side_fit_a_wider_ball_is_no_ball(seed, cup_id):
     # rendered D435 scenes where a cup's flat top and side passed every test of a sphere
     # 20-30 mm wider (97-111 mm balls for 78-85 mm cups) until the flat top was checked
-    from ecgrasp.simulate import random_layout
-    from ecgrasp.simulate.render import render_frame, stream_intrinsics
-    from tests.segment.behaviour_hashes import run_segment_fit
-
-    K = stream_intrinsics("d435")
-    scene = random_layout(
-        8, rng=seed, gap_range_m=(0.01, 0.03), camera_intrinsics=K, camera_standoff="near"
-    )
-    frame = render_frame(scene, rng=seed, resolution="d435")
-    res, tab = run_segment_fit(
-        frame.depth_m,
-        frame.intrinsics,
-        rgb=frame.color_rgb,
-        T_base_from_camera=frame.T_base_from_camera,
-        rng=seed,
-    )
+    scene, frame, res, tab = rendered_d435(seed)
     cup = scene.objects[cup_id - 1]
     assert cup.label == "cup"
     mask = frame.instance_mask
